@@ -1,0 +1,123 @@
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+
+#include "app.h"
+#include "commands.h"
+#include "progress.h"
+#include "wvol/volume_io.h"
+#include "wvol/wvol.h"
+
+namespace wvol::cli {
+
+int cmd_encode(int argc, char** argv) {
+    const std::string tool = argv[0];
+    CLI::App app{"Compress a volume (NRRD or raw) into a .wvol file.", tool};
+    std::string input, output, type_name, endian = "little";
+    double keep = 7.0;
+    bool lossless = false, force = false, quiet = false, verbose = false, json = false, no_progress = false;
+    int threads = 0, level = 9;
+    std::vector<uint32_t> dims;
+    uint64_t max_voxels = kDefaultMaxVoxels;
+    app.add_option("INPUT", input, "input volume: .nrrd, .nhdr, or raw with --dims and --type")->required();
+    app.add_option("-o,--output", output, "output .wvol file")->required();
+    auto* keep_opt = app.add_option("--keep", keep, "percent of wavelet detail coefficients kept (default 7)")
+                         ->check(CLI::Range(0.0, 100.0));
+    app.add_flag("--lossless", lossless, "integer-reversible transform: bit-exact round trip")->excludes(keep_opt);
+    app.add_option("-T,--threads", threads, "worker threads, 0 = all cores")->check(CLI::Range(0, 1024));
+    app.add_flag("-f,--force", force, "overwrite an existing output");
+    app.add_flag("-q,--quiet", quiet, "no summary line, no progress bar");
+    app.add_flag("-v,--verbose", verbose, "print the effective parameters");
+    app.add_flag("--json", json, "print one JSON object with the results on stdout");
+    app.add_flag("--no-progress", no_progress, "never draw a progress bar");
+    app.add_option("--dims", dims, "raw input: X Y Z (x fastest)")->expected(3);
+    app.add_option("--type", type_name, "raw input: u8|i16|u16|f32");
+    app.add_option("--endian", endian, "raw input byte order")->check(CLI::IsMember({"little", "big"}));
+    app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
+    app.add_option("--zstd-level", level, "zstd level of the storage stage (default 9)")->check(CLI::Range(1, 19));
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    if (keep <= 0 && !lossless) return report_error(tool, "", "--keep must be above 0"), kExitUsage;
+
+    std::optional<io::RawLayout> raw;
+    if (!dims.empty() || !type_name.empty()) {
+        auto t = parse_voxel_type(type_name);
+        if (dims.size() != 3 || !t) {
+            report_error(tool, "", "raw input needs --dims X Y Z and --type u8|i16|u16|f32");
+            return kExitUsage;
+        }
+        raw = io::RawLayout{{dims[0], dims[1], dims[2]}, *t, endian == "big"};
+    }
+    if (!force && path_exists(output)) return report_error(tool, output, "already exists (use -f to overwrite)");
+    install_signal_handlers();
+
+    auto t_read = std::chrono::steady_clock::now();
+    auto vol = io::read_volume(input, raw, io::ReadLimits{max_voxels});
+    if (!vol.ok()) return report_error(tool, input, vol.status());
+    double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_read).count();
+
+    EncodeOptions opt;
+    opt.keep_percent = keep;
+    opt.lossless = lossless;
+    opt.threads = threads;
+    opt.zstd_level = level;
+    opt.max_voxels = max_voxels;
+    ProgressBar bar("encoding", !quiet && !no_progress && stderr_is_tty());
+    opt.progress = [&](double f) { bar.update(f); };
+    if (verbose)
+        std::fprintf(stderr, "%s: input %s (%ux%ux%u %s, spacing %g %g %g), mode %s, keep %g%%, threads %d, zstd level %d\n",
+                     tool.c_str(), input.c_str(), vol->dims.x, vol->dims.y, vol->dims.z, voxel_type_name(vol->type),
+                     vol->spacing[0], vol->spacing[1], vol->spacing[2], lossless ? "lossless" : "lossy",
+                     lossless ? 100.0 : keep, threads, level);
+    auto enc = encode(vol->view(), opt);
+    bar.finish();
+    if (!enc.ok()) return report_error(tool, input, enc.status());
+
+    io::AtomicFile out;
+    Status s = out.open(output, io::WriteOptions{force});
+    if (!s.ok()) return report_error(tool, output, s);
+    register_temp_file(out.temp_path());
+    s = out.write(enc->bytes.data(), enc->bytes.size());
+    if (s.ok()) s = out.commit();
+    register_temp_file("");
+    if (!s.ok()) return report_error(tool, output, s);
+
+    const EncodeStats& st = enc->stats;
+    double ratio = double(st.original_bytes) / double(st.file_bytes);
+    double bpv = 8.0 * double(st.file_bytes) / double(vol->dims.count());
+    if (!quiet) {
+        char quality[64] = "lossless";
+        if (!lossless) std::snprintf(quality, sizeof quality, "PSNR %.2f dB", st.error.psnr_db);
+        std::fprintf(stderr, "%s: %s -> %s: %s -> %s (%.2f:1, %.3f bits/voxel), %s, %.2f s\n", tool.c_str(),
+                     input.c_str(), output.c_str(), human_bytes(double(st.original_bytes)).c_str(),
+                     human_bytes(double(st.file_bytes)).c_str(), ratio, bpv, quality, st.seconds);
+    }
+    if (json) {
+        nlohmann::json j;
+        j["input"] = input;
+        j["output"] = output;
+        j["dims"] = {vol->dims.x, vol->dims.y, vol->dims.z};
+        j["type"] = voxel_type_name(vol->type);
+        j["spacing"] = {vol->spacing[0], vol->spacing[1], vol->spacing[2]};
+        j["lossless"] = lossless;
+        j["keep_percent"] = lossless ? nlohmann::json(nullptr) : nlohmann::json(keep);
+        j["original_bytes"] = st.original_bytes;
+        j["file_bytes"] = st.file_bytes;
+        j["ratio"] = ratio;
+        j["bits_per_voxel"] = bpv;
+        j["encode_seconds"] = st.seconds;
+        j["read_seconds"] = read_seconds;
+        j["threads"] = threads;
+        j["psnr_db"] = json_number(st.error.psnr_db);
+        j["snr_db"] = json_number(st.error.snr_db);
+        j["rmse"] = json_number(st.error.rmse);
+        j["max_abs_error"] = json_number(st.error.max_abs_error);
+        j["kept_details"] = st.kept_details;
+        j["detail_slots"] = st.detail_slots;
+        j["threshold"] = st.threshold;
+        std::cout << j.dump() << std::endl;
+    }
+    return kExitOk;
+}
+
+}  // namespace wvol::cli

@@ -1,0 +1,98 @@
+#include <cstdio>
+#include <iostream>
+
+#include "app.h"
+#include "commands.h"
+#include "wvol/wvol.h"
+
+namespace wvol::cli {
+
+int cmd_info(int argc, char** argv) {
+    const std::string tool = argv[0];
+    CLI::App app{"Describe a .wvol file.", tool};
+    std::string input;
+    bool json = false;
+    uint64_t max_voxels = kDefaultMaxVoxels;
+    app.add_option("FILE", input, ".wvol file")->required();
+    app.add_flag("--json", json, "print one JSON object on stdout");
+    app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    OpenOptions oo;
+    oo.max_voxels = max_voxels;
+    auto vol = CompressedVolume::open(input, oo);
+    if (!vol.ok()) return report_error(tool, input, vol.status());
+    const VolumeInfo& i = vol->info();
+    double kept_pct = i.detail_slots ? 100.0 * double(i.kept_details) / double(i.detail_slots) : 0;
+    if (json) {
+        nlohmann::json j;
+        j["file"] = input;
+        j["version"] = std::to_string(i.version_major) + "." + std::to_string(i.version_minor);
+        j["dims"] = {i.dims.x, i.dims.y, i.dims.z};
+        j["type"] = voxel_type_name(i.type);
+        j["spacing"] = {i.spacing[0], i.spacing[1], i.spacing[2]};
+        j["lossless"] = i.lossless;
+        j["keep_percent"] = i.lossless ? nlohmann::json(nullptr) : nlohmann::json(i.keep_percent);
+        j["kept_details"] = i.kept_details;
+        j["detail_slots"] = i.detail_slots;
+        j["kept_fraction"] = kept_pct / 100.0;
+        j["block_grid"] = {i.block_grid.x, i.block_grid.y, i.block_grid.z};
+        j["blocks"] = i.blocks;
+        j["constant_blocks"] = i.constant_blocks;
+        j["empty_blocks"] = i.empty_blocks;
+        j["chunks"] = i.chunks;
+        j["file_bytes"] = i.file_bytes;
+        j["memory_bytes"] = i.memory_bytes;
+        j["original_bytes"] = i.original_bytes;
+        j["ratio"] = i.ratio();
+        j["bits_per_voxel"] = i.bits_per_voxel();
+        std::cout << j.dump(2) << std::endl;
+        return kExitOk;
+    }
+    std::printf("file:        %s\n", input.c_str());
+    std::printf("format:      wvol %d.%d\n", i.version_major, i.version_minor);
+    std::printf("dims:        %u x %u x %u\n", i.dims.x, i.dims.y, i.dims.z);
+    std::printf("type:        %s\n", voxel_type_name(i.type));
+    std::printf("spacing:     %g %g %g\n", i.spacing[0], i.spacing[1], i.spacing[2]);
+    if (i.lossless)
+        std::printf("mode:        lossless\n");
+    else
+        std::printf("mode:        lossy, keep %g%%\n", i.keep_percent);
+    std::printf("blocks:      %llu (%u x %u x %u), %llu constant, %llu without details\n",
+                (unsigned long long)i.blocks, i.block_grid.x, i.block_grid.y, i.block_grid.z,
+                (unsigned long long)i.constant_blocks, (unsigned long long)i.empty_blocks);
+    std::printf("kept:        %llu of %llu detail coefficients (%.3f%%)\n", (unsigned long long)i.kept_details,
+                (unsigned long long)i.detail_slots, kept_pct);
+    std::printf("file size:   %llu bytes (%s)\n", (unsigned long long)i.file_bytes, human_bytes(double(i.file_bytes)).c_str());
+    std::printf("in memory:   %llu bytes (%s)\n", (unsigned long long)i.memory_bytes, human_bytes(double(i.memory_bytes)).c_str());
+    std::printf("original:    %llu bytes (%s)\n", (unsigned long long)i.original_bytes,
+                human_bytes(double(i.original_bytes)).c_str());
+    std::printf("ratio:       %.2f:1\n", i.ratio());
+    std::printf("bits/voxel:  %.3f\n", i.bits_per_voxel());
+    return kExitOk;
+}
+
+int cmd_check(int argc, char** argv) {
+    const std::string tool = argv[0];
+    CLI::App app{"Validate .wvol files completely: checksums, offsets and every block record.", tool};
+    std::vector<std::string> files;
+    bool quiet = false;
+    uint64_t max_voxels = kDefaultMaxVoxels;
+    app.add_option("FILES", files, ".wvol files")->required();
+    app.add_flag("-q,--quiet", quiet, "print nothing for valid files");
+    app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    OpenOptions oo;
+    oo.max_voxels = max_voxels;
+    int rc = kExitOk;
+    for (const auto& f : files) {
+        auto vol = CompressedVolume::open(f, oo);
+        if (!vol.ok()) {
+            rc = report_error(tool, f, vol.status());
+            continue;
+        }
+        if (!quiet) std::printf("%s: ok\n", f.c_str());
+    }
+    return rc;
+}
+
+}  // namespace wvol::cli

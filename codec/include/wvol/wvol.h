@@ -1,0 +1,142 @@
+// wvol: a wavelet codec for 3D volumes with fast random access.
+//
+// The volume is cut into 16^3 unit blocks; each 4^3 cell of a block is a two-level 3D
+// Haar transform (1 average, 7 level-2 and 56 level-1 details), so any cell or voxel
+// decodes from its own coefficients alone. Files are described in formats/wvol.md.
+//
+// Thread safety: a CompressedVolume is immutable after open(); every const member may be
+// called from any number of threads at once.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wvol/status.h"
+#include "wvol/types.h"
+
+namespace wvol {
+
+inline constexpr int kFormatMajor = 1;
+inline constexpr int kFormatMinor = 0;
+
+// ---------------------------------------------------------------------------------
+// Encoding
+// ---------------------------------------------------------------------------------
+
+struct EncodeOptions {
+    // Percentage of detail coefficients kept (0 < keep <= 100), chosen by one global
+    // threshold on L2-weighted magnitudes. Cell averages are always kept.
+    double keep_percent = 7.0;
+    // Integer-reversible transform; integer volumes round-trip bit for bit, float32 too.
+    bool lossless = false;
+    int threads = 0;                  // 0: all cores
+    int zstd_level = 9;               // entropy stage for storage (1..22)
+    uint32_t blocks_per_chunk = 64;   // blocks per zstd frame
+    uint64_t max_voxels = uint64_t(1) << 34;
+    // Quantization step of kept details as a fraction of the threshold (lossy only).
+    double step_ratio = 1.0;
+    // Called with the fraction done, from the calling thread only.
+    std::function<void(double)> progress;
+};
+
+// Error of the decoded volume against the input (lossy); all zero for lossless.
+struct ErrorStats {
+    double rmse = 0;
+    double max_abs_error = 0;
+    double psnr_db = 0;  // 20 log10((max - min of original) / RMSE); +inf when RMSE = 0
+    double snr_db = 0;   // 10 log10(variance of original / MSE); +inf when MSE = 0
+    double original_min = 0, original_max = 0, original_variance = 0;
+};
+
+struct EncodeStats {
+    uint64_t original_bytes = 0;
+    uint64_t file_bytes = 0;
+    uint64_t detail_slots = 0;     // detail coefficients in the volume (63 per cell)
+    uint64_t kept_details = 0;     // stored nonzero details
+    double threshold = 0;          // weighted-magnitude threshold (lossy)
+    double seconds = 0;
+    ErrorStats error;
+};
+
+struct Encoded {
+    std::vector<uint8_t> bytes;  // a complete .wvol file
+    EncodeStats stats;
+};
+
+// Rejects NaN/Inf in lossy float input with kNonFinite (count and first position in the
+// message); lossless float keeps them exactly.
+Result<Encoded> encode(const VolumeView& volume, const EncodeOptions& options);
+
+// Computes ErrorStats of `decoded` against `original` (same dims and type).
+ErrorStats compare_volumes(const VolumeView& original, const VolumeView& decoded);
+
+// ---------------------------------------------------------------------------------
+// Reading
+// ---------------------------------------------------------------------------------
+
+struct OpenOptions {
+    int threads = 0;                          // for decompressing chunks at open
+    uint64_t max_voxels = uint64_t(1) << 34;  // refuse larger headers before allocating
+    uint64_t max_file_bytes = uint64_t(1) << 40;
+};
+
+struct VolumeInfo {
+    int version_major = 0, version_minor = 0;
+    Dims dims;
+    VoxelType type = VoxelType::kI16;
+    double spacing[3] = {1, 1, 1};
+    bool lossless = false;
+    double keep_percent = 0;      // as requested at encode; 0 when lossless
+    uint64_t kept_details = 0;
+    uint64_t detail_slots = 0;
+    Dims block_grid;              // blocks along each axis
+    uint64_t blocks = 0;
+    uint64_t constant_blocks = 0; // decoded min == max
+    uint64_t empty_blocks = 0;    // no detail coefficient at all
+    uint32_t chunks = 0;
+    uint64_t file_bytes = 0;
+    uint64_t memory_bytes = 0;    // the random-access in-memory form
+    uint64_t original_bytes = 0;
+    double ratio() const { return file_bytes ? double(original_bytes) / double(file_bytes) : 0; }
+    double bits_per_voxel() const {
+        uint64_t n = dims.count();
+        return n ? 8.0 * double(file_bytes) / double(n) : 0;
+    }
+};
+
+namespace detail { class VolumeImpl; }
+
+class CompressedVolume {
+public:
+    // Reads, verifies every checksum and offset, and undoes the zstd layer once.
+    static Result<CompressedVolume> open(const std::string& path, const OpenOptions& options = {});
+    static Result<CompressedVolume> from_bytes(const uint8_t* data, size_t size,
+                                               const OpenOptions& options = {});
+
+    const VolumeInfo& info() const;
+
+    // The whole volume, x fastest, native byte order, into `out` of exactly
+    // dims.count() * voxel_size(type) bytes.
+    Status decode(void* out, size_t out_bytes, int threads = 0) const;
+
+    // One voxel, from at most 15 coefficients. Coordinates must be inside dims.
+    double voxel(uint32_t x, uint32_t y, uint32_t z) const;
+
+    // Decoded min and max of block (bx, by, bz), from its header.
+    float block_min(uint32_t bx, uint32_t by, uint32_t bz) const;
+    float block_max(uint32_t bx, uint32_t by, uint32_t bz) const;
+
+private:
+    explicit CompressedVolume(std::shared_ptr<const detail::VolumeImpl> impl);
+    std::shared_ptr<const detail::VolumeImpl> impl_;
+};
+
+// The one validator, shared by `wvol check` and the decode fuzzer: parses, verifies
+// checksums and offsets, and expands every block record.
+Status validate(const uint8_t* data, size_t size, const OpenOptions& options = {});
+
+}  // namespace wvol

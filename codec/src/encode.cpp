@@ -1,0 +1,705 @@
+// Encoder: transform every 16^3 block, choose one global threshold, quantize, write
+// compact block records, and compress groups of records with zstd.
+#include <xxhash.h>
+#include <zstd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <new>
+
+#include "buffer.h"
+#include "kernels.h"
+#include "layout.h"
+#include "parallel.h"
+#include "wvol/wvol.h"
+
+namespace wvol {
+namespace {
+
+using namespace detail;
+
+struct Grid {
+    Dims dims;
+    uint32_t nx, ny, nz;
+    uint64_t blocks() const { return uint64_t(nx) * ny * nz; }
+    explicit Grid(Dims d)
+        : dims(d), nx((d.x + kBlock - 1) / kBlock), ny((d.y + kBlock - 1) / kBlock),
+          nz((d.z + kBlock - 1) / kBlock) {}
+    void origin(uint64_t b, uint32_t& x0, uint32_t& y0, uint32_t& z0) const {
+        x0 = uint32_t(b % nx) * kBlock;
+        y0 = uint32_t((b / nx) % ny) * kBlock;
+        z0 = uint32_t(b / (uint64_t(nx) * ny)) * kBlock;
+    }
+};
+
+// Which parts of a block hold real voxels: coefficients whose whole support lies in the
+// padding are dropped, since no decoded voxel depends on them.
+struct Support {
+    bool cell_inside[kCellsPerBlock];
+    bool group_inside[kCellsPerBlock][8];
+    Support(const Grid& grid, uint32_t x0, uint32_t y0, uint32_t z0) {
+        for (int c = 0; c < kCellsPerBlock; ++c) {
+            uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
+            cell_inside[c] = cx < grid.dims.x && cy < grid.dims.y && cz < grid.dims.z;
+            for (int g = 0; g < 8; ++g)
+                group_inside[c][g] = cx + 2 * (g & 1) < grid.dims.x &&
+                                     cy + 2 * ((g >> 1) & 1) < grid.dims.y &&
+                                     cz + 2 * (g >> 2) < grid.dims.z;
+        }
+    }
+};
+
+// Gathers cell c of the block at (x0, y0, z0) with edge replication, as Acc values.
+template <class T, class Acc, class Conv>
+void gather_cell(const T* src, const Grid& grid, uint32_t x0, uint32_t y0, uint32_t z0, int c,
+                 Acc* out, Conv conv) {
+    const Dims& d = grid.dims;
+    uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
+    for (int z = 0; z < 4; ++z) {
+        uint64_t zz = std::min(cz + z, d.z - 1);
+        for (int y = 0; y < 4; ++y) {
+            uint64_t yy = std::min(cy + y, d.y - 1);
+            const T* row = src + (zz * d.y + yy) * d.x;
+            for (int x = 0; x < 4; ++x) out[x + 4 * y + 16 * z] = conv(row[std::min(cx + x, d.x - 1)]);
+        }
+    }
+}
+
+inline bool in_volume(const Grid& grid, uint32_t x, uint32_t y, uint32_t z) {
+    return x < grid.dims.x && y < grid.dims.y && z < grid.dims.z;
+}
+
+// Per-block results gathered by the parallel passes.
+struct BlockOut {
+    std::vector<uint8_t> record;
+    float min = 0, max = 0;
+    uint64_t kept = 0;
+    double sum_sq_err = 0;
+    double max_err = 0;
+};
+
+// Writes the compact record (formats/wvol.md, "Block records").
+// avg_q: 64 quantized averages; q: 64x64 quantized coefficients (index 0 ignored).
+void write_record(const int64_t* avg_q, const int64_t* q, std::vector<uint8_t>& out, uint64_t& kept) {
+    uint64_t cell_mask = 0;
+    for (int c = 0; c < kCellsPerBlock; ++c)
+        for (int i = 1; i < kCoefsPerCell; ++i)
+            if (q[c * kCoefsPerCell + i]) {
+                cell_mask |= uint64_t(1) << c;
+                break;
+            }
+    bool constant = cell_mask == 0;
+    for (int c = 1; c < kCellsPerBlock && constant; ++c) constant = avg_q[c] == avg_q[0];
+    out.clear();
+    if (constant) {
+        out.push_back(uint8_t(RecordKind::kConstant));
+        put_varint(out, zigzag(avg_q[0]));
+        return;
+    }
+    out.push_back(uint8_t(RecordKind::kGeneral));
+    int64_t prev = 0;
+    for (int c = 0; c < kCellsPerBlock; ++c) {
+        put_varint(out, zigzag(avg_q[c] - prev));
+        prev = avg_q[c];
+    }
+    size_t at = out.size();
+    out.resize(at + 8);
+    put_u64(out.data() + at, cell_mask);
+    for (int c = 0; c < kCellsPerBlock; ++c) {
+        if (!(cell_mask >> c & 1)) continue;
+        const int64_t* cq = q + c * kCoefsPerCell;
+        uint8_t l2 = 0, presence = 0, gm[8] = {};
+        for (int k = 1; k < 8; ++k)
+            if (cq[k]) l2 |= uint8_t(1 << (k - 1));
+        for (int g = 0; g < 8; ++g) {
+            for (int k = 1; k < 8; ++k)
+                if (cq[coef_index_l1(g, k)]) gm[g] |= uint8_t(1 << (k - 1));
+            if (gm[g]) presence |= uint8_t(1 << g);
+        }
+        out.push_back(l2);
+        out.push_back(presence);
+        for (int g = 0; g < 8; ++g)
+            if (gm[g]) out.push_back(gm[g]);
+    }
+    for (int c = 0; c < kCellsPerBlock; ++c) {
+        if (!(cell_mask >> c & 1)) continue;
+        const int64_t* cq = q + c * kCoefsPerCell;
+        for (int i = 1; i < kCoefsPerCell; ++i)
+            if (cq[i]) {
+                put_varint(out, zigzag(cq[i]));
+                ++kept;
+            }
+    }
+}
+
+// Finds the non-NaN/Inf problem in float input, for a helpful refusal.
+Status check_finite(const float* v, const Dims& d, int threads) {
+    uint64_t n = d.count();
+    std::atomic<uint64_t> bad{0};
+    std::atomic<uint64_t> first{std::numeric_limits<uint64_t>::max()};
+    const uint64_t kGrain = 1 << 20;
+    parallel_for((n + kGrain - 1) / kGrain, threads, 1, [&](uint64_t chunk, int) {
+        uint64_t begin = chunk * kGrain, end = std::min(n, begin + kGrain), count = 0, f = ~uint64_t(0);
+        for (uint64_t i = begin; i < end; ++i)
+            if (!std::isfinite(v[i])) {
+                if (!count) f = i;
+                ++count;
+            }
+        if (count) {
+            bad += count;
+            uint64_t cur = first.load();
+            while (f < cur && !first.compare_exchange_weak(cur, f)) {}
+        }
+    });
+    if (!bad) return Status::Ok();
+    uint64_t f = first.load();
+    uint64_t x = f % d.x, y = (f / d.x) % d.y, z = f / (uint64_t(d.x) * d.y);
+    return {ErrorCode::kNonFinite,
+            std::to_string(bad.load()) + " non-finite voxel value(s) (NaN or Inf), the first at (" +
+                std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z) +
+                "); lossy encoding needs finite values, --lossless keeps them exactly"};
+}
+
+// Original-volume statistics for PSNR and SNR.
+template <class T>
+void original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
+    const uint64_t kGrain = 1 << 20;
+    uint64_t parts = (n + kGrain - 1) / kGrain;
+    std::vector<double> sums(parts), sq(parts), mins(parts), maxs(parts);
+    parallel_for(parts, threads, 1, [&](uint64_t p, int) {
+        uint64_t begin = p * kGrain, end = std::min(n, begin + kGrain);
+        double mean0 = double(v[begin]);
+        double s = 0, s2 = 0, mn = mean0, mx = mean0;
+        for (uint64_t i = begin; i < end; ++i) {
+            double x = double(v[i]);
+            double dx = x - mean0;
+            s += dx;
+            s2 += dx * dx;
+            mn = std::min(mn, x);
+            mx = std::max(mx, x);
+        }
+        // Store sums about the chunk's first value, to merge without cancellation.
+        sums[p] = s;
+        sq[p] = s2;
+        mins[p] = mn;
+        maxs[p] = mx;
+    });
+    // Merge with Chan's parallel variance formula.
+    double count = 0, mean = 0, m2 = 0;
+    e.original_min = mins.empty() ? 0 : mins[0];
+    e.original_max = maxs.empty() ? 0 : maxs[0];
+    for (uint64_t p = 0; p < parts; ++p) {
+        uint64_t begin = p * kGrain, end = std::min(n, begin + kGrain);
+        double nb = double(end - begin);
+        double shift = double(v[begin]);
+        double mb = shift + sums[p] / nb;
+        double m2b = sq[p] - sums[p] * sums[p] / nb;
+        double delta = mb - mean;
+        double tot = count + nb;
+        mean += delta * nb / tot;
+        m2 += m2b + delta * delta * count * nb / tot;
+        count = tot;
+        e.original_min = std::min(e.original_min, mins[p]);
+        e.original_max = std::max(e.original_max, maxs[p]);
+    }
+    e.original_variance = count > 0 ? std::max(0.0, m2 / count) : 0;
+}
+
+void finish_error_stats(ErrorStats& e, double sum_sq, double max_err, uint64_t n) {
+    double mse = n ? sum_sq / double(n) : 0;
+    e.rmse = std::sqrt(mse);
+    e.max_abs_error = max_err;
+    double range = e.original_max - e.original_min;
+    const double inf = std::numeric_limits<double>::infinity();
+    if (mse == 0) {
+        e.psnr_db = inf;
+        e.snr_db = inf;
+    } else {
+        // A constant original has no range or variance: the ratio is 0, i.e. -inf dB.
+        e.psnr_db = range > 0 ? 20 * std::log10(range / e.rmse) : -inf;
+        e.snr_db = e.original_variance > 0 ? 10 * std::log10(e.original_variance / mse) : -inf;
+    }
+}
+
+struct Plan {
+    Grid grid;
+    VoxelType type;
+    Transform transform;
+    float step_avg = 1, step_l2 = 1, step_l1 = 1;
+    float keep = 0;
+};
+
+// Threshold selection over weighted magnitudes, exact to the coefficient: a histogram
+// of the top 16 bits of the (non-negative) float pattern, then of the low 16 bits inside
+// the crossing bucket. Ties at the threshold are taken in block order.
+struct Threshold {
+    uint32_t bits = 0;        // float bits of the threshold magnitude
+    uint64_t ties_needed = 0; // coefficients with exactly `bits` to keep
+};
+
+inline uint32_t float_bits(float f) {
+    uint32_t u;
+    std::memcpy(&u, &f, 4);
+    return u;
+}
+
+constexpr float kWeightL1 = 2.8284271247461903f;  // sqrt(8): a level-1 detail spans 8 voxels
+constexpr float kWeightL2 = 8.0f;                 // sqrt(64): a level-2 detail spans 64
+
+inline float weighted(const float* cell, int i) {
+    return std::fabs(cell[i]) * (i < 8 ? kWeightL2 : kWeightL1);
+}
+
+Threshold select_threshold(const HugeBuffer<float>& coefs, uint64_t nblocks, uint64_t n_keep,
+                           int threads) {
+    Threshold t;
+    if (n_keep == 0) {
+        t.bits = 0x7F800000u;  // +inf: nothing passes
+        return t;
+    }
+    int workers = resolve_threads(threads);
+    auto histogram = [&](auto bucket_of, std::vector<uint64_t>& total) {
+        std::vector<std::vector<uint64_t>> local(workers, std::vector<uint64_t>(65536, 0));
+        parallel_for(nblocks, workers, 16, [&](uint64_t b, int w) {
+            const float* blk = coefs.data() + b * kBlockVoxels;
+            auto& h = local[w];
+            for (int c = 0; c < kCellsPerBlock; ++c)
+                for (int i = 1; i < kCoefsPerCell; ++i) {
+                    uint32_t bits = float_bits(weighted(blk + c * kCoefsPerCell, i));
+                    if (bits == 0) continue;
+                    int64_t k = bucket_of(bits);
+                    if (k >= 0) ++h[size_t(k)];
+                }
+        });
+        total.assign(65536, 0);
+        for (auto& h : local)
+            for (size_t i = 0; i < 65536; ++i) total[i] += h[i];
+    };
+    std::vector<uint64_t> hi;
+    histogram([](uint32_t bits) { return int64_t(bits >> 16); }, hi);
+    uint64_t above = 0;
+    int64_t bucket = 65535;
+    for (; bucket >= 0; --bucket) {
+        if (above + hi[size_t(bucket)] >= n_keep) break;
+        above += hi[size_t(bucket)];
+    }
+    if (bucket < 0) {
+        t.bits = 0;  // fewer nonzero details than requested: keep them all
+        return t;
+    }
+    std::vector<uint64_t> lo;
+    uint32_t b16 = uint32_t(bucket);
+    histogram([b16](uint32_t bits) { return (bits >> 16) == b16 ? int64_t(bits & 0xFFFF) : -1; }, lo);
+    int64_t low = 65535;
+    for (; low >= 0; --low) {
+        if (above + lo[size_t(low)] >= n_keep) break;
+        above += lo[size_t(low)];
+    }
+    t.bits = (b16 << 16) | uint32_t(low);
+    t.ties_needed = n_keep - above;
+    return t;
+}
+
+template <class T>
+std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt,
+                                   EncodeStats& stats) {
+    const Grid& grid = plan.grid;
+    const uint64_t nblocks = grid.blocks();
+    const int threads = opt.threads;
+    HugeBuffer<float> coefs(nblocks * kBlockVoxels);
+    std::vector<float> maxabs(nblocks * 3, 0.0f);  // per block: average, level 2, level 1
+
+    parallel_for(nblocks, threads, 4, [&](uint64_t b, int) {
+        uint32_t x0, y0, z0;
+        grid.origin(b, x0, y0, z0);
+        Support sup(grid, x0, y0, z0);
+        float* blk = coefs.data() + b * kBlockVoxels;
+        float* ma = maxabs.data() + b * 3;
+        float v[64];
+        for (int c = 0; c < kCellsPerBlock; ++c) {
+            float* cc = blk + c * kCoefsPerCell;
+            gather_cell(src, grid, x0, y0, z0, c, v, [](T x) { return float(x); });
+            forward_average_cell(v, cc);
+            for (int g = 0; g < 8; ++g)
+                if (!sup.group_inside[c][g])
+                    for (int k = 1; k < 8; ++k) cc[coef_index_l1(g, k)] = 0;
+            if (!sup.cell_inside[c])
+                for (int k = 1; k < 8; ++k) cc[k] = 0;
+            ma[0] = std::max(ma[0], std::fabs(cc[0]));
+            for (int k = 1; k < 8; ++k) ma[1] = std::max(ma[1], std::fabs(cc[k]));
+            for (int i = 8; i < 64; ++i) ma[2] = std::max(ma[2], std::fabs(cc[i]));
+        }
+    });
+    if (opt.progress) opt.progress(0.3);
+
+    stats.detail_slots = nblocks * kCellsPerBlock * (kCoefsPerCell - 1);
+    double want = std::clamp(opt.keep_percent, 0.0, 100.0) / 100.0 * double(stats.detail_slots);
+    uint64_t n_keep = uint64_t(std::llround(want));
+    Threshold th = select_threshold(coefs, nblocks, n_keep, threads);
+    if (opt.progress) opt.progress(0.5);
+    float tmag;
+    std::memcpy(&tmag, &th.bits, 4);
+    stats.threshold = std::isfinite(tmag) ? tmag : 0;
+
+    // Steps in value units; float32 as stored, so encoder and decoder use the same numbers.
+    float gmax[3] = {0, 0, 0};
+    for (uint64_t b = 0; b < nblocks; ++b)
+        for (int l = 0; l < 3; ++l) gmax[l] = std::max(gmax[l], maxabs[b * 3 + l]);
+    double delta = opt.step_ratio * double(stats.threshold);
+    if (!(delta > 0) || !std::isfinite(delta)) delta = 1.0;
+    // Quantized indices must fit in 31 bits.
+    auto step_for = [](double s, float mx) {
+        s = std::max(s, double(mx) / double(1u << 30));
+        float f = float(s);
+        if (!(f > 0) || !std::isfinite(f)) f = std::numeric_limits<float>::min();
+        return f;
+    };
+    plan.step_l1 = step_for(delta / kWeightL1, gmax[2]);
+    plan.step_l2 = step_for(delta / kWeightL2, gmax[1]);
+    plan.step_avg = step_for(delta / kWeightL2, gmax[0]);
+
+    // Ties at the threshold: count per block, then hand out the quota in block order.
+    std::vector<uint64_t> tie_base(nblocks + 1, 0);
+    if (th.ties_needed) {
+        parallel_for(nblocks, threads, 16, [&](uint64_t b, int) {
+            const float* blk = coefs.data() + b * kBlockVoxels;
+            uint64_t n = 0;
+            for (int c = 0; c < kCellsPerBlock; ++c)
+                for (int i = 1; i < kCoefsPerCell; ++i)
+                    n += float_bits(weighted(blk + c * kCoefsPerCell, i)) == th.bits;
+            tie_base[b + 1] = n;
+        });
+        for (uint64_t b = 0; b < nblocks; ++b) tie_base[b + 1] += tie_base[b];
+    }
+
+    std::vector<BlockOut> out(nblocks);
+    std::atomic<uint64_t> done{0};
+    parallel_for(nblocks, threads, 4, [&](uint64_t b, int worker) {
+        uint32_t x0, y0, z0;
+        grid.origin(b, x0, y0, z0);
+        const float* blk = coefs.data() + b * kBlockVoxels;
+        int64_t avg_q[kCellsPerBlock];
+        static thread_local std::vector<int64_t> q(kBlockVoxels);
+        uint64_t tie_index = tie_base[b];
+        BlockOut& bo = out[b];
+        float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+        for (int c = 0; c < kCellsPerBlock; ++c) {
+            const float* cc = blk + c * kCoefsPerCell;
+            int64_t* cq = q.data() + c * kCoefsPerCell;
+            float deq[64];
+            double a = std::nearbyint(double(cc[0]) / plan.step_avg);
+            avg_q[c] = int64_t(std::clamp(a, -2147483647.0, 2147483647.0));
+            deq[0] = dequantize(avg_q[c], plan.step_avg);
+            cq[0] = 0;
+            for (int i = 1; i < kCoefsPerCell; ++i) {
+                uint32_t bits = float_bits(weighted(cc, i));
+                bool keep = bits > th.bits && bits != 0;
+                if (bits == th.bits && th.ties_needed) keep = tie_index++ < th.ties_needed;
+                if (!keep) {
+                    cq[i] = 0;
+                    deq[i] = 0;
+                    continue;
+                }
+                float step = i < 8 ? plan.step_l2 : plan.step_l1;
+                double qq = std::nearbyint(double(cc[i]) / step);
+                qq = std::clamp(qq, -2147483647.0, 2147483647.0);
+                if (qq == 0) qq = cc[i] > 0 ? 1 : -1;
+                cq[i] = int64_t(qq);
+                deq[i] = dequantize(cq[i], step);
+            }
+            // Decode exactly as the decoder will, for min-max headers and error.
+            float rec[64];
+            inverse_average_cell(deq, rec);
+            uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
+            for (int z = 0; z < 4; ++z)
+                for (int y = 0; y < 4; ++y)
+                    for (int x = 0; x < 4; ++x) {
+                        if (!in_volume(grid, cx + x, cy + y, cz + z)) continue;
+                        T dv = to_voxel<T>(rec[x + 4 * y + 16 * z]);
+                        T ov = src[(uint64_t(cz + z) * grid.dims.y + (cy + y)) * grid.dims.x + (cx + x)];
+                        float f = float(dv);
+                        mn = std::min(mn, f);
+                        mx = std::max(mx, f);
+                        double e = double(dv) - double(ov);
+                        bo.sum_sq_err += e * e;
+                        bo.max_err = std::max(bo.max_err, std::fabs(e));
+                    }
+        }
+        bo.min = mn;
+        bo.max = mx;
+        write_record(avg_q, q.data(), bo.record, bo.kept);
+        uint64_t d = ++done;
+        if (worker == 0 && opt.progress && (d & 255) == 0) opt.progress(0.5 + 0.4 * double(d) / double(nblocks));
+    });
+    return out;
+}
+
+template <class T>
+std::vector<BlockOut> encode_lossless(const T* src, Plan& plan, const EncodeOptions& opt,
+                                      EncodeStats& stats) {
+    const Grid& grid = plan.grid;
+    const uint64_t nblocks = grid.blocks();
+    stats.detail_slots = nblocks * kCellsPerBlock * (kCoefsPerCell - 1);
+    std::vector<BlockOut> out(nblocks);
+    std::atomic<uint64_t> done{0};
+    parallel_for(nblocks, opt.threads, 4, [&](uint64_t b, int worker) {
+        uint32_t x0, y0, z0;
+        grid.origin(b, x0, y0, z0);
+        Support sup(grid, x0, y0, z0);
+        static thread_local std::vector<int64_t> q(kBlockVoxels);
+        int64_t avg_q[kCellsPerBlock];
+        BlockOut& bo = out[b];
+        float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+        for (int c = 0; c < kCellsPerBlock; ++c) {
+            int64_t v[64];
+            int64_t* cq = q.data() + c * kCoefsPerCell;
+            gather_cell(src, grid, x0, y0, z0, c, v, [](T x) {
+                if constexpr (std::is_same_v<T, float>) {
+                    uint32_t bits;
+                    std::memcpy(&bits, &x, 4);
+                    return float_bits_to_ordered(bits);
+                } else {
+                    return int64_t(x);
+                }
+            });
+            // Min and max of the real voxels; NaN is left out (it compares false).
+            uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
+            for (int z = 0; z < 4; ++z)
+                for (int y = 0; y < 4; ++y)
+                    for (int x = 0; x < 4; ++x) {
+                        if (!in_volume(grid, cx + x, cy + y, cz + z)) continue;
+                        float f = float(src[(uint64_t(cz + z) * grid.dims.y + (cy + y)) * grid.dims.x + (cx + x)]);
+                        if (f < mn) mn = f;
+                        if (f > mx) mx = f;
+                    }
+            forward_lifting_cell(v, cq);
+            for (int g = 0; g < 8; ++g)
+                if (!sup.group_inside[c][g])
+                    for (int k = 1; k < 8; ++k) cq[coef_index_l1(g, k)] = 0;
+            if (!sup.cell_inside[c])
+                for (int k = 1; k < 8; ++k) cq[k] = 0;
+            avg_q[c] = cq[0];
+        }
+        if (mn > mx) mn = mx = std::numeric_limits<float>::quiet_NaN();  // all NaN
+        bo.min = mn;
+        bo.max = mx;
+        write_record(avg_q, q.data(), bo.record, bo.kept);
+        uint64_t d = ++done;
+        if (worker == 0 && opt.progress && (d & 255) == 0) opt.progress(0.9 * double(d) / double(nblocks));
+    });
+    return out;
+}
+
+Result<std::vector<uint8_t>> assemble(const Plan& plan, const EncodeOptions& opt,
+                                      std::vector<BlockOut>& blocks, EncodeStats& stats) {
+    const uint64_t nblocks = blocks.size();
+    const uint32_t bpc = opt.blocks_per_chunk;
+    const uint64_t nchunks = (nblocks + bpc - 1) / bpc;
+    if (nchunks > std::numeric_limits<uint32_t>::max())
+        return Status(ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
+
+    struct Chunk {
+        std::vector<uint8_t> stored;
+        uint32_t raw_size = 0;
+        ChunkCodec codec = ChunkCodec::kZstd;
+        uint64_t hash = 0;
+    };
+    std::vector<Chunk> chunks(nchunks);
+    std::vector<uint32_t> rec_offset(nblocks);
+    std::atomic<bool> failed{false};
+    int workers = resolve_threads(opt.threads);
+    std::vector<ZSTD_CCtx*> ctx(workers, nullptr);
+    parallel_for(nchunks, workers, 1, [&](uint64_t ci, int w) {
+        uint64_t b0 = ci * bpc, b1 = std::min(nblocks, b0 + bpc);
+        std::vector<uint8_t> raw;
+        for (uint64_t b = b0; b < b1; ++b) {
+            rec_offset[b] = uint32_t(raw.size());
+            raw.insert(raw.end(), blocks[b].record.begin(), blocks[b].record.end());
+        }
+        Chunk& ch = chunks[ci];
+        ch.raw_size = uint32_t(raw.size());
+        if (!ctx[w]) ctx[w] = ZSTD_createCCtx();
+        std::vector<uint8_t> z(ZSTD_compressBound(raw.size()));
+        size_t zn = ctx[w] ? ZSTD_compressCCtx(ctx[w], z.data(), z.size(), raw.data(), raw.size(), opt.zstd_level)
+                           : size_t(-1);
+        if (ZSTD_isError(zn)) {
+            failed = true;
+            return;
+        }
+        if (zn < raw.size()) {
+            z.resize(zn);
+            ch.stored = std::move(z);
+            ch.codec = ChunkCodec::kZstd;
+        } else {
+            // Incompressible (noise): store as is, so the file never grows past the raw records.
+            ch.stored = std::move(raw);
+            ch.codec = ChunkCodec::kStored;
+        }
+        ch.hash = XXH64(ch.stored.data(), ch.stored.size(), 0);
+    });
+    for (auto* c : ctx) ZSTD_freeCCtx(c);
+    if (failed) return Status(ErrorCode::kOutOfMemory, "zstd compression failed");
+
+    const uint64_t table_end = kHeaderBytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
+    uint64_t file_bytes = table_end + kChecksumBytes;
+    uint64_t payload_bytes = 0;
+    for (auto& ch : chunks) {
+        file_bytes += ch.stored.size();
+        payload_bytes += ch.raw_size;
+    }
+    std::vector<uint8_t> out;
+    try {
+        out.assign(file_bytes, 0);
+    } catch (const std::bad_alloc&) {
+        return Status(ErrorCode::kOutOfMemory, "cannot allocate the output file");
+    }
+    uint8_t* h = out.data();
+    std::memcpy(h, kMagic, 8);
+    put_u16(h + hdr::kMajor, kMajorVersion);
+    put_u16(h + hdr::kMinor, kMinorVersion);
+    put_u32(h + hdr::kHeaderSize, kHeaderBytes);
+    put_u32(h + hdr::kDimX, plan.grid.dims.x);
+    put_u32(h + hdr::kDimY, plan.grid.dims.y);
+    put_u32(h + hdr::kDimZ, plan.grid.dims.z);
+    h[hdr::kVoxelType] = uint8_t(plan.type);
+    h[hdr::kTransform] = uint8_t(plan.transform);
+    h[hdr::kBlockLog2Off] = kBlockLog2;
+    for (int i = 0; i < 3; ++i) put_f64(h + hdr::kSpacing + 8 * i, 0);  // filled by caller
+    put_f32(h + hdr::kStepAverage, plan.step_avg);
+    put_f32(h + hdr::kStepLevel2, plan.step_l2);
+    put_f32(h + hdr::kStepLevel1, plan.step_l1);
+    put_f32(h + hdr::kKeepPercent, plan.keep);
+    uint64_t kept = 0;
+    for (auto& b : blocks) kept += b.kept;
+    stats.kept_details = kept;
+    put_u64(h + hdr::kKeptDetails, kept);
+    put_u32(h + hdr::kBlocksPerChunk, bpc);
+    put_u32(h + hdr::kChunkCount, uint32_t(nchunks));
+    put_u64(h + hdr::kPayloadBytes, payload_bytes);
+    put_u64(h + hdr::kFileBytes, file_bytes);
+
+    uint8_t* idx = h + kHeaderBytes;
+    for (uint64_t b = 0; b < nblocks; ++b) {
+        uint8_t* e = idx + b * kIndexEntryBytes;
+        put_u32(e, rec_offset[b]);
+        put_u32(e + 4, uint32_t(blocks[b].record.size()));
+        put_f32(e + 8, blocks[b].min);
+        put_f32(e + 12, blocks[b].max);
+    }
+    uint8_t* ct = idx + nblocks * kIndexEntryBytes;
+    uint64_t at = table_end + kChecksumBytes;
+    for (uint64_t ci = 0; ci < nchunks; ++ci) {
+        uint8_t* e = ct + ci * kChunkEntryBytes;
+        put_u64(e, at);
+        put_u32(e + 8, uint32_t(chunks[ci].stored.size()));
+        put_u32(e + 12, chunks[ci].raw_size);
+        put_u64(e + 16, chunks[ci].hash);
+        e[24] = uint8_t(chunks[ci].codec);
+        std::memcpy(out.data() + at, chunks[ci].stored.data(), chunks[ci].stored.size());
+        at += chunks[ci].stored.size();
+    }
+    return out;
+}
+
+template <class T>
+Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
+    auto t0 = std::chrono::steady_clock::now();
+    const T* src = static_cast<const T*>(vol.data);
+    Plan plan{Grid(vol.dims), vol.type,
+              opt.lossless ? Transform::kHaarLifting : Transform::kHaarAverage};
+    plan.keep = opt.lossless ? 0.0f : float(opt.keep_percent);
+    Encoded enc;
+    EncodeStats& stats = enc.stats;
+    std::vector<BlockOut> blocks;
+    try {
+        blocks = opt.lossless ? encode_lossless(src, plan, opt, stats) : encode_lossy(src, plan, opt, stats);
+    } catch (const std::bad_alloc&) {
+        return Status(ErrorCode::kOutOfMemory, "out of memory while transforming");
+    }
+    auto bytes = assemble(plan, opt, blocks, stats);
+    if (!bytes.ok()) return bytes.status();
+    enc.bytes = std::move(bytes).value();
+    for (int i = 0; i < 3; ++i) put_f64(enc.bytes.data() + hdr::kSpacing + 8 * i, vol.spacing[i]);
+    // The header checksum covers the spacing too, so it is computed last.
+    uint64_t table_end = kHeaderBytes + plan.grid.blocks() * kIndexEntryBytes +
+                         uint64_t(get_u32(enc.bytes.data() + hdr::kChunkCount)) * kChunkEntryBytes;
+    put_u64(enc.bytes.data() + table_end, XXH64(enc.bytes.data(), table_end, 0));
+
+    uint64_t n = vol.dims.count();
+    original_stats(src, n, opt.threads, stats.error);
+    double sum_sq = 0, max_err = 0;
+    for (auto& b : blocks) {
+        sum_sq += b.sum_sq_err;
+        max_err = std::max(max_err, b.max_err);
+    }
+    finish_error_stats(stats.error, sum_sq, max_err, n);
+    stats.original_bytes = vol.bytes();
+    stats.file_bytes = enc.bytes.size();
+    stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (opt.progress) opt.progress(1.0);
+    return enc;
+}
+
+}  // namespace
+
+Result<Encoded> encode(const VolumeView& vol, const EncodeOptions& opt) {
+    if (!vol.data) return Status(ErrorCode::kInvalidArgument, "no voxel data");
+    if (vol.dims.x < 1 || vol.dims.y < 1 || vol.dims.z < 1)
+        return Status(ErrorCode::kInvalidArgument, "dimensions must be at least 1 on each axis");
+    if (vol.dims.count() > opt.max_voxels)
+        return Status(ErrorCode::kTooLarge, std::to_string(vol.dims.count()) + " voxels exceed the limit of " +
+                                                std::to_string(opt.max_voxels));
+    if (!opt.lossless && !(opt.keep_percent > 0 && opt.keep_percent <= 100))
+        return Status(ErrorCode::kInvalidArgument, "keep percentage must be in (0, 100]");
+    if (opt.zstd_level < 1 || opt.zstd_level > ZSTD_maxCLevel())
+        return Status(ErrorCode::kInvalidArgument, "zstd level must be in 1.." + std::to_string(ZSTD_maxCLevel()));
+    if (opt.blocks_per_chunk < 1 || opt.blocks_per_chunk > 4096)
+        return Status(ErrorCode::kInvalidArgument, "blocks per chunk must be in 1..4096");
+    if (!(opt.step_ratio > 0 && opt.step_ratio <= 16))
+        return Status(ErrorCode::kInvalidArgument, "step ratio must be in (0, 16]");
+    for (double s : vol.spacing)
+        if (!(s > 0) || !std::isfinite(s))
+            return Status(ErrorCode::kInvalidArgument, "spacing must be finite and positive");
+    switch (vol.type) {
+        case VoxelType::kU8: return encode_typed<uint8_t>(vol, opt);
+        case VoxelType::kI16: return encode_typed<int16_t>(vol, opt);
+        case VoxelType::kU16: return encode_typed<uint16_t>(vol, opt);
+        case VoxelType::kF32:
+            if (!opt.lossless) WVOL_RETURN_IF_ERROR(check_finite(static_cast<const float*>(vol.data), vol.dims, opt.threads));
+            return encode_typed<float>(vol, opt);
+    }
+    return Status(ErrorCode::kUnsupported, "unsupported voxel type");
+}
+
+ErrorStats compare_volumes(const VolumeView& original, const VolumeView& decoded) {
+    ErrorStats e;
+    uint64_t n = original.dims.count();
+    if (!(original.dims == decoded.dims) || original.type != decoded.type || n == 0) return e;
+    auto run = [&](auto tag) {
+        using T = decltype(tag);
+        const T* a = static_cast<const T*>(original.data);
+        const T* b = static_cast<const T*>(decoded.data);
+        original_stats(a, n, 0, e);
+        double sum_sq = 0, max_err = 0;
+        for (uint64_t i = 0; i < n; ++i) {
+            double d = double(b[i]) - double(a[i]);
+            sum_sq += d * d;
+            max_err = std::max(max_err, std::fabs(d));
+        }
+        finish_error_stats(e, sum_sq, max_err, n);
+    };
+    switch (original.type) {
+        case VoxelType::kU8: run(uint8_t{}); break;
+        case VoxelType::kI16: run(int16_t{}); break;
+        case VoxelType::kU16: run(uint16_t{}); break;
+        case VoxelType::kF32: run(float{}); break;
+    }
+    return e;
+}
+
+}  // namespace wvol

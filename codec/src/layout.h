@@ -1,0 +1,154 @@
+// On-disk layout of .wvol version 1 (formats/wvol.md is normative; keep them in step).
+//
+//   file := header(128) block_index(16 * n_blocks) chunk_table(32 * n_chunks)
+//           index_checksum(8) chunk_payloads...
+//
+// Every multi-byte field is little-endian and read field by field; no struct is ever
+// memcpy'd from the file.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+namespace wvol::detail {
+
+inline constexpr uint8_t kMagic[8] = {0x89, 'W', 'V', 'O', 'L', 0x0D, 0x0A, 0x1A};
+inline constexpr uint16_t kMajorVersion = 1;
+inline constexpr uint16_t kMinorVersion = 0;
+inline constexpr uint32_t kHeaderBytes = 128;
+inline constexpr uint32_t kIndexEntryBytes = 16;
+inline constexpr uint32_t kChunkEntryBytes = 32;
+inline constexpr uint32_t kChecksumBytes = 8;
+
+inline constexpr int kBlockLog2 = 4;  // 16^3 unit blocks
+inline constexpr int kBlock = 16;
+inline constexpr int kBlockVoxels = kBlock * kBlock * kBlock;
+inline constexpr int kCellsPerBlock = 64;   // 4^3 cells of 4^3 voxels
+inline constexpr int kCoefsPerCell = 64;    // 1 average + 7 level-2 + 56 level-1 details
+
+// Header field offsets.
+namespace hdr {
+inline constexpr size_t kMagicOff = 0;         // 8B
+inline constexpr size_t kMajor = 8;            // 2B
+inline constexpr size_t kMinor = 10;           // 2B
+inline constexpr size_t kHeaderSize = 12;      // 4B
+inline constexpr size_t kDimX = 16;            // 4B
+inline constexpr size_t kDimY = 20;            // 4B
+inline constexpr size_t kDimZ = 24;            // 4B
+inline constexpr size_t kVoxelType = 28;       // 1B
+inline constexpr size_t kTransform = 29;       // 1B
+inline constexpr size_t kBlockLog2Off = 30;    // 1B
+inline constexpr size_t kReserved31 = 31;      // 1B, zero
+inline constexpr size_t kSpacing = 32;         // 3 x 8B float64
+inline constexpr size_t kStepAverage = 56;     // 4B float32
+inline constexpr size_t kStepLevel2 = 60;      // 4B float32
+inline constexpr size_t kStepLevel1 = 64;      // 4B float32
+inline constexpr size_t kKeepPercent = 68;     // 4B float32
+inline constexpr size_t kKeptDetails = 72;     // 8B
+inline constexpr size_t kBlocksPerChunk = 80;  // 4B
+inline constexpr size_t kChunkCount = 84;      // 4B
+inline constexpr size_t kPayloadBytes = 88;    // 8B, sum of uncompressed chunk sizes
+inline constexpr size_t kFileBytes = 96;       // 8B, total file size
+inline constexpr size_t kFlags = 104;          // 4B, zero
+inline constexpr size_t kReservedTail = 108;   // 20B, zero
+}  // namespace hdr
+
+enum class Transform : uint8_t {
+    kHaarAverage = 1,   // lossy: averaging Haar, quantized details
+    kHaarLifting = 2,   // lossless: integer S-transform (lifting)
+};
+
+enum class ChunkCodec : uint8_t { kStored = 0, kZstd = 1 };
+
+// Block record kinds inside an uncompressed chunk payload.
+enum class RecordKind : uint8_t {
+    kConstant = 0,  // one average, no details
+    kGeneral = 1,   // 64 averages, cell mask, significance, values
+};
+
+// ---- little-endian field I/O ----
+inline void put_u8(std::vector<uint8_t>& out, uint8_t v) { out.push_back(v); }
+inline void put_u16(uint8_t* p, uint16_t v) { p[0] = uint8_t(v); p[1] = uint8_t(v >> 8); }
+inline void put_u32(uint8_t* p, uint32_t v) {
+    for (int i = 0; i < 4; ++i) p[i] = uint8_t(v >> (8 * i));
+}
+inline void put_u64(uint8_t* p, uint64_t v) {
+    for (int i = 0; i < 8; ++i) p[i] = uint8_t(v >> (8 * i));
+}
+inline void put_f32(uint8_t* p, float v) {
+    uint32_t u;
+    std::memcpy(&u, &v, 4);
+    put_u32(p, u);
+}
+inline void put_f64(uint8_t* p, double v) {
+    uint64_t u;
+    std::memcpy(&u, &v, 8);
+    put_u64(p, u);
+}
+inline uint16_t get_u16(const uint8_t* p) { return uint16_t(p[0] | (p[1] << 8)); }
+inline uint32_t get_u32(const uint8_t* p) {
+    return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
+}
+inline uint64_t get_u64(const uint8_t* p) { return uint64_t(get_u32(p)) | uint64_t(get_u32(p + 4)) << 32; }
+inline float get_f32(const uint8_t* p) {
+    uint32_t u = get_u32(p);
+    float v;
+    std::memcpy(&v, &u, 4);
+    return v;
+}
+inline double get_f64(const uint8_t* p) {
+    uint64_t u = get_u64(p);
+    double v;
+    std::memcpy(&v, &u, 8);
+    return v;
+}
+
+// ---- zigzag LEB128 varints (record payloads) ----
+inline uint64_t zigzag(int64_t v) { return (uint64_t(v) << 1) ^ uint64_t(v >> 63); }
+inline int64_t unzigzag(uint64_t u) { return int64_t(u >> 1) ^ -int64_t(u & 1); }
+inline void put_varint(std::vector<uint8_t>& out, uint64_t v) {
+    while (v >= 0x80) {
+        out.push_back(uint8_t(v | 0x80));
+        v >>= 7;
+    }
+    out.push_back(uint8_t(v));
+}
+
+// Bounds-checked reader over one block record. Any overrun sets `bad` and returns 0,
+// so a corrupt record cannot read past its end; the caller checks `bad` once.
+struct ByteReader {
+    const uint8_t* p;
+    const uint8_t* end;
+    bool bad = false;
+
+    uint8_t u8() {
+        if (p >= end) { bad = true; return 0; }
+        return *p++;
+    }
+    uint64_t u64() {
+        if (end - p < 8) { bad = true; p = end; return 0; }
+        uint64_t v = get_u64(p);
+        p += 8;
+        return v;
+    }
+    uint64_t varint() {
+        uint64_t v = 0;
+        for (int shift = 0; shift < 64; shift += 7) {
+            if (p >= end) { bad = true; return 0; }
+            uint8_t b = *p++;
+            v |= uint64_t(b & 0x7F) << shift;
+            if (!(b & 0x80)) {
+                // The tenth byte may only carry the top bit; anything else is not canonical.
+                if (shift == 63 && b > 1) bad = true;
+                return v;
+            }
+        }
+        bad = true;
+        return 0;
+    }
+    int64_t svarint() { return unzigzag(varint()); }
+};
+
+}  // namespace wvol::detail

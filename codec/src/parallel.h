@@ -1,0 +1,43 @@
+// A minimal dynamic parallel-for: workers pull indices from an atomic counter, so
+// uneven items (empty versus dense blocks) balance themselves.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <thread>
+#include <vector>
+
+namespace wvol::detail {
+
+inline int resolve_threads(int requested) {
+    if (requested > 0) return requested;
+    unsigned hw = std::thread::hardware_concurrency();
+    return hw ? int(hw) : 1;
+}
+
+// Calls fn(i, worker) for i in [0, n), with `grain` consecutive indices per grab.
+template <class Fn>
+void parallel_for(uint64_t n, int threads, uint64_t grain, Fn&& fn) {
+    threads = int(std::min<uint64_t>(uint64_t(resolve_threads(threads)), (n + grain - 1) / std::max<uint64_t>(grain, 1)));
+    if (threads <= 1) {
+        for (uint64_t i = 0; i < n; ++i) fn(i, 0);
+        return;
+    }
+    std::atomic<uint64_t> next{0};
+    auto work = [&](int worker) {
+        for (;;) {
+            uint64_t begin = next.fetch_add(grain, std::memory_order_relaxed);
+            if (begin >= n) break;
+            uint64_t end = std::min(n, begin + grain);
+            for (uint64_t i = begin; i < end; ++i) fn(i, worker);
+        }
+    };
+    std::vector<std::thread> pool;
+    pool.reserve(threads - 1);
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (auto& t : pool) t.join();
+}
+
+}  // namespace wvol::detail

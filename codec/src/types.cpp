@@ -1,0 +1,33 @@
+#include "wvol/types.h"
+
+namespace wvol {
+
+size_t voxel_size(VoxelType type) {
+    switch (type) {
+        case VoxelType::kU8: return 1;
+        case VoxelType::kI16: return 2;
+        case VoxelType::kU16: return 2;
+        case VoxelType::kF32: return 4;
+    }
+    return 0;
+}
+
+const char* voxel_type_name(VoxelType type) {
+    switch (type) {
+        case VoxelType::kU8: return "u8";
+        case VoxelType::kI16: return "i16";
+        case VoxelType::kU16: return "u16";
+        case VoxelType::kF32: return "f32";
+    }
+    return "?";
+}
+
+std::optional<VoxelType> parse_voxel_type(std::string_view name) {
+    if (name == "u8" || name == "uint8") return VoxelType::kU8;
+    if (name == "i16" || name == "int16") return VoxelType::kI16;
+    if (name == "u16" || name == "uint16") return VoxelType::kU16;
+    if (name == "f32" || name == "float32" || name == "float") return VoxelType::kF32;
+    return std::nullopt;
+}
+
+}  // namespace wvol

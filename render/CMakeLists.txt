@@ -1,0 +1,1 @@
+# Nothing to build yet: the renderer arrives with issue 5.

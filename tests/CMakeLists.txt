@@ -1,0 +1,17 @@
+find_package(doctest REQUIRED)
+
+set(WVOL_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Real volumes for data tests")
+
+add_executable(wvol_tests
+  test_main.cpp
+  test_codec.cpp
+  test_volume_io.cpp
+)
+target_link_libraries(wvol_tests PRIVATE wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB Threads::Threads)
+target_compile_definitions(wvol_tests PRIVATE
+  WVOL_DATA_DIR="${WVOL_DATA_DIR}"
+  WVOL_TESTVECTORS_DIR="${PROJECT_SOURCE_DIR}/formats/testvectors")
+
+# Unit tests run without data; the "data" suite reads ../shared/data and skips with a
+# message (ctest "skipped", never "passed") when a file is missing.
+add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data)
