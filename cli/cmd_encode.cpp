@@ -1,3 +1,4 @@
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -47,6 +48,12 @@ int cmd_encode(int argc, char** argv) {
             return kExitUsage;
         }
         raw = io::RawLayout{{dims[0], dims[1], dims[2]}, *t, endian == "big"};
+        std::string ext = input.size() >= 5 ? input.substr(input.size() - 5) : "";
+        for (auto& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+        if (ext == ".nrrd" || ext == ".nhdr") {
+            report_error(tool, input, "--dims and --type apply to raw input only; NRRD headers carry their own");
+            return kExitUsage;
+        }
     }
     if (!force && path_exists(output)) return report_error(tool, output, "already exists (use -f to overwrite)");
     install_signal_handlers();

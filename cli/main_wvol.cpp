@@ -29,7 +29,9 @@ std::string basename_of(const char* path) {
 
 int main(int argc, char** argv) {
     using namespace wvol::cli;
+    // Messages name the tool as the user typed it, without its directory.
     std::string self = basename_of(argv[0]);
+    argv[0] = self.data();
     if (self == "wvol-encode") return cmd_encode(argc, argv);
     if (self == "wvol-decode") return cmd_decode(argc, argv);
     if (argc < 2) {

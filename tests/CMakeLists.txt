@@ -6,8 +6,9 @@ add_executable(wvol_tests
   test_main.cpp
   test_codec.cpp
   test_volume_io.cpp
+  test_data.cpp
 )
-target_link_libraries(wvol_tests PRIVATE wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB Threads::Threads)
+target_link_libraries(wvol_tests PRIVATE wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB zstd::libzstd_shared Threads::Threads)
 target_compile_definitions(wvol_tests PRIVATE
   WVOL_DATA_DIR="${WVOL_DATA_DIR}"
   WVOL_TESTVECTORS_DIR="${PROJECT_SOURCE_DIR}/formats/testvectors")
@@ -15,3 +16,9 @@ target_compile_definitions(wvol_tests PRIVATE
 # Unit tests run without data; the "data" suite reads ../shared/data and skips with a
 # message (ctest "skipped", never "passed") when a file is missing.
 add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data)
+add_test(NAME data COMMAND wvol_tests --test-suite=data --test-case-exclude=*vhm_head*)
+add_test(NAME data_vhm_head COMMAND wvol_tests --test-suite=data --test-case=*vhm_head*)
+set_tests_properties(data data_vhm_head PROPERTIES SKIP_RETURN_CODE 77)
+
+add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE_DIR:wvol>
+  ${PROJECT_SOURCE_DIR}/formats/testvectors)

@@ -1,5 +1,7 @@
 // Tests for formats/io: NRRD and raw reading and writing, atomic output.
 #include <doctest/doctest.h>
+
+#include "data_files.h"
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -734,22 +736,12 @@ TEST_CASE("read_file") {
     CHECK(contains(missing.status().message(), "No such file"));
 }
 
-namespace {
-std::optional<std::string> data_file(const std::string& name) {
-#ifdef WVOL_DATA_DIR
-    const fs::path p = fs::path(WVOL_DATA_DIR) / name;
-    if (fs::exists(p)) return p.string();
-#endif
-    (void)name;
-    return std::nullopt;
-}
-}  // namespace
+using wvol::test::data_file;
 
 TEST_SUITE("data") {
     TEST_CASE("real data: tooth16") {
         auto path = data_file("tooth16.nhdr");
         if (!path) {
-            MESSAGE("skipped: tooth16.nhdr not found (WVOL_DATA_DIR unset or missing)");
             return;
         }
         auto r = read_volume(*path, std::nullopt);
@@ -772,7 +764,6 @@ TEST_SUITE("data") {
         auto headsq = data_file("headsq.nrrd");
         auto cthead = data_file("cthead.nhdr");
         if (!headsq || !cthead) {
-            MESSAGE("skipped: headsq.nrrd / cthead.nhdr not found (WVOL_DATA_DIR unset or missing)");
             return;
         }
         auto h = read_volume(*headsq, std::nullopt);

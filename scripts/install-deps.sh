@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs the Debian packages a task needs, and nothing when all are there.
+# Usage: scripts/install-deps.sh [core|bench|mpi|fuzz|vtk|all]...   (default: core)
+set -euo pipefail
+
+declare -A GROUPS_=(
+  [core]="cmake make g++ pkg-config libzstd-dev libcli11-dev doctest-dev zlib1g-dev libxxhash-dev nlohmann-json3-dev"
+  [bench]="zstd libzfp-dev gnuplot-nox"
+  [mpi]="libopenmpi-dev openmpi-bin"
+  [fuzz]="clang libclang-rt-dev"
+  [vtk]="python3-vtk9 xvfb"
+)
+
+want=()
+for group in "${@:-core}"; do
+  if [[ $group == all ]]; then
+    for g in "${!GROUPS_[@]}"; do want+=(${GROUPS_[$g]}); done
+  elif [[ -n ${GROUPS_[$group]:-} ]]; then
+    want+=(${GROUPS_[$group]})
+  else
+    echo "install-deps: unknown group '$group'" >&2
+    exit 2
+  fi
+done
+
+missing=()
+for pkg in "${want[@]}"; do
+  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+done
+((${#missing[@]} == 0)) && exit 0
+
+if [[ $(id -u) -ne 0 ]]; then
+  echo "install-deps: missing packages (${missing[*]}); run as root or install them with apt-get" >&2
+  exit 1
+fi
+echo "install-deps: installing ${missing[*]}" >&2
+export DEBIAN_FRONTEND=noninteractive
+log=$(mktemp /tmp/wvol-apt.XXXXXX.log)
+if ! { apt-get update -qq && apt-get install -y -qq --no-install-recommends "${missing[@]}"; } >"$log" 2>&1; then
+  cat "$log" >&2
+  echo "install-deps: apt-get failed (log above)" >&2
+  exit 1
+fi
+rm -f "$log"

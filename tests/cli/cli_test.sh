@@ -1,0 +1,147 @@
+#!/usr/bin/env bash
+# Command-line behaviour: exit codes, one-line errors naming the file, no partial or
+# overwritten outputs, bit-exact round trips, JSON fields.
+# Usage: cli_test.sh BIN_DIR TESTVECTORS_DIR
+set -uo pipefail
+bin=$(cd "$1" && pwd)
+vectors=$2
+here=$(cd "$(dirname "$0")" && pwd)
+work=$(mktemp -d /tmp/wvol-cli.XXXXXX)
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+pass=0 fail=0
+
+ok() { pass=$((pass + 1)); echo "ok - $1"; }
+bad() { fail=$((fail + 1)); echo "not ok - $1"; [[ -n ${2:-} ]] && echo "    $2"; }
+
+# expect_fail NAME EXIT_CODE PATTERN CMD...: the command exits with EXIT_CODE and prints
+# exactly one stderr line matching PATTERN.
+expect_fail() {
+  local name=$1 code=$2 pattern=$3
+  shift 3
+  "$@" > out.txt 2> err.txt
+  local rc=$?
+  local lines
+  lines=$(wc -l < err.txt)
+  if [[ $rc -ne $code ]]; then bad "$name" "exit $rc, want $code: $(head -c 300 err.txt)"; return; fi
+  if [[ $code -eq 1 && $lines -ne 1 ]]; then bad "$name" "want one line on stderr, got $lines: $(head -c 300 err.txt)"; return; fi
+  if ! grep -qE -- "$pattern" err.txt; then bad "$name" "stderr does not match /$pattern/: $(head -c 300 err.txt)"; return; fi
+  ok "$name"
+}
+
+expect_ok() {
+  local name=$1
+  shift
+  if "$@" > out.txt 2> err.txt; then ok "$name"; else bad "$name" "exit $?: $(head -c 300 err.txt)"; fi
+}
+
+no_temp_files() {
+  if ls -a | grep -q '\.tmp\.'; then bad "$1" "stray temp files: $(ls -a | grep '\.tmp\.')"; else ok "$1"; fi
+}
+
+# ---- round trips ----
+expect_ok "phantom writes raw" "$bin/wvol" phantom -o head.raw --size 40 -q
+expect_ok "phantom writes nrrd" "$bin/wvol" phantom -o head.nrrd --size 40 -q
+expect_ok "lossless encode of raw input" "$bin/wvol-encode" head.raw --dims 40 40 40 --type i16 -o ll.wvol --lossless -q
+expect_ok "lossless decode to raw" "$bin/wvol-decode" ll.wvol -o back.raw -q
+if cmp -s head.raw back.raw; then ok "lossless CLI round trip is bit-exact"; else bad "lossless CLI round trip is bit-exact"; fi
+expect_ok "subcommand spelling works too" "$bin/wvol" decode ll.wvol -o back2.nhdr -q
+if [[ -f back2.nhdr && -f back2.raw ]] && cmp -s head.raw back2.raw; then ok "detached nhdr output"; else bad "detached nhdr output"; fi
+expect_ok "lossy encode with json" "$bin/wvol-encode" head.nrrd -o k7.wvol --keep 7 --json -q
+for key in dims type keep_percent original_bytes file_bytes ratio bits_per_voxel encode_seconds psnr_db snr_db rmse max_abs_error; do
+  grep -q "\"$key\":" out.txt || { bad "json has $key" "$(cat out.txt)"; continue; }
+done
+grep -q '"keep_percent":7' out.txt && ok "json keep_percent" || bad "json keep_percent" "$(cat out.txt)"
+"$bin/wvol-encode" head.nrrd -o ll2.wvol --lossless --json -q > out.txt 2>&1
+grep -q '"keep_percent":null' out.txt && grep -q '"psnr_db":"inf"' out.txt && ok "json lossless: null keep, inf psnr" || bad "json lossless: null keep, inf psnr" "$(cat out.txt)"
+"$bin/wvol-encode" head.nrrd -o s.wvol --keep 7 2> err.txt
+[[ $(wc -l < err.txt) -eq 1 ]] && grep -q 'PSNR' err.txt && ! grep -q $'\r' err.txt && ok "one summary line, no progress bar off a terminal" || bad "one summary line" "$(cat -A err.txt | head -3)"
+expect_ok "info" "$bin/wvol" info k7.wvol
+grep -q "dims:        40 x 40 x 40" out.txt && ok "info shows dims" || bad "info shows dims" "$(cat out.txt)"
+expect_ok "info --json" "$bin/wvol" info k7.wvol --json
+grep -q '"memory_bytes"' out.txt && ok "info json" || bad "info json"
+expect_ok "check" "$bin/wvol" check k7.wvol ll.wvol
+
+# ---- usage errors: exit 2 ----
+expect_fail "unknown option is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --bogus
+expect_fail "missing -o is a usage error" 2 "" "$bin/wvol-encode" head.nrrd
+expect_fail "--keep with --lossless is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --keep 5 --lossless
+expect_fail "unknown subcommand" 2 "unknown command" "$bin/wvol" frobnicate
+expect_fail "raw input without --type" 2 "--dims" "$bin/wvol-encode" head.raw --dims 40 40 40 -o x.wvol
+
+# ---- never overwrite without -f ----
+cp k7.wvol keep.wvol
+expect_fail "refuses to overwrite" 1 "keep.wvol: already exists \(use -f" "$bin/wvol-encode" head.nrrd -o keep.wvol --lossless
+cmp -s k7.wvol keep.wvol && ok "existing output untouched" || bad "existing output untouched"
+expect_ok "overwrites with -f" "$bin/wvol-encode" head.nrrd -o keep.wvol --lossless -f -q
+cmp -s ll2.wvol keep.wvol && ok "-f replaced the file" || bad "-f replaced the file"
+expect_fail "decode refuses to overwrite" 1 "back.raw: already exists" "$bin/wvol-decode" ll.wvol -o back.raw
+
+# ---- bad .wvol input: one line naming the file, exit 1 ----
+size=$(stat -c %s k7.wvol)
+head -c $((size - 1)) k7.wvol > trunc.wvol
+expect_fail "truncated .wvol" 1 "trunc.wvol: .*truncated" "$bin/wvol-decode" trunc.wvol -o t.raw
+head -c 100 k7.wvol > trunc2.wvol
+expect_fail "truncated inside the header" 1 "trunc2.wvol: .*truncated" "$bin/wvol" info trunc2.wvol
+cp k7.wvol flip.wvol
+printf '\x55' | dd of=flip.wvol bs=1 seek=$((size - 20)) conv=notrunc status=none
+expect_fail "flipped payload byte" 1 "flip.wvol: .*checksum" "$bin/wvol-decode" flip.wvol -o f.raw
+cp k7.wvol flip2.wvol
+printf '\x7f' | dd of=flip2.wvol bs=1 seek=40 conv=notrunc status=none
+expect_fail "flipped header byte" 1 "flip2.wvol: .*checksum" "$bin/wvol" check flip2.wvol
+cp k7.wvol magic.wvol
+printf 'X' | dd of=magic.wvol bs=1 seek=1 conv=notrunc status=none
+expect_fail "wrong magic" 1 "magic.wvol: not a .wvol file" "$bin/wvol" info magic.wvol
+cp k7.wvol major.wvol
+printf '\x02' | dd of=major.wvol bs=1 seek=8 conv=notrunc status=none
+expect_fail "unknown major version" 1 "major.wvol: format version 2.0 is not supported" "$bin/wvol-decode" major.wvol -o m.raw
+cp k7.wvol dims.wvol
+printf '\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff' | dd of=dims.wvol bs=1 seek=16 conv=notrunc status=none
+expect_fail "dims whose product overflows" 1 "dims.wvol: dimensions 4294967295x4294967295x4294967295 exceed" "$bin/wvol" info dims.wvol
+expect_fail "header above --max-voxels" 1 "k7.wvol: dimensions 40x40x40 exceed the limit of 1000 voxels" "$bin/wvol-decode" k7.wvol -o m.raw --max-voxels 1000
+expect_fail "missing input file" 1 "nope.wvol: cannot open" "$bin/wvol" info nope.wvol
+if [[ -d $vectors/must-fail ]]; then
+  n=0
+  for f in "$vectors"/must-fail/*.wvol; do
+    "$bin/wvol" check "$f" > /dev/null 2> err.txt
+    rc=$?
+    [[ $rc -eq 1 && $(wc -l < err.txt) -eq 1 ]] && grep -q "$(basename "$f")" err.txt || { bad "must-fail $(basename "$f")" "exit $rc: $(cat err.txt)"; continue; }
+    n=$((n + 1))
+  done
+  ((n > 0)) && ok "every must-fail vector fails with one line ($n files)"
+fi
+
+# ---- bad volume input ----
+printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 4 4 4\nendian: little\nencoding: ascii\n\n1 2 3\n' > ascii.nrrd
+expect_fail "NRRD unsupported encoding" 1 "ascii.nrrd: .*ascii" "$bin/wvol-encode" ascii.nrrd -o x.wvol
+printf 'NRRD0004\ntype: double\ndimension: 3\nsizes: 4 4 4\nendian: little\nencoding: raw\n\n' > dbl.nrrd
+expect_fail "NRRD unsupported type" 1 "dbl.nrrd: .*double" "$bin/wvol-encode" dbl.nrrd -o x.wvol
+printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 4 4 4\nendian: little\nencoding: raw\ndata file: short.raw\n' > short.nhdr
+head -c 100 head.raw > short.raw
+expect_fail "NRRD data file shorter than its sizes" 1 "short.nhdr: data file short.raw has 100 bytes, sizes need 128" "$bin/wvol-encode" short.nhdr -o x.wvol
+expect_fail "raw size does not match dims" 1 "head.raw: .*" "$bin/wvol-encode" head.raw --dims 40 40 39 --type i16 -o x.wvol
+printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 100000 100000 100000\nendian: little\nencoding: raw\ndata file: short.raw\n' > huge.nhdr
+expect_fail "NRRD above --max-voxels" 1 "huge.nhdr: .*" "$bin/wvol-encode" huge.nhdr -o x.wvol
+# float32 with NaN: 2x2x2 floats, one NaN at (1, 0, 1).
+printf '\x00\x00\x80\x3f%.0s' 1 2 3 4 5 > nan.raw
+printf '\x00\x00\xc0\x7f' >> nan.raw
+printf '\x00\x00\x80\x3f%.0s' 1 2 >> nan.raw
+expect_fail "NaN in lossy float input" 1 "nan.raw: 1 non-finite .* first at \(1, 0, 1\)" "$bin/wvol-encode" nan.raw --dims 2 2 2 --type f32 -o x.wvol --keep 5
+expect_ok "NaN kept by lossless float" "$bin/wvol-encode" nan.raw --dims 2 2 2 --type f32 -o nan.wvol --lossless -q
+expect_ok "NaN lossless decode" "$bin/wvol-decode" nan.wvol -o nan_back.raw -q
+cmp -s nan.raw nan_back.raw && ok "NaN bit-exact" || bad "NaN bit-exact"
+[[ ! -e x.wvol ]] && ok "no output after failures" || bad "no output after failures"
+no_temp_files "no temp files left behind"
+
+# ---- a full disk: a file-size limit turns the write into a clean error ----
+(ulimit -f 8; "$bin/wvol-encode" head.nrrd -o big.wvol --lossless -q) 2> err.txt
+rc=$?
+[[ $rc -eq 1 && ! -e big.wvol ]] && grep -q "big.wvol: .*file size limit\|big.wvol: .*no space" err.txt && ok "file-size limit: clean error, nothing written" || bad "file-size limit" "exit $rc: $(cat err.txt)"
+no_temp_files "no temp file after a full disk"
+
+# ---- pinned outputs ----
+"$bin/wvol" --help > help.txt
+if diff -u "$here/expected/wvol-help.txt" help.txt > diff.txt; then ok "wvol --help is pinned"; else bad "wvol --help is pinned" "$(head -20 diff.txt)"; fi
+
+echo "$pass passed, $fail failed"
+((fail == 0))
