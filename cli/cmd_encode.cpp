@@ -18,7 +18,7 @@ int cmd_encode(int argc, char** argv) {
     std::string input, output, type_name, endian = "little";
     double keep = 7.0;
     bool lossless = false, force = false, quiet = false, verbose = false, json = false, no_progress = false;
-    int threads = 0, level = 9;
+    int threads = 0, level = 1;
     std::vector<uint32_t> dims;
     uint64_t max_voxels = kDefaultMaxVoxels;
     app.add_option("INPUT", input, "input volume: .nrrd, .nhdr, or raw with --dims and --type")->required();
@@ -36,7 +36,7 @@ int cmd_encode(int argc, char** argv) {
     app.add_option("--type", type_name, "raw input: u8|i16|u16|f32");
     app.add_option("--endian", endian, "raw input byte order")->check(CLI::IsMember({"little", "big"}));
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
-    app.add_option("--zstd-level", level, "zstd level of the storage stage (default 9)")->check(CLI::Range(1, 19));
+    app.add_option("--zstd-level", level, "zstd level of the storage stage (default 1; 19 saves ~2%)")->check(CLI::Range(1, 19));
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
     if (keep <= 0 && !lossless) return report_error(tool, "", "--keep must be above 0"), kExitUsage;
 

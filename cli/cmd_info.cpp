@@ -86,8 +86,9 @@ int cmd_check(int argc, char** argv) {
     int rc = kExitOk;
     for (const auto& f : files) {
         auto vol = CompressedVolume::open(f, oo);
-        if (!vol.ok()) {
-            rc = report_error(tool, f, vol.status());
+        Status s = vol.ok() ? vol->verify_headers() : vol.status();
+        if (!s.ok()) {
+            rc = report_error(tool, f, s);
             continue;
         }
         if (!quiet) std::printf("%s: ok\n", f.c_str());

@@ -8,7 +8,7 @@ add_executable(wvol_tests
   test_volume_io.cpp
   test_data.cpp
 )
-target_link_libraries(wvol_tests PRIVATE wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB zstd::libzstd_shared Threads::Threads)
+target_link_libraries(wvol_tests PRIVATE wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 target_compile_definitions(wvol_tests PRIVATE
   WVOL_DATA_DIR="${WVOL_DATA_DIR}"
   WVOL_TESTVECTORS_DIR="${PROJECT_SOURCE_DIR}/formats/testvectors")

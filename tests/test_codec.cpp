@@ -6,6 +6,8 @@
 #include <cstring>
 #include <string>
 
+#include <xxhash.h>
+
 #include "test_util.h"
 #include "wvol/wvol.h"
 
@@ -107,6 +109,12 @@ TEST_CASE("float lossless keeps NaN, infinities, negative zero and subnormals bi
     for (size_t i = 0; i < std::size(specials); ++i) std::memcpy(&v.bytes[4 * (i * 37 % d.count())], &specials[i], 4);
     uint32_t payload_nan = 0x7FC01234;
     std::memcpy(&v.bytes[4 * 100], &payload_nan, 4);
+    CompressedVolume cv = must_open(must_encode(v, lossless()));
+    CHECK(wvol::test::decode_all(cv).bytes == v.bytes);
+}
+
+TEST_CASE("float lossless stores the NaN whose ordered integer is INT32_MIN") {
+    TestVolume v{VoxelType::kF32, {4, 4, 4}, std::vector<uint8_t>(4 * 64, 0xFF)};
     CompressedVolume cv = must_open(must_encode(v, lossless()));
     CHECK(wvol::test::decode_all(cv).bytes == v.bytes);
 }
@@ -313,5 +321,41 @@ TEST_SUITE("bad input") {
         junk.push_back(0);
         CHECK(open_code(junk) == ErrorCode::kCorrupt);
         CHECK(validate(e.bytes.data(), e.bytes.size()).ok());
+        b = e.bytes;
+        b[16] = 0xF5, b[17] = b[18] = b[19] = 0xFF;  // x = 2^32 - 11: the block count must not wrap
+        b[20] = 1, b[21] = b[22] = b[23] = 0;
+        b[24] = 1, b[25] = b[26] = b[27] = 0;
+        CHECK(open_code(b) == ErrorCode::kCorrupt);  // 2^28 blocks, but the chunk count says otherwise
+    }
+
+    // Rewrites the header checksum after an edit, as a crafted file would.
+    void reseal(std::vector<uint8_t>& b) {
+        uint64_t nblocks = 3 * 3 * 2, nchunks = (nblocks + 3) / 4;
+        size_t end = 128 + 16 * nblocks + 32 * nchunks;
+        uint64_t h = XXH64(b.data(), end, 0);
+        for (int i = 0; i < 8; ++i) b[end + i] = uint8_t(h >> (8 * i));
+    }
+
+    TEST_CASE("validate catches a min-max header that does not match the voxels") {
+        Encoded e = reference();
+        std::vector<uint8_t> b = e.bytes;
+        float wrong = 5000;  // block 0's max, above anything it decodes to
+        std::memcpy(&b[128 + 12], &wrong, 4);
+        reseal(b);
+        CHECK(open_code(b) == ErrorCode::kOk);  // opening trusts the sealed index
+        Status s = validate(b.data(), b.size());
+        CHECK(s.code() == ErrorCode::kCorrupt);
+        CHECK(s.message().find("block 0 min-max") != std::string::npos);
+    }
+
+    TEST_CASE("reserved header bytes must be zero in files of a known minor version") {
+        Encoded e = reference();
+        std::vector<uint8_t> b = e.bytes;
+        b[120] = 1;
+        reseal(b);
+        CHECK(open_code(b) == ErrorCode::kCorrupt);
+        b[10] = 1;  // minor 1: a later writer may use the field
+        reseal(b);
+        CHECK(open_code(b) == ErrorCode::kOk);
     }
 }

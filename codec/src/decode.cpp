@@ -31,6 +31,8 @@ Status corrupt(std::string what) { return {ErrorCode::kCorrupt, std::move(what)}
 // Largest stored coefficient magnitude accepted: far above what any encoder emits
 // (2^36 for float32 lossless), low enough that no reconstruction can overflow int64.
 constexpr int64_t kMaxValue = int64_t(1) << 40;
+// Averages are int32 (lossless float needs all of it, INT32_MIN included).
+constexpr int64_t kMinAverage = -int64_t(0x80000000);
 constexpr int64_t kMaxAverage = int64_t(0x7FFFFFFF);
 // An upper bound on one record's size: kind, 64 averages, mask, significance, values.
 constexpr uint64_t kMaxRecordBytes = 1 + 64 * 10 + 8 + 64 * 10 + 4032 * 10;
@@ -55,15 +57,15 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
     uint8_t kind = r.u8();
     if (kind == uint8_t(RecordKind::kConstant)) {
         int64_t a = r.svarint();
-        if (a < -kMaxAverage || a > kMaxAverage) return corrupt("block average out of range");
+        if (a < kMinAverage || a > kMaxAverage) return corrupt("block average out of range");
         for (auto& v : avg_q) v = a;
     } else if (kind == uint8_t(RecordKind::kGeneral)) {
         int64_t prev = 0;
         for (int c = 0; c < kCellsPerBlock; ++c) {
             int64_t d = r.svarint();
-            if (d < -2 * kMaxAverage || d > 2 * kMaxAverage) return corrupt("block average out of range");
+            if (d < kMinAverage - kMaxAverage || d > kMaxAverage - kMinAverage) return corrupt("block average out of range");
             prev += d;
-            if (prev < -kMaxAverage || prev > kMaxAverage) return corrupt("block average out of range");
+            if (prev < kMinAverage || prev > kMaxAverage) return corrupt("block average out of range");
             avg_q[c] = prev;
         }
         cell_mask = r.u64();
@@ -150,7 +152,7 @@ bool reserved_zero(const uint8_t* p, size_t n) {
 
 Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, const OpenOptions& opt) {
     if (size < 8 || std::memcmp(data, kMagic, 8) != 0) {
-        if (size < 8 && std::memcmp(data, kMagic, size) == 0)
+        if (size < 8 && (size == 0 || std::memcmp(data, kMagic, size) == 0))
             return Status(ErrorCode::kTruncated, "file is truncated (" + std::to_string(size) + " bytes)");
         return Status(ErrorCode::kBadMagic, "not a .wvol file (bad magic number)");
     }
@@ -165,10 +167,11 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
                           std::to_string(kMajorVersion) + ")");
     // Fields reserved in 1.0 must be zero; a later minor version may give them meaning.
     bool check_reserved = minor <= kMinorVersion;
-    uint32_t header_size = get_u32(h + hdr::kHeaderSize);
-    if (header_size != kHeaderBytes && (check_reserved || header_size < kHeaderBytes))
+    // A later minor version may append header fields; the index follows header_size.
+    uint64_t header_size = get_u32(h + hdr::kHeaderSize);
+    if (header_size != kHeaderBytes && (check_reserved || header_size < kHeaderBytes || header_size % 8))
         return corrupt("header size " + std::to_string(header_size) + " is invalid");
-    if (header_size != kHeaderBytes) return Status(ErrorCode::kUnsupported, "extended headers are not supported");
+    if (header_size > size) return Status(ErrorCode::kTruncated, "file is truncated inside the header");
 
     auto impl = std::make_shared<VolumeImpl>();
     VolumeInfo& info = impl->info;
@@ -211,18 +214,19 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     uint64_t payload_bytes = get_u64(h + hdr::kPayloadBytes);
     uint64_t file_bytes = get_u64(h + hdr::kFileBytes);
 
-    impl->nbx = (info.dims.x + kBlock - 1) / kBlock;
-    impl->nby = (info.dims.y + kBlock - 1) / kBlock;
-    impl->nbz = (info.dims.z + kBlock - 1) / kBlock;
+    impl->nbx = blocks_along(info.dims.x);
+    impl->nby = blocks_along(info.dims.y);
+    impl->nbz = blocks_along(info.dims.z);
     info.block_grid = {impl->nbx, impl->nby, impl->nbz};
     const uint64_t nblocks = uint64_t(impl->nbx) * impl->nby * impl->nbz;
     info.blocks = nblocks;
     info.detail_slots = nblocks * kCellsPerBlock * (kCoefsPerCell - 1);
     if (info.kept_details > info.detail_slots) return corrupt("more kept details than coefficients");
-    if (bpc == 0 || bpc > 4096) return corrupt("blocks per chunk must be in 1..4096");
+    if (bpc == 0 || bpc > kMaxBlocksPerChunk)
+        return corrupt("blocks per chunk must be in 1.." + std::to_string(kMaxBlocksPerChunk));
     if (uint64_t(nchunks) != (nblocks + bpc - 1) / bpc) return corrupt("chunk count does not match the block count");
 
-    const uint64_t table_end = kHeaderBytes + nblocks * kIndexEntryBytes + uint64_t(nchunks) * kChunkEntryBytes;
+    const uint64_t table_end = header_size + nblocks * kIndexEntryBytes + uint64_t(nchunks) * kChunkEntryBytes;
     if (file_bytes != size) {
         if (size < file_bytes)
             return Status(ErrorCode::kTruncated, "file is truncated: " + std::to_string(size) + " of " +
@@ -235,7 +239,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
         return Status(ErrorCode::kChecksumMismatch, "header or index checksum mismatch");
     if (payload_bytes > nblocks * kMaxRecordBytes) return corrupt("payload size is implausible");
 
-    const uint8_t* idx = data + kHeaderBytes;
+    const uint8_t* idx = data + header_size;
     const uint8_t* ct = idx + nblocks * kIndexEntryBytes;
     struct ChunkEntry {
         uint64_t offset;
@@ -300,15 +304,12 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     impl->arenas.resize(nchunks);
     std::vector<std::vector<size_t>> offsets(nchunks);
     std::vector<uint64_t> values_per_chunk(nchunks, 0);
-    std::mutex err_mu;
-    Status first_error;
+    // One status per chunk, so the error reported is the first chunk's whatever the timing.
+    std::vector<Status> chunk_status(nchunks);
     int workers = resolve_threads(opt.threads);
     std::vector<ZSTD_DCtx*> dctx(workers, nullptr);
     parallel_for(nchunks, workers, 1, [&](uint64_t ci, int w) {
-        auto fail = [&](Status s) {
-            std::lock_guard<std::mutex> lock(err_mu);
-            if (first_error.ok()) first_error = std::move(s);
-        };
+        auto fail = [&](Status s) { chunk_status[ci] = std::move(s); };
         try {
             const ChunkEntry& c = chunks[ci];
             const uint8_t* stored = data + c.offset;
@@ -342,7 +343,8 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
         }
     });
     for (auto* d : dctx) ZSTD_freeDCtx(d);
-    if (!first_error.ok()) return first_error;
+    for (Status& st : chunk_status)
+        if (!st.ok()) return st;
 
     uint64_t values = 0, memory = 0;
     for (uint32_t ci = 0; ci < nchunks; ++ci) {
@@ -618,9 +620,58 @@ float CompressedVolume::block_max(uint32_t bx, uint32_t by, uint32_t bz) const {
     return impl_->block_max[impl_->block_id(bx, by, bz)];
 }
 
+namespace {
+
+// Decodes every block and compares its min-max header with what it decodes to: a
+// renderer skips blocks on these headers, so a wrong one silently drops data.
+template <class T>
+Status verify_headers(const VolumeImpl& vol) {
+    const Dims d = vol.info.dims;
+    std::atomic<uint64_t> first_bad{~uint64_t(0)};
+    parallel_for(vol.blocks.size(), 0, 8, [&](uint64_t b, int) {
+        alignas(64) T buf[kBlockVoxels];
+        decode_block(vol, vol.blocks[b], buf);
+        uint32_t x0 = uint32_t(b % vol.nbx) * kBlock, y0 = uint32_t((b / vol.nbx) % vol.nby) * kBlock,
+                 z0 = uint32_t(b / (uint64_t(vol.nbx) * vol.nby)) * kBlock;
+        uint32_t nx = std::min<uint32_t>(kBlock, d.x - x0), ny = std::min<uint32_t>(kBlock, d.y - y0),
+                 nz = std::min<uint32_t>(kBlock, d.z - z0);
+        float mn = INFINITY, mx = -INFINITY;
+        for (uint32_t z = 0; z < nz; ++z)
+            for (uint32_t y = 0; y < ny; ++y)
+                for (uint32_t x = 0; x < nx; ++x) {
+                    float f = float(buf[256 * z + 16 * y + x]);
+                    if (f < mn) mn = f;
+                    if (f > mx) mx = f;
+                }
+        bool all_nan = mn > mx;
+        bool ok = all_nan ? (std::isnan(vol.block_min[b]) && std::isnan(vol.block_max[b]))
+                          : (vol.block_min[b] == mn && vol.block_max[b] == mx);
+        if (!ok) {
+            uint64_t cur = first_bad.load();
+            while (b < cur && !first_bad.compare_exchange_weak(cur, b)) {}
+        }
+    });
+    if (first_bad.load() != ~uint64_t(0))
+        return corrupt("block " + std::to_string(first_bad.load()) + " min-max header does not match its voxels");
+    return Status::Ok();
+}
+
+}  // namespace
+
 Status validate(const uint8_t* data, size_t size, const OpenOptions& options) {
     auto v = CompressedVolume::from_bytes(data, size, options);
-    return v.ok() ? Status::Ok() : v.status();
+    if (!v.ok()) return v.status();
+    return v->verify_headers();
+}
+
+Status CompressedVolume::verify_headers() const {
+    switch (impl_->info.type) {
+        case VoxelType::kU8: return wvol::verify_headers<uint8_t>(*impl_);
+        case VoxelType::kI16: return wvol::verify_headers<int16_t>(*impl_);
+        case VoxelType::kU16: return wvol::verify_headers<uint16_t>(*impl_);
+        case VoxelType::kF32: return wvol::verify_headers<float>(*impl_);
+    }
+    return Status::Ok();
 }
 
 }  // namespace wvol

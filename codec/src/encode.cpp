@@ -28,8 +28,7 @@ struct Grid {
     uint32_t nx, ny, nz;
     uint64_t blocks() const { return uint64_t(nx) * ny * nz; }
     explicit Grid(Dims d)
-        : dims(d), nx((d.x + kBlock - 1) / kBlock), ny((d.y + kBlock - 1) / kBlock),
-          nz((d.z + kBlock - 1) / kBlock) {}
+        : dims(d), nx(blocks_along(d.x)), ny(blocks_along(d.y)), nz(blocks_along(d.z)) {}
     void origin(uint64_t b, uint32_t& x0, uint32_t& y0, uint32_t& z0) const {
         x0 = uint32_t(b % nx) * kBlock;
         y0 = uint32_t((b / nx) % ny) * kBlock;
@@ -60,6 +59,14 @@ void gather_cell(const T* src, const Grid& grid, uint32_t x0, uint32_t y0, uint3
                  Acc* out, Conv conv) {
     const Dims& d = grid.dims;
     uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
+    if (cx + 4 <= d.x && cy + 4 <= d.y && cz + 4 <= d.z) {  // interior: no clamping
+        for (int z = 0; z < 4; ++z)
+            for (int y = 0; y < 4; ++y) {
+                const T* row = src + ((uint64_t(cz) + z) * d.y + cy + y) * d.x + cx;
+                for (int x = 0; x < 4; ++x) out[x + 4 * y + 16 * z] = conv(row[x]);
+            }
+        return;
+    }
     for (int z = 0; z < 4; ++z) {
         uint64_t zz = std::min(cz + z, d.z - 1);
         for (int y = 0; y < 4; ++y) {
@@ -70,9 +77,19 @@ void gather_cell(const T* src, const Grid& grid, uint32_t x0, uint32_t y0, uint3
     }
 }
 
-inline bool in_volume(const Grid& grid, uint32_t x, uint32_t y, uint32_t z) {
-    return x < grid.dims.x && y < grid.dims.y && z < grid.dims.z;
-}
+// The part of cell c (of the block at x0, y0, z0) that lies inside the volume.
+struct CellExtent {
+    uint32_t cx, cy, cz, nx, ny, nz;
+    CellExtent(const Grid& grid, uint32_t x0, uint32_t y0, uint32_t z0, int c)
+        : cx(x0 + 4 * (c & 3)), cy(y0 + 4 * ((c >> 2) & 3)), cz(z0 + 4 * (c >> 4)),
+          nx(std::min<uint32_t>(4, grid.dims.x - std::min(cx, grid.dims.x))),
+          ny(std::min<uint32_t>(4, grid.dims.y - std::min(cy, grid.dims.y))),
+          nz(std::min<uint32_t>(4, grid.dims.z - std::min(cz, grid.dims.z))) {}
+    template <class T>
+    const T* row(const T* src, const Grid& grid, uint32_t y, uint32_t z) const {
+        return src + ((uint64_t(cz) + z) * grid.dims.y + cy + y) * grid.dims.x + cx;
+    }
+};
 
 // Per-block results gathered by the parallel passes.
 struct BlockOut {
@@ -137,7 +154,11 @@ void write_record(const int64_t* avg_q, const int64_t* q, std::vector<uint8_t>& 
     }
 }
 
-// Finds the non-NaN/Inf problem in float input, for a helpful refusal.
+// Lossy float32 input must be finite, and small enough that the inverse transform's
+// partial sums (at most 8x a voxel's magnitude per level) cannot overflow float32.
+constexpr float kMaxLossyMagnitude = 1e37f;
+
+// Finds NaN/Inf (or out-of-range magnitudes) in float input, for a helpful refusal.
 Status check_finite(const float* v, const Dims& d, int threads) {
     uint64_t n = d.count();
     std::atomic<uint64_t> bad{0};
@@ -146,7 +167,7 @@ Status check_finite(const float* v, const Dims& d, int threads) {
     parallel_for((n + kGrain - 1) / kGrain, threads, 1, [&](uint64_t chunk, int) {
         uint64_t begin = chunk * kGrain, end = std::min(n, begin + kGrain), count = 0, f = ~uint64_t(0);
         for (uint64_t i = begin; i < end; ++i)
-            if (!std::isfinite(v[i])) {
+            if (!(std::fabs(v[i]) <= kMaxLossyMagnitude)) {
                 if (!count) f = i;
                 ++count;
             }
@@ -160,7 +181,7 @@ Status check_finite(const float* v, const Dims& d, int threads) {
     uint64_t f = first.load();
     uint64_t x = f % d.x, y = (f / d.x) % d.y, z = f / (uint64_t(d.x) * d.y);
     return {ErrorCode::kNonFinite,
-            std::to_string(bad.load()) + " non-finite voxel value(s) (NaN or Inf), the first at (" +
+            std::to_string(bad.load()) + " non-finite voxel value(s) (NaN, Inf or |v| > 1e37), the first at (" +
                 std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z) +
                 "); lossy encoding needs finite values, --lossless keeps them exactly"};
 }
@@ -255,8 +276,10 @@ inline float weighted(const float* cell, int i) {
     return std::fabs(cell[i]) * (i < 8 ? kWeightL2 : kWeightL1);
 }
 
+// `hi` is the histogram of the top 16 bits of every nonzero weighted magnitude, built
+// during the transform pass.
 Threshold select_threshold(const HugeBuffer<float>& coefs, uint64_t nblocks, uint64_t n_keep,
-                           int threads) {
+                           const std::vector<uint64_t>& hi, int threads) {
     Threshold t;
     if (n_keep == 0) {
         t.bits = 0x7F800000u;  // +inf: nothing passes
@@ -280,8 +303,6 @@ Threshold select_threshold(const HugeBuffer<float>& coefs, uint64_t nblocks, uin
         for (auto& h : local)
             for (size_t i = 0; i < 65536; ++i) total[i] += h[i];
     };
-    std::vector<uint64_t> hi;
-    histogram([](uint32_t bits) { return int64_t(bits >> 16); }, hi);
     uint64_t above = 0;
     int64_t bucket = 65535;
     for (; bucket >= 0; --bucket) {
@@ -314,12 +335,15 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     HugeBuffer<float> coefs(nblocks * kBlockVoxels);
     std::vector<float> maxabs(nblocks * 3, 0.0f);  // per block: average, level 2, level 1
 
-    parallel_for(nblocks, threads, 4, [&](uint64_t b, int) {
+    const int workers = resolve_threads(threads);
+    std::vector<std::vector<uint64_t>> hist(workers, std::vector<uint64_t>(65536, 0));
+    parallel_for(nblocks, workers, 4, [&](uint64_t b, int worker) {
         uint32_t x0, y0, z0;
         grid.origin(b, x0, y0, z0);
         Support sup(grid, x0, y0, z0);
         float* blk = coefs.data() + b * kBlockVoxels;
         float* ma = maxabs.data() + b * 3;
+        uint64_t* h = hist[worker].data();
         float v[64];
         for (int c = 0; c < kCellsPerBlock; ++c) {
             float* cc = blk + c * kCoefsPerCell;
@@ -333,14 +357,21 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
             ma[0] = std::max(ma[0], std::fabs(cc[0]));
             for (int k = 1; k < 8; ++k) ma[1] = std::max(ma[1], std::fabs(cc[k]));
             for (int i = 8; i < 64; ++i) ma[2] = std::max(ma[2], std::fabs(cc[i]));
+            for (int i = 1; i < kCoefsPerCell; ++i) {
+                uint32_t bits = float_bits(weighted(cc, i));
+                h[bits >> 16] += bits != 0;
+            }
         }
     });
+    std::vector<uint64_t> hi(65536, 0);
+    for (auto& hw : hist)
+        for (size_t i = 0; i < 65536; ++i) hi[i] += hw[i];
     if (opt.progress) opt.progress(0.3);
 
     stats.detail_slots = nblocks * kCellsPerBlock * (kCoefsPerCell - 1);
     double want = std::clamp(opt.keep_percent, 0.0, 100.0) / 100.0 * double(stats.detail_slots);
     uint64_t n_keep = uint64_t(std::llround(want));
-    Threshold th = select_threshold(coefs, nblocks, n_keep, threads);
+    Threshold th = select_threshold(coefs, nblocks, n_keep, hi, threads);
     if (opt.progress) opt.progress(0.5);
     float tmag;
     std::memcpy(&tmag, &th.bits, 4);
@@ -396,6 +427,7 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
             avg_q[c] = int64_t(std::clamp(a, -2147483647.0, 2147483647.0));
             deq[0] = dequantize(avg_q[c], plan.step_avg);
             cq[0] = 0;
+            bool any_detail = false;
             for (int i = 1; i < kCoefsPerCell; ++i) {
                 uint32_t bits = float_bits(weighted(cc, i));
                 bool keep = bits > th.bits && bits != 0;
@@ -411,24 +443,33 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
                 if (qq == 0) qq = cc[i] > 0 ? 1 : -1;
                 cq[i] = int64_t(qq);
                 deq[i] = dequantize(cq[i], step);
+                any_detail = true;
             }
             // Decode exactly as the decoder will, for min-max headers and error.
             float rec[64];
-            inverse_average_cell(deq, rec);
-            uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
-            for (int z = 0; z < 4; ++z)
-                for (int y = 0; y < 4; ++y)
-                    for (int x = 0; x < 4; ++x) {
-                        if (!in_volume(grid, cx + x, cy + y, cz + z)) continue;
-                        T dv = to_voxel<T>(rec[x + 4 * y + 16 * z]);
-                        T ov = src[(uint64_t(cz + z) * grid.dims.y + (cy + y)) * grid.dims.x + (cx + x)];
+            if (any_detail) {
+                inverse_average_cell(deq, rec);
+            } else {
+                for (float& r : rec) r = deq[0];
+            }
+            CellExtent ext(grid, x0, y0, z0, c);
+            double sse = 0, emax = 0;
+            for (uint32_t z = 0; z < ext.nz; ++z)
+                for (uint32_t y = 0; y < ext.ny; ++y) {
+                    const T* row = ext.row(src, grid, y, z);
+                    const float* r = rec + 4 * y + 16 * z;
+                    for (uint32_t x = 0; x < ext.nx; ++x) {
+                        T dv = to_voxel<T>(r[x]);
                         float f = float(dv);
                         mn = std::min(mn, f);
                         mx = std::max(mx, f);
-                        double e = double(dv) - double(ov);
-                        bo.sum_sq_err += e * e;
-                        bo.max_err = std::max(bo.max_err, std::fabs(e));
+                        double e = double(dv) - double(row[x]);
+                        sse += e * e;
+                        emax = std::max(emax, std::fabs(e));
                     }
+                }
+            bo.sum_sq_err += sse;
+            bo.max_err = std::max(bo.max_err, emax);
         }
         bo.min = mn;
         bo.max = mx;
@@ -468,15 +509,16 @@ std::vector<BlockOut> encode_lossless(const T* src, Plan& plan, const EncodeOpti
                 }
             });
             // Min and max of the real voxels; NaN is left out (it compares false).
-            uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
-            for (int z = 0; z < 4; ++z)
-                for (int y = 0; y < 4; ++y)
-                    for (int x = 0; x < 4; ++x) {
-                        if (!in_volume(grid, cx + x, cy + y, cz + z)) continue;
-                        float f = float(src[(uint64_t(cz + z) * grid.dims.y + (cy + y)) * grid.dims.x + (cx + x)]);
+            CellExtent ext(grid, x0, y0, z0, c);
+            for (uint32_t z = 0; z < ext.nz; ++z)
+                for (uint32_t y = 0; y < ext.ny; ++y) {
+                    const T* row = ext.row(src, grid, y, z);
+                    for (uint32_t x = 0; x < ext.nx; ++x) {
+                        float f = float(row[x]);
                         if (f < mn) mn = f;
                         if (f > mx) mx = f;
                     }
+                }
             forward_lifting_cell(v, cq);
             for (int g = 0; g < 8; ++g)
                 if (!sup.group_inside[c][g])
@@ -658,8 +700,8 @@ Result<Encoded> encode(const VolumeView& vol, const EncodeOptions& opt) {
         return Status(ErrorCode::kInvalidArgument, "keep percentage must be in (0, 100]");
     if (opt.zstd_level < 1 || opt.zstd_level > ZSTD_maxCLevel())
         return Status(ErrorCode::kInvalidArgument, "zstd level must be in 1.." + std::to_string(ZSTD_maxCLevel()));
-    if (opt.blocks_per_chunk < 1 || opt.blocks_per_chunk > 4096)
-        return Status(ErrorCode::kInvalidArgument, "blocks per chunk must be in 1..4096");
+    if (opt.blocks_per_chunk < 1 || opt.blocks_per_chunk > kMaxBlocksPerChunk)
+        return Status(ErrorCode::kInvalidArgument, "blocks per chunk must be in 1.." + std::to_string(kMaxBlocksPerChunk));
     if (!(opt.step_ratio > 0 && opt.step_ratio <= 16))
         return Status(ErrorCode::kInvalidArgument, "step ratio must be in (0, 16]");
     for (double s : vol.spacing)

@@ -155,8 +155,8 @@ inline T to_voxel(float v) {
     } else {
         constexpr float lo = float(std::numeric_limits<T>::min());
         constexpr float hi = float(std::numeric_limits<T>::max());
-        v = v < lo ? lo : v;
-        v = v > hi ? hi : v;
+        v = v > lo ? v : lo;  // written so that NaN (only from crafted files) becomes lo
+        v = v < hi ? v : hi;
         return T(int32_t(v + (v >= 0 ? 0.5f : -0.5f)));
     }
 }

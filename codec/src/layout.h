@@ -27,6 +27,11 @@ inline constexpr int kBlock = 16;
 inline constexpr int kBlockVoxels = kBlock * kBlock * kBlock;
 inline constexpr int kCellsPerBlock = 64;   // 4^3 cells of 4^3 voxels
 inline constexpr int kCoefsPerCell = 64;    // 1 average + 7 level-2 + 56 level-1 details
+// Bounds a chunk to ~42 MB, inside zstd's default decoder window (2^27).
+inline constexpr uint32_t kMaxBlocksPerChunk = 1024;
+
+// Blocks along an axis of `n` voxels; 64-bit so n near 2^32 cannot wrap.
+inline constexpr uint32_t blocks_along(uint32_t n) { return uint32_t((uint64_t(n) + kBlock - 1) / kBlock); }
 
 // Header field offsets.
 namespace hdr {
@@ -140,8 +145,8 @@ struct ByteReader {
             uint8_t b = *p++;
             v |= uint64_t(b & 0x7F) << shift;
             if (!(b & 0x80)) {
-                // The tenth byte may only carry the top bit; anything else is not canonical.
-                if (shift == 63 && b > 1) bad = true;
+                // Canonical only: no zero high byte, and a tenth byte carries just bit 63.
+                if ((shift > 0 && b == 0) || (shift == 63 && b > 1)) bad = true;
                 return v;
             }
         }

@@ -34,7 +34,7 @@ struct EncodeOptions {
     // Integer-reversible transform; integer volumes round-trip bit for bit, float32 too.
     bool lossless = false;
     int threads = 0;                  // 0: all cores
-    int zstd_level = 9;               // entropy stage for storage (1..22)
+    int zstd_level = 1;               // entropy stage for storage (1..22); higher buys ~2%
     uint32_t blocks_per_chunk = 64;   // blocks per zstd frame
     uint64_t max_voxels = uint64_t(1) << 34;
     // Quantization step of kept details as a fraction of the threshold (lossy only).
@@ -130,13 +130,17 @@ public:
     float block_min(uint32_t bx, uint32_t by, uint32_t bz) const;
     float block_max(uint32_t bx, uint32_t by, uint32_t bz) const;
 
+    // Decodes every block and checks that its min-max header is exact (kCorrupt if not).
+    Status verify_headers() const;
+
 private:
     explicit CompressedVolume(std::shared_ptr<const detail::VolumeImpl> impl);
     std::shared_ptr<const detail::VolumeImpl> impl_;
 };
 
 // The one validator, shared by `wvol check` and the decode fuzzer: parses, verifies
-// checksums and offsets, and expands every block record.
+// checksums and offsets, expands every block record, and checks every min-max header
+// against the decoded voxels.
 Status validate(const uint8_t* data, size_t size, const OpenOptions& options = {});
 
 }  // namespace wvol
