@@ -1,7 +1,7 @@
 # The tools use only public headers: wvol/wvol.h and wvol/volume_io.h.
 add_library(wvol_cli STATIC
   common.cpp progress.cpp phantom.cpp
-  cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_phantom.cpp)
+  cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_phantom.cpp cmd_bench.cpp)
 target_include_directories(wvol_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(wvol_cli PUBLIC wvol_codec wvol_formats CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_options(wvol_cli PRIVATE ${WVOL_WARNINGS})

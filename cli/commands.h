@@ -8,5 +8,6 @@ int cmd_decode(int argc, char** argv);
 int cmd_info(int argc, char** argv);
 int cmd_check(int argc, char** argv);
 int cmd_phantom(int argc, char** argv);
+int cmd_bench(int argc, char** argv);
 
 }  // namespace wvol::cli

@@ -17,7 +17,8 @@ void usage(FILE* f) {
                  "  decode    decompress a .wvol file (also: wvol-decode)\n"
                  "  info      describe a .wvol file\n"
                  "  check     validate .wvol files completely\n"
-                 "  phantom   write the built-in CT head phantom\n");
+                 "  phantom   write the built-in CT head phantom\n"
+                 "  bench     measure ratio, quality and speed (wvol bench codec INPUT)\n");
 }
 
 std::string basename_of(const char* path) {
@@ -53,6 +54,7 @@ int main(int argc, char** argv) {
     if (sub == "info") return cmd_info(sargc, sargv);
     if (sub == "check") return cmd_check(sargc, sargv);
     if (sub == "phantom") return cmd_phantom(sargc, sargv);
+    if (sub == "bench") return cmd_bench(sargc, sargv);
     std::fprintf(stderr, "wvol: unknown command '%s'\n", sub.c_str());
     usage(stderr);
     return kExitUsage;

@@ -37,13 +37,6 @@ constexpr int64_t kMaxAverage = int64_t(0x7FFFFFFF);
 // An upper bound on one record's size: kind, 64 averages, mask, significance, values.
 constexpr uint64_t kMaxRecordBytes = 1 + 64 * 10 + 8 + 64 * 10 + 4032 * 10;
 
-int width_log2(int64_t maxabs) {
-    if (maxabs <= 127) return 0;
-    if (maxabs <= 32767) return 1;
-    if (maxabs <= 2147483647) return 2;
-    return 3;
-}
-
 // Parses one compact record into `arena` (appended, 8-byte units) and fills `ref`
 // (with data = nullptr; the caller sets pointers once the arena stops growing).
 Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_avg,
@@ -90,17 +83,23 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
 
     uint32_t n_values = 0;
     for (int i = 0; i < n_cells; ++i) n_values += uint32_t(__builtin_popcountll(masks[i]));
-    // Values are read twice: once for the width, once to store.
-    const uint8_t* values_begin = r.p;
-    int64_t maxabs = 0;
+    // One pass into a scratch array gives both the values and the width they need.
+    thread_local std::vector<int64_t> scratch(kCellsPerBlock * (kCoefsPerCell - 1));
+    int64_t* vals = scratch.data();
+    uint64_t acc = 0;  // OR of magnitudes: enough to pick the width
     for (uint32_t i = 0; i < n_values; ++i) {
         int64_t v = r.svarint();
-        if (r.bad) return {ErrorCode::kCorrupt, "block record is shorter than its contents"};
-        if (v == 0 || v < -kMaxValue || v > kMaxValue) return corrupt("stored coefficient is zero or out of range");
-        maxabs = std::max(maxabs, v < 0 ? -v : v);
+        vals[i] = v;
+        acc |= uint64_t(v < 0 ? -v : v);
+        if (v == 0 || v < -kMaxValue || v > kMaxValue) {
+            if (r.bad) return {ErrorCode::kCorrupt, "block record is shorter than its contents"};
+            return corrupt("stored coefficient is zero or out of range");
+        }
     }
+    if (r.bad) return {ErrorCode::kCorrupt, "block record is shorter than its contents"};
     if (r.p != r.end) return corrupt("block record has trailing bytes");
-    int wl = width_log2(maxabs);
+    // A magnitude below 2^(8w-1) fits the signed width; the OR has the same top bit.
+    int wl = acc < 0x80 ? 0 : acc < 0x8000 ? 1 : acc < 0x80000000ull ? 2 : 3;
 
     size_t bytes = 256 + 8 * size_t(n_cells) + ((2 * size_t(n_cells) + 7) & ~size_t(7)) +
                    (((size_t(n_values) << wl) + 7) & ~size_t(7));
@@ -122,19 +121,22 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
     uint32_t start = 0;
     for (int i = 0; i < n_cells; ++i) {
         std::memcpy(mp + 8 * i, &masks[i], 8);
-        uint16_t s = uint16_t(start);
-        std::memcpy(sp + 2 * i, &s, 2);
+        uint16_t st = uint16_t(start);
+        std::memcpy(sp + 2 * i, &st, 2);
         start += uint32_t(__builtin_popcountll(masks[i]));
     }
-    ByteReader vr{values_begin, rec + size};
-    for (uint32_t i = 0; i < n_values; ++i) {
-        int64_t v = vr.svarint();
-        switch (wl) {
-            case 0: { int8_t x = int8_t(v); std::memcpy(vp + i, &x, 1); break; }
-            case 1: { int16_t x = int16_t(v); std::memcpy(vp + 2 * i, &x, 2); break; }
-            case 2: { int32_t x = int32_t(v); std::memcpy(vp + 4 * i, &x, 4); break; }
-            default: std::memcpy(vp + 8 * i, &v, 8); break;
+    auto narrow = [&](auto tag) {
+        using V = decltype(tag);
+        for (uint32_t i = 0; i < n_values; ++i) {
+            V x = V(vals[i]);
+            std::memcpy(vp + sizeof(V) * i, &x, sizeof(V));
         }
+    };
+    switch (wl) {
+        case 0: narrow(int8_t{}); break;
+        case 1: narrow(int16_t{}); break;
+        case 2: narrow(int32_t{}); break;
+        default: narrow(int64_t{}); break;
     }
     ref.cell_mask = cell_mask;
     ref.n_cells = uint8_t(n_cells);

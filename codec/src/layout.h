@@ -139,6 +139,8 @@ struct ByteReader {
         return v;
     }
     uint64_t varint() {
+        // Most stored values fit one byte; keep that path short.
+        if (p < end && !(*p & 0x80)) return *p++;
         uint64_t v = 0;
         for (int shift = 0; shift < 64; shift += 7) {
             if (p >= end) { bad = true; return 0; }
