@@ -14,6 +14,10 @@ foreach(alias wvol-encode wvol-decode)
   add_custom_command(TARGET wvol POST_BUILD
     COMMAND ${CMAKE_COMMAND} -E create_symlink wvol ${alias}
     WORKING_DIRECTORY $<TARGET_FILE_DIR:wvol> VERBATIM)
-  install(CODE "execute_process(COMMAND ${CMAKE_COMMAND} -E create_symlink wvol \$ENV{DESTDIR}${CMAKE_INSTALL_FULL_BINDIR}/${alias})")
 endforeach()
 install(TARGETS wvol RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(alias wvol-encode wvol-decode)
+  # The prefix is read at install time, so `cmake --install --prefix` is honoured.
+  install(CODE "execute_process(COMMAND \${CMAKE_COMMAND} -E create_symlink wvol
+    \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}/${alias}\")")
+endforeach()

@@ -22,3 +22,10 @@ set_tests_properties(data data_vhm_head PROPERTIES SKIP_RETURN_CODE 77)
 
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE_DIR:wvol>
   ${PROJECT_SOURCE_DIR}/formats/testvectors)
+
+# Both tool names work after `cmake --install`, not only in the build tree.
+add_test(NAME install COMMAND sh -c "rm -rf '${CMAKE_BINARY_DIR}/install-test' && \
+'${CMAKE_COMMAND}' --install '${CMAKE_BINARY_DIR}' --prefix '${CMAKE_BINARY_DIR}/install-test' > /dev/null && \
+'${CMAKE_BINARY_DIR}/install-test/bin/wvol-encode' --help > /dev/null && \
+'${CMAKE_BINARY_DIR}/install-test/bin/wvol-decode' --help > /dev/null && \
+'${CMAKE_BINARY_DIR}/install-test/bin/wvol' info --help > /dev/null")

@@ -362,6 +362,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
         info.empty_blocks += impl->blocks[b].cell_mask == 0;
     }
     info.file_bytes = size;
+    info.chunks = nchunks;
     info.original_bytes = info.dims.count() * voxel_size(info.type);
     info.memory_bytes = memory + nblocks * (sizeof(BlockRef) + 8);
     return impl;
