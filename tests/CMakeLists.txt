@@ -7,6 +7,7 @@ add_executable(wvol_tests
   test_codec.cpp
   test_volume_io.cpp
   test_data.cpp
+  test_testvectors.cpp
 )
 target_link_libraries(wvol_tests PRIVATE wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 target_compile_definitions(wvol_tests PRIVATE
@@ -29,3 +30,9 @@ add_test(NAME install COMMAND sh -c "rm -rf '${CMAKE_BINARY_DIR}/install-test' &
 '${CMAKE_BINARY_DIR}/install-test/bin/wvol-encode' --help > /dev/null && \
 '${CMAKE_BINARY_DIR}/install-test/bin/wvol-decode' --help > /dev/null && \
 '${CMAKE_BINARY_DIR}/install-test/bin/wvol' info --help > /dev/null")
+
+# Regenerates formats/testvectors (`make testvectors`); never rewrites an existing golden.
+add_executable(wvol_make_testvectors make_testvectors.cpp)
+target_include_directories(wvol_make_testvectors PRIVATE ${PROJECT_SOURCE_DIR}/codec/src)
+target_link_libraries(wvol_make_testvectors PRIVATE wvol_codec zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
+target_compile_options(wvol_make_testvectors PRIVATE ${WVOL_WARNINGS})

@@ -79,7 +79,7 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
     } else {
         return corrupt("unknown block record kind " + std::to_string(kind));
     }
-    if (r.bad) return {ErrorCode::kCorrupt, "block record is shorter than its contents"};
+    if (r.bad) return {ErrorCode::kCorrupt, "block record is truncated or holds a non-canonical varint"};
 
     uint32_t n_values = 0;
     for (int i = 0; i < n_cells; ++i) n_values += uint32_t(__builtin_popcountll(masks[i]));
@@ -92,11 +92,11 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
         vals[i] = v;
         acc |= uint64_t(v < 0 ? -v : v);
         if (v == 0 || v < -kMaxValue || v > kMaxValue) {
-            if (r.bad) return {ErrorCode::kCorrupt, "block record is shorter than its contents"};
+            if (r.bad) return {ErrorCode::kCorrupt, "block record is truncated or holds a non-canonical varint"};
             return corrupt("stored coefficient is zero or out of range");
         }
     }
-    if (r.bad) return {ErrorCode::kCorrupt, "block record is shorter than its contents"};
+    if (r.bad) return {ErrorCode::kCorrupt, "block record is truncated or holds a non-canonical varint"};
     if (r.p != r.end) return corrupt("block record has trailing bytes");
     // A magnitude below 2^(8w-1) fits the signed width; the OR has the same top bit.
     int wl = acc < 0x80 ? 0 : acc < 0x8000 ? 1 : acc < 0x80000000ull ? 2 : 3;

@@ -35,7 +35,7 @@ struct EncodeOptions {
     bool lossless = false;
     int threads = 0;                  // 0: all cores
     int zstd_level = 1;               // entropy stage for storage (1..22); higher buys ~2%
-    uint32_t blocks_per_chunk = 64;   // blocks per zstd frame
+    uint32_t blocks_per_chunk = 64;   // blocks per zstd frame (1..1024)
     uint64_t max_voxels = uint64_t(1) << 34;
     // Quantization step of kept details as a fraction of the threshold (lossy only).
     double step_ratio = 1.0;

@@ -1,0 +1,280 @@
+// Golden test vectors (formats/testvectors/README.md): every released file must keep
+// decoding to the same voxels, and every must-fail file must keep being refused with
+// the same error. The vectors are generated once by wvol_make_testvectors and never change.
+#include <doctest/doctest.h>
+#include <xxhash.h>
+
+#include <algorithm>
+#include <bit>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "wvol/wvol.h"
+
+#ifndef WVOL_TESTVECTORS_DIR
+#error "define WVOL_TESTVECTORS_DIR as the path of formats/testvectors"
+#endif
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace wvol;
+using Bytes = std::vector<uint8_t>;
+
+const fs::path kVectors = WVOL_TESTVECTORS_DIR;
+
+Bytes read_file(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    REQUIRE_MESSAGE(in.good(), "cannot read ", path.string());
+    return Bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Whitespace-separated rows; blank lines and lines starting with '#' are skipped.
+std::vector<std::vector<std::string>> read_table(const fs::path& path) {
+    Bytes text = read_file(path);
+    std::istringstream in(std::string(text.begin(), text.end()));
+    std::vector<std::vector<std::string>> rows;
+    std::string line;
+    while (std::getline(in, line)) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        if (line.empty() || line[0] == '#') continue;
+        std::istringstream ls(line);
+        std::vector<std::string> row;
+        for (std::string w; ls >> w;) row.push_back(w);
+        if (!row.empty()) rows.push_back(std::move(row));
+    }
+    return rows;
+}
+
+// Regular files in `dir`, by name.
+std::vector<std::string> files_in(const fs::path& dir) {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(dir))
+        if (e.is_regular_file()) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+}
+
+// The version folders: "v<major>.<minor>" holding a digests.txt.
+std::vector<fs::path> version_dirs() {
+    std::vector<fs::path> dirs;
+    if (!fs::is_directory(kVectors)) return dirs;
+    for (const auto& e : fs::directory_iterator(kVectors)) {
+        std::string n = e.path().filename().string();
+        if (e.is_directory() && n.size() > 1 && n[0] == 'v' && fs::exists(e.path() / "digests.txt"))
+            dirs.push_back(e.path());
+    }
+    std::sort(dirs.begin(), dirs.end());
+    return dirs;
+}
+
+std::string hex64(uint64_t v) {
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
+    return buf;
+}
+
+// XXH64 (seed 0) of native-order voxels written little-endian, x fastest.
+uint64_t digest_le(const Bytes& native, VoxelType type) {
+    if constexpr (std::endian::native == std::endian::little) {
+        return XXH64(native.data(), native.size(), 0);
+    } else {
+        Bytes le = native;
+        const size_t w = voxel_size(type);
+        for (size_t i = 0; i + w <= le.size(); i += w) std::reverse(le.begin() + long(i), le.begin() + long(i + w));
+        return XXH64(le.data(), le.size(), 0);
+    }
+}
+
+double value_at(const Bytes& v, VoxelType type, uint64_t i) {
+    switch (type) {
+        case VoxelType::kU8: return v[i];
+        case VoxelType::kI16: { int16_t x; std::memcpy(&x, &v[2 * i], 2); return x; }
+        case VoxelType::kU16: { uint16_t x; std::memcpy(&x, &v[2 * i], 2); return x; }
+        case VoxelType::kF32: { float x; std::memcpy(&x, &v[4 * i], 4); return x; }
+    }
+    return 0;
+}
+
+// voxel() returns a double: equal to the decoded value, float32 bit for bit (so -0 is
+// not +0), except that any NaN matches any NaN (double conversion may quiet a NaN).
+bool same_voxel(double got, const Bytes& decoded, VoxelType type, uint64_t i) {
+    if (type != VoxelType::kF32) return got == value_at(decoded, type, i);
+    uint32_t want_bits;
+    std::memcpy(&want_bits, &decoded[4 * i], 4);
+    const float want = std::bit_cast<float>(want_bits);
+    if (std::isnan(want)) return std::isnan(got);
+    return std::bit_cast<uint32_t>(float(got)) == want_bits && double(want) == got;
+}
+
+std::set<std::string> all_error_code_names() {
+    std::set<std::string> names;
+    for (int c = 1; c < 256; ++c)
+        if (std::string n = error_code_name(ErrorCode(c)); n != "unknown") names.insert(n);
+    return names;
+}
+
+// Checks one golden file against its digests.txt row.
+void check_golden(const fs::path& dir, const std::vector<std::string>& row, int major, int minor) {
+    REQUIRE_MESSAGE(row.size() == 7, "digests.txt row needs 7 columns: file x y z type xxh64 mode");
+    const std::string& name = row[0];
+    INFO("golden file ", (dir / name).string());
+    const fs::path path = dir / name;
+    REQUIRE_MESSAGE(fs::exists(path), "listed in digests.txt but missing");
+    const Bytes bytes = read_file(path);
+
+    Status valid = validate(bytes.data(), bytes.size());
+    CHECK_MESSAGE(valid.ok(), "validate(): ", error_code_name(valid.code()), ": ", valid.message());
+
+    auto opened = CompressedVolume::open(path.string());
+    REQUIRE_MESSAGE(opened.ok(), "open(): ", error_code_name(opened.status().code()), ": ",
+                    opened.status().message());
+    const CompressedVolume& cv = *opened;
+    const VolumeInfo& info = cv.info();
+    CHECK(info.version_major == major);
+    CHECK(info.version_minor == minor);
+    CHECK(std::to_string(info.dims.x) == row[1]);
+    CHECK(std::to_string(info.dims.y) == row[2]);
+    CHECK(std::to_string(info.dims.z) == row[3]);
+    CHECK(std::string(voxel_type_name(info.type)) == row[4]);
+    REQUIRE_MESSAGE((row[6] == "lossless" || row[6] == "lossy"), "mode must be lossless or lossy");
+    CHECK(info.lossless == (row[6] == "lossless"));
+    CHECK(info.file_bytes == bytes.size());
+
+    Bytes decoded(size_t(info.original_bytes));
+    REQUIRE(decoded.size() == size_t(info.dims.count()) * voxel_size(info.type));
+    Status s = cv.decode(decoded.data(), decoded.size());
+    REQUIRE_MESSAGE(s.ok(), "decode(): ", s.message());
+    CHECK(hex64(digest_le(decoded, info.type)) == row[5]);
+
+    Bytes one_thread(decoded.size());
+    REQUIRE(cv.decode(one_thread.data(), one_thread.size(), 1).ok());
+    CHECK_MESSAGE(one_thread == decoded, "decode() depends on the thread count");
+
+    auto from_memory = CompressedVolume::from_bytes(bytes.data(), bytes.size());
+    REQUIRE(from_memory.ok());
+    Bytes again(decoded.size());
+    REQUIRE(from_memory->decode(again.data(), again.size()).ok());
+    CHECK_MESSAGE(again == decoded, "from_bytes() and open() decode differently");
+
+    // voxel() agrees with decode() everywhere (the goldens are small).
+    const Dims d = info.dims;
+    uint64_t mismatches = 0;
+    std::string first;
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x) {
+                const uint64_t i = (uint64_t(z) * d.y + y) * d.x + x;
+                const double got = cv.voxel(x, y, z);
+                if (same_voxel(got, decoded, info.type, i)) continue;
+                if (!mismatches++) {
+                    std::ostringstream m;
+                    m.precision(17);
+                    m << "voxel(" << x << ", " << y << ", " << z << ") = " << got << ", decode() gives "
+                      << value_at(decoded, info.type, i);
+                    first = m.str();
+                }
+            }
+    CHECK_MESSAGE(mismatches == 0, mismatches, " voxel() mismatch(es), the first: ", first);
+
+    // Block headers hold the exact min and max of the block's decoded voxels (NaN left
+    // out; a block of NaN only has NaN for both).
+    const Dims g = info.block_grid;
+    CHECK(g.x == (d.x + 15) / 16);
+    CHECK(g.y == (d.y + 15) / 16);
+    CHECK(g.z == (d.z + 15) / 16);
+    uint64_t bad_blocks = 0;
+    for (uint32_t bz = 0; bz < g.z; ++bz)
+        for (uint32_t by = 0; by < g.y; ++by)
+            for (uint32_t bx = 0; bx < g.x; ++bx) {
+                float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+                bool any = false;
+                for (uint32_t z = 16 * bz; z < std::min(d.z, 16 * bz + 16); ++z)
+                    for (uint32_t y = 16 * by; y < std::min(d.y, 16 * by + 16); ++y)
+                        for (uint32_t x = 16 * bx; x < std::min(d.x, 16 * bx + 16); ++x) {
+                            float v = float(value_at(decoded, info.type, (uint64_t(z) * d.y + y) * d.x + x));
+                            if (std::isnan(v)) continue;
+                            any = true;
+                            mn = std::min(mn, v);
+                            mx = std::max(mx, v);
+                        }
+                const float hmn = cv.block_min(bx, by, bz), hmx = cv.block_max(bx, by, bz);
+                bool ok = any ? (hmn == mn && hmx == mx) : (std::isnan(hmn) && std::isnan(hmx));
+                if (!ok && !bad_blocks++)
+                    MESSAGE("block (", bx, ", ", by, ", ", bz, ") header min/max ", hmn, "/", hmx,
+                            ", decoded voxels span ", mn, "/", mx);
+            }
+    CHECK_MESSAGE(bad_blocks == 0, bad_blocks, " block(s) with a wrong min-max header");
+}
+
+}  // namespace
+
+TEST_CASE("testvectors: golden files decode to their recorded digests") {
+    const std::vector<fs::path> dirs = version_dirs();
+    REQUIRE_MESSAGE(!dirs.empty(), "no v*/digests.txt under ", kVectors.string());
+    REQUIRE_MESSAGE(fs::exists(kVectors / "v1.0" / "digests.txt"), "the v1.0 vectors are missing");
+    size_t checked = 0;
+    for (const fs::path& dir : dirs) {
+        const std::string vname = dir.filename().string();
+        INFO("version folder ", vname);
+        int major = -1, minor = -1;
+        char tail = 0;
+        REQUIRE_MESSAGE(std::sscanf(vname.c_str(), "v%d.%d%c", &major, &minor, &tail) == 2,
+                        "version folders are named v<major>.<minor>");
+        const auto rows = read_table(dir / "digests.txt");
+        CHECK_MESSAGE(!rows.empty(), "digests.txt lists no file");
+        std::set<std::string> listed;
+        for (const auto& row : rows) {
+            CHECK_MESSAGE(listed.insert(row[0]).second, row[0], " is listed twice");
+            CHECK_MESSAGE(row[0].rfind(vname + "-", 0) == 0, row[0], " is not named after its version");
+            check_golden(dir, row, major, minor);
+            ++checked;
+        }
+        for (const std::string& f : files_in(dir))
+            if (f != "digests.txt") CHECK_MESSAGE(listed.count(f) == 1, f, " is not listed in digests.txt");
+    }
+    CHECK(checked > 0);
+}
+
+TEST_CASE("testvectors: must-fail files are refused with the listed error") {
+    const fs::path dir = kVectors / "must-fail";
+    REQUIRE_MESSAGE(fs::exists(dir / "expected.txt"), "missing ", (dir / "expected.txt").string());
+    const auto rows = read_table(dir / "expected.txt");
+    REQUIRE_MESSAGE(!rows.empty(), "expected.txt lists no file");
+    const std::set<std::string> codes = all_error_code_names();
+    std::set<std::string> listed;
+    for (const auto& row : rows) {
+        REQUIRE_MESSAGE(row.size() == 2, "expected.txt rows are: file error-code-name");
+        const std::string& name = row[0];
+        const std::string& want = row[1];
+        INFO("must-fail file ", (dir / name).string(), ", expected ", want);
+        CHECK_MESSAGE(listed.insert(name).second, "listed twice");
+        CHECK_MESSAGE(codes.count(want) == 1, "not an error code name");
+        REQUIRE_MESSAGE(fs::exists(dir / name), "listed in expected.txt but missing");
+
+        auto opened = CompressedVolume::open((dir / name).string());
+        CHECK_MESSAGE(!opened.ok(), "open() accepts it");
+        if (!opened.ok())
+            CHECK_MESSAGE(std::string(error_code_name(opened.status().code())) == want,
+                          "open(): ", error_code_name(opened.status().code()), ": ", opened.status().message());
+
+        const Bytes bytes = read_file(dir / name);
+        auto mem = CompressedVolume::from_bytes(bytes.data(), bytes.size());
+        CHECK_MESSAGE(!mem.ok(), "from_bytes() accepts it");
+        if (!mem.ok()) CHECK(std::string(error_code_name(mem.status().code())) == want);
+        Status v = validate(bytes.data(), bytes.size());
+        CHECK(std::string(error_code_name(v.code())) == want);
+    }
+    for (const std::string& f : files_in(dir))
+        if (f != "expected.txt") CHECK_MESSAGE(listed.count(f) == 1, f, " in must-fail/ is not listed in expected.txt");
+}
