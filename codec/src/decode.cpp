@@ -37,11 +37,12 @@ constexpr int64_t kMaxAverage = int64_t(0x7FFFFFFF);
 // An upper bound on one record's size: kind, 64 averages, mask, significance, values.
 constexpr uint64_t kMaxRecordBytes = 1 + 64 * 10 + 8 + 64 * 10 + 4032 * 10;
 
-// Parses one compact record into `arena` (appended, 8-byte units) and fills `ref`
-// (with data = nullptr; the caller sets pointers once the arena stops growing).
+// Parses one compact record: fills the block's 64 cell entries, appends its payload to
+// `arena` (8-byte units, at arena_offset) and fills `ref` except its payload pointer,
+// which the caller sets once the arena stops growing.
 Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_avg,
-                     std::vector<uint64_t>& arena, BlockRef& ref, size_t& arena_offset,
-                     uint64_t& values_out) {
+                     std::vector<uint64_t>& arena, CellEntry* cells, BlockRef& ref,
+                     uint8_t& value_log2, size_t& arena_offset, uint64_t& values_out) {
     ByteReader r{rec, rec + size};
     int64_t avg_q[kCellsPerBlock];
     uint64_t cell_mask = 0;
@@ -101,47 +102,47 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
     // A magnitude below 2^(8w-1) fits the signed width; the OR has the same top bit.
     int wl = acc < 0x80 ? 0 : acc < 0x8000 ? 1 : acc < 0x80000000ull ? 2 : 3;
 
-    size_t bytes = 256 + 8 * size_t(n_cells) + ((2 * size_t(n_cells) + 7) & ~size_t(7)) +
-                   (((size_t(n_values) << wl) + 7) & ~size_t(7));
+    // Payload: per detail cell, its 64-bit mask then its values at the block's width.
+    size_t bytes = 8 * size_t(n_cells) + (size_t(n_values) << wl);
     arena_offset = arena.size();
-    arena.resize(arena.size() + bytes / 8, 0);
+    arena.resize(arena.size() + (bytes + 7) / 8, 0);
     uint8_t* base = reinterpret_cast<uint8_t*>(arena.data() + arena_offset);
+    size_t at = 0;
+    uint32_t vi = 0;
+    int rank = 0;
     for (int c = 0; c < kCellsPerBlock; ++c) {
-        if (lossless) {
-            int32_t a = int32_t(avg_q[c]);
-            std::memcpy(base + 4 * c, &a, 4);
-        } else {
-            float a = dequantize(avg_q[c], step_avg);
-            std::memcpy(base + 4 * c, &a, 4);
+        CellEntry& e = cells[c];
+        if (lossless)
+            e.avg_i = int32_t(avg_q[c]);
+        else
+            e.avg_f = dequantize(avg_q[c], step_avg);
+        if (!(cell_mask >> c & 1)) {
+            e.offset = kNoDetails;
+            continue;
         }
-    }
-    uint8_t* mp = base + 256;
-    uint8_t* sp = mp + 8 * size_t(n_cells);
-    uint8_t* vp = sp + ((2 * size_t(n_cells) + 7) & ~size_t(7));
-    uint32_t start = 0;
-    for (int i = 0; i < n_cells; ++i) {
-        std::memcpy(mp + 8 * i, &masks[i], 8);
-        uint16_t st = uint16_t(start);
-        std::memcpy(sp + 2 * i, &st, 2);
-        start += uint32_t(__builtin_popcountll(masks[i]));
-    }
-    auto narrow = [&](auto tag) {
-        using V = decltype(tag);
-        for (uint32_t i = 0; i < n_values; ++i) {
-            V x = V(vals[i]);
-            std::memcpy(vp + sizeof(V) * i, &x, sizeof(V));
+        e.offset = uint32_t(at);
+        uint64_t m = masks[rank++];
+        std::memcpy(base + at, &m, 8);
+        at += 8;
+        uint32_t n = uint32_t(__builtin_popcountll(m));
+        auto narrow = [&](auto tag) {
+            using V = decltype(tag);
+            for (uint32_t i = 0; i < n; ++i) {
+                V x = V(vals[vi + i]);
+                std::memcpy(base + at + sizeof(V) * i, &x, sizeof(V));
+            }
+        };
+        switch (wl) {
+            case 0: narrow(int8_t{}); break;
+            case 1: narrow(int16_t{}); break;
+            case 2: narrow(int32_t{}); break;
+            default: narrow(int64_t{}); break;
         }
-    };
-    switch (wl) {
-        case 0: narrow(int8_t{}); break;
-        case 1: narrow(int16_t{}); break;
-        case 2: narrow(int32_t{}); break;
-        default: narrow(int64_t{}); break;
+        at += size_t(n) << wl;
+        vi += n;
     }
     ref.cell_mask = cell_mask;
-    ref.n_cells = uint8_t(n_cells);
-    ref.n_values = n_values;
-    ref.value_log2 = uint8_t(wl);
+    value_log2 = uint8_t(wl);
     values_out += n_values;
     return Status::Ok();
 }
@@ -272,6 +273,8 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
 
     // Block index: records are contiguous, in block order, inside each chunk.
     impl->blocks.resize(nblocks);
+    impl->cells.resize(nblocks * kCellsPerBlock);
+    impl->value_log2.resize(nblocks);
     impl->block_min.resize(nblocks);
     impl->block_max.resize(nblocks);
     std::vector<uint32_t> rec_off(nblocks), rec_size(nblocks);
@@ -337,7 +340,8 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
             offs.resize(b1 - b0);
             for (uint64_t b = b0; b < b1; ++b) {
                 Status s = expand_record(payload + rec_off[b], rec_size[b], info.lossless, impl->step_avg,
-                                         arena, impl->blocks[b], offs[b - b0], values_per_chunk[ci]);
+                                         arena, impl->cells.data() + b * kCellsPerBlock, impl->blocks[b],
+                                         impl->value_log2[b], offs[b - b0], values_per_chunk[ci]);
                 if (!s.ok()) return fail({s.code(), "block " + std::to_string(b) + ": " + s.message()});
             }
         } catch (const std::bad_alloc&) {
@@ -354,7 +358,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
         memory += impl->arenas[ci].size() * 8;
         uint64_t b0 = uint64_t(ci) * bpc;
         for (size_t i = 0; i < offsets[ci].size(); ++i)
-            impl->blocks[b0 + i].data = reinterpret_cast<const uint8_t*>(impl->arenas[ci].data() + offsets[ci][i]);
+            impl->blocks[b0 + i].payload = reinterpret_cast<const uint8_t*>(impl->arenas[ci].data() + offsets[ci][i]);
     }
     if (values != info.kept_details) return corrupt("stored details do not match the header's count");
     for (uint64_t b = 0; b < nblocks; ++b) {
@@ -364,174 +368,253 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     info.file_bytes = size;
     info.chunks = nchunks;
     info.original_bytes = info.dims.count() * voxel_size(info.type);
-    info.memory_bytes = memory + nblocks * (sizeof(BlockRef) + 8);
+    info.memory_bytes = memory + nblocks * (sizeof(BlockRef) + 1 + 8 + kCellsPerBlock * sizeof(CellEntry));
     return impl;
 }
 
 // ---- decoding ----
 
-// Voxel offsets inside a 16^3 block buffer for cell-local index i = x + 4y + 16z.
-struct BlockTables {
-    uint16_t voxel_off[64];
-    uint16_t cell_off[64];
-    constexpr BlockTables() : voxel_off{}, cell_off{} {
-        for (int i = 0; i < 64; ++i) {
-            voxel_off[i] = uint16_t((i & 3) + 16 * ((i >> 2) & 3) + 256 * (i >> 4));
-            cell_off[i] = uint16_t(4 * (i & 3) + 64 * ((i >> 2) & 3) + 1024 * (i >> 4));
+// The two transforms differ only in arithmetic; the traversal of a cell is shared.
+struct LossyArith {
+    using A = float;
+    float s2, s1;
+    A average(const CellEntry& e) const { return e.avg_f; }
+    A level2(int64_t q) const { return dequantize(q, s2); }
+    A level1(int64_t q) const { return dequantize(q, s1); }
+    static void inverse(A* v) { wht8(v); }
+    static A inverse_at(const A* v, int p) { return wht8_at(v, p); }
+    template <class T>
+    static T out(A v) { return to_voxel<T>(v); }
+};
+
+struct LosslessArith {
+    using A = int64_t;
+    A average(const CellEntry& e) const { return e.avg_i; }
+    A level2(int64_t q) const { return q; }
+    A level1(int64_t q) const { return q; }
+    static void inverse(A* v) { lift_inverse8(v); }
+    static A inverse_at(const A* v, int p) { return lift_inverse8_at(v, p); }
+    template <class T>
+    static T out(A v) {
+        if constexpr (std::is_same_v<T, float>) {
+            uint32_t bits = ordered_to_float_bits(v);
+            float f;
+            std::memcpy(&f, &bits, 4);
+            return f;
+        } else {
+            // Clamped only for crafted files: an encoder's output is always in range.
+            constexpr int64_t lo = std::numeric_limits<T>::min(), hi = std::numeric_limits<T>::max();
+            return T(v < lo ? lo : (v > hi ? hi : v));
         }
     }
 };
-constexpr BlockTables kBlk{};
 
-template <class T>
-inline void fill_group(T* out, int g, T v) {
-    for (int p = 0; p < 8; ++p) out[kBlk.voxel_off[kCell.voxel_of[g][p]]] = v;
-}
-
-template <class T, class V>
-void decode_block_lossy(const VolumeImpl& vol, const BlockRef& r, T* out) {
-    const float* avg = r.avg_f();
-    const uint64_t* masks = r.coef_masks();
-    const uint16_t* starts = r.value_starts();
-    const V* values = reinterpret_cast<const V*>(r.values());
-    const float s2 = vol.step_l2, s1 = vol.step_l1;
-    int rank = 0;
-    for (int c = 0; c < kCellsPerBlock; ++c) {
-        T* cell = out + kBlk.cell_off[c];
-        if (!(r.cell_mask >> c & 1)) {
-            T v = to_voxel<T>(avg[c]);
-            for (int i = 0; i < 64; ++i) cell[kBlk.voxel_off[i]] = v;
+// Writes cell `e` at `level` into out with strides (1, sy, sz): 4^3 values at level 0,
+// 2^3 (group averages) at level 1, 1 (the cell average) at level 2.
+template <class T, class V, class Ar>
+inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, int level, T* out,
+                        size_t sy, size_t sz) {
+    using A = typename Ar::A;
+    const A avg = ar.average(e);
+    if (level == 2) {
+        out[0] = Ar::template out<T>(avg);
+        return;
+    }
+    const int n = level == 0 ? 4 : 2;
+    if (e.offset == kNoDetails) {
+        const T v = Ar::template out<T>(avg);
+        for (int z = 0; z < n; ++z)
+            for (int y = 0; y < n; ++y)
+                for (int x = 0; x < n; ++x) out[x + sy * y + sz * z] = v;
+        return;
+    }
+    const uint8_t* p = payload + e.offset;
+    const uint64_t m = load_mask(p);
+    const uint8_t* vals = p + 8;
+    uint32_t vi = 0;
+    A a[8];
+    a[0] = avg;
+    for (int k = 1; k < 8; ++k) a[k] = (m >> k & 1) ? ar.level2(load_value<V>(vals, vi++)) : A(0);
+    Ar::inverse(a);  // a[g]: the level-1 averages
+    if (level == 1) {
+        for (int g = 0; g < 8; ++g) out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = Ar::template out<T>(a[g]);
+        return;
+    }
+    for (int g = 0; g < 8; ++g) {
+        T* o = out + 2 * (g & 1) + 2 * sy * ((g >> 1) & 1) + 2 * sz * (g >> 2);
+        const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
+        if (!gm) {
+            const T v = Ar::template out<T>(a[g]);
+            o[0] = o[1] = o[sy] = o[sy + 1] = o[sz] = o[sz + 1] = o[sz + sy] = o[sz + sy + 1] = v;
             continue;
         }
-        uint64_t m = masks[rank];
-        const V* q = values + starts[rank];
-        ++rank;
-        float l2[8];
-        l2[0] = avg[c];
-        for (int k = 1; k < 8; ++k) l2[k] = (m >> k & 1) ? dequantize(*q++, s2) : 0.0f;
-        wht8(l2);
-        for (int g = 0; g < 8; ++g) {
-            unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
-            if (!gm) {
-                fill_group(cell, g, to_voxel<T>(l2[g]));
-                continue;
-            }
-            float t[8];
-            t[0] = l2[g];
-            for (int k = 1; k < 8; ++k) t[k] = (gm >> (k - 1) & 1) ? dequantize(*q++, s1) : 0.0f;
-            wht8(t);
-            for (int p = 0; p < 8; ++p) cell[kBlk.voxel_off[kCell.voxel_of[g][p]]] = to_voxel<T>(t[p]);
+        A t[8];
+        t[0] = a[g];
+        for (int k = 1; k < 8; ++k) t[k] = (gm >> (k - 1) & 1) ? ar.level1(load_value<V>(vals, vi++)) : A(0);
+        Ar::inverse(t);
+        o[0] = Ar::template out<T>(t[0]);
+        o[1] = Ar::template out<T>(t[1]);
+        o[sy] = Ar::template out<T>(t[2]);
+        o[sy + 1] = Ar::template out<T>(t[3]);
+        o[sz] = Ar::template out<T>(t[4]);
+        o[sz + 1] = Ar::template out<T>(t[5]);
+        o[sz + sy] = Ar::template out<T>(t[6]);
+        o[sz + sy + 1] = Ar::template out<T>(t[7]);
+    }
+}
+
+// One value at `level` from at most 15 coefficients: (x, y, z) are level coordinates.
+template <class T, class V, class Ar>
+inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, int level, int g, int pos) {
+    using A = typename Ar::A;
+    const A avg = ar.average(e);
+    if (level == 2 || e.offset == kNoDetails) return Ar::template out<T>(avg);
+    const uint8_t* p = payload + e.offset;
+    const uint64_t m = load_mask(p);
+    const uint8_t* vals = p + 8;
+    A a[8];
+    a[0] = avg;
+    uint32_t vi = 0;
+    for (int k = 1; k < 8; ++k) a[k] = (m >> k & 1) ? ar.level2(load_value<V>(vals, vi++)) : A(0);
+    const A ag = Ar::inverse_at(a, g);
+    const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
+    if (level == 1 || !gm) return Ar::template out<T>(ag);
+    uint32_t gi = uint32_t(__builtin_popcountll(m & ((uint64_t(1) << (8 + 7 * g)) - 1)));
+    A t[8];
+    t[0] = ag;
+    for (int k = 1; k < 8; ++k) t[k] = (gm >> (k - 1) & 1) ? ar.level1(load_value<V>(vals, gi++)) : A(0);
+    return Ar::template out<T>(Ar::inverse_at(t, pos));
+}
+
+// Calls fn(arith, value-type tag) for the volume's transform and a block's value width.
+template <class Fn>
+inline auto with_arith(const VolumeImpl& vol, uint8_t wl, Fn&& fn) {
+    auto by_width = [&](const auto& ar) {
+        switch (wl) {
+            case 0: return fn(ar, int8_t{});
+            case 1: return fn(ar, int16_t{});
+            case 2: return fn(ar, int32_t{});
+            default: return fn(ar, int64_t{});
         }
-    }
+    };
+    if (vol.lossless()) return by_width(LosslessArith{});
+    return by_width(LossyArith{vol.step_l2, vol.step_l1});
 }
 
+inline int level_shift(int level) { return 4 - level; }  // log2 of a block's edge at level
+
+// A whole block at `level` into out (edge 16 >> level, x fastest), padding included.
 template <class T>
-inline T lossless_voxel(int64_t v) {
-    if constexpr (std::is_same_v<T, float>) {
-        uint32_t bits = ordered_to_float_bits(v);
-        float f;
-        std::memcpy(&f, &bits, 4);
-        return f;
-    } else {
-        // Clamped only for crafted files: an encoder's output is always in range.
-        constexpr int64_t lo = std::numeric_limits<T>::min(), hi = std::numeric_limits<T>::max();
-        return T(v < lo ? lo : (v > hi ? hi : v));
-    }
-}
-
-template <class T, class V>
-void decode_block_lossless(const BlockRef& r, T* out) {
-    const int32_t* avg = r.avg_i();
-    const uint64_t* masks = r.coef_masks();
-    const uint16_t* starts = r.value_starts();
-    const V* values = reinterpret_cast<const V*>(r.values());
-    int rank = 0;
-    for (int c = 0; c < kCellsPerBlock; ++c) {
-        T* cell = out + kBlk.cell_off[c];
-        if (!(r.cell_mask >> c & 1)) {
-            T v = lossless_voxel<T>(avg[c]);
-            for (int i = 0; i < 64; ++i) cell[kBlk.voxel_off[i]] = v;
-            continue;
+void decode_block(const VolumeImpl& vol, uint64_t b, int level, T* out) {
+    const size_t edge = size_t(kBlock) >> level, cell_edge = size_t(4) >> level;
+    const size_t sy = edge, sz = edge * edge;
+    const CellEntry* cells = vol.cells.data() + b * kCellsPerBlock;
+    const uint8_t* payload = vol.blocks[b].payload;
+    with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
+        using V = decltype(vtag);
+        for (int c = 0; c < kCellsPerBlock; ++c) {
+            T* o = out + cell_edge * ((c & 3) + sy * ((c >> 2) & 3) + sz * (c >> 4));
+            decode_cell<T, V>(ar, cells[c], payload, level, o, sy, sz);
         }
-        uint64_t m = masks[rank];
-        const V* q = values + starts[rank];
-        ++rank;
-        int64_t l2[8];
-        l2[0] = avg[c];
-        for (int k = 1; k < 8; ++k) l2[k] = (m >> k & 1) ? int64_t(*q++) : 0;
-        lift_inverse8(l2);
-        for (int g = 0; g < 8; ++g) {
-            unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
-            if (!gm) {
-                fill_group(cell, g, lossless_voxel<T>(l2[g]));
-                continue;
-            }
-            int64_t t[8];
-            t[0] = l2[g];
-            for (int k = 1; k < 8; ++k) t[k] = (gm >> (k - 1) & 1) ? int64_t(*q++) : 0;
-            lift_inverse8(t);
-            for (int p = 0; p < 8; ++p) cell[kBlk.voxel_off[kCell.voxel_of[g][p]]] = lossless_voxel<T>(t[p]);
-        }
-    }
-}
-
-template <class T>
-void decode_block(const VolumeImpl& vol, const BlockRef& r, T* out) {
-    bool lossless = vol.transform == Transform::kHaarLifting;
-    switch (r.value_log2) {
-        case 0: lossless ? decode_block_lossless<T, int8_t>(r, out) : decode_block_lossy<T, int8_t>(vol, r, out); break;
-        case 1: lossless ? decode_block_lossless<T, int16_t>(r, out) : decode_block_lossy<T, int16_t>(vol, r, out); break;
-        case 2: lossless ? decode_block_lossless<T, int32_t>(r, out) : decode_block_lossy<T, int32_t>(vol, r, out); break;
-        default: lossless ? decode_block_lossless<T, int64_t>(r, out) : decode_block_lossy<T, int64_t>(vol, r, out); break;
-    }
-}
-
-template <class T>
-void decode_all(const VolumeImpl& vol, T* out, int threads) {
-    const Dims d = vol.info.dims;
-    parallel_for(vol.blocks.size(), threads, 8, [&](uint64_t b, int) {
-        alignas(64) T buf[kBlockVoxels];
-        decode_block(vol, vol.blocks[b], buf);
-        uint32_t x0 = uint32_t(b % vol.nbx) * kBlock, y0 = uint32_t((b / vol.nbx) % vol.nby) * kBlock,
-                 z0 = uint32_t(b / (uint64_t(vol.nbx) * vol.nby)) * kBlock;
-        uint32_t nx = std::min<uint32_t>(kBlock, d.x - x0), ny = std::min<uint32_t>(kBlock, d.y - y0),
-                 nz = std::min<uint32_t>(kBlock, d.z - z0);
-        for (uint32_t z = 0; z < nz; ++z)
-            for (uint32_t y = 0; y < ny; ++y)
-                std::memcpy(out + (uint64_t(z0 + z) * d.y + (y0 + y)) * d.x + x0, buf + 256 * z + 16 * y,
-                            nx * sizeof(T));
     });
 }
 
 template <class T>
-double voxel_typed(const VolumeImpl& vol, uint32_t x, uint32_t y, uint32_t z) {
-    const BlockRef& r = vol.blocks[vol.block_id(x >> 4, y >> 4, z >> 4)];
-    int c = int((x >> 2) & 3) | int((y >> 2) & 3) << 2 | int((z >> 2) & 3) << 4;
-    int i = int(x & 3) | int(y & 3) << 2 | int(z & 3) << 4;
-    int g = kCell.group_of[i], p = kCell.pos_of[i];
-    bool lossless = vol.transform == Transform::kHaarLifting;
-    if (!(r.cell_mask >> c & 1))
-        return lossless ? double(lossless_voxel<T>(r.avg_i()[c])) : double(to_voxel<T>(r.avg_f()[c]));
-    int rank = __builtin_popcountll(r.cell_mask & ((uint64_t(1) << c) - 1));
-    uint64_t m = r.coef_masks()[rank];
-    uint32_t vi = r.value_starts()[rank];
-    unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
-    uint32_t gvi = vi + uint32_t(__builtin_popcountll(m & ((uint64_t(1) << (8 + 7 * g)) - 1)));
-    if (lossless) {
-        int64_t l2[8], t[8];
-        l2[0] = r.avg_i()[c];
-        for (int k = 1; k < 8; ++k) l2[k] = (m >> k & 1) ? r.value(vi++) : 0;
-        t[0] = lift_inverse8_at(l2, g);
-        for (int k = 1; k < 8; ++k) t[k] = (gm >> (k - 1) & 1) ? r.value(gvi++) : 0;
-        return double(lossless_voxel<T>(lift_inverse8_at(t, p)));
+void decode_cell_at(const VolumeImpl& vol, uint32_t cx, uint32_t cy, uint32_t cz, int level, T* out) {
+    const uint64_t b = vol.block_id(cx >> 2, cy >> 2, cz >> 2);
+    const int c = int(cx & 3) | int(cy & 3) << 2 | int(cz & 3) << 4;
+    const size_t n = size_t(4) >> level;
+    with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
+        decode_cell<T, decltype(vtag)>(ar, vol.cells[b * kCellsPerBlock + c], vol.blocks[b].payload, level, out, n, n * n);
+    });
+}
+
+template <class T>
+T voxel_typed(const VolumeImpl& vol, uint32_t x, uint32_t y, uint32_t z, int level) {
+    // Back to voxel units of the cell: a level-l coordinate covers 2^l voxels.
+    const int sh = 2 - level;  // log2 of a cell's edge at this level
+    const uint32_t cx = x >> sh, cy = y >> sh, cz = z >> sh;
+    const uint64_t b = vol.block_id(cx >> 2, cy >> 2, cz >> 2);
+    const int c = int(cx & 3) | int(cy & 3) << 2 | int(cz & 3) << 4;
+    int g = 0, pos = 0;
+    if (level == 0) {
+        const int i = int(x & 3) | int(y & 3) << 2 | int(z & 3) << 4;
+        g = kCell.group_of[i];
+        pos = kCell.pos_of[i];
+    } else if (level == 1) {
+        g = int(x & 1) | int(y & 1) << 1 | int(z & 1) << 2;
     }
-    float l2[8], t[8];
-    l2[0] = r.avg_f()[c];
-    for (int k = 1; k < 8; ++k) l2[k] = (m >> k & 1) ? dequantize(r.value(vi++), vol.step_l2) : 0.0f;
-    t[0] = wht8_at(l2, g);
-    if (!gm) return double(to_voxel<T>(t[0]));
-    for (int k = 1; k < 8; ++k) t[k] = (gm >> (k - 1) & 1) ? dequantize(r.value(gvi++), vol.step_l1) : 0.0f;
-    return double(to_voxel<T>(wht8_at(t, p)));
+    const CellEntry& e = vol.cells[b * kCellsPerBlock + c];
+    return with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
+        return voxel_in_cell<T, decltype(vtag)>(ar, e, vol.blocks[b].payload, level, g, pos);
+    });
+}
+
+Dims dims_at(const Dims& d, int level) {
+    auto f = [level](uint32_t n) { return uint32_t((uint64_t(n) + (1u << level) - 1) >> level); };
+    return {f(d.x), f(d.y), f(d.z)};
+}
+
+// Decodes `box` (level coordinates, half-open) into out, x fastest, by whole blocks.
+template <class T>
+void decode_box(const VolumeImpl& vol, const Box& box, int level, T* out, int threads) {
+    const uint32_t edge = uint32_t(kBlock) >> level;
+    const uint32_t bx0 = box.x0 / edge, bx1 = (box.x1 + edge - 1) / edge;
+    const uint32_t by0 = box.y0 / edge, by1 = (box.y1 + edge - 1) / edge;
+    const uint32_t bz0 = box.z0 / edge, bz1 = (box.z1 + edge - 1) / edge;
+    const uint64_t nx = bx1 - bx0, ny = by1 - by0, nz = bz1 - bz0;
+    const uint64_t ox = box.x1 - box.x0, oy = box.y1 - box.y0;
+    parallel_for(nx * ny * nz, threads, 8, [&](uint64_t i, int) {
+        alignas(64) T buf[kBlockVoxels];
+        const uint32_t bx = bx0 + uint32_t(i % nx), by = by0 + uint32_t((i / nx) % ny), bz = bz0 + uint32_t(i / (nx * ny));
+        decode_block(vol, vol.block_id(bx, by, bz), level, buf);
+        const uint32_t x0 = std::max(box.x0, bx * edge), x1 = std::min(box.x1, (bx + 1) * edge);
+        const uint32_t y0 = std::max(box.y0, by * edge), y1 = std::min(box.y1, (by + 1) * edge);
+        const uint32_t z0 = std::max(box.z0, bz * edge), z1 = std::min(box.z1, (bz + 1) * edge);
+        for (uint32_t z = z0; z < z1; ++z)
+            for (uint32_t y = y0; y < y1; ++y)
+                std::memcpy(out + ((z - box.z0) * oy + (y - box.y0)) * ox + (x0 - box.x0),
+                            buf + (size_t(z - bz * edge) * edge + (y - by * edge)) * edge + (x0 - bx * edge),
+                            (x1 - x0) * sizeof(T));
+    });
+}
+
+// Per-cell decoded min and max over in-volume voxels (NaN left out), from one decode.
+template <class T>
+void compute_cell_ranges(VolumeImpl& vol, int threads) {
+    const Dims d = vol.info.dims;
+    vol.cell_min.assign(vol.cells.size(), INFINITY);
+    vol.cell_max.assign(vol.cells.size(), -INFINITY);
+    parallel_for(vol.blocks.size(), threads, 8, [&](uint64_t b, int) {
+        alignas(64) T buf[kBlockVoxels];
+        decode_block(vol, b, 0, buf);
+        const uint32_t x0 = uint32_t(b % vol.nbx) * kBlock, y0 = uint32_t((b / vol.nbx) % vol.nby) * kBlock,
+                       z0 = uint32_t(b / (uint64_t(vol.nbx) * vol.nby)) * kBlock;
+        for (int c = 0; c < kCellsPerBlock; ++c) {
+            const uint32_t cx = 4 * (c & 3), cy = 4 * ((c >> 2) & 3), cz = 4 * (c >> 4);
+            float mn = INFINITY, mx = -INFINITY;
+            for (uint32_t z = cz; z < cz + 4 && z0 + z < d.z; ++z)
+                for (uint32_t y = cy; y < cy + 4 && y0 + y < d.y; ++y)
+                    for (uint32_t x = cx; x < cx + 4 && x0 + x < d.x; ++x) {
+                        const float f = float(buf[256 * z + 16 * y + x]);
+                        if (f < mn) mn = f;
+                        if (f > mx) mx = f;
+                    }
+            vol.cell_min[b * kCellsPerBlock + c] = mn;
+            vol.cell_max[b * kCellsPerBlock + c] = mx;
+        }
+    });
+}
+
+template <class Fn>
+auto by_type(VoxelType t, Fn&& fn) {
+    switch (t) {
+        case VoxelType::kU8: return fn(uint8_t{});
+        case VoxelType::kI16: return fn(int16_t{});
+        case VoxelType::kU16: return fn(uint16_t{});
+        case VoxelType::kF32: break;
+    }
+    return fn(float{});
 }
 
 Result<std::vector<uint8_t>> read_whole_file(const std::string& path, uint64_t max_bytes) {
@@ -578,7 +661,12 @@ Result<CompressedVolume> CompressedVolume::from_bytes(const uint8_t* data, size_
     try {
         auto impl = parse(data, size, options);
         if (!impl.ok()) return impl.status();
-        return CompressedVolume(std::move(impl).value());
+        std::shared_ptr<VolumeImpl> v = std::move(impl).value();
+        if (options.cell_ranges) {
+            by_type(v->info.type, [&](auto tag) { compute_cell_ranges<decltype(tag)>(*v, options.threads); });
+            v->info.memory_bytes += v->cells.size() * 2 * sizeof(float);
+        }
+        return CompressedVolume(std::move(v));
     } catch (const std::bad_alloc&) {
         return Status(ErrorCode::kOutOfMemory, "out of memory while opening");
     }
@@ -592,28 +680,50 @@ Result<CompressedVolume> CompressedVolume::open(const std::string& path, const O
 
 const VolumeInfo& CompressedVolume::info() const { return impl_->info; }
 
-Status CompressedVolume::decode(void* out, size_t out_bytes, int threads) const {
+Dims CompressedVolume::dims_at_level(int level) const { return dims_at(impl_->info.dims, level); }
+
+Status CompressedVolume::decode(void* out, size_t out_bytes, int threads, int level) const {
+    if (level < 0 || level > 2) return {ErrorCode::kInvalidArgument, "level must be 0, 1 or 2"};
+    const Dims d = dims_at_level(level);
+    return region(Box{0, 0, 0, d.x, d.y, d.z}, out, out_bytes, level, threads);
+}
+
+Status CompressedVolume::region(const Box& box, void* out, size_t out_bytes, int level, int threads) const {
     const VolumeImpl& v = *impl_;
-    if (out_bytes != v.info.original_bytes)
-        return {ErrorCode::kInvalidArgument, "output buffer has the wrong size"};
-    switch (v.info.type) {
-        case VoxelType::kU8: decode_all(v, static_cast<uint8_t*>(out), threads); break;
-        case VoxelType::kI16: decode_all(v, static_cast<int16_t*>(out), threads); break;
-        case VoxelType::kU16: decode_all(v, static_cast<uint16_t*>(out), threads); break;
-        case VoxelType::kF32: decode_all(v, static_cast<float*>(out), threads); break;
-    }
+    if (level < 0 || level > 2) return {ErrorCode::kInvalidArgument, "level must be 0, 1 or 2"};
+    const Dims d = dims_at_level(level);
+    if (!(box.x0 < box.x1 && box.y0 < box.y1 && box.z0 < box.z1 && box.x1 <= d.x && box.y1 <= d.y && box.z1 <= d.z))
+        return {ErrorCode::kInvalidArgument, "region is empty or outside the volume (" + std::to_string(d.x) + "x" +
+                                                 std::to_string(d.y) + "x" + std::to_string(d.z) + " at level " +
+                                                 std::to_string(level) + ")"};
+    const uint64_t n = uint64_t(box.x1 - box.x0) * (box.y1 - box.y0) * (box.z1 - box.z0);
+    if (out_bytes != n * voxel_size(v.info.type)) return {ErrorCode::kInvalidArgument, "output buffer has the wrong size"};
+    by_type(v.info.type, [&](auto tag) {
+        using T = decltype(tag);
+        decode_box(v, box, level, static_cast<T*>(out), threads);
+    });
     return Status::Ok();
 }
 
-double CompressedVolume::voxel(uint32_t x, uint32_t y, uint32_t z) const {
-    const VolumeImpl& v = *impl_;
-    switch (v.info.type) {
-        case VoxelType::kU8: return voxel_typed<uint8_t>(v, x, y, z);
-        case VoxelType::kI16: return voxel_typed<int16_t>(v, x, y, z);
-        case VoxelType::kU16: return voxel_typed<uint16_t>(v, x, y, z);
-        case VoxelType::kF32: return voxel_typed<float>(v, x, y, z);
-    }
-    return 0;
+void CompressedVolume::cell(uint32_t cx, uint32_t cy, uint32_t cz, void* out, int level) const {
+    by_type(impl_->info.type, [&](auto tag) {
+        using T = decltype(tag);
+        decode_cell_at(*impl_, cx, cy, cz, level, static_cast<T*>(out));
+    });
+}
+
+void CompressedVolume::block(uint32_t bx, uint32_t by, uint32_t bz, void* out, int level) const {
+    by_type(impl_->info.type, [&](auto tag) {
+        using T = decltype(tag);
+        decode_block(*impl_, impl_->block_id(bx, by, bz), level, static_cast<T*>(out));
+    });
+}
+
+double CompressedVolume::voxel(uint32_t x, uint32_t y, uint32_t z, int level) const {
+    return by_type(impl_->info.type, [&](auto tag) {
+        using T = decltype(tag);
+        return double(voxel_typed<T>(*impl_, x, y, z, level));
+    });
 }
 
 float CompressedVolume::block_min(uint32_t bx, uint32_t by, uint32_t bz) const {
@@ -621,6 +731,19 @@ float CompressedVolume::block_min(uint32_t bx, uint32_t by, uint32_t bz) const {
 }
 float CompressedVolume::block_max(uint32_t bx, uint32_t by, uint32_t bz) const {
     return impl_->block_max[impl_->block_id(bx, by, bz)];
+}
+
+static uint64_t cell_index(const VolumeImpl& v, uint32_t cx, uint32_t cy, uint32_t cz) {
+    return v.block_id(cx >> 2, cy >> 2, cz >> 2) * kCellsPerBlock + ((cx & 3) | (cy & 3) << 2 | (cz & 3) << 4);
+}
+
+float CompressedVolume::cell_min(uint32_t cx, uint32_t cy, uint32_t cz) const {
+    return impl_->cell_min.empty() ? impl_->block_min[impl_->block_id(cx >> 2, cy >> 2, cz >> 2)]
+                                   : impl_->cell_min[cell_index(*impl_, cx, cy, cz)];
+}
+float CompressedVolume::cell_max(uint32_t cx, uint32_t cy, uint32_t cz) const {
+    return impl_->cell_max.empty() ? impl_->block_max[impl_->block_id(cx >> 2, cy >> 2, cz >> 2)]
+                                   : impl_->cell_max[cell_index(*impl_, cx, cy, cz)];
 }
 
 namespace {
@@ -633,7 +756,7 @@ Status verify_headers(const VolumeImpl& vol) {
     std::atomic<uint64_t> first_bad{~uint64_t(0)};
     parallel_for(vol.blocks.size(), 0, 8, [&](uint64_t b, int) {
         alignas(64) T buf[kBlockVoxels];
-        decode_block(vol, vol.blocks[b], buf);
+        decode_block(vol, b, 0, buf);
         uint32_t x0 = uint32_t(b % vol.nbx) * kBlock, y0 = uint32_t((b / vol.nbx) % vol.nby) * kBlock,
                  z0 = uint32_t(b / (uint64_t(vol.nbx) * vol.nby)) * kBlock;
         uint32_t nx = std::min<uint32_t>(kBlock, d.x - x0), ny = std::min<uint32_t>(kBlock, d.y - y0),

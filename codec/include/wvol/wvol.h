@@ -82,6 +82,14 @@ struct OpenOptions {
     int threads = 0;                          // for decompressing chunks at open
     uint64_t max_voxels = uint64_t(1) << 34;  // refuse larger headers before allocating
     uint64_t max_file_bytes = uint64_t(1) << 40;
+    // Per-cell decoded min-max for cell_min()/cell_max(): one decode pass at open and
+    // 8 bytes per cell. Without it those calls return the block's range.
+    bool cell_ranges = true;
+};
+
+// A half-open box [x0, x1) x [y0, y1) x [z0, z1), in the coordinates of a level.
+struct Box {
+    uint32_t x0 = 0, y0 = 0, z0 = 0, x1 = 0, y1 = 0, z1 = 0;
 };
 
 struct VolumeInfo {
@@ -119,16 +127,39 @@ public:
 
     const VolumeInfo& info() const;
 
-    // The whole volume, x fastest, native byte order, into `out` of exactly
-    // dims.count() * voxel_size(type) bytes.
-    Status decode(void* out, size_t out_bytes, int threads = 0) const;
+    // Levels of detail. Level 0 is the voxels. Level 1 is one value per 2^3 group (8^3
+    // per block): the level-1 averages. Level 2 is one value per 4^3 cell (4^3 per
+    // block): the cell averages. A level decodes only the coefficients it needs. Values
+    // are in the volume's type (lossy integer types round the average to nearest; lossless
+    // levels are the lifting averages, nested floor means of the decoded voxels).
+    // Coordinates at level l count in units of 2^l voxels; dims_at_level gives the grid.
+    Dims dims_at_level(int level) const;
 
-    // One voxel, from at most 15 coefficients. Coordinates must be inside dims.
-    double voxel(uint32_t x, uint32_t y, uint32_t z) const;
+    // The whole volume at `level`, x fastest, native byte order, into `out` of exactly
+    // dims_at_level(level).count() * voxel_size(type) bytes.
+    Status decode(void* out, size_t out_bytes, int threads = 0, int level = 0) const;
+
+    // An axis-aligned box of any size at `level`, decoded block by block.
+    Status region(const Box& box, void* out, size_t out_bytes, int level = 0, int threads = 1) const;
+
+    // Cell (cx, cy, cz) (cell units: 4 voxels) into `out`: 64 values at level 0 (4^3, x
+    // fastest), 8 at level 1, 1 at level 2. Cells at the volume's edge include padding.
+    // Coordinates must be inside the cell grid; no checks on this hot path.
+    void cell(uint32_t cx, uint32_t cy, uint32_t cz, void* out, int level = 0) const;
+
+    // Unit block (bx, by, bz): 16^3, 8^3 or 4^3 values, x fastest, padding included.
+    void block(uint32_t bx, uint32_t by, uint32_t bz, void* out, int level = 0) const;
+
+    // One value, from at most 15 coefficients (8 at level 1, 1 at level 2). Coordinates
+    // are at `level` and must be inside dims_at_level(level).
+    double voxel(uint32_t x, uint32_t y, uint32_t z, int level = 0) const;
 
     // Decoded min and max of block (bx, by, bz), from its header.
     float block_min(uint32_t bx, uint32_t by, uint32_t bz) const;
     float block_max(uint32_t bx, uint32_t by, uint32_t bz) const;
+    // Decoded min and max of cell (cx, cy, cz) over its in-volume voxels, without decoding.
+    float cell_min(uint32_t cx, uint32_t cy, uint32_t cz) const;
+    float cell_max(uint32_t cx, uint32_t cy, uint32_t cz) const;
 
     // Decodes every block and checks that its min-max header is exact (kCorrupt if not).
     Status verify_headers() const;
