@@ -8,6 +8,7 @@ add_executable(wvol_tests
   test_volume_io.cpp
   test_data.cpp
   test_testvectors.cpp
+  test_access.cpp
 )
 target_link_libraries(wvol_tests PRIVATE wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 target_compile_definitions(wvol_tests PRIVATE

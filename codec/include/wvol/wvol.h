@@ -130,8 +130,11 @@ public:
     // Levels of detail. Level 0 is the voxels. Level 1 is one value per 2^3 group (8^3
     // per block): the level-1 averages. Level 2 is one value per 4^3 cell (4^3 per
     // block): the cell averages. A level decodes only the coefficients it needs. Values
-    // are in the volume's type (lossy integer types round the average to nearest; lossless
-    // levels are the lifting averages, nested floor means of the decoded voxels).
+    // are in the volume's type. Lossy: the mean of the decoded values before rounding
+    // (integer types then round it to nearest). Lossless: the lifting averages, nested
+    // floor means of the voxels (at most 1.5 per level below the mean); for float32 they
+    // average the order-preserving integer codes, so they lie between the group's extremes
+    // but are not arithmetic means.
     // Coordinates at level l count in units of 2^l voxels; dims_at_level gives the grid.
     Dims dims_at_level(int level) const;
 
