@@ -16,7 +16,12 @@ int cmd_decode(int argc, char** argv) {
     bool force = false, quiet = false;
     int threads = 0;
     uint64_t max_voxels = kDefaultMaxVoxels;
+    std::string region_text;
+    int level = 0;
     app.add_option("INPUT", input, "input .wvol file")->required();
+    app.add_option("--region", region_text, "decode only x0:x1,y0:y1,z0:z1 (half-open, in level coordinates)");
+    app.add_option("--level", level, "level of detail: 0 voxels, 1 group averages (1/2 size), 2 cell averages (1/4)")
+        ->check(CLI::Range(0, 2));
     app.add_option("-o,--output", output, "output volume: .nrrd, .nhdr (+ .raw) or .raw")->required();
     app.add_option("-T,--threads", threads, "worker threads, 0 = all cores")->check(CLI::Range(0, 1024));
     app.add_flag("-f,--force", force, "overwrite an existing output");
@@ -33,24 +38,42 @@ int cmd_decode(int argc, char** argv) {
     auto vol = CompressedVolume::open(input, oo);
     if (!vol.ok()) return report_error(tool, input, vol.status());
     const VolumeInfo& info = vol->info();
+    const Dims ld = vol->dims_at_level(level);
+    Box box{0, 0, 0, ld.x, ld.y, ld.z};
+    if (!region_text.empty()) {
+        unsigned v[6];
+        char tail;
+        if (std::sscanf(region_text.c_str(), "%u:%u,%u:%u,%u:%u%c", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &tail) != 6) {
+            report_error(tool, "", "--region takes x0:x1,y0:y1,z0:z1");
+            return kExitUsage;
+        }
+        box = {v[0], v[2], v[4], v[1], v[3], v[5]};
+        if (!(box.x0 < box.x1 && box.y0 < box.y1 && box.z0 < box.z1 && box.x1 <= ld.x && box.y1 <= ld.y && box.z1 <= ld.z)) {
+            report_error(tool, input, "region " + region_text + " is empty or outside the volume (" + std::to_string(ld.x) +
+                                          "x" + std::to_string(ld.y) + "x" + std::to_string(ld.z) + " at level " +
+                                          std::to_string(level) + ")");
+            return kExitUsage;
+        }
+    }
     io::Volume out;
     out.type = info.type;
-    out.dims = info.dims;
-    for (int i = 0; i < 3; ++i) out.spacing[i] = info.spacing[i];
+    out.dims = {box.x1 - box.x0, box.y1 - box.y0, box.z1 - box.z0};
+    for (int i = 0; i < 3; ++i) out.spacing[i] = info.spacing[i] * double(1 << level);
+    const uint64_t out_bytes = out.dims.count() * voxel_size(info.type);
     try {
-        out.data.resize(info.original_bytes);
+        out.data.resize(out_bytes);
     } catch (const std::bad_alloc&) {
-        return report_error(tool, input, "not enough memory for the decoded volume (" + human_bytes(double(info.original_bytes)) + ")");
+        return report_error(tool, input, "not enough memory for the decoded volume (" + human_bytes(double(out_bytes)) + ")");
     }
-    Status s = vol->decode(out.data.data(), out.data.size(), threads);
+    Status s = vol->region(box, out.data.data(), out.data.size(), level, threads);
     if (!s.ok()) return report_error(tool, input, s);
     double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     s = io::write_volume(output, out.view(), io::WriteOptions{force});
     if (!s.ok()) return report_error(tool, output, s);
     if (!quiet)
         std::fprintf(stderr, "%s: %s -> %s: %ux%ux%u %s, %s, %.2f s\n", tool.c_str(), input.c_str(), output.c_str(),
-                     info.dims.x, info.dims.y, info.dims.z, voxel_type_name(info.type),
-                     human_bytes(double(info.original_bytes)).c_str(), seconds);
+                     out.dims.x, out.dims.y, out.dims.z, voxel_type_name(info.type),
+                     human_bytes(double(out_bytes)).c_str(), seconds);
     return kExitOk;
 }
 

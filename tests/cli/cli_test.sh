@@ -47,6 +47,12 @@ expect_ok "lossless decode to raw" "$bin/wvol-decode" ll.wvol -o back.raw -q
 if cmp -s head.raw back.raw; then ok "lossless CLI round trip is bit-exact"; else bad "lossless CLI round trip is bit-exact"; fi
 expect_ok "subcommand spelling works too" "$bin/wvol" decode ll.wvol -o back2.nhdr -q
 if [[ -f back2.nhdr && -f back2.raw ]] && cmp -s head.raw back2.raw; then ok "detached nhdr output"; else bad "detached nhdr output"; fi
+expect_ok "region decode" "$bin/wvol-decode" ll.wvol -o slab.raw --region 0:40,0:40,10:12 -q
+[[ $(stat -c %s slab.raw) -eq 6400 ]] && cmp -s -n 6400 -i 32000:0 head.raw slab.raw && ok "region equals the slab of the original" || bad "region equals the slab of the original"
+expect_ok "level 2 decode" "$bin/wvol-decode" ll.wvol -o lod2.nrrd --level 2 -q
+grep -aq "sizes: 10 10 10" lod2.nrrd && grep -aq "spacings: 4 4 4" lod2.nrrd && ok "level 2 has a quarter of the size and 4x the spacing" || bad "level 2 geometry" "$(head -c 300 lod2.nrrd)"
+expect_fail "region outside the volume" 2 "outside the volume \(20x20x20 at level 1\)" "$bin/wvol-decode" ll.wvol -o x.raw --level 1 --region 0:21,0:1,0:1
+expect_fail "malformed region" 2 "--region takes" "$bin/wvol-decode" ll.wvol -o x.raw --region 1:2
 expect_ok "lossy encode with json" "$bin/wvol-encode" head.nrrd -o k7.wvol --keep 7 --json -q
 for key in dims type keep_percent original_bytes file_bytes ratio bits_per_voxel encode_seconds psnr_db snr_db rmse max_abs_error; do
   grep -q "\"$key\":" out.txt || { bad "json has $key" "$(cat out.txt)"; continue; }
