@@ -8,32 +8,16 @@
 #include <sstream>
 
 #include "app.h"
+#include "bench_util.h"
 #include "commands.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
 namespace wvol::cli {
+
+int bench_access(int argc, char** argv);
+
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-    if (v.empty()) return 0;
-    std::sort(v.begin(), v.end());
-    size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-std::vector<double> parse_list(const std::string& s) {
-    std::vector<double> out;
-    std::stringstream ss(s);
-    std::string item;
-    while (std::getline(ss, item, ','))
-        if (!item.empty()) out.push_back(std::stod(item));
-    return out;
-}
 
 struct Config {
     double keep = 0;  // 0: lossless
@@ -66,15 +50,16 @@ int bench_codec(int argc, char** argv) {
     auto vol = io::read_volume(input, std::nullopt);
     if (!vol.ok()) return report_error(tool, input, vol.status());
     std::vector<Config> configs;
-    try {
-        for (double k : parse_list(keeps)) configs.push_back({k});
-    } catch (const std::exception&) {
-        report_error(tool, "", "--keep takes numbers separated by commas");
+    auto keep_list = parse_number_list(keeps);
+    auto thread_list = parse_number_list(threads_list);
+    if (!keep_list || !thread_list) {
+        report_error(tool, "", "--keep and --threads take numbers separated by commas");
         return kExitUsage;
     }
+    for (double k : *keep_list) configs.push_back({k});
     if (lossless) configs.push_back({0});
     std::vector<int> threads;
-    for (double t : parse_list(threads_list)) threads.push_back(int(t));
+    for (double t : *thread_list) threads.push_back(int(t));
     if (threads.empty() || threads.size() > 2) {
         report_error(tool, "", "--threads takes one or two counts");
         return kExitUsage;
@@ -96,11 +81,11 @@ int bench_codec(int argc, char** argv) {
                 times[c].enc[ti].push_back(enc->stats.seconds);
                 OpenOptions oo;
                 oo.threads = threads[ti];
-                auto t0 = std::chrono::steady_clock::now();
+                auto t0 = now();
                 auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size(), oo);
                 if (!cv.ok()) return report_error(tool, input, cv.status());
                 times[c].open[ti].push_back(seconds_since(t0));
-                t0 = std::chrono::steady_clock::now();
+                t0 = now();
                 Status s = cv->decode(out.data(), out.size(), threads[ti]);
                 if (!s.ok()) return report_error(tool, input, s);
                 times[c].dec[ti].push_back(seconds_since(t0));
@@ -174,14 +159,15 @@ int bench_codec(int argc, char** argv) {
 
 int cmd_bench(int argc, char** argv) {
     if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
-        std::fprintf(argc < 2 ? stderr : stdout, "usage: %s codec INPUT [options]   (%s codec --help)\n", argv[0], argv[0]);
+        std::fprintf(argc < 2 ? stderr : stdout, "usage: %s codec|access INPUT [options]   (%s codec --help)\n", argv[0], argv[0]);
         return argc < 2 ? kExitUsage : kExitOk;
     }
     std::string sub = argv[1];
     std::string name = std::string(argv[0]) + " " + sub;
     argv[1] = name.data();
     if (sub == "codec") return bench_codec(argc - 1, argv + 1);
-    std::fprintf(stderr, "%s: unknown benchmark '%s' (have: codec)\n", argv[0], sub.c_str());
+    if (sub == "access") return bench_access(argc - 1, argv + 1);
+    std::fprintf(stderr, "%s: unknown benchmark '%s' (have: codec, access)\n", argv[0], sub.c_str());
     return kExitUsage;
 }
 

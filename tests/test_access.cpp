@@ -58,6 +58,17 @@ void check_all_paths(const CompressedVolume& cv) {
             for (uint32_t y = 0; y < d.y; ++y)
                 for (uint32_t x = 0; x < d.x; ++x) bad_voxel += !same(cv.voxel(x, y, z, level), at(x, y, z));
         CHECK(bad_voxel == 0);
+        if (level == 0) {
+            std::vector<uint32_t> xyz;
+            for (uint32_t z = 0; z < d.z; ++z)
+                for (uint32_t y = 0; y < d.y; ++y)
+                    for (uint32_t x = 0; x < d.x; ++x) xyz.insert(xyz.end(), {x, y, z});
+            std::vector<double> got(d.count());
+            cv.voxels(xyz.data(), got.size(), got.data());
+            uint64_t bad_gather = 0;
+            for (size_t i = 0; i < got.size(); ++i) bad_gather += !same(got[i], full[i]);
+            CHECK(bad_gather == 0);
+        }
 
         // Cells: the parts inside the volume.
         const uint32_t ce = 4u >> level;  // cell edge at this level

@@ -273,7 +273,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
 
     // Block index: records are contiguous, in block order, inside each chunk.
     impl->blocks.resize(nblocks);
-    impl->cells.resize(nblocks * kCellsPerBlock);
+    impl->cells = HugeBuffer<CellEntry>(nblocks * kCellsPerBlock);
     impl->value_log2.resize(nblocks);
     impl->block_min.resize(nblocks);
     impl->block_max.resize(nblocks);
@@ -306,7 +306,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     }
 
     // Undo zstd once, then expand records. Chunks are independent: do them in parallel.
-    impl->arenas.resize(nchunks);
+    std::vector<std::vector<uint64_t>> arenas(nchunks);
     std::vector<std::vector<size_t>> offsets(nchunks);
     std::vector<uint64_t> values_per_chunk(nchunks, 0);
     // One status per chunk, so the error reported is the first chunk's whatever the timing.
@@ -335,7 +335,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
                 payload = raw.data();
             }
             uint64_t b0 = ci * bpc, b1 = std::min(nblocks, b0 + bpc);
-            auto& arena = impl->arenas[ci];
+            auto& arena = arenas[ci];
             auto& offs = offsets[ci];
             offs.resize(b1 - b0);
             for (uint64_t b = b0; b < b1; ++b) {
@@ -344,6 +344,8 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
                                          impl->value_log2[b], offs[b - b0], values_per_chunk[ci]);
                 if (!s.ok()) return fail({s.code(), "block " + std::to_string(b) + ": " + s.message()});
             }
+            // Readers load 8 bytes at a time past a cell's last value: keep that in bounds.
+            arena.resize(arena.size() + kArenaPadWords, 0);
         } catch (const std::bad_alloc&) {
             fail({ErrorCode::kOutOfMemory, "out of memory while expanding chunk " + std::to_string(ci)});
         }
@@ -352,14 +354,21 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     for (Status& st : chunk_status)
         if (!st.ok()) return st;
 
-    uint64_t values = 0, memory = 0;
+    // Gather the chunks' payloads into one huge-page buffer and point the blocks at it.
+    uint64_t values = 0, words = 0;
+    for (uint32_t ci = 0; ci < nchunks; ++ci) words += arenas[ci].size();
+    impl->payloads = HugeBuffer<uint64_t>(words);
+    uint64_t word = 0;
     for (uint32_t ci = 0; ci < nchunks; ++ci) {
         values += values_per_chunk[ci];
-        memory += impl->arenas[ci].size() * 8;
+        if (!arenas[ci].empty()) std::memcpy(impl->payloads.data() + word, arenas[ci].data(), arenas[ci].size() * 8);
         uint64_t b0 = uint64_t(ci) * bpc;
         for (size_t i = 0; i < offsets[ci].size(); ++i)
-            impl->blocks[b0 + i].payload = reinterpret_cast<const uint8_t*>(impl->arenas[ci].data() + offsets[ci][i]);
+            impl->blocks[b0 + i].payload = reinterpret_cast<const uint8_t*>(impl->payloads.data() + word + offsets[ci][i]);
+        word += arenas[ci].size();
+        std::vector<uint64_t>().swap(arenas[ci]);
     }
+    const uint64_t memory = words * 8;
     if (values != info.kept_details) return corrupt("stored details do not match the header's count");
     for (uint64_t b = 0; b < nblocks; ++b) {
         info.constant_blocks += impl->block_min[b] == impl->block_max[b];
@@ -463,9 +472,11 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
     }
 }
 
-// One value at `level` from at most 15 coefficients: (x, y, z) are level coordinates.
-template <class T, class V, class Ar>
-inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, int level, int g, int pos) {
+// One value at `level` from at most 15 coefficients. Branch-free where the data decides
+// (which details exist, how wide the block's values are): on random access those
+// branches would mispredict, and a mispredict costs more than the arithmetic.
+template <class T, class Ar>
+inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, int wl, int level, int g, int pos) {
     using A = typename Ar::A;
     const A avg = ar.average(e);
     if (level == 2 || e.offset == kNoDetails) return Ar::template out<T>(avg);
@@ -475,14 +486,24 @@ inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload,
     A a[8];
     a[0] = avg;
     uint32_t vi = 0;
-    for (int k = 1; k < 8; ++k) a[k] = (m >> k & 1) ? ar.level2(load_value<V>(vals, vi++)) : A(0);
+    for (int k = 1; k < 8; ++k) {
+        const uint32_t bit = uint32_t(m >> k) & 1;
+        const A v = ar.level2(load_any(vals, vi, wl));
+        a[k] = bit ? v : A(0);
+        vi += bit;
+    }
     const A ag = Ar::inverse_at(a, g);
+    if (level == 1) return Ar::template out<T>(ag);
     const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
-    if (level == 1 || !gm) return Ar::template out<T>(ag);
     uint32_t gi = uint32_t(__builtin_popcountll(m & ((uint64_t(1) << (8 + 7 * g)) - 1)));
     A t[8];
     t[0] = ag;
-    for (int k = 1; k < 8; ++k) t[k] = (gm >> (k - 1) & 1) ? ar.level1(load_value<V>(vals, gi++)) : A(0);
+    for (int k = 1; k < 8; ++k) {
+        const uint32_t bit = (gm >> (k - 1)) & 1;
+        const A v = ar.level1(load_any(vals, gi, wl));
+        t[k] = bit ? v : A(0);
+        gi += bit;
+    }
     return Ar::template out<T>(Ar::inverse_at(t, pos));
 }
 
@@ -545,9 +566,9 @@ T voxel_typed(const VolumeImpl& vol, uint32_t x, uint32_t y, uint32_t z, int lev
         g = int(x & 1) | int(y & 1) << 1 | int(z & 1) << 2;
     }
     const CellEntry& e = vol.cells[b * kCellsPerBlock + c];
-    return with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
-        return voxel_in_cell<T, decltype(vtag)>(ar, e, vol.blocks[b].payload, level, g, pos);
-    });
+    const int wl = vol.value_log2[b];
+    if (vol.lossless()) return voxel_in_cell<T>(LosslessArith{}, e, vol.blocks[b].payload, wl, level, g, pos);
+    return voxel_in_cell<T>(LossyArith{vol.step_l2, vol.step_l1}, e, vol.blocks[b].payload, wl, level, g, pos);
 }
 
 Dims dims_at(const Dims& d, int level) {
@@ -724,6 +745,39 @@ double CompressedVolume::voxel(uint32_t x, uint32_t y, uint32_t z, int level) co
         using T = decltype(tag);
         return double(voxel_typed<T>(*impl_, x, y, z, level));
     });
+}
+
+namespace {
+
+// Three stages over the request stream: cell entries are prefetched kAhead1 requests
+// ahead, payloads kAhead2 ahead (once their entry has arrived), and values computed last.
+template <class T>
+void gather(const VolumeImpl& vol, const uint32_t* xyz, size_t n, double* out) {
+    constexpr size_t kAhead1 = 16, kAhead2 = 8;
+    auto entry_of = [&](size_t i) -> const CellEntry& {
+        const uint32_t x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
+        const uint64_t b = vol.block_id(x >> 4, y >> 4, z >> 4);
+        const int c = int((x >> 2) & 3) | int((y >> 2) & 3) << 2 | int((z >> 2) & 3) << 4;
+        return vol.cells[b * kCellsPerBlock + c];
+    };
+    for (size_t i = 0; i < n; ++i) {
+        if (i + kAhead1 < n) __builtin_prefetch(&entry_of(i + kAhead1));
+        if (i + kAhead2 < n) {
+            const size_t j = i + kAhead2;
+            const CellEntry& e = entry_of(j);
+            if (e.offset != kNoDetails) {
+                const uint64_t b = vol.block_id(xyz[3 * j] >> 4, xyz[3 * j + 1] >> 4, xyz[3 * j + 2] >> 4);
+                __builtin_prefetch(vol.blocks[b].payload + e.offset);
+            }
+        }
+        out[i] = double(voxel_typed<T>(vol, xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], 0));
+    }
+}
+
+}  // namespace
+
+void CompressedVolume::voxels(const uint32_t* xyz, size_t n, double* out) const {
+    by_type(impl_->info.type, [&](auto tag) { gather<decltype(tag)>(*impl_, xyz, n, out); });
 }
 
 float CompressedVolume::block_min(uint32_t bx, uint32_t by, uint32_t bz) const {

@@ -14,6 +14,7 @@
 #include <memory>
 #include <vector>
 
+#include "buffer.h"
 #include "layout.h"
 #include "wvol/wvol.h"
 
@@ -41,6 +42,18 @@ inline uint64_t load_mask(const uint8_t* p) {
     return m;
 }
 
+// Chunk arenas end with this many zero words, so load_any may read 8 bytes from any value.
+inline constexpr size_t kArenaPadWords = 1;
+
+// Value i of a payload whose values are (1 << wl) bytes wide, sign-extended, without a
+// branch on the width: one unaligned 8-byte load, then shifts.
+inline int64_t load_any(const uint8_t* values, uint32_t i, int wl) {
+    uint64_t raw;
+    std::memcpy(&raw, values + (size_t(i) << wl), 8);
+    const int sh = 64 - (8 << wl);
+    return int64_t(raw << sh) >> sh;
+}
+
 template <class V>
 inline V load_value(const uint8_t* values, uint32_t i) {
     V v;
@@ -54,12 +67,14 @@ public:
     Transform transform = Transform::kHaarAverage;
     float step_avg = 1, step_l2 = 1, step_l1 = 1;
     uint32_t nbx = 0, nby = 0, nbz = 0;
-    std::vector<CellEntry> cells;     // 64 per block, block-major
+    HugeBuffer<CellEntry> cells;      // 64 per block, block-major
     std::vector<BlockRef> blocks;
     std::vector<uint8_t> value_log2;  // per block
     std::vector<float> block_min, block_max;
     std::vector<float> cell_min, cell_max;       // per cell, decoded, in-volume voxels only
-    std::vector<std::vector<uint64_t>> arenas;   // one per chunk; payload pointers point inside
+    // All payloads, on huge pages: random access then rarely misses the TLB, which on a
+    // VM (nested page tables) costs as much as the memory access itself.
+    HugeBuffer<uint64_t> payloads;
 
     bool lossless() const { return transform == Transform::kHaarLifting; }
     uint64_t block_id(uint32_t bx, uint32_t by, uint32_t bz) const {

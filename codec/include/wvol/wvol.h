@@ -157,6 +157,11 @@ public:
     // are at `level` and must be inside dims_at_level(level).
     double voxel(uint32_t x, uint32_t y, uint32_t z, int level = 0) const;
 
+    // Many voxels at once: out[i] = voxel(xyz[3i], xyz[3i+1], xyz[3i+2]), level 0. The
+    // same values as voxel(), but it prefetches ahead, so the memory accesses of
+    // neighbouring requests overlap instead of queueing behind each other.
+    void voxels(const uint32_t* xyz, size_t n, double* out) const;
+
     // Decoded min and max of block (bx, by, bz), from its header.
     float block_min(uint32_t bx, uint32_t by, uint32_t bz) const;
     float block_max(uint32_t bx, uint32_t by, uint32_t bz) const;
