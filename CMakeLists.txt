@@ -11,10 +11,18 @@ endif()
 
 option(WVOL_BUILD_TESTS "Build the doctest suite" ON)
 option(WVOL_SANITIZE "Build with ASan+UBSan" OFF)
+option(WVOL_TSAN "Build with ThreadSanitizer" OFF)
 
+if(WVOL_SANITIZE AND WVOL_TSAN)
+  message(FATAL_ERROR "WVOL_SANITIZE and WVOL_TSAN cannot be combined")
+endif()
 if(WVOL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(WVOL_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 include(GNUInstallDirs)

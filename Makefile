@@ -4,7 +4,7 @@ BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 DATA ?=
 
-.PHONY: all deps build test demo testvectors bench clean
+.PHONY: all deps build test test-sanitize test-tsan demo testvectors bench clean
 
 all: build
 
@@ -20,6 +20,19 @@ build: deps $(BUILD)/CMakeCache.txt
 test: build
 	@cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
+# The whole suite under AddressSanitizer and UndefinedBehaviorSanitizer.
+test-sanitize: deps
+	@cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_SANITIZE=ON > build-asan.configure.log 2>&1 || { cat build-asan.configure.log; exit 1; }
+	@cmake --build build-asan -j$(JOBS) -- --no-print-directory
+	@cd build-asan && ctest --output-on-failure -j$(JOBS)
+
+# The concurrent-reader and multi-threaded codec tests under ThreadSanitizer.
+TSAN_TESTS = *eight threads*,*thread count*,*any thread count*
+test-tsan: deps
+	@cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_TSAN=ON > build-tsan.configure.log 2>&1 || { cat build-tsan.configure.log; exit 1; }
+	@cmake --build build-tsan -j$(JOBS) --target wvol_tests -- --no-print-directory
+	@TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/wvol_tests --test-case='$(TSAN_TESTS)'
+
 # The main job on the built-in phantom (or DATA=path/to/volume.nhdr).
 demo: build
 	@scripts/demo.sh $(BUILD) $(DATA)
@@ -33,4 +46,4 @@ bench: build
 	@bench/codec.sh $(BUILD)
 
 clean:
-	rm -rf $(BUILD) $(BUILD).configure.log out
+	rm -rf $(BUILD) $(BUILD).configure.log build-asan* build-tsan* out
