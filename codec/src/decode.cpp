@@ -420,16 +420,17 @@ struct LosslessArith {
 
 // Writes cell `e` at `level` into out with strides (1, sy, sz): 4^3 values at level 0,
 // 2^3 (group averages) at level 1, 1 (the cell average) at level 2.
-template <class T, class V, class Ar>
-inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, int level, T* out,
-                        size_t sy, size_t sz) {
+// The level is a template parameter so that loop bounds are constants the compiler can
+// unroll and vectorize.
+template <int level, class T, class V, class Ar>
+inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, T* out, size_t sy, size_t sz) {
     using A = typename Ar::A;
     const A avg = ar.average(e);
-    if (level == 2) {
+    if constexpr (level == 2) {
         out[0] = Ar::template out<T>(avg);
         return;
     }
-    const int n = level == 0 ? 4 : 2;
+    constexpr int n = level == 0 ? 4 : 2;
     if (e.offset == kNoDetails) {
         const T v = Ar::template out<T>(avg);
         for (int z = 0; z < n; ++z)
@@ -443,9 +444,15 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
     uint32_t vi = 0;
     A a[8];
     a[0] = avg;
-    for (int k = 1; k < 8; ++k) a[k] = (m >> k & 1) ? ar.level2(load_value<V>(vals, vi++)) : A(0);
+    // Branch-free gathers (the arena's padding makes the speculative load safe).
+    for (int k = 1; k < 8; ++k) {
+        const uint32_t bit = uint32_t(m >> k) & 1;
+        const A v = ar.level2(load_value<V>(vals, vi));
+        a[k] = bit ? v : A(0);
+        vi += bit;
+    }
     Ar::inverse(a);  // a[g]: the level-1 averages
-    if (level == 1) {
+    if constexpr (level == 1) {
         for (int g = 0; g < 8; ++g) out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = Ar::template out<T>(a[g]);
         return;
     }
@@ -459,7 +466,12 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
         }
         A t[8];
         t[0] = a[g];
-        for (int k = 1; k < 8; ++k) t[k] = (gm >> (k - 1) & 1) ? ar.level1(load_value<V>(vals, vi++)) : A(0);
+        for (int k = 1; k < 8; ++k) {
+            const uint32_t bit = (gm >> (k - 1)) & 1;
+            const A v = ar.level1(load_value<V>(vals, vi));
+            t[k] = bit ? v : A(0);
+            vi += bit;
+        }
         Ar::inverse(t);
         o[0] = Ar::template out<T>(t[0]);
         o[1] = Ar::template out<T>(t[1]);
@@ -524,19 +536,32 @@ inline auto with_arith(const VolumeImpl& vol, uint8_t wl, Fn&& fn) {
 
 inline int level_shift(int level) { return 4 - level; }  // log2 of a block's edge at level
 
+// Calls fn(std::integral_constant<int, level>) for a runtime level in 0..2.
+template <class Fn>
+inline void with_level(int level, Fn&& fn) {
+    switch (level) {
+        case 0: fn(std::integral_constant<int, 0>{}); break;
+        case 1: fn(std::integral_constant<int, 1>{}); break;
+        default: fn(std::integral_constant<int, 2>{}); break;
+    }
+}
+
 // A whole block at `level` into out (edge 16 >> level, x fastest), padding included.
 template <class T>
 void decode_block(const VolumeImpl& vol, uint64_t b, int level, T* out) {
-    const size_t edge = size_t(kBlock) >> level, cell_edge = size_t(4) >> level;
-    const size_t sy = edge, sz = edge * edge;
     const CellEntry* cells = vol.cells.data() + b * kCellsPerBlock;
     const uint8_t* payload = vol.blocks[b].payload;
-    with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
-        using V = decltype(vtag);
-        for (int c = 0; c < kCellsPerBlock; ++c) {
-            T* o = out + cell_edge * ((c & 3) + sy * ((c >> 2) & 3) + sz * (c >> 4));
-            decode_cell<T, V>(ar, cells[c], payload, level, o, sy, sz);
-        }
+    with_level(level, [&](auto lv) {
+        constexpr int L = decltype(lv)::value;
+        constexpr size_t edge = size_t(kBlock) >> L, cell_edge = size_t(4) >> L;
+        constexpr size_t sy = edge, sz = edge * edge;
+        with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
+            using V = decltype(vtag);
+            for (int c = 0; c < kCellsPerBlock; ++c) {
+                T* o = out + cell_edge * ((c & 3) + sy * ((c >> 2) & 3) + sz * (c >> 4));
+                decode_cell<L, T, V>(ar, cells[c], payload, o, sy, sz);
+            }
+        });
     });
 }
 
@@ -544,9 +569,12 @@ template <class T>
 void decode_cell_at(const VolumeImpl& vol, uint32_t cx, uint32_t cy, uint32_t cz, int level, T* out) {
     const uint64_t b = vol.block_id(cx >> 2, cy >> 2, cz >> 2);
     const int c = int(cx & 3) | int(cy & 3) << 2 | int(cz & 3) << 4;
-    const size_t n = size_t(4) >> level;
-    with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
-        decode_cell<T, decltype(vtag)>(ar, vol.cells[b * kCellsPerBlock + c], vol.blocks[b].payload, level, out, n, n * n);
+    with_level(level, [&](auto lv) {
+        constexpr int L = decltype(lv)::value;
+        constexpr size_t n = size_t(4) >> L;
+        with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
+            decode_cell<L, T, decltype(vtag)>(ar, vol.cells[b * kCellsPerBlock + c], vol.blocks[b].payload, out, n, n * n);
+        });
     });
 }
 
