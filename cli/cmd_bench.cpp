@@ -80,6 +80,7 @@ int bench_codec(int argc, char** argv) {
                 if (!enc.ok()) return report_error(tool, input, enc.status());
                 times[c].enc[ti].push_back(enc->stats.seconds);
                 OpenOptions oo;
+                oo.cell_ranges = false;  // as wvol-decode opens files
                 oo.threads = threads[ti];
                 auto t0 = now();
                 auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size(), oo);

@@ -33,6 +33,7 @@ int cmd_decode(int argc, char** argv) {
 
     auto t0 = std::chrono::steady_clock::now();
     OpenOptions oo;
+    oo.cell_ranges = false;  // never queried here; skip the extra decode pass at open
     oo.threads = threads;
     oo.max_voxels = max_voxels;
     auto vol = CompressedVolume::open(input, oo);

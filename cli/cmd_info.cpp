@@ -18,6 +18,7 @@ int cmd_info(int argc, char** argv) {
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
     OpenOptions oo;
+    oo.cell_ranges = false;  // never queried here; skip the extra decode pass at open
     oo.max_voxels = max_voxels;
     auto vol = CompressedVolume::open(input, oo);
     if (!vol.ok()) return report_error(tool, input, vol.status());
@@ -82,6 +83,7 @@ int cmd_check(int argc, char** argv) {
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
     OpenOptions oo;
+    oo.cell_ranges = false;  // never queried here; skip the extra decode pass at open
     oo.max_voxels = max_voxels;
     int rc = kExitOk;
     for (const auto& f : files) {
