@@ -41,9 +41,12 @@ demo: build
 testvectors: build
 	@$(BUILD)/tests/wvol_make_testvectors formats/testvectors
 
+# Peer comparisons need zstd, zfp and gnuplot: install them, then reconfigure so zfp is found.
 bench: build
 	@scripts/install-deps.sh bench
+	@cmake -S . -B $(BUILD) > /dev/null && cmake --build $(BUILD) -j$(JOBS) -- --no-print-directory
 	@bench/codec.sh $(BUILD)
+	@bench/access.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD) $(BUILD).configure.log build-asan* build-tsan* out
