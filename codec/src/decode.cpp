@@ -628,29 +628,47 @@ void decode_box(const VolumeImpl& vol, const Box& box, int level, T* out, int th
     });
 }
 
-// Per-cell decoded min and max over in-volume voxels (NaN left out), from one decode.
-template <class T>
-void compute_cell_ranges(VolumeImpl& vol, int threads) {
+// Decodes every block at level 0, in parallel, and calls fn(b, voxels, nx, ny, nz) with
+// the extent of the block that lies inside the volume.
+template <class T, class Fn>
+void for_each_decoded_block(const VolumeImpl& vol, int threads, Fn&& fn) {
     const Dims d = vol.info.dims;
-    vol.cell_min.assign(vol.cells.size(), INFINITY);
-    vol.cell_max.assign(vol.cells.size(), -INFINITY);
     parallel_for(vol.blocks.size(), threads, 8, [&](uint64_t b, int) {
         alignas(64) T buf[kBlockVoxels];
         decode_block(vol, b, 0, buf);
         const uint32_t x0 = uint32_t(b % vol.nbx) * kBlock, y0 = uint32_t((b / vol.nbx) % vol.nby) * kBlock,
                        z0 = uint32_t(b / (uint64_t(vol.nbx) * vol.nby)) * kBlock;
+        fn(b, static_cast<const T*>(buf), std::min<uint32_t>(kBlock, d.x - x0), std::min<uint32_t>(kBlock, d.y - y0),
+           std::min<uint32_t>(kBlock, d.z - z0));
+    });
+}
+
+// Min and max of the in-volume voxels of [x0, x1) x [y0, y1) x [z0, z1) of a block
+// buffer; NaN is left out (both stay infinite when every voxel is NaN).
+template <class T>
+void block_range(const T* buf, uint32_t x0, uint32_t x1, uint32_t y0, uint32_t y1, uint32_t z0, uint32_t z1,
+                 float& mn, float& mx) {
+    mn = INFINITY;
+    mx = -INFINITY;
+    for (uint32_t z = z0; z < z1; ++z)
+        for (uint32_t y = y0; y < y1; ++y)
+            for (uint32_t x = x0; x < x1; ++x) {
+                const float f = float(buf[256 * z + 16 * y + x]);
+                if (f < mn) mn = f;
+                if (f > mx) mx = f;
+            }
+}
+
+// Per-cell decoded min and max over in-volume voxels, from one decode.
+template <class T>
+void compute_cell_ranges(VolumeImpl& vol, int threads) {
+    vol.cell_min.assign(vol.cells.size(), INFINITY);
+    vol.cell_max.assign(vol.cells.size(), -INFINITY);
+    for_each_decoded_block<T>(vol, threads, [&](uint64_t b, const T* buf, uint32_t nx, uint32_t ny, uint32_t nz) {
         for (int c = 0; c < kCellsPerBlock; ++c) {
             const uint32_t cx = 4 * (c & 3), cy = 4 * ((c >> 2) & 3), cz = 4 * (c >> 4);
-            float mn = INFINITY, mx = -INFINITY;
-            for (uint32_t z = cz; z < cz + 4 && z0 + z < d.z; ++z)
-                for (uint32_t y = cy; y < cy + 4 && y0 + y < d.y; ++y)
-                    for (uint32_t x = cx; x < cx + 4 && x0 + x < d.x; ++x) {
-                        const float f = float(buf[256 * z + 16 * y + x]);
-                        if (f < mn) mn = f;
-                        if (f > mx) mx = f;
-                    }
-            vol.cell_min[b * kCellsPerBlock + c] = mn;
-            vol.cell_max[b * kCellsPerBlock + c] = mx;
+            block_range(buf, cx, std::min(cx + 4, nx), cy, std::min(cy + 4, ny), cz, std::min(cz + 4, nz),
+                        vol.cell_min[b * kCellsPerBlock + c], vol.cell_max[b * kCellsPerBlock + c]);
         }
     });
 }
@@ -834,26 +852,13 @@ namespace {
 // renderer skips blocks on these headers, so a wrong one silently drops data.
 template <class T>
 Status verify_headers(const VolumeImpl& vol) {
-    const Dims d = vol.info.dims;
     std::atomic<uint64_t> first_bad{~uint64_t(0)};
-    parallel_for(vol.blocks.size(), 0, 8, [&](uint64_t b, int) {
-        alignas(64) T buf[kBlockVoxels];
-        decode_block(vol, b, 0, buf);
-        uint32_t x0 = uint32_t(b % vol.nbx) * kBlock, y0 = uint32_t((b / vol.nbx) % vol.nby) * kBlock,
-                 z0 = uint32_t(b / (uint64_t(vol.nbx) * vol.nby)) * kBlock;
-        uint32_t nx = std::min<uint32_t>(kBlock, d.x - x0), ny = std::min<uint32_t>(kBlock, d.y - y0),
-                 nz = std::min<uint32_t>(kBlock, d.z - z0);
-        float mn = INFINITY, mx = -INFINITY;
-        for (uint32_t z = 0; z < nz; ++z)
-            for (uint32_t y = 0; y < ny; ++y)
-                for (uint32_t x = 0; x < nx; ++x) {
-                    float f = float(buf[256 * z + 16 * y + x]);
-                    if (f < mn) mn = f;
-                    if (f > mx) mx = f;
-                }
-        bool all_nan = mn > mx;
-        bool ok = all_nan ? (std::isnan(vol.block_min[b]) && std::isnan(vol.block_max[b]))
-                          : (vol.block_min[b] == mn && vol.block_max[b] == mx);
+    for_each_decoded_block<T>(vol, 0, [&](uint64_t b, const T* buf, uint32_t nx, uint32_t ny, uint32_t nz) {
+        float mn, mx;
+        block_range(buf, 0, nx, 0, ny, 0, nz, mn, mx);
+        const bool all_nan = mn > mx;
+        const bool ok = all_nan ? (std::isnan(vol.block_min[b]) && std::isnan(vol.block_max[b]))
+                                : (vol.block_min[b] == mn && vol.block_max[b] == mx);
         if (!ok) {
             uint64_t cur = first_bad.load();
             while (b < cur && !first_bad.compare_exchange_weak(cur, b)) {}

@@ -121,19 +121,6 @@ inline void forward_lifting_cell(const int64_t* voxels, int64_t* coef) {
     for (int k = 0; k < 8; ++k) coef[k] = avg[k];
 }
 
-inline void inverse_lifting_cell(const int64_t* coef, int64_t* voxels) {
-    int64_t avg[8];
-    for (int k = 0; k < 8; ++k) avg[k] = coef[k];
-    lift_inverse8(avg);
-    for (int g = 0; g < 8; ++g) {
-        int64_t t[8];
-        t[0] = avg[g];
-        for (int k = 1; k < 8; ++k) t[k] = coef[coef_index_l1(g, k)];
-        lift_inverse8(t);
-        for (int p = 0; p < 8; ++p) voxels[kCell.voxel_of[g][p]] = t[p];
-    }
-}
-
 // ---- float32 bits <-> ordered integers, for exact float lossless ----
 // Monotone map: integers compare like the floats they encode (NaN payloads kept as bits).
 inline int64_t float_bits_to_ordered(uint32_t bits) {

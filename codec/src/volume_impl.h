@@ -6,7 +6,8 @@
 //   2. the payload: the cell's 64-bit coefficient mask followed by its stored values, so
 //      the mask and the first values share a cache line.
 // Inside the payload, coefficient i's value is at rank popcount(mask & ((1 << i) - 1)).
-// blocks[b] (16 B, small enough to stay in L2) gives the payload base and value width.
+// blocks[b] (16 B, small enough to stay in L2) gives the payload base; value_log2[b] its
+// value width.
 #pragma once
 
 #include <cstdint>
