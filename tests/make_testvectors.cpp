@@ -34,6 +34,8 @@
 #include <vector>
 
 #include "layout.h"
+#include "digest.h"
+#include "test_util.h"
 #include "wvol/wvol.h"
 
 namespace {
@@ -65,23 +67,7 @@ uint64_t hash4(uint64_t seed, uint32_t x, uint32_t y, uint32_t z) {
 }
 
 // A volume in memory, native byte order, x fastest.
-struct Volume {
-    VoxelType type = VoxelType::kI16;
-    Dims dims;
-    Bytes bytes;
-    Volume(VoxelType t, Dims d) : type(t), dims(d), bytes(size_t(d.count()) * voxel_size(t), 0) {}
-    template <class T>
-    void set(uint64_t i, T v) {
-        std::memcpy(bytes.data() + i * sizeof(T), &v, sizeof(T));
-    }
-    VolumeView view() const {
-        VolumeView v;
-        v.data = bytes.data();
-        v.type = type;
-        v.dims = dims;
-        return v;
-    }
-};
+using Volume = wvol::test::TestVolume;
 
 // A level in 0..65535 at (x, y, z): a ramp, two quadratic bumps (one negative), sharp
 // plateaus at both ends of the range (so lossy decoding must clamp), and uniform integer
@@ -104,7 +90,7 @@ int64_t level(const Dims& d, uint64_t seed, uint32_t x, uint32_t y, uint32_t z, 
 }
 
 Volume patterned(VoxelType type, Dims d, uint64_t seed, int64_t noise) {
-    Volume vol(type, d);
+    Volume vol = wvol::test::blank(type, d);
     uint64_t i = 0;
     for (uint32_t z = 0; z < d.z; ++z)
         for (uint32_t y = 0; y < d.y; ++y)
@@ -167,7 +153,7 @@ Volume float_nan_block(Dims d) {
 
 template <class T>
 Volume constant(VoxelType type, Dims d, T value) {
-    Volume vol(type, d);
+    Volume vol = wvol::test::blank(type, d);
     for (uint64_t i = 0; i < d.count(); ++i) vol.set(i, value);
     return vol;
 }
@@ -259,23 +245,6 @@ void merge_list(const fs::path& path, const std::string& header, const std::map<
     g_pending.push_back({path, Bytes(text.begin(), text.end()), true});
 }
 
-std::string hex64(uint64_t v) {
-    char buf[17];
-    std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
-    return buf;
-}
-
-// XXH64 (seed 0) of the voxels as little-endian bytes, x fastest.
-uint64_t digest_le(const Bytes& native, VoxelType type) {
-    if constexpr (std::endian::native == std::endian::little) {
-        return XXH64(native.data(), native.size(), 0);
-    } else {
-        Bytes le = native;
-        size_t w = voxel_size(type);
-        for (size_t i = 0; i + w <= le.size(); i += w) std::reverse(le.begin() + long(i), le.begin() + long(i + w));
-        return XXH64(le.data(), le.size(), 0);
-    }
-}
 
 // ---------------------------------------------------------------------------------
 // Layout access for crafting files
@@ -576,7 +545,7 @@ std::map<std::string, Bytes> make_goldens(const fs::path& dir) {
 
         const Dims& d = info.dims;
         digests[name] = std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) + " " +
-                        voxel_type_name(info.type) + " " + hex64(digest_le(decoded, info.type)) + " " +
+                        voxel_type_name(info.type) + " " + wvol::test::hex64(wvol::test::digest_le(decoded, info.type)) + " " +
                         (g.lossless ? "lossless" : "lossy");
         write_golden(dir / name, file);
         files[name] = file;

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "digest.h"
 #include "wvol/wvol.h"
 
 #ifndef WVOL_TESTVECTORS_DIR
@@ -78,23 +79,6 @@ std::vector<fs::path> version_dirs() {
     return dirs;
 }
 
-std::string hex64(uint64_t v) {
-    char buf[17];
-    std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
-    return buf;
-}
-
-// XXH64 (seed 0) of native-order voxels written little-endian, x fastest.
-uint64_t digest_le(const Bytes& native, VoxelType type) {
-    if constexpr (std::endian::native == std::endian::little) {
-        return XXH64(native.data(), native.size(), 0);
-    } else {
-        Bytes le = native;
-        const size_t w = voxel_size(type);
-        for (size_t i = 0; i + w <= le.size(); i += w) std::reverse(le.begin() + long(i), le.begin() + long(i + w));
-        return XXH64(le.data(), le.size(), 0);
-    }
-}
 
 double value_at(const Bytes& v, VoxelType type, uint64_t i) {
     switch (type) {
@@ -155,7 +139,7 @@ void check_golden(const fs::path& dir, const std::vector<std::string>& row, int 
     REQUIRE(decoded.size() == size_t(info.dims.count()) * voxel_size(info.type));
     Status s = cv.decode(decoded.data(), decoded.size());
     REQUIRE_MESSAGE(s.ok(), "decode(): ", s.message());
-    CHECK(hex64(digest_le(decoded, info.type)) == row[5]);
+    CHECK(wvol::test::hex64(wvol::test::digest_le(decoded, info.type)) == row[5]);
 
     Bytes one_thread(decoded.size());
     REQUIRE(cv.decode(one_thread.data(), one_thread.size(), 1).ok());

@@ -24,7 +24,16 @@ struct TestVolume {
         v.dims = dims;
         return v;
     }
+    template <class T>
+    void set(uint64_t i, T v) {
+        std::memcpy(bytes.data() + i * sizeof(T), &v, sizeof(T));
+    }
 };
+
+// A zero-filled volume of the given type and size.
+inline TestVolume blank(VoxelType type, Dims d) {
+    return TestVolume{type, d, std::vector<uint8_t>(d.count() * voxel_size(type), 0)};
+}
 
 // Smooth structure plus noise, spanning most of the type's range; `extremes` also
 // sprinkles the type's min and max (and for float: -0, subnormals, huge values).
@@ -51,7 +60,7 @@ inline TestVolume make_volume(VoxelType type, Dims d, uint32_t seed, bool extrem
                     case VoxelType::kF32: {
                         float f = float(v);
                         if (extremes) {
-                            uint32_t r = rng() % 13;
+                            uint32_t r = uint32_t(rng() % 13);
                             if (r == 0) f = -0.0f;
                             if (r == 1) f = std::numeric_limits<float>::denorm_min() * float(rng() % 100);
                             if (r == 2) f = (rng() & 1) ? 1e30f : -1e30f;
