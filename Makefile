@@ -4,7 +4,7 @@ BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 DATA ?=
 
-.PHONY: all deps build test test-sanitize test-tsan demo testvectors bench clean
+.PHONY: all deps build test test-sanitize test-tsan demo testvectors bench charts clean
 
 all: build
 
@@ -47,6 +47,21 @@ bench: build
 	@cmake -S . -B $(BUILD) > /dev/null && cmake --build $(BUILD) -j$(JOBS) -- --no-print-directory
 	@bench/codec.sh $(BUILD)
 	@bench/access.sh $(BUILD)
+
+# wvol beside zfp and zstd on the real volumes: bench/charts/results-NAME.{csv,json} and
+# the charts rd-, speed- and maxerr-NAME.{png,svg}, per dataset (REPEAT runs each).
+REPEAT ?= 3
+CHART_DATA = ../shared/data/vhm_head.nhdr ../shared/data/cthead.nhdr
+charts: build
+	@scripts/install-deps.sh bench
+	@cmake -S . -B $(BUILD) > /dev/null && cmake --build $(BUILD) -j$(JOBS) -- --no-print-directory
+	@for f in $(CHART_DATA); do \
+	  if [ -f "$$f" ]; then \
+	    $(BUILD)/cli/wvol report "$$f" --sweep 1,2,3,5,7,10,15,20 --out bench/charts --repeat $(REPEAT) -f || exit 1; \
+	  else \
+	    echo "charts: $$f not found, skipping it" >&2; \
+	  fi; \
+	done
 
 clean:
 	rm -rf $(BUILD) $(BUILD).configure.log build-asan* build-tsan* out

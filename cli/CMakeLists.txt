@@ -1,10 +1,29 @@
 # The tools use only public headers: wvol/wvol.h and wvol/volume_io.h.
 add_library(wvol_cli STATIC
-  common.cpp progress.cpp phantom.cpp
-  cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_phantom.cpp cmd_bench.cpp bench_access.cpp)
+  common.cpp progress.cpp phantom.cpp stability.cpp quality.cpp
+  cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_phantom.cpp cmd_bench.cpp bench_access.cpp
+  cmd_report.cpp peers.cpp report_stability.cpp)
 target_include_directories(wvol_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(wvol_cli PUBLIC wvol_codec wvol_formats CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(wvol_cli PRIVATE zstd::libzstd_shared)
 target_compile_options(wvol_cli PRIVATE ${WVOL_WARNINGS})
+
+# `wvol report --sweep` carries bench/charts.gp inside the binary, so an installed tool
+# draws its charts without the source tree. The header is regenerated on every build
+# (cheaply, and rewritten only when the script changed); while bench/charts.gp does not
+# exist a placeholder from the build directory stands in.
+set(WVOL_CHARTS_PLACEHOLDER ${CMAKE_CURRENT_BINARY_DIR}/charts-placeholder.gp)
+file(WRITE ${WVOL_CHARTS_PLACEHOLDER}
+  "# Placeholder: bench/charts.gp did not exist when wvol was built.\n"
+  "print sprintf('charts.gp placeholder: no charts drawn for %s from %s', dataset, csv)\n")
+set(WVOL_CHARTS_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/charts_gp.h)
+add_custom_target(wvol_embed_charts
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}/bench/charts.gp -DFALLBACK=${WVOL_CHARTS_PLACEHOLDER}
+          -DOUT=${WVOL_CHARTS_HEADER} -DNAME=wvol_charts_gp -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_file.cmake
+  BYPRODUCTS ${WVOL_CHARTS_HEADER}
+  COMMENT "" VERBATIM)
+add_dependencies(wvol_cli wvol_embed_charts)
+target_include_directories(wvol_cli PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 # zfp is the peer codec of the access benchmark; without it that column is skipped.
 # (Found by hand: Debian's zfp-config.cmake demands OpenMP for C, a language we do not use.)
 find_path(ZFP_INCLUDE_DIR zfp.h)

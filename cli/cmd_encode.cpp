@@ -120,6 +120,8 @@ int cmd_encode(int argc, char** argv) {
         j["rmse"] = json_number(st.error.rmse);
         j["max_abs_error"] = json_number(st.error.max_abs_error);
         j["kept_details"] = st.kept_details;
+        j["exact_blocks"] = st.exact_blocks;
+        j["stored_blocks"] = st.stored_blocks;
         j["detail_slots"] = st.detail_slots;
         j["threshold"] = st.threshold;
         std::cout << j.dump() << std::endl;

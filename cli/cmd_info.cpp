@@ -40,6 +40,11 @@ int cmd_info(int argc, char** argv) {
         j["blocks"] = i.blocks;
         j["constant_blocks"] = i.constant_blocks;
         j["empty_blocks"] = i.empty_blocks;
+        j["exact_blocks"] = i.exact_blocks;
+        j["record_bytes"] = {{"averages", i.record_bytes.averages},
+                             {"significance", i.record_bytes.significance},
+                             {"values", i.record_bytes.values},
+                             {"stored", i.record_bytes.stored}};
         j["chunks"] = i.chunks;
         j["file_bytes"] = i.file_bytes;
         j["memory_bytes"] = i.memory_bytes;
@@ -61,8 +66,18 @@ int cmd_info(int argc, char** argv) {
     std::printf("blocks:      %llu (%u x %u x %u), %llu constant, %llu without details\n",
                 (unsigned long long)i.blocks, i.block_grid.x, i.block_grid.y, i.block_grid.z,
                 (unsigned long long)i.constant_blocks, (unsigned long long)i.empty_blocks);
+    if (i.exact_blocks)
+        std::printf("exact:       %llu blocks coded exactly (NaN/Inf, or cheaper verbatim than lossy)\n",
+                    (unsigned long long)i.exact_blocks);
     std::printf("kept:        %llu of %llu detail coefficients (%.3f%%)\n", (unsigned long long)i.kept_details,
                 (unsigned long long)i.detail_slots, kept_pct);
+    {
+        const auto& rb = i.record_bytes;
+        const double total = double(rb.averages + rb.significance + rb.values + rb.stored);
+        auto pct = [&](uint64_t v) { return total > 0 ? 100.0 * double(v) / total : 0.0; };
+        std::printf("records:     %s before zstd: averages %.1f%%, masks %.1f%%, values %.1f%%, stored %.1f%%\n",
+                    human_bytes(total).c_str(), pct(rb.averages), pct(rb.significance), pct(rb.values), pct(rb.stored));
+    }
     std::printf("file size:   %llu bytes (%s)\n", (unsigned long long)i.file_bytes, human_bytes(double(i.file_bytes)).c_str());
     std::printf("in memory:   %llu bytes (%s)\n", (unsigned long long)i.memory_bytes, human_bytes(double(i.memory_bytes)).c_str());
     std::printf("original:    %llu bytes (%s)\n", (unsigned long long)i.original_bytes,

@@ -18,7 +18,8 @@ void usage(FILE* f) {
                  "  info      describe a .wvol file\n"
                  "  check     validate .wvol files completely\n"
                  "  phantom   write the built-in CT head phantom\n"
-                 "  bench     measure ratio, quality and speed (wvol bench codec INPUT)\n");
+                 "  bench     measure ratio, quality and speed (wvol bench codec INPUT)\n"
+                 "  report    compare a .wvol with its original; --sweep: wvol beside zfp and zstd\n");
 }
 
 std::string basename_of(const char* path) {
@@ -55,6 +56,7 @@ int main(int argc, char** argv) {
     if (sub == "check") return cmd_check(sargc, sargv);
     if (sub == "phantom") return cmd_phantom(sargc, sargv);
     if (sub == "bench") return cmd_bench(sargc, sargv);
+    if (sub == "report") return cmd_report(sargc, sargv);
     std::fprintf(stderr, "wvol: unknown command '%s'\n", sub.c_str());
     usage(stderr);
     return kExitUsage;

@@ -9,8 +9,11 @@ add_executable(wvol_tests
   test_data.cpp
   test_testvectors.cpp
   test_access.cpp
+  test_stability.cpp
+  test_quality.cpp
+  test_peers.cpp
 )
-target_link_libraries(wvol_tests PRIVATE wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
+target_link_libraries(wvol_tests PRIVATE wvol_cli wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB PNG::PNG zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 target_compile_definitions(wvol_tests PRIVATE
   WVOL_DATA_DIR="${WVOL_DATA_DIR}"
   WVOL_TESTVECTORS_DIR="${PROJECT_SOURCE_DIR}/formats/testvectors")

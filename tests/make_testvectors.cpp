@@ -1,7 +1,8 @@
 // wvol_make_testvectors OUTDIR [--overwrite]
 //
 // Writes the golden .wvol test vectors (formats/testvectors/README.md):
-//   OUTDIR/v<major>.<minor>/*.wvol   small valid files of the current format version
+//   OUTDIR/v<major>.<minor>/*.wvol   small valid files, in the folder of the version the
+//                                    encoder wrote into each (header bytes 8-11)
 //   OUTDIR/v<major>.<minor>/digests.txt
 //   OUTDIR/must-fail/*.wvol          files that must be refused, one reason each
 //   OUTDIR/must-fail/expected.txt
@@ -10,6 +11,10 @@
 // integer hash (no <random>, no libm), and the encoder runs with one thread. Golden files
 // are never changed once written: a file that exists with other contents is an error
 // unless --overwrite is given (only for a version that has not been released).
+//
+// Each golden names the major version the encoder must write for it (1 when no block is
+// exact, 2 otherwise); another one is an error. Released goldens that the encoder no
+// longer reproduces are kept as they are ("frozen", see goldens()).
 //
 // A test tool, so it may use the codec's private layout.h to craft the must-fail files.
 #include <xxhash.h>
@@ -34,6 +39,7 @@
 #include <vector>
 
 #include "layout.h"
+#include "block_gather.h"
 #include "digest.h"
 #include "test_util.h"
 #include "wvol/wvol.h"
@@ -158,6 +164,86 @@ Volume constant(VoxelType type, Dims d, T value) {
     return vol;
 }
 
+// Sets voxel (x, y, z) of vol.
+template <class T>
+void put(Volume& vol, uint32_t x, uint32_t y, uint32_t z, T v) {
+    vol.set((uint64_t(z) * vol.dims.y + y) * vol.dims.x + x, v);
+}
+
+// Calls fn(x, y, z) for every voxel of the 16^3 block (bx, by, bz) inside the volume.
+template <class Fn>
+void for_block(const Dims& d, uint32_t bx, uint32_t by, uint32_t bz, Fn&& fn) {
+    for (uint32_t z = 16 * bz; z < std::min(d.z, 16 * bz + 16); ++z)
+        for (uint32_t y = 16 * by; y < std::min(d.y, 16 * by + 16); ++y)
+            for (uint32_t x = 16 * bx; x < std::min(d.x, 16 * bx + 16); ++x) fn(x, y, z);
+}
+
+// A finite float32 from a hash: any sign, exponent and mantissa except Inf/NaN, so the
+// magnitudes reach 3.4e38 (|v| > 1e37 makes a lossy block exact).
+float finite_float_noise(uint64_t seed, uint32_t x, uint32_t y, uint32_t z) {
+    uint32_t bits = uint32_t(hash4(seed, x, y, z));
+    if ((bits & 0x7F800000u) == 0x7F800000u) bits &= ~0x00800000u;
+    return float_from_bits(bits);
+}
+
+// Lossy f32, 80x16x4: five blocks along x.
+//   0, 2: patterned, finite: ordinary lossy records.
+//   1:    2.5 everywhere, plus a quiet NaN, a NaN with a payload, +Inf, -Inf, 3e38 and
+//         -3e38 at single voxels: an exact block whose lifting record is small (0x81).
+//   3:    -Inf only: a lifting constant record (0x80).
+//   4:    patterned with every 7th voxel one of kSpecialFloats (signaling and negative
+//         NaN, subnormals, -0, FLT_MAX...): its lifting record outgrows the voxels, so it
+//         is stored (kind 2).
+Volume float_exact_mix(Dims d) {
+    Volume vol = patterned(VoxelType::kF32, d, 11, 80);
+    for_block(d, 1, 0, 0, [&](uint32_t x, uint32_t y, uint32_t z) { put(vol, x, y, z, 2.5f); });
+    const uint32_t specials[] = {0x7FC00000u, 0x7FC12345u, 0x7F800000u, 0xFF800000u, 0x7F61B1E6u /* 3e38 */,
+                                 0xFF61B1E6u /* -3e38 */};
+    for (uint32_t i = 0; i < std::size(specials); ++i)
+        put(vol, 16 + 2 * i + 1, 3 * i + 1, i % d.z, float_from_bits(specials[i]));
+    for_block(d, 3, 0, 0, [&](uint32_t x, uint32_t y, uint32_t z) { put(vol, x, y, z, float_from_bits(0xFF800000u)); });
+    uint32_t n = 0;
+    for_block(d, 4, 0, 0, [&](uint32_t x, uint32_t y, uint32_t z) {
+        if (n++ % 7 == 0) put(vol, x, y, z, float_from_bits(kSpecialFloats[(n / 7) % std::size(kSpecialFloats)]));
+    });
+    return vol;
+}
+
+// Lossy f32 in chunks of 4 blocks, 40x32x3: blocks (bx, by) = (0,0) patterned, (1,0)
+// constant 7.25, (2,0) +Inf only, (0,1) finite float noise with one NaN, (1,1) -0.75 with
+// one NaN, (2,1) patterned. Chunk 0 holds kinds 1, 0, 0x80 and 2; chunk 1 kinds 0x81 and 1.
+Volume float_exact_chunks(Dims d) {
+    Volume vol = patterned(VoxelType::kF32, d, 12, 40);
+    for_block(d, 1, 0, 0, [&](uint32_t x, uint32_t y, uint32_t z) { put(vol, x, y, z, 7.25f); });
+    for_block(d, 2, 0, 0, [&](uint32_t x, uint32_t y, uint32_t z) { put(vol, x, y, z, float_from_bits(0x7F800000u)); });
+    for_block(d, 0, 1, 0, [&](uint32_t x, uint32_t y, uint32_t z) { put(vol, x, y, z, finite_float_noise(12, x, y, z)); });
+    put(vol, 5, 20, 1, float_from_bits(0x7FC00000u));
+    for_block(d, 1, 1, 0, [&](uint32_t x, uint32_t y, uint32_t z) { put(vol, x, y, z, -0.75f); });
+    put(vol, 21, 30, 2, float_from_bits(0xFFC00001u));
+    return vol;
+}
+
+// White noise over the whole range of an integer type in the block (0, 0, 0); the rest a
+// gentle ramp, whose records stay small (general records, kind 1).
+// (With with_noise false: the ramp alone.)
+Volume noise_block(VoxelType type, Dims d, uint64_t seed, bool with_noise = true) {
+    Volume vol = wvol::test::blank(type, d);
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x) {
+                const uint64_t h = hash4(seed, x, y, z);
+                const bool noise = with_noise && x < 16 && y < 16 && z < 16;
+                const int ramp = 100 + int(y / 2 + z);
+                switch (type) {
+                    case VoxelType::kU8: put(vol, x, y, z, noise ? uint8_t(h) : uint8_t(ramp)); break;
+                    case VoxelType::kI16: put(vol, x, y, z, noise ? int16_t(uint16_t(h)) : int16_t(-40 * ramp)); break;
+                    case VoxelType::kU16: put(vol, x, y, z, noise ? uint16_t(h) : uint16_t(40 * ramp)); break;
+                    case VoxelType::kF32: die("noise_block: integer types only");
+                }
+            }
+    return vol;
+}
+
 // ---------------------------------------------------------------------------------
 // Files
 // ---------------------------------------------------------------------------------
@@ -180,6 +266,23 @@ struct Pending {
 std::vector<Pending> g_pending;
 
 void write_golden(const fs::path& path, const Bytes& data) { g_pending.push_back({path, data, false}); }
+
+// Released must-fail cases that a later reader accepts, so they no longer test anything:
+// commit() deletes their files and merge_list() drops their lines. The only way a
+// released vector goes away; each needs its reason.
+struct Retired {
+    const char* file;
+    const char* why;
+};
+const Retired kRetired[] = {
+    {"v1.0-major-version-2.wvol", "major 2 is a supported version since format 2.0 (now v1.0-major-version-3.wvol)"},
+};
+bool is_retired(const std::string& file) {
+    for (const Retired& r : kRetired)
+        if (file == r.file) return true;
+    return false;
+}
+std::vector<fs::path> g_remove;  // retired files to delete
 
 // Golden files never change: refuses (before writing anything) when a file exists with
 // other contents.
@@ -209,7 +312,17 @@ void commit() {
         fs::rename(tmp, path);
         ++written;
     }
-    std::printf("%d file(s) written, %d unchanged\n", written, unchanged);
+    int removed = 0;
+    for (const fs::path& path : g_remove) {
+        std::error_code ec;
+        if (fs::remove(path, ec)) {
+            std::printf("removed %s (retired)\n", path.string().c_str());
+            ++removed;
+        } else if (ec) {
+            die("cannot remove " + path.string() + ": " + ec.message());
+        }
+    }
+    std::printf("%d file(s) written, %d unchanged, %d removed\n", written, unchanged, removed);
 }
 
 // Queues a list file ("<file> <fields...>" lines under a '#' header) as the union of its
@@ -224,6 +337,7 @@ void merge_list(const fs::path& path, const std::string& header, const std::map<
         while (std::getline(in, line)) {
             if (line.empty() || line[0] == '#') continue;
             size_t sp = line.find(' ');
+            if (is_retired(line.substr(0, sp))) continue;
             all[line.substr(0, sp)] = sp == std::string::npos ? "" : line.substr(sp + 1);
         }
     }
@@ -398,7 +512,7 @@ RecordMap map_general_record(const Bytes& rec) {
     RecordMap m;
     L::ByteReader r{rec.data(), rec.data() + rec.size()};
     auto at = [&] { return size_t(r.p - rec.data()); };
-    if (r.u8() != uint8_t(L::RecordKind::kGeneral)) die("map_general_record: not a general record");
+    if ((r.u8() & ~L::kLiftingRecordFlag) != uint8_t(L::RecordKind::kGeneral)) die("map_general_record: not a general record");
     for (int c = 0; c < L::kCellsPerBlock; ++c) {
         m.average.push_back(at());
         r.svarint();
@@ -440,17 +554,26 @@ struct Golden {
     bool lossless = false;
     int keep = 0;     // percent, lossy only
     uint32_t blocks_per_chunk = 64;
+    int major = 1;    // the major version the encoder must write for it
+    // Released under this version ("v1.0") and no longer reproduced by the encoder: the
+    // released file stays as it is and is checked against the new encoding instead.
+    const char* frozen = nullptr;
 };
 
-std::string version_string() {
+std::string version_string(unsigned major, unsigned minor) {
     char buf[32];
-    std::snprintf(buf, sizeof buf, "v%d.%d", kFormatMajor, kFormatMinor);
+    std::snprintf(buf, sizeof buf, "v%u.%u", major, minor);
     return buf;
 }
 
-std::string golden_name(const Golden& g) {
+// The version a file says it is (header bytes 8-11), as "v<major>.<minor>".
+std::string version_of(const Bytes& f) {
+    return version_string(L::get_u16(f.data() + L::hdr::kMajor), L::get_u16(f.data() + L::hdr::kMinor));
+}
+
+std::string golden_name(const Golden& g, const std::string& version) {
     const Dims& d = g.volume.dims;
-    std::string name = version_string() + "-" + voxel_type_name(g.volume.type) + "-" +
+    std::string name = version + "-" + voxel_type_name(g.volume.type) + "-" +
                        (g.lossless ? std::string("lossless") : "lossy-keep" + std::to_string(g.keep));
     if (!g.tag.empty()) name += "-" + g.tag;
     return name + "-" + std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z) + ".wvol";
@@ -458,29 +581,40 @@ std::string golden_name(const Golden& g) {
 
 std::vector<Golden> goldens() {
     std::vector<Golden> g;
-    auto add = [&](std::string tag, Volume v, bool lossless, int keep, uint32_t bpc = 64) {
-        g.push_back({std::move(tag), std::move(v), lossless, keep, bpc});
+    auto add = [&](int major, std::string tag, Volume v, bool lossless, int keep, uint32_t bpc = 64,
+                   const char* frozen = nullptr) {
+        g.push_back({std::move(tag), std::move(v), lossless, keep, bpc, major, frozen});
     };
-    add("", patterned(VoxelType::kI16, {33, 17, 20}, 1, 300), false, 7);
-    add("", patterned(VoxelType::kU8, {15, 16, 17}, 2, 600), true, 0);
-    add("", patterned(VoxelType::kI16, {20, 20, 3}, 3, 2000), true, 0);
-    add("", constant(VoxelType::kU16, {1, 1, 1}, uint16_t(65535)), true, 0);
-    add("", patterned(VoxelType::kU16, {19, 6, 4}, 10, 3000), true, 0);
-    add("", patterned(VoxelType::kU16, {16, 16, 16}, 4, 200), false, 3);
-    add("", patterned(VoxelType::kF32, {20, 9, 7}, 5, 100), false, 10);
-    add("nan-inf", float_specials({9, 9, 9}), true, 0);
-    add("nan-block", float_nan_block({18, 5, 5}), true, 0);
-    add("constant", constant(VoxelType::kI16, {40, 3, 5}, int16_t(-1234)), true, 0);
-    add("", patterned(VoxelType::kI16, {17, 17, 1}, 8, 500), false, 100);
+    // Released as 1.0. The encoder of 2.0 still writes these four byte for byte.
+    add(1, "", patterned(VoxelType::kU16, {16, 16, 16}, 4, 200), false, 3);
+    add(1, "", patterned(VoxelType::kF32, {20, 9, 7}, 5, 100), false, 10);
+    add(1, "constant", constant(VoxelType::kI16, {40, 3, 5}, int16_t(-1234)), true, 0);
     // 6 blocks in chunks of 4: two chunks, the last one partial.
-    add("bpc4", patterned(VoxelType::kU8, {48, 32, 16}, 9, 400), false, 5, 4);
+    add(1, "bpc4", patterned(VoxelType::kU8, {48, 32, 16}, 9, 400), false, 5, 4);
+    // Released as 1.0 and frozen: for these inputs the 2.0 encoder makes some blocks exact
+    // (stored where the voxels are smaller than the lifting or lossy record, e.g. noisy
+    // lossless blocks and thin edge blocks), so it writes 2.0 files. The 1.0 files stay.
+    add(2, "", patterned(VoxelType::kI16, {33, 17, 20}, 1, 300), false, 7, 64, "v1.0");
+    add(2, "", patterned(VoxelType::kU8, {15, 16, 17}, 2, 600), true, 0, 64, "v1.0");
+    add(2, "", patterned(VoxelType::kI16, {20, 20, 3}, 3, 2000), true, 0, 64, "v1.0");
+    add(2, "", constant(VoxelType::kU16, {1, 1, 1}, uint16_t(65535)), true, 0, 64, "v1.0");
+    add(2, "", patterned(VoxelType::kU16, {19, 6, 4}, 10, 3000), true, 0, 64, "v1.0");
+    add(2, "nan-inf", float_specials({9, 9, 9}), true, 0, 64, "v1.0");
+    add(2, "nan-block", float_nan_block({18, 5, 5}), true, 0, 64, "v1.0");
+    add(2, "", patterned(VoxelType::kI16, {17, 17, 1}, 8, 500), false, 100, 64, "v1.0");
+    // 2.0: exact blocks.
+    add(2, "nan-inf", float_exact_mix({80, 16, 4}), false, 10);
+    add(2, "noise", noise_block(VoxelType::kU8, {20, 16, 3}, 13), true, 0);
+    add(2, "noise", noise_block(VoxelType::kI16, {20, 16, 2}, 14), false, 100);
+    // Thin edge blocks (1 voxel wide, a few voxels long): their lossy records, with 64
+    // averages, outgrow their voxels.
+    add(2, "edge", patterned(VoxelType::kU16, {33, 17, 4}, 15, 300), false, 7);
+    add(2, "bpc4", float_exact_chunks({40, 32, 3}), false, 20, 4);
     return g;
 }
 
 constexpr size_t kMaxGoldenBytes = 40 * 1024;
 constexpr size_t kMaxTotalBytes = 300 * 1024;
-// The must-fail files are derived from this golden (after the version prefix).
-const char* const kMustFailBase = "-i16-lossy-keep100-17x17x1.wvol";
 
 // Every option is set here, so a change of the library's defaults cannot change a golden.
 EncodeOptions encode_options(const Golden& g, int threads) {
@@ -502,34 +636,204 @@ Bytes decode_bytes(const CompressedVolume& cv, int threads) {
     return out;
 }
 
-// Encodes, checks and writes every golden; returns the encoded files by name.
-std::map<std::string, Bytes> make_goldens(const fs::path& dir) {
+// ---- records, as the checks below see them ----
+
+// Every block's record, in block order, over all chunks.
+std::vector<Bytes> all_records(const Bytes& f) {
+    const Layout l = layout_of(f);
+    const uint32_t bpc = L::get_u32(f.data() + L::hdr::kBlocksPerChunk);
+    std::vector<Bytes> recs;
+    for (uint32_t ci = 0; ci < l.nchunks; ++ci) {
+        const Bytes raw = chunk_raw(f, l, ci);
+        for (uint64_t b = uint64_t(ci) * bpc; b < std::min<uint64_t>(l.nblocks, uint64_t(ci + 1) * bpc); ++b) {
+            const uint8_t* e = f.data() + l.index_entry(b);
+            const uint32_t off = L::get_u32(e), size = L::get_u32(e + 4);
+            if (size == 0 || uint64_t(off) + size > raw.size()) die("all_records: bad index entry");
+            recs.emplace_back(raw.begin() + off, raw.begin() + off + size);
+        }
+    }
+    return recs;
+}
+
+bool file_lossless(const Bytes& f) { return f[L::hdr::kTransform] == uint8_t(L::Transform::kHaarLifting); }
+
+constexpr uint8_t kStoredKind = uint8_t(L::RecordKind::kStored);
+constexpr uint8_t kLifting = L::kLiftingRecordFlag;
+
+// Exact: stored, or a lifting record in a lossy file (formats/wvol.md, "Exact blocks").
+bool exact_record(const Bytes& rec, bool lossless) {
+    return rec[0] == kStoredKind || (!lossless && (rec[0] & kLifting));
+}
+
+// Values a record codes (what kept_details counts): those of general records only.
+uint64_t coded_values(const Bytes& rec) {
+    return (rec[0] & ~kLifting) == uint8_t(L::RecordKind::kGeneral) ? map_general_record(rec).values.size() : 0;
+}
+
+Dims block_extent_of(const Dims& d, uint64_t b) {
+    const uint64_t nx = (d.x + 15) / 16, ny = (d.y + 15) / 16;
+    const uint32_t x0 = uint32_t(b % nx) * 16, y0 = uint32_t(b / nx % ny) * 16, z0 = uint32_t(b / (nx * ny)) * 16;
+    return {std::min(16u, d.x - x0), std::min(16u, d.y - y0), std::min(16u, d.z - z0)};
+}
+
+// The voxels of block b (in-volume part, x fastest), native byte order.
+Bytes block_voxels(const Bytes& vol, const Dims& d, VoxelType type, uint64_t b) {
+    const size_t w = voxel_size(type);
+    const uint64_t nx = (d.x + 15) / 16, ny = (d.y + 15) / 16;
+    const uint32_t x0 = uint32_t(b % nx) * 16, y0 = uint32_t(b / nx % ny) * 16, z0 = uint32_t(b / (nx * ny)) * 16;
+    const Dims e = block_extent_of(d, b);
+    Bytes out;
+    for (uint32_t z = z0; z < z0 + e.z; ++z)
+        for (uint32_t y = y0; y < y0 + e.y; ++y) {
+            const uint8_t* row = vol.data() + ((uint64_t(z) * d.y + y) * d.x + x0) * w;
+            out.insert(out.end(), row, row + e.x * w);
+        }
+    return out;
+}
+
+// What the record kinds of a file are, for the coverage checks.
+struct KindCount {
+    std::map<uint8_t, uint64_t> kinds;  // kind byte -> records
+    uint64_t exact = 0, stored = 0, values = 0;
+    uint64_t small_stored = 0;          // stored records of blocks with fewer than 64 voxels
+    std::string summary;                // the kinds in block order (hex), chunks split by '|'
+};
+
+KindCount count_kinds(const Bytes& f, const Dims& d) {
+    KindCount k;
+    const bool lossless = file_lossless(f);
+    const std::vector<Bytes> recs = all_records(f);
+    const uint32_t bpc = L::get_u32(f.data() + L::hdr::kBlocksPerChunk);
+    for (uint64_t b = 0; b < recs.size(); ++b) {
+        const Bytes& r = recs[b];
+        char buf[8];
+        std::snprintf(buf, sizeof buf, "%s%X", b == 0 ? "" : b % bpc == 0 ? " | " : " ", unsigned(r[0]));
+        k.summary += buf;
+        ++k.kinds[r[0]];
+        k.exact += exact_record(r, lossless);
+        k.values += coded_values(r);
+        if (r[0] == kStoredKind) {
+            ++k.stored;
+            if (block_extent_of(d, b).count() < 64) ++k.small_stored;
+        }
+    }
+    return k;
+}
+
+// A new encoding of a frozen golden must differ from the released file only where the
+// new one has exact blocks: same header fields (but the version, kept_details and the
+// sizes), the same record and min-max for every other block. Returns the exact blocks.
+std::string compare_to_released(const std::string& name, const Bytes& now, const Bytes& released) {
+    namespace H = L::hdr;
+    if (L::get_u16(released.data() + H::kMajor) != 1) die(name + ": the released file is not major 1");
+    auto same = [&](size_t from, size_t to) {
+        return std::equal(now.begin() + long(from), now.begin() + long(to), released.begin() + long(from));
+    };
+    if (!same(H::kMinor, H::kKeptDetails) || !same(H::kBlocksPerChunk, H::kPayloadBytes) ||
+        !same(H::kFlags, L::kHeaderBytes))
+        die(name + ": the new encoding differs from the released file in the header, not only in exact blocks");
+    const Layout l = layout_of(now), lr = layout_of(released);
+    if (l.nblocks != lr.nblocks || l.nchunks != lr.nchunks) die(name + ": block or chunk count changed");
+    const bool lossless = file_lossless(now);
+    const std::vector<Bytes> a = all_records(now), r = all_records(released);
+    std::string exact;
+    for (uint64_t b = 0; b < l.nblocks; ++b) {
+        if (exact_record(a[b], lossless)) {
+            char buf[48];
+            std::snprintf(buf, sizeof buf, "%s%" PRIu64 ":%X(%zu<-%zu B)", exact.empty() ? "" : " ", b, unsigned(a[b][0]),
+                          a[b].size(), r[b].size());
+            exact += buf;
+            continue;
+        }
+        if (a[b] != r[b] || !std::equal(now.begin() + long(l.index_entry(b) + 8), now.begin() + long(l.index_entry(b) + 16),
+                                        released.begin() + long(lr.index_entry(b) + 8)))
+            die(name + ": block " + std::to_string(b) + " is not exact and yet differs from the released file");
+    }
+    if (exact.empty()) die(name + ": differs from the released file, but has no exact block");
+    return exact;
+}
+
+// Checks one encoding: header, decoding (any thread count), validate(), round trip,
+// exact blocks decoding bit for bit, the counts of exact and stored blocks and of
+// kept details, and the version (2 exactly when some block is exact).
+KindCount check_encoding(const std::string& name, const Golden& g, const Bytes& file, const EncodeStats& stats) {
+    auto cv = CompressedVolume::from_bytes(file.data(), file.size());
+    if (!cv.ok()) die(name + ": does not open: " + cv.status().message());
+    const VolumeInfo& info = cv->info();
+    if (!(info.dims == g.volume.dims) || info.type != g.volume.type || info.lossless != g.lossless ||
+        info.version_major != L::get_u16(file.data() + L::hdr::kMajor) ||
+        info.version_minor != L::get_u16(file.data() + L::hdr::kMinor))
+        die(name + ": header does not describe the input");
+    Bytes decoded = decode_bytes(*cv, 1);
+    if (decode_bytes(*cv, 4) != decoded) die(name + ": decoding depends on the thread count");
+    if (g.lossless && decoded != g.volume.bytes) die(name + ": lossless round trip is not bit-exact");
+    Status v = validate(file.data(), file.size());
+    if (!v.ok()) die(name + ": validate() fails: " + v.message());
+
+    const KindCount k = count_kinds(file, info.dims);
+    const std::vector<Bytes> recs = all_records(file);
+    for (uint64_t b = 0; b < recs.size(); ++b) {
+        if (!exact_record(recs[b], g.lossless)) continue;
+        if (block_voxels(decoded, info.dims, info.type, b) != block_voxels(g.volume.bytes, info.dims, info.type, b))
+            die(name + ": exact block " + std::to_string(b) + " does not decode to its voxels bit for bit");
+        if (recs[b][0] == kStoredKind && recs[b].size() != 1 + block_extent_of(info.dims, b).count() * voxel_size(info.type))
+            die(name + ": stored record of block " + std::to_string(b) + " has the wrong size");
+    }
+    const int major = L::get_u16(file.data() + L::hdr::kMajor);
+    if ((major == 2) != (k.exact > 0)) die(name + ": major " + std::to_string(major) + " with " + std::to_string(k.exact) + " exact block(s)");
+    if (stats.exact_blocks != k.exact || stats.stored_blocks != k.stored)
+        die(name + ": EncodeStats says " + std::to_string(stats.exact_blocks) + " exact / " +
+            std::to_string(stats.stored_blocks) + " stored blocks, the records " + std::to_string(k.exact) + " / " +
+            std::to_string(k.stored));
+    // (VolumeInfo::exact_blocks is documented for lossy files only.)
+    if (!g.lossless && info.exact_blocks != k.exact)
+        die(name + ": VolumeInfo::exact_blocks is " + std::to_string(info.exact_blocks));
+    if (info.kept_details != k.values || stats.kept_details != k.values)
+        die(name + ": kept_details is not the number of coded values (" + std::to_string(k.values) + ")");
+    return k;
+}
+
+// Encodes and checks every golden and queues the files of those not frozen, each in the
+// folder of its version; returns every golden file by name (the released bytes for the
+// frozen ones).
+std::map<std::string, Bytes> make_goldens(const fs::path& root) {
     std::map<std::string, Bytes> files;
-    std::map<std::string, std::string> digests;
+    std::map<std::string, std::map<std::string, std::string>> digests;  // version -> file -> row
     size_t total = 0;
     bool have_stored = false, have_zstd = false, have_multi = false;
+    // Exact-block coverage of the major-2 goldens.
+    bool stored_lossy = false, stored_lossless = false, lifting_const = false, lifting_general = false,
+         lifting_beside_lossy = false, small_stored_lossy = false, general_beside_stored_lossless = false,
+         chunks_mixing_kinds = false;
     for (const Golden& g : goldens()) {
-        const std::string name = golden_name(g);
         auto enc = encode(g.volume.view(), encode_options(g, 1));
-        if (!enc.ok()) die(name + ": encode failed: " + enc.status().message());
+        if (!enc.ok()) die(golden_name(g, "v?") + ": encode failed: " + enc.status().message());
         const Bytes& file = enc->bytes;
+        const std::string version = version_of(file);
+        const std::string name = golden_name(g, version);
         // The golden must not depend on the thread count of the encoder that made it.
         auto enc3 = encode(g.volume.view(), encode_options(g, 3));
         if (!enc3.ok() || enc3->bytes != file) die(name + ": encoder output depends on the thread count");
+        if (L::get_u16(file.data() + L::hdr::kMajor) != g.major)
+            die(name + ": the encoder wrote major " + std::to_string(L::get_u16(file.data() + L::hdr::kMajor)) +
+                ", this golden expects " + std::to_string(g.major) + " (" + std::to_string(enc->stats.exact_blocks) +
+                " exact, " + std::to_string(enc->stats.stored_blocks) + " stored blocks)");
+        const KindCount k = check_encoding(name, g, file, enc->stats);
+
+        if (g.frozen) {
+            const std::string released_name = golden_name(g, g.frozen);
+            const fs::path path = root / g.frozen / released_name;
+            if (!fs::exists(path)) die("the frozen golden " + path.string() + " is missing");
+            const Bytes released = read_file(path);
+            if (released == file)
+                die(released_name + " is reproduced again: drop its frozen mark and expect major 1");
+            const std::string exact = compare_to_released(released_name, file, released);
+            std::printf("  %-48s frozen; now %s, exact blocks %s\n", released_name.c_str(), version.c_str(), exact.c_str());
+            files[released_name] = released;
+            continue;
+        }
         if (file.size() > kMaxGoldenBytes) die(name + " is " + std::to_string(file.size()) + " bytes; keep goldens small");
         total += file.size();
-
-        auto cv = CompressedVolume::from_bytes(file.data(), file.size());
-        if (!cv.ok()) die(name + ": does not open: " + cv.status().message());
-        const VolumeInfo& info = cv->info();
-        if (!(info.dims == g.volume.dims) || info.type != g.volume.type || info.lossless != g.lossless ||
-            info.version_major != kFormatMajor || info.version_minor != kFormatMinor)
-            die(name + ": header does not describe the input");
-        Bytes decoded = decode_bytes(*cv, 1);
-        if (decode_bytes(*cv, 4) != decoded) die(name + ": decoding depends on the thread count");
-        if (g.lossless && decoded != g.volume.bytes) die(name + ": lossless round trip is not bit-exact");
-        Status v = validate(file.data(), file.size());
-        if (!v.ok()) die(name + ": validate() fails: " + v.message());
 
         Layout l = layout_of(file);
         std::string codecs;
@@ -540,24 +844,49 @@ std::map<std::string, Bytes> make_goldens(const fs::path& dir) {
             codecs += codec == uint8_t(L::ChunkCodec::kZstd) ? 'z' : 's';
         }
         have_multi |= l.nchunks > 1;
-        std::printf("  %-48s %6zu bytes  %3" PRIu64 " blocks  chunks %s\n", name.c_str(), file.size(), l.nblocks,
-                    codecs.c_str());
+        std::printf("  %-48s %6zu bytes  %3" PRIu64 " blocks  chunks %-3s  records %s\n", name.c_str(), file.size(),
+                    l.nblocks, codecs.c_str(), k.summary.c_str());
+        if (g.major == 2) {
+            auto has = [&](uint8_t kind) { return k.kinds.count(kind) > 0; };
+            const bool lossy_records = has(0) || has(1);
+            stored_lossy |= !g.lossless && has(kStoredKind);
+            stored_lossless |= g.lossless && has(kStoredKind);
+            lifting_const |= has(kLifting | 0);
+            lifting_general |= has(kLifting | 1);
+            lifting_beside_lossy |= !g.lossless && (has(kLifting | 0) || has(kLifting | 1)) && lossy_records;
+            small_stored_lossy |= !g.lossless && g.volume.type != VoxelType::kF32 && k.small_stored > 0;
+            general_beside_stored_lossless |= g.lossless && has(kStoredKind) && has(1);
+            chunks_mixing_kinds |= l.nchunks > 1 && k.kinds.size() >= 4;
+        }
 
-        const Dims& d = info.dims;
-        digests[name] = std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) + " " +
-                        voxel_type_name(info.type) + " " + wvol::test::hex64(wvol::test::digest_le(decoded, info.type)) + " " +
-                        (g.lossless ? "lossless" : "lossy");
-        write_golden(dir / name, file);
+        const Dims& d = g.volume.dims;
+        auto cv = CompressedVolume::from_bytes(file.data(), file.size());
+        const Bytes decoded = decode_bytes(*cv, 1);
+        digests[version][name] = std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) + " " +
+                                 voxel_type_name(g.volume.type) + " " +
+                                 wvol::test::hex64(wvol::test::digest_le(decoded, g.volume.type)) + " " +
+                                 (g.lossless ? "lossless" : "lossy");
+        write_golden(root / version / name, file);
         files[name] = file;
     }
     if (total > kMaxTotalBytes) die("goldens total " + std::to_string(total) + " bytes; keep them small");
     if (!have_stored || !have_zstd || !have_multi)
         die("the goldens no longer cover stored chunks, zstd chunks and multi-chunk files");
-    merge_list(dir / "digests.txt",
-               "# " + version_string() + " golden files (see ../README.md). Columns:\n"
-               "# file dim_x dim_y dim_z type xxh64(decoded voxels, little-endian, x fastest) mode\n",
-               digests);
-    std::printf("  %zu bytes of golden files\n", total);
+    if (!stored_lossy || !stored_lossless || !lifting_const || !lifting_general || !lifting_beside_lossy ||
+        !small_stored_lossy || !general_beside_stored_lossless || !chunks_mixing_kinds)
+        die("the 2.0 goldens no longer cover stored records in lossy and lossless files, lifting records (0x80, "
+            "0x81) next to lossy ones, a stored thin edge block, stored and general records in one lossless file, "
+            "and several chunks mixing four kinds");
+    for (const auto& [version, rows] : digests) {
+        std::error_code ec;
+        fs::create_directories(root / version, ec);
+        if (ec) die("cannot create " + (root / version).string() + ": " + ec.message());
+        merge_list(root / version / "digests.txt",
+                   "# " + version + " golden files (see ../README.md). Columns:\n"
+                   "# file dim_x dim_y dim_z type xxh64(decoded voxels, little-endian, x fastest) mode\n",
+                   rows);
+    }
+    std::printf("  %zu bytes of golden files written\n", total);
     return files;
 }
 
@@ -574,21 +903,117 @@ Bytes with_chunk_checked(const Bytes& base, const Layout& l, const std::vector<B
 }
 
 struct MustFail {
-    std::string name;   // without the version prefix and ".wvol"
+    std::string name;   // without ".wvol"; the version of the file it is derived from first
     ErrorCode expected;
-    std::string hint;   // a word of the reader's message, checked loosely (warning only)
+    std::string hint;   // words of the reader's message (case-insensitive), so it fails for that reason
     Bytes bytes;
 };
 
+// ---- rewriting one record ----
+
+// base with its header's major version set to `major` (checksum recomputed).
+Bytes relabelled(const Bytes& base, uint16_t major) {
+    Bytes f = base;
+    L::put_u16(f.data() + L::hdr::kMajor, major);
+    fix_header_checksum(f, layout_of(f));
+    return f;
+}
+
+// A record to put in place of block b's, with the min-max of the voxels it decodes to and
+// the number of values it codes.
+struct Replacement {
+    Bytes record;
+    float min = 0, max = 0;
+    uint64_t values = 0;
+    Bytes voxels;  // what block b decodes to (native order, x fastest)
+};
+
+template <class T>
+T load(const uint8_t* p) {
+    T v;
+    std::memcpy(&v, p, sizeof(T));
+    return v;
+}
+
+// Block b of `donor` as a stored record (kind 2).
+Replacement stored_replacement(const Volume& donor, uint64_t b) {
+    Replacement r;
+    r.voxels = block_voxels(donor.bytes, donor.dims, donor.type, b);
+    r.record.push_back(kStoredKind);
+    const size_t w = voxel_size(donor.type);
+    float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+    for (size_t i = 0; i < r.voxels.size(); i += w) {
+        uint8_t le[4];
+        float f = 0;
+        switch (donor.type) {
+            case VoxelType::kU8: le[0] = r.voxels[i]; f = r.voxels[i]; break;
+            case VoxelType::kI16: { int16_t v = load<int16_t>(&r.voxels[i]); L::put_u16(le, uint16_t(v)); f = v; break; }
+            case VoxelType::kU16: { uint16_t v = load<uint16_t>(&r.voxels[i]); L::put_u16(le, v); f = v; break; }
+            case VoxelType::kF32: { f = load<float>(&r.voxels[i]); L::put_f32(le, f); break; }
+        }
+        r.record.insert(r.record.end(), le, le + w);
+        mn = std::min(mn, f);
+        mx = std::max(mx, f);
+    }
+    r.min = mn;
+    r.max = mx;
+    return r;
+}
+
+// Block b of `donor` as the lossless encoder codes it: a lifting general record (kind 1
+// of a transform-2 file), which a lossy major-2 file holds as kind 0x81.
+Replacement lifting_replacement(const Volume& donor, uint64_t b) {
+    Golden g{"", donor, true, 0, 64, 1, nullptr};
+    auto enc = encode(donor.view(), encode_options(g, 1));
+    if (!enc.ok()) die("lifting_replacement: encode failed: " + enc.status().message());
+    const Bytes& f = enc->bytes;
+    Replacement r;
+    r.record = all_records(f)[b];
+    if (r.record[0] != uint8_t(L::RecordKind::kGeneral)) die("lifting_replacement: the donor block is not a general record");
+    const uint8_t* e = f.data() + layout_of(f).index_entry(b);
+    r.min = L::get_f32(e + 8);
+    r.max = L::get_f32(e + 12);
+    r.values = coded_values(r.record);
+    r.voxels = block_voxels(donor.bytes, donor.dims, donor.type, b);
+    return r;
+}
+
+// base with block b's record replaced (b in the last chunk), its min-max and kept_details
+// set to match, and every size and checksum recomputed.
+Bytes with_record(const Bytes& base, uint64_t b, const Replacement& rep) {
+    const Layout l = layout_of(base);
+    const uint64_t first = uint64_t(l.nchunks - 1) * L::get_u32(base.data() + L::hdr::kBlocksPerChunk);
+    if (b < first || b >= l.nblocks) die("with_record: block " + std::to_string(b) + " is not in the last chunk");
+    std::vector<Bytes> recs = last_chunk_records(base, l);
+    Bytes f = base;
+    uint8_t* h = f.data();
+    L::put_u64(h + L::hdr::kKeptDetails, L::get_u64(h + L::hdr::kKeptDetails) - coded_values(recs[b - first]) + rep.values);
+    L::put_f32(h + l.index_entry(b) + 8, rep.min);
+    L::put_f32(h + l.index_entry(b) + 12, rep.max);
+    recs[b - first] = rep.record;
+    return with_last_chunk(f, l, recs, Pack::kZstd);
+}
+
+// Checks that f opens under major 2 and block b decodes to `voxels` (a control: the
+// must-fail case made from f differs from a valid file only where intended).
+void check_control(const std::string& what, const Bytes& f, uint64_t b, const Bytes& voxels) {
+    auto cv = CompressedVolume::from_bytes(f.data(), f.size());
+    if (!cv.ok()) die("control for " + what + " does not open: " + cv.status().message());
+    const VolumeInfo& info = cv->info();
+    if (block_voxels(decode_bytes(*cv, 1), info.dims, info.type, b) != voxels)
+        die("control for " + what + ": block " + std::to_string(b) + " does not decode to the voxels put there");
+}
+
 std::vector<MustFail> make_must_fail(const Bytes& base) {
     const Layout l = layout_of(base);
+    const std::string version = version_of(base);
     if (l.nblocks < 3 || l.nchunks != 1 || chunk_info(base, l, 0).codec != uint8_t(L::ChunkCodec::kZstd))
         die("the must-fail base must have several blocks in one zstd chunk");
     const ChunkInfo c0 = chunk_info(base, l, 0);
     const uint64_t last = l.nblocks - 1;
     std::vector<MustFail> out;
     auto add = [&](std::string name, ErrorCode code, std::string hint, Bytes b) {
-        out.push_back({std::move(name), code, std::move(hint), std::move(b)});
+        out.push_back({version + "-" + name, code, std::move(hint), std::move(b)});
     };
     auto prefix = [&](size_t n) { return Bytes(base.begin(), base.begin() + long(n)); };
     // A copy with one edit and, where `fix`, the header+index checksum recomputed, so that
@@ -614,7 +1039,8 @@ std::vector<MustFail> make_must_fail(const Bytes& base) {
     add("magic-prefix-7-bytes", EC::kTruncated, "truncated", prefix(7));
     add("bad-magic", EC::kBadMagic, "magic", edited(false, [](uint8_t* p) { p[1] = 'w'; }));
     add("truncated-in-header", EC::kTruncated, "header", prefix(100));
-    add("major-version-2", EC::kUnsupportedVersion, "version", header([](uint8_t* p) { L::put_u16(p + H::kMajor, 2); }));
+    // Major 2 is supported since 2.0 (v1.0-major-version-2.wvol was retired): 3 is not.
+    add("major-version-3", EC::kUnsupportedVersion, "version", header([](uint8_t* p) { L::put_u16(p + H::kMajor, 3); }));
     add("header-size-64", EC::kCorrupt, "header size", header([](uint8_t* p) { L::put_u32(p + H::kHeaderSize, 64); }));
     add("dim-x-zero", EC::kCorrupt, "zero", header([](uint8_t* p) { L::put_u32(p + H::kDimX, 0); }));
     add("dims-4294967295-cubed", EC::kTooLarge, "exceed", header([](uint8_t* p) {
@@ -753,7 +1179,7 @@ std::vector<MustFail> make_must_fail(const Bytes& base) {
         rec[m.cells[0]] = 0;
         rec[m.cells[0] + 1] = 0;
     }));
-    add("record-truncated", EC::kCorrupt, "shorter", damaged(Pack::kStored, [](Bytes& rec) { rec.pop_back(); }));
+    add("record-truncated", EC::kCorrupt, "truncated", damaged(Pack::kStored, [](Bytes& rec) { rec.pop_back(); }));
     // The first value stored in one byte.
     size_t one_byte = 0;
     for (size_t i = 0; i < m.values.size() && !one_byte; ++i) {
@@ -763,18 +1189,119 @@ std::vector<MustFail> make_must_fail(const Bytes& base) {
     if (!one_byte) die("the must-fail base has no one-byte value");
     add("record-value-zero", EC::kCorrupt, "zero", damaged(Pack::kStored, [&](Bytes& rec) { rec[one_byte] = 0; }));
     // The same value in two bytes: not the shortest form, which 1.0 requires.
-    add("record-varint-not-shortest", EC::kCorrupt, "", damaged(Pack::kStored, [&](Bytes& rec) {
+    add("record-varint-not-shortest", EC::kCorrupt, "non-canonical", damaged(Pack::kStored, [&](Bytes& rec) {
         rec[one_byte] |= 0x80;
         rec.insert(rec.begin() + long(one_byte) + 1, uint8_t(0));
     }));
     add("record-trailing-byte", EC::kCorrupt, "trailing", damaged(Pack::kStored, [](Bytes& rec) { rec.push_back(2); }));
+
+    // Records of major 2 in a major-1 file: well formed (the same file labelled 2.0 opens
+    // and decodes the block to the voxels put there), so the version is all that is wrong.
+    {
+        auto opened = CompressedVolume::from_bytes(base.data(), base.size());
+        if (!opened.ok()) die("the must-fail base does not open");
+        const CompressedVolume& cv = *opened;
+        const uint64_t b = uint64_t(l.nchunks - 1) * L::get_u32(base.data() + H::kBlocksPerChunk) + r;
+        const Volume donor = noise_block(cv.info().type, cv.info().dims, 16, false);
+        const Replacement st = stored_replacement(donor, b);
+        Bytes f = with_record(base, b, st);
+        check_control("record-kind-2", relabelled(f, 2), b, st.voxels);
+        add("record-kind-2", EC::kCorrupt, "record kind 2", std::move(f));
+        Replacement li = lifting_replacement(donor, b);
+        li.record[0] |= kLifting;
+        f = with_record(base, b, li);
+        check_control("record-kind-0x81", relabelled(f, 2), b, li.voxels);
+        add("record-kind-0x81", EC::kCorrupt, "record kind 129", std::move(f));
+    }
     return out;
 }
 
-void check_and_write_must_fail(const fs::path& dir, const Bytes& base) {
+// The 1.0 must-fail files are derived from this golden (after the version prefix).
+const char* const kMustFailBase = "-i16-lossy-keep100-17x17x1.wvol";
+
+// Must-fail files of exact blocks, derived from the 2.0 goldens (by name, after the
+// version prefix).
+const char* const kStoredLossyBase = "-i16-lossy-keep100-noise-20x16x2.wvol";      // block 0 stored
+const char* const kStoredLosslessBase = "-u8-lossless-noise-20x16x3.wvol";          // stored and general
+
+std::vector<MustFail> make_must_fail_v2(const std::map<std::string, Bytes>& files) {
+    std::vector<MustFail> out;
+    using EC = ErrorCode;
+    auto base_of = [&](const char* tail) {
+        auto it = files.find("v2.0" + std::string(tail));
+        if (it == files.end()) die(std::string("the must-fail base v2.0") + tail + " is not among the goldens");
+        return it->second;
+    };
+    auto add = [&](const Bytes& base, std::string name, ErrorCode code, std::string hint, Bytes b) {
+        out.push_back({version_of(base) + "-" + name, code, std::move(hint), std::move(b)});
+    };
+    // The index (in the last chunk's records) of the first record of `kind`.
+    auto find_kind = [](const std::vector<Bytes>& recs, uint8_t kind) {
+        for (size_t i = 0; i < recs.size(); ++i)
+            if (recs[i][0] == kind) return i;
+        die("a must-fail base has no record of kind " + std::to_string(kind) + " in its last chunk");
+    };
+
+    {
+        const Bytes base = base_of(kStoredLossyBase);
+        const Layout l = layout_of(base);
+        const std::vector<Bytes> recs = last_chunk_records(base, l);
+        with_chunk_checked(base, l, recs, Pack::kZstd);  // control
+        const size_t r = find_kind(recs, kStoredKind);
+        auto damaged = [&](const std::function<void(Bytes&)>& edit) {
+            std::vector<Bytes> v = recs;
+            edit(v[r]);
+            return with_last_chunk(base, l, v, Pack::kZstd);
+        };
+        add(base, "stored-record-one-byte-short", EC::kCorrupt, "stored record", damaged([](Bytes& rec) { rec.pop_back(); }));
+        add(base, "stored-record-one-byte-long", EC::kCorrupt, "stored record",
+            damaged([](Bytes& rec) { rec.push_back(rec.back()); }));
+        add(base, "record-kind-0x82", EC::kCorrupt, "record kind 130", damaged([](Bytes& rec) { rec[0] |= kLifting; }));
+        // kept_details counts coded values only: a writer that also counted the details a
+        // reader derives from the stored voxels is wrong.
+        {
+            Bytes f = base;
+            const Bytes& rec = recs[r];
+            const uint64_t b = uint64_t(l.nchunks - 1) * L::get_u32(base.data() + L::hdr::kBlocksPerChunk) + r;
+            auto opened = CompressedVolume::from_bytes(base.data(), base.size());
+            if (!opened.ok()) die("the stored-lossy must-fail base does not open");
+            const CompressedVolume& cv = *opened;
+            const Dims e = block_extent_of(cv.info().dims, b);
+            if (cv.info().type != VoxelType::kI16) die("the stored-lossy must-fail base must be i16");
+            std::vector<int16_t> vox(e.count());
+            for (size_t i = 0; i < vox.size(); ++i) vox[i] = int16_t(L::get_u16(&rec[1 + 2 * i]));
+            std::vector<int64_t> q(L::kBlockVoxels);
+            int64_t avg[L::kCellsPerBlock];
+            L::lift_block(vox.data(), L::Grid(e), 0, 0, 0, avg, q.data());
+            uint64_t derived = 0;
+            for (int c = 0; c < L::kCellsPerBlock; ++c)
+                for (int i = 1; i < L::kCoefsPerCell; ++i) derived += q[size_t(c * L::kCoefsPerCell + i)] != 0;
+            if (derived == 0) die("the stored block derives no details");
+            L::put_u64(f.data() + L::hdr::kKeptDetails, L::get_u64(f.data() + L::hdr::kKeptDetails) + derived);
+            fix_header_checksum(f, l);
+            add(base, "kept-details-counts-stored-block", EC::kCorrupt, "details", std::move(f));
+        }
+    }
+    {
+        const Bytes base = base_of(kStoredLosslessBase);
+        const Layout l = layout_of(base);
+        const std::vector<Bytes> recs = last_chunk_records(base, l);
+        with_chunk_checked(base, l, recs, Pack::kZstd);  // control
+        const size_t g = find_kind(recs, uint8_t(L::RecordKind::kGeneral));
+        std::vector<Bytes> v = recs;
+        v[g][0] |= kLifting;
+        add(base, "record-kind-0x81-lossless", EC::kCorrupt, "record kind 129", with_last_chunk(base, l, v, Pack::kZstd));
+        find_kind(recs, kStoredKind);
+        add(base, "major-1-with-stored-record", EC::kCorrupt, "record kind 2", relabelled(base, 1));
+    }
+    return out;
+}
+
+void check_and_write_must_fail(const fs::path& dir, const std::vector<MustFail>& cases) {
     std::map<std::string, std::string> expected;  // file -> error-code name
-    for (const MustFail& m : make_must_fail(base)) {
-        const std::string name = version_string() + "-" + m.name + ".wvol";
+    for (const MustFail& m : cases) {
+        const std::string name = m.name + ".wvol";
+        if (is_retired(name)) die(name + " is retired and cannot be made again");
         const std::string want = error_code_name(m.expected);
         auto cv = CompressedVolume::from_bytes(m.bytes.empty() ? nullptr : m.bytes.data(), m.bytes.size());
         if (cv.ok()) die("must-fail file " + name + " opens without error (expected " + want + ")");
@@ -788,8 +1315,8 @@ void check_and_write_must_fail(const fs::path& dir, const Bytes& base) {
                                    [](char a, char b) { return std::tolower(a) == std::tolower(b); }) != msg.end();
         std::printf("  %-52s %-19s %s\n", name.c_str(), got.c_str(), msg.c_str());
         if (!hint_ok)
-            std::printf("    warning: the message does not mention \"%s\"; check it fails for the intended reason\n",
-                        m.hint.c_str());
+            die("must-fail file " + name + ": the message does not mention \"" + m.hint +
+                "\"; check it fails for the intended reason");
         if (!expected.emplace(name, want).second) die("two must-fail cases are named " + name);
         write_golden(dir / name, m.bytes);
     }
@@ -814,20 +1341,27 @@ int main(int argc, char** argv) {
     }
     if (outdir.empty()) die("usage: wvol_make_testvectors OUTDIR [--overwrite]");
     const fs::path root(outdir);
-    const fs::path vdir = root / version_string(), fdir = root / "must-fail";
+    const fs::path fdir = root / "must-fail";
     std::error_code ec;
-    fs::create_directories(vdir, ec);
-    if (ec) die("cannot create " + vdir.string() + ": " + ec.message());
     fs::create_directories(fdir, ec);
     if (ec) die("cannot create " + fdir.string() + ": " + ec.message());
 
-    std::printf("%s:\n", vdir.string().c_str());
-    auto files = make_goldens(vdir);
-    const std::string base_name = version_string() + kMustFailBase;
+    std::printf("%s:\n", root.string().c_str());
+    auto files = make_goldens(root);
+    // The 1.0 cases come from the released 1.0 file (frozen: read back, not re-encoded).
+    const std::string base_name = std::string("v1.0") + kMustFailBase;
     auto base = files.find(base_name);
     if (base == files.end()) die("the must-fail base " + base_name + " is not among the goldens");
-    std::printf("%s (derived from %s):\n", fdir.string().c_str(), base_name.c_str());
-    check_and_write_must_fail(fdir, base->second);
+    std::printf("%s (derived from %s, and from v2.0%s and v2.0%s):\n", fdir.string().c_str(), base_name.c_str(),
+                kStoredLossyBase, kStoredLosslessBase);
+    std::vector<MustFail> cases = make_must_fail(base->second);
+    for (MustFail& m : make_must_fail_v2(files)) cases.push_back(std::move(m));
+    check_and_write_must_fail(fdir, cases);
+    for (const Retired& r : kRetired)
+        if (fs::exists(fdir / r.file)) {
+            std::printf("retiring %s: %s\n", r.file, r.why);
+            g_remove.push_back(fdir / r.file);
+        }
     commit();
     return 0;
 }

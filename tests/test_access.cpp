@@ -137,7 +137,7 @@ TEST_CASE("voxel, cell, block and region agree with the full decode at every lev
     const Dims sizes[] = {{1, 1, 1}, {17, 1, 30}, {33, 20, 17}, {16, 16, 16}, {5, 40, 9}};
     for (VoxelType t : {VoxelType::kU8, VoxelType::kI16, VoxelType::kU16, VoxelType::kF32})
         for (const Dims& d : sizes) {
-            CAPTURE(voxel_type_name(t));
+            CAPTURE(std::string(voxel_type_name(t)));
             CAPTURE(d.x);
             CAPTURE(d.y);
             CAPTURE(d.z);
@@ -150,11 +150,12 @@ TEST_CASE("voxel, cell, block and region agree with the full decode at every lev
 TEST_CASE("levels 1 and 2 are the averages of the decoded volume") {
     const Dims d{36, 20, 24};
     for (VoxelType t : {VoxelType::kI16, VoxelType::kF32, VoxelType::kU8}) {
-        CAPTURE(voxel_type_name(t));
+        CAPTURE(std::string(voxel_type_name(t)));
         TestVolume v = wvol::test::make_volume(t, d, 7);
         for (bool lossless : {false, true}) {
             CAPTURE(lossless);
             CompressedVolume cv = encode_open(v, lossless, 10);
+            CAPTURE(cv.info().exact_blocks);
             const std::vector<double> full = decode_level(cv, 0);
             for (int level = 1; level <= 2; ++level) {
                 const int n = 1 << level;

@@ -119,16 +119,66 @@ TEST_CASE("float lossless stores the NaN whose ordered integer is INT32_MIN") {
     CHECK(wvol::test::decode_all(cv).bytes == v.bytes);
 }
 
-TEST_CASE("lossy float input with NaN or Inf is refused with a count and a position") {
-    TestVolume v = wvol::test::make_volume(VoxelType::kF32, {10, 10, 10}, 1);
-    float nan = NAN, inf = INFINITY;
-    std::memcpy(&v.bytes[4 * (3 + 10 * 2 + 100 * 1)], &nan, 4);
-    std::memcpy(&v.bytes[4 * 999], &inf, 4);
-    auto e = encode(v.view(), lossy(5));
-    REQUIRE_FALSE(e.ok());
-    CHECK(e.status().code() == ErrorCode::kNonFinite);
-    CHECK(e.status().message().find("2 non-finite") != std::string::npos);
-    CHECK(e.status().message().find("(3, 2, 1)") != std::string::npos);
+TEST_CASE("lossy float keeps NaN and Inf bit for bit, in exact blocks, and codes the rest lossily") {
+    TestVolume v = wvol::test::make_volume(VoxelType::kF32, {40, 20, 20}, 1);
+    const uint32_t payload_nan = 0x7FC0BEEFu;  // a NaN with a payload, to see the bits survive
+    float nan, inf = INFINITY, huge = 3e38f;
+    std::memcpy(&nan, &payload_nan, 4);
+    std::memcpy(&v.bytes[4 * (3 + 40 * 2 + 800 * 1)], &nan, 4);   // block (0, 0, 0)
+    std::memcpy(&v.bytes[4 * (39 + 40 * 19 + 800 * 19)], &inf, 4);  // block (2, 1, 1)
+    std::memcpy(&v.bytes[4 * (20 + 40 * 5 + 800 * 5)], &huge, 4);   // block (1, 0, 0): sums would overflow
+    Encoded e = must_encode(v, lossy(5));
+    CHECK(e.stats.exact_blocks == 3);
+    CHECK(std::isfinite(e.stats.error.rmse));
+    CompressedVolume cv = must_open(e);
+    CHECK(cv.info().version_major == 2);
+    CHECK(cv.info().exact_blocks == 3);
+    TestVolume d = wvol::test::decode_all(cv);
+    uint64_t exact_voxels = 0, lossy_differs = 0;
+    for (uint64_t i = 0; i < v.dims.count(); ++i) {
+        uint32_t a, b;
+        std::memcpy(&a, &v.bytes[4 * i], 4);
+        std::memcpy(&b, &d.bytes[4 * i], 4);
+        const uint32_t x = uint32_t(i % 40), y = uint32_t(i / 40 % 20), z = uint32_t(i / 800);
+        const uint32_t blk = x / 16 + 3 * (y / 16 + 2 * (z / 16));
+        if (blk == 0 || blk == 1 || blk == 2 + 3 * (1 + 2 * 1)) {
+            exact_voxels += a == b;
+            CHECK(a == b);
+        } else {
+            lossy_differs += a != b;
+        }
+    }
+    CHECK(exact_voxels == 16 * 16 * 16 * 2 + 8 * 4 * 4);
+    CHECK(lossy_differs > 0);  // the other blocks really are lossy
+    // Levels of an exact block are still means of its decoded voxels: NaN where one is NaN.
+    CHECK(std::isnan(cv.voxel(1, 1, 0, 1)));
+    CHECK(std::isfinite(cv.voxel(3, 3, 3, 1)));
+    CHECK(cv.block_max(2, 1, 1) == INFINITY);
+    CHECK(validate(e.bytes.data(), e.bytes.size()).ok());
+}
+
+TEST_CASE("files without exact blocks are written as format 1.0, for 1.0 readers") {
+    TestVolume v = wvol::test::blank(VoxelType::kI16, {32, 32, 32});
+    for (uint64_t i = 0; i < v.dims.count(); ++i) v.set<int16_t>(i, int16_t(i % 32 + 3 * (i / 32 % 32) + i / 1024));
+    CHECK(must_open(must_encode(v, lossy(7))).info().version_major == 1);
+    CHECK(must_open(must_encode(v, lossless())).info().version_major == 1);
+}
+
+TEST_CASE("incompressible blocks are stored verbatim: noise never grows the file") {
+    TestVolume v = wvol::test::blank(VoxelType::kI16, {48, 48, 48});
+    uint64_t state = 1;
+    for (uint64_t i = 0; i < v.dims.count(); ++i) {
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        v.set<int16_t>(i, int16_t(state >> 48));
+    }
+    for (bool ll : {false, true}) {
+        Encoded e = must_encode(v, ll ? lossless() : lossy(100));
+        CHECK(e.stats.stored_blocks == 27);
+        CHECK(e.bytes.size() <= v.bytes.size() + 17 * 27 + 32 + 136);
+        CompressedVolume cv = must_open(e);
+        CHECK(wvol::test::decode_all(cv).bytes == v.bytes);
+        CHECK(cv.voxel(47, 47, 47) == double(int16_t(state >> 48)));
+    }
 }
 
 TEST_CASE("lossy error falls as keep rises") {
@@ -307,10 +357,10 @@ TEST_SUITE("bad input") {
         b[1] = 'X';
         CHECK(open_code(b) == ErrorCode::kBadMagic);
         b = e.bytes;
-        b[8] = 2;  // major version 2
+        b[8] = 3;  // major version 3
         auto cv = CompressedVolume::from_bytes(b.data(), b.size());
         CHECK(cv.status().code() == ErrorCode::kUnsupportedVersion);
-        CHECK(cv.status().message().find("version 2.0") != std::string::npos);
+        CHECK(cv.status().message().find("version 3.0") != std::string::npos);
         b = e.bytes;
         for (int i = 16; i < 28; ++i) b[i] = 0xFF;  // 4294967295^3 voxels
         CHECK(open_code(b) == ErrorCode::kTooLarge);

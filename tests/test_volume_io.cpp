@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <png.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -21,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "wvol/image_io.h"
 #include "wvol/volume_io.h"
 
 namespace fs = std::filesystem;
@@ -718,6 +720,60 @@ TEST_CASE("atomic writes") {
         CHECK(WEXITSTATUS(status) == 0);
         CHECK(dir.names().empty());
     }
+}
+
+namespace {
+
+// Reads a PNG back with libpng in its own channel layout; empty on failure.
+std::vector<uint8_t> read_png(const std::string& path, png_uint_32& w, png_uint_32& h, int& channels) {
+    png_image image{};
+    image.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_file(&image, path.c_str())) return {};
+    channels = int(PNG_IMAGE_PIXEL_CHANNELS(image.format));
+    w = image.width;
+    h = image.height;
+    std::vector<uint8_t> pixels(PNG_IMAGE_SIZE(image));
+    if (!png_image_finish_read(&image, nullptr, pixels.data(), 0, nullptr)) return {};
+    return pixels;
+}
+
+}  // namespace
+
+TEST_CASE("PNG output") {
+    TempDir dir;
+    for (int channels = 1; channels <= 4; ++channels) {
+        CAPTURE(channels);
+        const uint32_t w = 37, h = 5;  // odd sizes: rows are not padded
+        std::vector<uint8_t> pixels(size_t(w) * h * size_t(channels));
+        for (size_t i = 0; i < pixels.size(); ++i) pixels[i] = uint8_t(i * 7 + size_t(channels));
+        const std::string path = dir.file("img" + std::to_string(channels) + ".png");
+        REQUIRE(write_png(path, w, h, channels, pixels.data(), false).ok());
+        CHECK(get(path).substr(1, 3) == "PNG");
+        png_uint_32 rw = 0, rh = 0;
+        int rc = 0;
+        auto back = read_png(path, rw, rh, rc);
+        CHECK(rw == w);
+        CHECK(rh == h);
+        CHECK(rc == channels);
+        CHECK(back == pixels);
+    }
+    const uint8_t px[3] = {1, 2, 3};
+    const std::string path = dir.file("img3.png");
+    const std::string before = get(path);
+    auto st = write_png(path, 1, 1, 3, px, false);
+    CHECK(st.code() == ErrorCode::kIo);
+    CHECK(contains(st.message(), "already exists"));
+    CHECK(get(path) == before);
+    REQUIRE(write_png(path, 1, 1, 3, px, true).ok());
+    png_uint_32 rw = 0, rh = 0;
+    int rc = 0;
+    CHECK(read_png(path, rw, rh, rc) == std::vector<uint8_t>{1, 2, 3});
+    CHECK(write_png(dir.file("bad.png"), 1, 1, 5, px, false).code() == ErrorCode::kInvalidArgument);
+    CHECK(write_png(dir.file("bad.png"), 0, 1, 1, px, false).code() == ErrorCode::kInvalidArgument);
+    CHECK(write_png(dir.file("bad.png"), 2000000, 1, 1, px, false).code() == ErrorCode::kInvalidArgument);
+    CHECK(write_png(dir.file("no/such/dir.png"), 1, 1, 1, px, false).code() == ErrorCode::kIo);
+    CHECK_FALSE(fs::exists(dir.file("bad.png")));
+    CHECK_FALSE(dir.has_temp_files());
 }
 
 TEST_CASE("read_file") {

@@ -17,6 +17,7 @@
 #include "kernels.h"
 #include "layout.h"
 #include "parallel.h"
+#include "block_gather.h"
 #include "volume_impl.h"
 #include "wvol/wvol.h"
 
@@ -36,22 +37,97 @@ constexpr int64_t kMaxAverage = int64_t(0x7FFFFFFF);
 // An upper bound on one record's size: kind, 64 averages, mask, significance, values.
 constexpr uint64_t kMaxRecordBytes = 1 + 64 * 10 + 8 + 64 * 10 + 4032 * 10;
 
+// Where a file's record bytes go (before zstd), for VolumeInfo.
+struct RecordBytes {
+    uint64_t averages = 0, significance = 0, values = 0, stored = 0;
+    uint64_t exact_blocks = 0;  // stored records, and lifting records of a lossy file
+};
+
+// What a record's parser needs to know about its file and block.
+struct RecordContext {
+    bool file_lossless = false;
+    bool major2 = false;       // stored and lifting-flagged records are allowed
+    VoxelType type = VoxelType::kI16;
+    BlockExtent extent{};      // in-volume part of the block
+};
+
+// A stored record's voxels as the coefficients a lifting record would hold: the encoder's
+// own gather and transform, run on the block alone (its extent is the whole "volume").
+template <class T>
+void lift_stored(const uint8_t* p, const BlockExtent& ext, int64_t* avg_q, int64_t* q) {
+    thread_local std::vector<T> vox(kBlockVoxels);
+    const uint64_t n = ext.voxels();
+    for (uint64_t i = 0; i < n; ++i, p += sizeof(T)) {
+        if constexpr (sizeof(T) == 1) {
+            vox[i] = T(p[0]);
+        } else if constexpr (sizeof(T) == 2) {
+            vox[i] = T(get_u16(p));
+        } else {
+            vox[i] = get_f32(p);
+        }
+    }
+    lift_block(vox.data(), Grid(Dims{ext.nx, ext.ny, ext.nz}), 0, 0, 0, avg_q, q);
+}
+
 // Parses one compact record: fills the block's 64 cell entries, appends its payload to
 // `arena` (8-byte units, at arena_offset) and fills `ref` except its payload pointer,
-// which the caller sets once the arena stops growing.
-Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_avg,
+// which the caller sets once the arena stops growing. `block_code` gets the value width
+// (bits 0-1) and kLiftingBlock when the block decodes with the lifting transform.
+Status expand_record(const uint8_t* rec, size_t size, const RecordContext& ctx, float step_avg,
                      std::vector<uint64_t>& arena, CellEntry* cells, BlockRef& ref,
-                     uint8_t& value_log2, size_t& arena_offset, uint64_t& values_out) {
+                     uint8_t& block_code, size_t& arena_offset, uint64_t& values_out, RecordBytes& acct) {
     ByteReader r{rec, rec + size};
     int64_t avg_q[kCellsPerBlock];
     uint64_t cell_mask = 0;
     uint64_t masks[kCellsPerBlock];
     int n_cells = 0;
     uint8_t kind = r.u8();
-    if (kind == uint8_t(RecordKind::kConstant)) {
+    bool lifting = ctx.file_lossless;
+    if (kind & kLiftingRecordFlag) {
+        if (!ctx.major2 || ctx.file_lossless) return corrupt("unknown block record kind " + std::to_string(kind));
+        kind &= uint8_t(~kLiftingRecordFlag);
+        if (kind == uint8_t(RecordKind::kStored)) return corrupt("unknown block record kind " + std::to_string(kind | kLiftingRecordFlag));
+        lifting = true;
+        ++acct.exact_blocks;
+    }
+    thread_local std::vector<int64_t> scratch(kCellsPerBlock * (kCoefsPerCell - 1));
+    thread_local std::vector<int64_t> lifted(kBlockVoxels);
+    int64_t* vals = scratch.data();
+    uint32_t n_values = 0;
+    bool parsed_values = true;
+    if (kind == uint8_t(RecordKind::kStored) && ctx.major2) {
+        const uint64_t want = 1 + ctx.extent.voxels() * voxel_size(ctx.type);
+        if (size != want)
+            return corrupt("stored record has " + std::to_string(size) + " bytes, not " + std::to_string(want));
+        int64_t* q = lifted.data();
+        switch (ctx.type) {
+            case VoxelType::kU8: lift_stored<uint8_t>(rec + 1, ctx.extent, avg_q, q); break;
+            case VoxelType::kI16: lift_stored<int16_t>(rec + 1, ctx.extent, avg_q, q); break;
+            case VoxelType::kU16: lift_stored<uint16_t>(rec + 1, ctx.extent, avg_q, q); break;
+            case VoxelType::kF32: lift_stored<float>(rec + 1, ctx.extent, avg_q, q); break;
+        }
+        for (int c = 0; c < kCellsPerBlock; ++c) {
+            uint64_t m = 0;
+            for (int i = 1; i < kCoefsPerCell; ++i)
+                if (q[c * kCoefsPerCell + i]) {
+                    m |= uint64_t(1) << i;
+                    vals[n_values++] = q[c * kCoefsPerCell + i];
+                }
+            if (m) {
+                cell_mask |= uint64_t(1) << c;
+                masks[n_cells++] = m;
+            }
+        }
+        lifting = true;
+        parsed_values = false;
+        r.p = r.end;
+        acct.stored += size;
+        ++acct.exact_blocks;
+    } else if (kind == uint8_t(RecordKind::kConstant)) {
         int64_t a = r.svarint();
         if (a < kMinAverage || a > kMaxAverage) return corrupt("block average out of range");
         for (auto& v : avg_q) v = a;
+        acct.averages += size_t(r.p - rec);
     } else if (kind == uint8_t(RecordKind::kGeneral)) {
         int64_t prev = 0;
         for (int c = 0; c < kCellsPerBlock; ++c) {
@@ -61,6 +137,8 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
             if (prev < kMinAverage || prev > kMaxAverage) return corrupt("block average out of range");
             avg_q[c] = prev;
         }
+        acct.averages += size_t(r.p - rec);  // with the kind byte
+        const uint8_t* mask_start = r.p;
         cell_mask = r.u64();
         for (int c = 0; c < kCellsPerBlock && !r.bad; ++c) {
             if (!(cell_mask >> c & 1)) continue;
@@ -76,19 +154,19 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
             if (m == 0 && !r.bad) return corrupt("cell listed without details");
             masks[n_cells++] = m;
         }
+        if (!r.bad) acct.significance += size_t(r.p - mask_start);
     } else {
         return corrupt("unknown block record kind " + std::to_string(kind));
     }
     if (r.bad) return {ErrorCode::kCorrupt, "block record is truncated or holds a non-canonical varint"};
 
-    uint32_t n_values = 0;
-    for (int i = 0; i < n_cells; ++i) n_values += uint32_t(__builtin_popcountll(masks[i]));
+    if (parsed_values)
+        for (int i = 0; i < n_cells; ++i) n_values += uint32_t(__builtin_popcountll(masks[i]));
     // One pass into a scratch array gives both the values and the width they need.
-    thread_local std::vector<int64_t> scratch(kCellsPerBlock * (kCoefsPerCell - 1));
-    int64_t* vals = scratch.data();
     uint64_t acc = 0;  // OR of magnitudes: enough to pick the width
+    const uint8_t* values_start = r.p;
     for (uint32_t i = 0; i < n_values; ++i) {
-        int64_t v = r.svarint();
+        int64_t v = parsed_values ? r.svarint() : vals[i];
         vals[i] = v;
         acc |= uint64_t(v < 0 ? -v : v);
         if (v == 0 || v < -kMaxValue || v > kMaxValue) {
@@ -98,6 +176,7 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
     }
     if (r.bad) return {ErrorCode::kCorrupt, "block record is truncated or holds a non-canonical varint"};
     if (r.p != r.end) return corrupt("block record has trailing bytes");
+    if (parsed_values) acct.values += size_t(r.p - values_start);
     // A magnitude below 2^(8w-1) fits the signed width; the OR has the same top bit.
     int wl = acc < 0x80 ? 0 : acc < 0x8000 ? 1 : acc < 0x80000000ull ? 2 : 3;
 
@@ -111,7 +190,7 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
     int rank = 0;
     for (int c = 0; c < kCellsPerBlock; ++c) {
         CellEntry& e = cells[c];
-        if (lossless)
+        if (lifting)
             e.avg_i = int32_t(avg_q[c]);
         else
             e.avg_f = dequantize(avg_q[c], step_avg);
@@ -141,8 +220,8 @@ Status expand_record(const uint8_t* rec, size_t size, bool lossless, float step_
         vi += n;
     }
     ref.cell_mask = cell_mask;
-    value_log2 = uint8_t(wl);
-    values_out += n_values;
+    block_code = uint8_t(wl | (lifting ? kLiftingBlock : 0));
+    if (parsed_values) values_out += n_values;  // kept_details counts only coded values
     return Status::Ok();
 }
 
@@ -162,13 +241,13 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
         return Status(ErrorCode::kTruncated, "file is truncated inside the header (" + std::to_string(size) + " bytes)");
     const uint8_t* h = data;
     uint16_t major = get_u16(h + hdr::kMajor), minor = get_u16(h + hdr::kMinor);
-    if (major != kMajorVersion)
+    if (major < kOldestMajorVersion || major > kMajorVersion)
         return Status(ErrorCode::kUnsupportedVersion,
                       "format version " + std::to_string(major) + "." + std::to_string(minor) +
-                          " is not supported (this build reads major version " +
-                          std::to_string(kMajorVersion) + ")");
+                          " is not supported (this build reads major versions " +
+                          std::to_string(kOldestMajorVersion) + " to " + std::to_string(kMajorVersion) + ")");
     // Fields reserved in 1.0 must be zero; a later minor version may give them meaning.
-    bool check_reserved = minor <= kMinorVersion;
+    bool check_reserved = minor <= kMinorVersion;  // every known major is at minor 0
     // A later minor version may append header fields; the index follows header_size.
     uint64_t header_size = get_u32(h + hdr::kHeaderSize);
     if (header_size != kHeaderBytes && (check_reserved || header_size < kHeaderBytes || header_size % 8))
@@ -273,7 +352,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     // Block index: records are contiguous, in block order, inside each chunk.
     impl->blocks.resize(nblocks);
     impl->cells = HugeBuffer<CellEntry>(nblocks * kCellsPerBlock);
-    impl->value_log2.resize(nblocks);
+    impl->block_code.resize(nblocks);
     impl->block_min.resize(nblocks);
     impl->block_max.resize(nblocks);
     std::vector<uint32_t> rec_off(nblocks), rec_size(nblocks);
@@ -308,6 +387,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     std::vector<std::vector<uint64_t>> arenas(nchunks);
     std::vector<std::vector<size_t>> offsets(nchunks);
     std::vector<uint64_t> values_per_chunk(nchunks, 0);
+    std::vector<RecordBytes> bytes_per_chunk(nchunks);
     // One status per chunk, so the error reported is the first chunk's whatever the timing.
     std::vector<Status> chunk_status(nchunks);
     int workers = resolve_threads(opt.threads);
@@ -338,9 +418,14 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
             auto& offs = offsets[ci];
             offs.resize(b1 - b0);
             for (uint64_t b = b0; b < b1; ++b) {
-                Status s = expand_record(payload + rec_off[b], rec_size[b], info.lossless, impl->step_avg,
-                                         arena, impl->cells.data() + b * kCellsPerBlock, impl->blocks[b],
-                                         impl->value_log2[b], offs[b - b0], values_per_chunk[ci]);
+                RecordContext rc{info.lossless, major >= 2, info.type,
+                                 block_extent(info.dims, uint32_t(b % impl->nbx) * kBlock,
+                                              uint32_t(b / impl->nbx % impl->nby) * kBlock,
+                                              uint32_t(b / (uint64_t(impl->nbx) * impl->nby)) * kBlock)};
+                Status s = expand_record(payload + rec_off[b], rec_size[b], rc, impl->step_avg, arena,
+                                         impl->cells.data() + b * kCellsPerBlock, impl->blocks[b],
+                                         impl->block_code[b], offs[b - b0], values_per_chunk[ci],
+                                         bytes_per_chunk[ci]);
                 if (!s.ok()) return fail({s.code(), "block " + std::to_string(b) + ": " + s.message()});
             }
             // Readers load 8 bytes at a time past a cell's last value: keep that in bounds.
@@ -360,6 +445,12 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     uint64_t word = 0;
     for (uint32_t ci = 0; ci < nchunks; ++ci) {
         values += values_per_chunk[ci];
+        const RecordBytes& acct = bytes_per_chunk[ci];
+        info.record_bytes.averages += acct.averages;
+        info.record_bytes.significance += acct.significance;
+        info.record_bytes.values += acct.values;
+        info.record_bytes.stored += acct.stored;
+        info.exact_blocks += acct.exact_blocks;
         if (!arenas[ci].empty()) std::memcpy(impl->payloads.data() + word, arenas[ci].data(), arenas[ci].size() * 8);
         uint64_t b0 = uint64_t(ci) * bpc;
         for (size_t i = 0; i < offsets[ci].size(); ++i)
@@ -520,7 +611,8 @@ inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload,
 
 // Calls fn(arith, value-type tag) for the volume's transform and a block's value width.
 template <class Fn>
-inline auto with_arith(const VolumeImpl& vol, uint8_t wl, Fn&& fn) {
+inline auto with_arith(const VolumeImpl& vol, uint8_t code, Fn&& fn) {
+    const int wl = code & kValueWidthMask;
     auto by_width = [&](const auto& ar) {
         switch (wl) {
             case 0: return fn(ar, int8_t{});
@@ -529,7 +621,7 @@ inline auto with_arith(const VolumeImpl& vol, uint8_t wl, Fn&& fn) {
             default: return fn(ar, int64_t{});
         }
     };
-    if (vol.lossless()) return by_width(LosslessArith{});
+    if (vol.lossless() || (code & kLiftingBlock)) return by_width(LosslessArith{});
     return by_width(LossyArith{vol.step_l2, vol.step_l1});
 }
 
@@ -545,16 +637,45 @@ inline void with_level(int level, Fn&& fn) {
     }
 }
 
+// Exact blocks of a lossy file keep the lossy meaning of levels 1 and 2, the mean of the
+// decoded voxels, rather than the lifting transform's nested floor means: `in` holds a
+// cube of edge `n` voxels; out gets cubes of edge n >> level, each the mean of its
+// 2^level-voxel sub-cube (NaN if one of them is NaN).
+template <class T>
+void mean_down(const T* in, int n, int level, T* out) {
+    const int f = 1 << level, m = n >> level;
+    for (int z = 0; z < m; ++z)
+        for (int y = 0; y < m; ++y)
+            for (int x = 0; x < m; ++x) {
+                double sum = 0;
+                for (int k = 0; k < f; ++k)
+                    for (int j = 0; j < f; ++j)
+                        for (int i = 0; i < f; ++i)
+                            sum += double(in[(size_t(z * f + k) * n + (y * f + j)) * n + (x * f + i)]);
+                out[(size_t(z) * m + y) * m + x] = to_voxel<T>(float(sum / double(f * f * f)));
+            }
+}
+
+inline bool exact_in_lossy(const VolumeImpl& vol, uint64_t b) {
+    return !vol.lossless() && (vol.block_code[b] & kLiftingBlock);
+}
+
 // A whole block at `level` into out (edge 16 >> level, x fastest), padding included.
 template <class T>
 void decode_block(const VolumeImpl& vol, uint64_t b, int level, T* out) {
+    if (level > 0 && exact_in_lossy(vol, b)) {
+        alignas(64) T full[kBlockVoxels];
+        decode_block(vol, b, 0, full);
+        mean_down(full, kBlock, level, out);
+        return;
+    }
     const CellEntry* cells = vol.cells.data() + b * kCellsPerBlock;
     const uint8_t* payload = vol.blocks[b].payload;
     with_level(level, [&](auto lv) {
         constexpr int L = decltype(lv)::value;
         constexpr size_t edge = size_t(kBlock) >> L, cell_edge = size_t(4) >> L;
         constexpr size_t sy = edge, sz = edge * edge;
-        with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
+        with_arith(vol, vol.block_code[b], [&](const auto& ar, auto vtag) {
             using V = decltype(vtag);
             for (int c = 0; c < kCellsPerBlock; ++c) {
                 T* o = out + cell_edge * ((c & 3) + sy * ((c >> 2) & 3) + sz * (c >> 4));
@@ -568,10 +689,16 @@ template <class T>
 void decode_cell_at(const VolumeImpl& vol, uint32_t cx, uint32_t cy, uint32_t cz, int level, T* out) {
     const uint64_t b = vol.block_id(cx >> 2, cy >> 2, cz >> 2);
     const int c = int(cx & 3) | int(cy & 3) << 2 | int(cz & 3) << 4;
+    if (level > 0 && exact_in_lossy(vol, b)) {
+        T full[64];
+        decode_cell_at(vol, cx, cy, cz, 0, full);
+        mean_down(full, 4, level, out);
+        return;
+    }
     with_level(level, [&](auto lv) {
         constexpr int L = decltype(lv)::value;
         constexpr size_t n = size_t(4) >> L;
-        with_arith(vol, vol.value_log2[b], [&](const auto& ar, auto vtag) {
+        with_arith(vol, vol.block_code[b], [&](const auto& ar, auto vtag) {
             decode_cell<L, T, decltype(vtag)>(ar, vol.cells[b * kCellsPerBlock + c], vol.blocks[b].payload, out, n, n * n);
         });
     });
@@ -593,8 +720,15 @@ T voxel_typed(const VolumeImpl& vol, uint32_t x, uint32_t y, uint32_t z, int lev
         g = int(x & 1) | int(y & 1) << 1 | int(z & 1) << 2;
     }
     const CellEntry& e = vol.cells[b * kCellsPerBlock + c];
-    const int wl = vol.value_log2[b];
-    if (vol.lossless()) return voxel_in_cell<T>(LosslessArith{}, e, vol.blocks[b].payload, wl, level, g, pos);
+    const int code = vol.block_code[b];
+    if (level > 0 && exact_in_lossy(vol, b)) {
+        T cell[64], means[8];
+        decode_cell_at(vol, cx, cy, cz, 0, cell);
+        mean_down(cell, 4, level, means);
+        return means[level == 1 ? g : 0];
+    }
+    const int wl = code & kValueWidthMask;
+    if (vol.lossless() || (code & kLiftingBlock)) return voxel_in_cell<T>(LosslessArith{}, e, vol.blocks[b].payload, wl, level, g, pos);
     return voxel_in_cell<T>(LossyArith{vol.step_l2, vol.step_l1}, e, vol.blocks[b].payload, wl, level, g, pos);
 }
 

@@ -11,6 +11,7 @@
 #include <limits>
 #include <new>
 
+#include "block_gather.h"
 #include "buffer.h"
 #include "kernels.h"
 #include "layout.h"
@@ -22,77 +23,11 @@ namespace {
 
 using namespace detail;
 
-struct Grid {
-    Dims dims;
-    uint32_t nx, ny, nz;
-    uint64_t blocks() const { return uint64_t(nx) * ny * nz; }
-    explicit Grid(Dims d)
-        : dims(d), nx(blocks_along(d.x)), ny(blocks_along(d.y)), nz(blocks_along(d.z)) {}
-    void origin(uint64_t b, uint32_t& x0, uint32_t& y0, uint32_t& z0) const {
-        x0 = uint32_t(b % nx) * kBlock;
-        y0 = uint32_t((b / nx) % ny) * kBlock;
-        z0 = uint32_t(b / (uint64_t(nx) * ny)) * kBlock;
-    }
-};
-
-// Which parts of a block hold real voxels: coefficients whose whole support lies in the
-// padding are dropped, since no decoded voxel depends on them.
-struct Support {
-    bool cell_inside[kCellsPerBlock];
-    bool group_inside[kCellsPerBlock][8];
-    Support(const Grid& grid, uint32_t x0, uint32_t y0, uint32_t z0) {
-        for (int c = 0; c < kCellsPerBlock; ++c) {
-            uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
-            cell_inside[c] = cx < grid.dims.x && cy < grid.dims.y && cz < grid.dims.z;
-            for (int g = 0; g < 8; ++g)
-                group_inside[c][g] = cx + 2 * (g & 1) < grid.dims.x &&
-                                     cy + 2 * ((g >> 1) & 1) < grid.dims.y &&
-                                     cz + 2 * (g >> 2) < grid.dims.z;
-        }
-    }
-};
-
-// Gathers cell c of the block at (x0, y0, z0) with edge replication, as Acc values.
-template <class T, class Acc, class Conv>
-void gather_cell(const T* src, const Grid& grid, uint32_t x0, uint32_t y0, uint32_t z0, int c,
-                 Acc* out, Conv conv) {
-    const Dims& d = grid.dims;
-    uint32_t cx = x0 + 4 * (c & 3), cy = y0 + 4 * ((c >> 2) & 3), cz = z0 + 4 * (c >> 4);
-    if (cx + 4 <= d.x && cy + 4 <= d.y && cz + 4 <= d.z) {  // interior: no clamping
-        for (int z = 0; z < 4; ++z)
-            for (int y = 0; y < 4; ++y) {
-                const T* row = src + ((uint64_t(cz) + z) * d.y + cy + y) * d.x + cx;
-                for (int x = 0; x < 4; ++x) out[x + 4 * y + 16 * z] = conv(row[x]);
-            }
-        return;
-    }
-    for (int z = 0; z < 4; ++z) {
-        uint64_t zz = std::min(cz + z, d.z - 1);
-        for (int y = 0; y < 4; ++y) {
-            uint64_t yy = std::min(cy + y, d.y - 1);
-            const T* row = src + (zz * d.y + yy) * d.x;
-            for (int x = 0; x < 4; ++x) out[x + 4 * y + 16 * z] = conv(row[std::min(cx + x, d.x - 1)]);
-        }
-    }
-}
-
-// The part of cell c (of the block at x0, y0, z0) that lies inside the volume.
-struct CellExtent {
-    uint32_t cx, cy, cz, nx, ny, nz;
-    CellExtent(const Grid& grid, uint32_t x0, uint32_t y0, uint32_t z0, int c)
-        : cx(x0 + 4 * (c & 3)), cy(y0 + 4 * ((c >> 2) & 3)), cz(z0 + 4 * (c >> 4)),
-          nx(std::min<uint32_t>(4, grid.dims.x - std::min(cx, grid.dims.x))),
-          ny(std::min<uint32_t>(4, grid.dims.y - std::min(cy, grid.dims.y))),
-          nz(std::min<uint32_t>(4, grid.dims.z - std::min(cz, grid.dims.z))) {}
-    template <class T>
-    const T* row(const T* src, const Grid& grid, uint32_t y, uint32_t z) const {
-        return src + ((uint64_t(cz) + z) * grid.dims.y + cy + y) * grid.dims.x + cx;
-    }
-};
-
 // Per-block results gathered by the parallel passes.
 struct BlockOut {
     std::vector<uint8_t> record;
+    bool exact = false;   // a stored record, or a lifting record in a lossy file (major 2)
+    bool stored = false;
     float min = 0, max = 0;
     uint64_t kept = 0;
     double sum_sq_err = 0;
@@ -101,7 +36,9 @@ struct BlockOut {
 
 // Writes the compact record (formats/wvol.md, "Block records").
 // avg_q: 64 quantized averages; q: 64x64 quantized coefficients (index 0 ignored).
-void write_record(const int64_t* avg_q, const int64_t* q, std::vector<uint8_t>& out, uint64_t& kept) {
+// kind_flags is kLiftingRecordFlag for an exact block in a lossy file, else 0.
+void write_record(const int64_t* avg_q, const int64_t* q, std::vector<uint8_t>& out, uint64_t& kept,
+                  uint8_t kind_flags = 0) {
     uint64_t cell_mask = 0;
     for (int c = 0; c < kCellsPerBlock; ++c)
         for (int i = 1; i < kCoefsPerCell; ++i)
@@ -113,11 +50,11 @@ void write_record(const int64_t* avg_q, const int64_t* q, std::vector<uint8_t>& 
     for (int c = 1; c < kCellsPerBlock && constant; ++c) constant = avg_q[c] == avg_q[0];
     out.clear();
     if (constant) {
-        out.push_back(uint8_t(RecordKind::kConstant));
+        out.push_back(uint8_t(RecordKind::kConstant) | kind_flags);
         put_varint(out, zigzag(avg_q[0]));
         return;
     }
-    out.push_back(uint8_t(RecordKind::kGeneral));
+    out.push_back(uint8_t(RecordKind::kGeneral) | kind_flags);
     int64_t prev = 0;
     for (int c = 0; c < kCellsPerBlock; ++c) {
         put_varint(out, zigzag(avg_q[c] - prev));
@@ -153,71 +90,121 @@ void write_record(const int64_t* avg_q, const int64_t* q, std::vector<uint8_t>& 
     }
 }
 
-// Lossy float32 input must be finite, and small enough that the inverse transform's
-// partial sums (at most 8x a voxel's magnitude per level) cannot overflow float32.
+// Lossy float32 blocks holding NaN, Inf or magnitudes whose transform sums could
+// overflow float32 (at most 8x a voxel per level) are coded exactly instead.
 constexpr float kMaxLossyMagnitude = 1e37f;
 
-// Finds NaN/Inf (or out-of-range magnitudes) in float input, for a helpful refusal.
-Status check_finite(const float* v, const Dims& d, int threads) {
-    uint64_t n = d.count();
-    std::atomic<uint64_t> bad{0};
-    std::atomic<uint64_t> first{std::numeric_limits<uint64_t>::max()};
-    const uint64_t kGrain = 1 << 20;
-    parallel_for((n + kGrain - 1) / kGrain, threads, 1, [&](uint64_t chunk, int) {
-        uint64_t begin = chunk * kGrain, end = std::min(n, begin + kGrain), count = 0, f = ~uint64_t(0);
-        for (uint64_t i = begin; i < end; ++i)
-            if (!(std::fabs(v[i]) <= kMaxLossyMagnitude)) {
-                if (!count) f = i;
-                ++count;
+template <class T>
+bool block_needs_exact(const T* src, const Grid& grid, uint32_t x0, uint32_t y0, uint32_t z0) {
+    if constexpr (!std::is_same_v<T, float>) {
+        return false;
+    } else {
+        const BlockExtent ext = block_extent(grid.dims, x0, y0, z0);
+        for (uint32_t z = 0; z < ext.nz; ++z)
+            for (uint32_t y = 0; y < ext.ny; ++y) {
+                const float* row = src + ((uint64_t(z0) + z) * grid.dims.y + y0 + y) * grid.dims.x + x0;
+                for (uint32_t x = 0; x < ext.nx; ++x)
+                    if (!(std::fabs(row[x]) <= kMaxLossyMagnitude)) return true;
             }
-        if (count) {
-            bad += count;
-            uint64_t cur = first.load();
-            while (f < cur && !first.compare_exchange_weak(cur, f)) {}
-        }
-    });
-    if (!bad) return Status::Ok();
-    uint64_t f = first.load();
-    uint64_t x = f % d.x, y = (f / d.x) % d.y, z = f / (uint64_t(d.x) * d.y);
-    return {ErrorCode::kNonFinite,
-            std::to_string(bad.load()) + " non-finite voxel value(s) (NaN, Inf or |v| > 1e37), the first at (" +
-                std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z) +
-                "); lossy encoding needs finite values, --lossless keeps them exactly"};
+        return false;
+    }
 }
 
-// Original-volume statistics for PSNR and SNR.
+// A stored record: kind, then the block's in-volume voxels, x fastest, little-endian.
 template <class T>
-void original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
+void write_stored(const T* src, const Grid& grid, uint32_t x0, uint32_t y0, uint32_t z0, std::vector<uint8_t>& out) {
+    const BlockExtent ext = block_extent(grid.dims, x0, y0, z0);
+    out.assign(1 + ext.voxels() * sizeof(T), 0);
+    out[0] = uint8_t(RecordKind::kStored);
+    uint8_t* p = out.data() + 1;
+    for (uint32_t z = 0; z < ext.nz; ++z)
+        for (uint32_t y = 0; y < ext.ny; ++y) {
+            const T* row = src + ((uint64_t(z0) + z) * grid.dims.y + y0 + y) * grid.dims.x + x0;
+            for (uint32_t x = 0; x < ext.nx; ++x, p += sizeof(T)) {
+                if constexpr (sizeof(T) == 1) {
+                    *p = uint8_t(row[x]);
+                } else if constexpr (sizeof(T) == 2) {
+                    put_u16(p, uint16_t(row[x]));
+                } else {
+                    put_f32(p, row[x]);
+                }
+            }
+        }
+}
+
+// Codes a block exactly: a lifting record (flagged as such when the file is lossy), or a
+// stored record when that is smaller, so no block grows past its raw size plus one byte.
+template <class T>
+void encode_exact(const T* src, const Grid& grid, uint64_t b, bool lossy_file, BlockOut& bo) {
+    uint32_t x0, y0, z0;
+    grid.origin(b, x0, y0, z0);
+    static thread_local std::vector<int64_t> q(kBlockVoxels);
+    int64_t avg_q[kCellsPerBlock];
+    lift_block(src, grid, x0, y0, z0, avg_q, q.data());
+    bo.kept = 0;
+    write_record(avg_q, q.data(), bo.record, bo.kept, lossy_file ? kLiftingRecordFlag : 0);
+    const BlockExtent ext = block_extent(grid.dims, x0, y0, z0);
+    bo.stored = bo.record.size() > 1 + ext.voxels() * sizeof(T);
+    if (bo.stored) {
+        write_stored(src, grid, x0, y0, z0, bo.record);
+        bo.kept = 0;
+    }
+    bo.exact = lossy_file || bo.stored;
+    // Min and max of the real voxels; NaN is left out (it compares false).
+    float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+    for (uint32_t z = 0; z < ext.nz; ++z)
+        for (uint32_t y = 0; y < ext.ny; ++y) {
+            const T* row = src + ((uint64_t(z0) + z) * grid.dims.y + y0 + y) * grid.dims.x + x0;
+            for (uint32_t x = 0; x < ext.nx; ++x) {
+                const float f = float(row[x]);
+                if (f < mn) mn = f;
+                if (f > mx) mx = f;
+            }
+        }
+    if (mn > mx) mn = mx = std::numeric_limits<float>::quiet_NaN();  // all NaN
+    bo.min = mn;
+    bo.max = mx;
+    bo.sum_sq_err = 0;
+    bo.max_err = 0;
+}
+
+// Original-volume statistics for PSNR and SNR, over the finite voxels; returns their count.
+template <class T>
+uint64_t original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
     const uint64_t kGrain = 1 << 20;
     uint64_t parts = (n + kGrain - 1) / kGrain;
-    std::vector<double> sums(parts), sq(parts), mins(parts), maxs(parts);
+    std::vector<double> sums(parts), sq(parts), mins(parts), maxs(parts), shifts(parts);
+    std::vector<uint64_t> counts(parts);
     parallel_for(parts, threads, 1, [&](uint64_t p, int) {
-        uint64_t begin = p * kGrain, end = std::min(n, begin + kGrain);
-        double mean0 = double(v[begin]);
-        double s = 0, s2 = 0, mn = mean0, mx = mean0;
+        uint64_t begin = p * kGrain, end = std::min(n, begin + kGrain), count = 0;
+        double shift = 0, s = 0, s2 = 0, mn = INFINITY, mx = -INFINITY;
         for (uint64_t i = begin; i < end; ++i) {
             double x = double(v[i]);
-            double dx = x - mean0;
+            if constexpr (std::is_same_v<T, float>)
+                if (!std::isfinite(x)) continue;
+            if (count++ == 0) shift = x;
+            double dx = x - shift;
             s += dx;
             s2 += dx * dx;
             mn = std::min(mn, x);
             mx = std::max(mx, x);
         }
-        // Store sums about the chunk's first value, to merge without cancellation.
+        // Sums about the chunk's first value, to merge without cancellation.
         sums[p] = s;
         sq[p] = s2;
         mins[p] = mn;
         maxs[p] = mx;
+        shifts[p] = shift;
+        counts[p] = count;
     });
     // Merge with Chan's parallel variance formula.
     double count = 0, mean = 0, m2 = 0;
-    e.original_min = mins.empty() ? 0 : mins[0];
-    e.original_max = maxs.empty() ? 0 : maxs[0];
+    e.original_min = INFINITY;
+    e.original_max = -INFINITY;
     for (uint64_t p = 0; p < parts; ++p) {
-        uint64_t begin = p * kGrain, end = std::min(n, begin + kGrain);
-        double nb = double(end - begin);
-        double shift = double(v[begin]);
-        double mb = shift + sums[p] / nb;
+        if (!counts[p]) continue;
+        double nb = double(counts[p]);
+        double mb = shifts[p] + sums[p] / nb;
         double m2b = sq[p] - sums[p] * sums[p] / nb;
         double delta = mb - mean;
         double tot = count + nb;
@@ -227,7 +214,9 @@ void original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
         e.original_min = std::min(e.original_min, mins[p]);
         e.original_max = std::max(e.original_max, maxs[p]);
     }
+    if (count == 0) e.original_min = e.original_max = 0;
     e.original_variance = count > 0 ? std::max(0.0, m2 / count) : 0;
+    return uint64_t(count);
 }
 
 void finish_error_stats(ErrorStats& e, double sum_sq, double max_err, uint64_t n) {
@@ -336,11 +325,18 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
 
     const int workers = resolve_threads(threads);
     std::vector<std::vector<uint64_t>> hist(workers, std::vector<uint64_t>(65536, 0));
+    std::vector<uint8_t> exact(nblocks, 0);
     parallel_for(nblocks, workers, 4, [&](uint64_t b, int worker) {
         uint32_t x0, y0, z0;
         grid.origin(b, x0, y0, z0);
         Support sup(grid, x0, y0, z0);
         float* blk = coefs.data() + b * kBlockVoxels;
+        if (block_needs_exact(src, grid, x0, y0, z0)) {
+            // Coded exactly later; its coefficients take no share of the kept details.
+            exact[b] = 1;
+            std::fill(blk, blk + kBlockVoxels, 0.0f);
+            return;
+        }
         float* ma = maxabs.data() + b * 3;
         uint64_t* h = hist[worker].data();
         float v[64];
@@ -381,12 +377,25 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     for (uint64_t b = 0; b < nblocks; ++b)
         for (int l = 0; l < 3; ++l) gmax[l] = std::max(gmax[l], maxabs[b * 3 + l]);
     double delta = opt.step_ratio * double(stats.threshold);
+    if (th.bits == 0 && std::is_same_v<T, float>) {
+        // Every detail is kept, so no threshold sets the scale: take the smallest nonzero
+        // magnitude (its histogram bucket's floor), else tiny data (subnormals) would be
+        // quantized with a step far above its whole range.
+        for (uint32_t bucket = 0; bucket < 65536; ++bucket)
+            if (hi[bucket]) {
+                uint32_t bits = bucket ? bucket << 16 : 1;  // bucket 0: subnormals below 2^-133
+                float m;
+                std::memcpy(&m, &bits, 4);
+                delta = opt.step_ratio * double(m);
+                break;
+            }
+    }
     if (!(delta > 0) || !std::isfinite(delta)) delta = 1.0;
     // Quantized indices must fit in 31 bits.
     auto step_for = [](double s, float mx) {
         s = std::max(s, double(mx) / double(1u << 30));
         float f = float(s);
-        if (!(f > 0) || !std::isfinite(f)) f = std::numeric_limits<float>::min();
+        if (!(f > 0) || !std::isfinite(f)) f = std::numeric_limits<float>::denorm_min();
         return f;
     };
     plan.step_l1 = step_for(delta / kWeightL1, gmax[2]);
@@ -412,11 +421,15 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     parallel_for(nblocks, threads, 4, [&](uint64_t b, int worker) {
         uint32_t x0, y0, z0;
         grid.origin(b, x0, y0, z0);
+        BlockOut& bo = out[b];
+        if (exact[b]) {
+            encode_exact(src, grid, b, true, bo);
+            return;
+        }
         const float* blk = coefs.data() + b * kBlockVoxels;
         int64_t avg_q[kCellsPerBlock];
         static thread_local std::vector<int64_t> q(kBlockVoxels);
         uint64_t tie_index = tie_base[b];
-        BlockOut& bo = out[b];
         float mn = std::numeric_limits<float>::infinity(), mx = -mn;
         for (int c = 0; c < kCellsPerBlock; ++c) {
             const float* cc = blk + c * kCoefsPerCell;
@@ -473,6 +486,9 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
         bo.min = mn;
         bo.max = mx;
         write_record(avg_q, q.data(), bo.record, bo.kept);
+        // Noise at a high keep can cost more than the voxels: then exact is also smaller.
+        if (bo.record.size() > 1 + block_extent(grid.dims, x0, y0, z0).voxels() * sizeof(T))
+            encode_exact(src, grid, b, true, bo);
         uint64_t d = ++done;
         if (worker == 0 && opt.progress && (d & 255) == 0) opt.progress(0.5 + 0.4 * double(d) / double(nblocks));
     });
@@ -488,48 +504,7 @@ std::vector<BlockOut> encode_lossless(const T* src, Plan& plan, const EncodeOpti
     std::vector<BlockOut> out(nblocks);
     std::atomic<uint64_t> done{0};
     parallel_for(nblocks, opt.threads, 4, [&](uint64_t b, int worker) {
-        uint32_t x0, y0, z0;
-        grid.origin(b, x0, y0, z0);
-        Support sup(grid, x0, y0, z0);
-        static thread_local std::vector<int64_t> q(kBlockVoxels);
-        int64_t avg_q[kCellsPerBlock];
-        BlockOut& bo = out[b];
-        float mn = std::numeric_limits<float>::infinity(), mx = -mn;
-        for (int c = 0; c < kCellsPerBlock; ++c) {
-            int64_t v[64];
-            int64_t* cq = q.data() + c * kCoefsPerCell;
-            gather_cell(src, grid, x0, y0, z0, c, v, [](T x) {
-                if constexpr (std::is_same_v<T, float>) {
-                    uint32_t bits;
-                    std::memcpy(&bits, &x, 4);
-                    return float_bits_to_ordered(bits);
-                } else {
-                    return int64_t(x);
-                }
-            });
-            // Min and max of the real voxels; NaN is left out (it compares false).
-            CellExtent ext(grid, x0, y0, z0, c);
-            for (uint32_t z = 0; z < ext.nz; ++z)
-                for (uint32_t y = 0; y < ext.ny; ++y) {
-                    const T* row = ext.row(src, grid, y, z);
-                    for (uint32_t x = 0; x < ext.nx; ++x) {
-                        float f = float(row[x]);
-                        if (f < mn) mn = f;
-                        if (f > mx) mx = f;
-                    }
-                }
-            forward_lifting_cell(v, cq);
-            for (int g = 0; g < 8; ++g)
-                if (!sup.group_inside[c][g])
-                    for (int k = 1; k < 8; ++k) cq[coef_index_l1(g, k)] = 0;
-            if (!sup.cell_inside[c])
-                for (int k = 1; k < 8; ++k) cq[k] = 0;
-            avg_q[c] = cq[0];
-        }
-        if (mn > mx) mn = mx = std::numeric_limits<float>::quiet_NaN();  // all NaN
-        bo.min = mn;
-        bo.max = mx;
-        write_record(avg_q, q.data(), bo.record, bo.kept);
+        encode_exact(src, grid, b, false, out[b]);
         uint64_t d = ++done;
         if (worker == 0 && opt.progress && (d & 255) == 0) opt.progress(0.9 * double(d) / double(nblocks));
     });
@@ -601,7 +576,9 @@ Result<std::vector<uint8_t>> assemble(const Plan& plan, const EncodeOptions& opt
     }
     uint8_t* h = out.data();
     std::memcpy(h, kMagic, 8);
-    put_u16(h + hdr::kMajor, kMajorVersion);
+    bool any_exact = false;
+    for (auto& b : blocks) any_exact |= b.exact;
+    put_u16(h + hdr::kMajor, any_exact ? kMajorVersion : kOldestMajorVersion);
     put_u16(h + hdr::kMinor, kMinorVersion);
     put_u32(h + hdr::kHeaderSize, kHeaderBytes);
     put_u32(h + hdr::kDimX, plan.grid.dims.x);
@@ -671,12 +648,13 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
                          uint64_t(get_u32(enc.bytes.data() + hdr::kChunkCount)) * kChunkEntryBytes;
     put_u64(enc.bytes.data() + table_end, XXH64(enc.bytes.data(), table_end, 0));
 
-    uint64_t n = vol.dims.count();
-    original_stats(src, n, opt.threads, stats.error);
+    uint64_t n = original_stats(src, vol.dims.count(), opt.threads, stats.error);
     double sum_sq = 0, max_err = 0;
     for (auto& b : blocks) {
         sum_sq += b.sum_sq_err;
         max_err = std::max(max_err, b.max_err);
+        stats.exact_blocks += b.exact;
+        stats.stored_blocks += b.stored;
     }
     finish_error_stats(stats.error, sum_sq, max_err, n);
     stats.original_bytes = vol.bytes();
@@ -710,9 +688,7 @@ Result<Encoded> encode(const VolumeView& vol, const EncodeOptions& opt) {
         case VoxelType::kU8: return encode_typed<uint8_t>(vol, opt);
         case VoxelType::kI16: return encode_typed<int16_t>(vol, opt);
         case VoxelType::kU16: return encode_typed<uint16_t>(vol, opt);
-        case VoxelType::kF32:
-            if (!opt.lossless) WVOL_RETURN_IF_ERROR(check_finite(static_cast<const float*>(vol.data), vol.dims, opt.threads));
-            return encode_typed<float>(vol, opt);
+        case VoxelType::kF32: return encode_typed<float>(vol, opt);
     }
     return Status(ErrorCode::kUnsupported, "unsupported voxel type");
 }
@@ -725,14 +701,17 @@ ErrorStats compare_volumes(const VolumeView& original, const VolumeView& decoded
         using T = decltype(tag);
         const T* a = static_cast<const T*>(original.data);
         const T* b = static_cast<const T*>(decoded.data);
-        original_stats(a, n, 0, e);
+        const uint64_t finite = original_stats(a, n, 0, e);
         double sum_sq = 0, max_err = 0;
         for (uint64_t i = 0; i < n; ++i) {
+            if constexpr (std::is_same_v<T, float>)
+                if (!std::isfinite(a[i])) continue;  // non-finite voxels carry no error measure
             double d = double(b[i]) - double(a[i]);
+            if (std::isnan(d)) d = INFINITY;         // a finite voxel lost
             sum_sq += d * d;
             max_err = std::max(max_err, std::fabs(d));
         }
-        finish_error_stats(e, sum_sq, max_err, n);
+        finish_error_stats(e, sum_sq, max_err, finite);
     };
     switch (original.type) {
         case VoxelType::kU8: run(uint8_t{}); break;

@@ -15,7 +15,10 @@
 namespace wvol::detail {
 
 inline constexpr uint8_t kMagic[8] = {0x89, 'W', 'V', 'O', 'L', 0x0D, 0x0A, 0x1A};
-inline constexpr uint16_t kMajorVersion = 1;
+// Major 2 adds exact blocks (stored records, lifting records in lossy files). Writers
+// write major 1 whenever no block needs them, so such files stay readable by 1.0 readers.
+inline constexpr uint16_t kMajorVersion = 2;
+inline constexpr uint16_t kOldestMajorVersion = 1;
 inline constexpr uint16_t kMinorVersion = 0;
 inline constexpr uint32_t kHeaderBytes = 128;
 inline constexpr uint32_t kIndexEntryBytes = 16;
@@ -71,7 +74,11 @@ enum class ChunkCodec : uint8_t { kStored = 0, kZstd = 1 };
 enum class RecordKind : uint8_t {
     kConstant = 0,  // one average, no details
     kGeneral = 1,   // 64 averages, cell mask, significance, values
+    kStored = 2,    // major 2: the block's in-volume voxels, verbatim
 };
+// Major 2, lossy files: kind bit 7 marks a constant or general record of the integer
+// lifting transform, i.e. an exact block.
+inline constexpr uint8_t kLiftingRecordFlag = 0x80;
 
 // ---- little-endian field I/O ----
 inline void put_u8(std::vector<uint8_t>& out, uint8_t v) { out.push_back(v); }

@@ -6,8 +6,9 @@
 //   2. the payload: the cell's 64-bit coefficient mask followed by its stored values, so
 //      the mask and the first values share a cache line.
 // Inside the payload, coefficient i's value is at rank popcount(mask & ((1 << i) - 1)).
-// blocks[b] (16 B, small enough to stay in L2) gives the payload base; value_log2[b] its
-// value width.
+// blocks[b] (16 B, small enough to stay in L2) gives the payload base; block_code[b] its
+// value width and whether it decodes with the lifting transform (exact blocks of a lossy
+// file: stored records and lifting records decode through the same in-memory form).
 #pragma once
 
 #include <cstdint>
@@ -22,6 +23,8 @@
 namespace wvol::detail {
 
 inline constexpr uint32_t kNoDetails = 0xFFFFFFFFu;
+inline constexpr uint8_t kValueWidthMask = 3;  // block_code bits 0-1: log2 of value bytes
+inline constexpr uint8_t kLiftingBlock = 4;    // block_code bit 2
 
 struct CellEntry {
     union {
@@ -70,7 +73,7 @@ public:
     uint32_t nbx = 0, nby = 0, nbz = 0;
     HugeBuffer<CellEntry> cells;      // 64 per block, block-major
     std::vector<BlockRef> blocks;
-    std::vector<uint8_t> value_log2;  // per block
+    std::vector<uint8_t> block_code;  // per block: kValueWidthMask | kLiftingBlock
     std::vector<float> block_min, block_max;
     std::vector<float> cell_min, cell_max;       // per cell, decoded, in-volume voxels only
     // All payloads, on huge pages: random access then rarely misses the TLB, which on a

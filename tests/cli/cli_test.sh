@@ -99,8 +99,8 @@ cp k7.wvol magic.wvol
 printf 'X' | dd of=magic.wvol bs=1 seek=1 conv=notrunc status=none
 expect_fail "wrong magic" 1 "magic.wvol: not a .wvol file" "$bin/wvol" info magic.wvol
 cp k7.wvol major.wvol
-printf '\x02' | dd of=major.wvol bs=1 seek=8 conv=notrunc status=none
-expect_fail "unknown major version" 1 "major.wvol: format version 2.0 is not supported" "$bin/wvol-decode" major.wvol -o m.raw
+printf '\x03' | dd of=major.wvol bs=1 seek=8 conv=notrunc status=none
+expect_fail "unknown major version" 1 "major.wvol: format version 3.0 is not supported" "$bin/wvol-decode" major.wvol -o m.raw
 cp k7.wvol dims.wvol
 printf '\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff' | dd of=dims.wvol bs=1 seek=16 conv=notrunc status=none
 expect_fail "dims whose product overflows" 1 "dims.wvol: dimensions 4294967295x4294967295x4294967295 exceed" "$bin/wvol" info dims.wvol
@@ -132,7 +132,9 @@ expect_fail "NRRD above --max-voxels" 1 "huge.nhdr: .*" "$bin/wvol-encode" huge.
 printf '\x00\x00\x80\x3f%.0s' 1 2 3 4 5 > nan.raw
 printf '\x00\x00\xc0\x7f' >> nan.raw
 printf '\x00\x00\x80\x3f%.0s' 1 2 >> nan.raw
-expect_fail "NaN in lossy float input" 1 "nan.raw: 1 non-finite .* first at \(1, 0, 1\)" "$bin/wvol-encode" nan.raw --dims 2 2 2 --type f32 -o x.wvol --keep 5
+expect_ok "NaN in lossy float input is coded exactly" "$bin/wvol-encode" nan.raw --dims 2 2 2 --type f32 -o nanl.wvol --keep 5 -q
+expect_ok "lossy NaN decode" "$bin/wvol-decode" nanl.wvol -o nanl_back.raw -q
+cmp -s nan.raw nanl_back.raw && ok "lossy NaN block bit-exact" || bad "lossy NaN block bit-exact"
 expect_ok "NaN kept by lossless float" "$bin/wvol-encode" nan.raw --dims 2 2 2 --type f32 -o nan.wvol --lossless -q
 expect_ok "NaN lossless decode" "$bin/wvol-decode" nan.wvol -o nan_back.raw -q
 cmp -s nan.raw nan_back.raw && ok "NaN bit-exact" || bad "NaN bit-exact"
@@ -144,6 +146,50 @@ no_temp_files "no temp files left behind"
 rc=$?
 [[ $rc -eq 1 && ! -e big.wvol ]] && grep -q "big.wvol: .*file size limit\|big.wvol: .*no space" err.txt && ok "file-size limit: clean error, nothing written" || bad "file-size limit" "exit $rc: $(cat err.txt)"
 no_temp_files "no temp file after a full disk"
+
+# ---- wvol report ----
+json_ok() { if command -v python3 > /dev/null; then python3 -c 'import json, sys; json.load(open(sys.argv[1]))' "$1"; else grep -q '^{' "$1"; fi; }
+expect_ok "report" "$bin/wvol" report head.nrrd k7.wvol
+for key in "^RMSE:" "^max error:" "^mean error:" "^PSNR:" "^SNR:" "^ratio:.*bits/voxel" "^worst block: \([0-9]+, [0-9]+, [0-9]+\), voxels from" "^error histogram"; do
+  grep -qE "$key" out.txt || bad "report prints $key" "$(head -5 out.txt)"
+done
+ok "report prints the figures"
+expect_ok "report --json" "$bin/wvol" report head.nrrd k7.wvol --json
+json_ok out.txt && grep -q '"worst_block"' out.txt && grep -q '"histogram"' out.txt && ok "report --json parses" || bad "report --json parses" "$(head -c 300 out.txt)"
+"$bin/wvol" report head.nrrd ll2.wvol --json > out.txt 2>&1
+grep -q '"psnr_db": "inf"' out.txt && grep -q '"rmse": 0' out.txt && ok "report of a lossless file: inf dB" || bad "report of a lossless file" "$(head -c 300 out.txt)"
+expect_ok "report --slices" "$bin/wvol" report head.nrrd k7.wvol --slices slices
+n=0
+for p in axial coronal sagittal; do [[ $(head -c 4 "slices/$p.png" 2> /dev/null | tail -c 3) == PNG ]] && n=$((n + 1)); done
+[[ $n -eq 3 ]] && grep -q "slices/axial.png z=20 +-" out.txt && ok "--slices writes 3 PNGs and a legend" || bad "--slices writes 3 PNGs" "$(ls slices; tail -1 out.txt)"
+expect_fail "report refuses existing PNGs" 1 "slices/axial.png: already exists \(use -f" "$bin/wvol" report head.nrrd k7.wvol --slices slices
+expect_ok "report --slices -f" "$bin/wvol" report head.nrrd k7.wvol --slices slices -f
+"$bin/wvol" phantom -o p32.nrrd --size 32 -q
+expect_fail "report dims mismatch" 1 "k7.wvol: holds 40x40x40 i16 but the original p32.nrrd is 32x32x32 i16" "$bin/wvol" report p32.nrrd k7.wvol
+expect_fail "report without FILE or --sweep" 2 "give ORIGINAL and FILE.wvol" "$bin/wvol" report head.nrrd
+expect_fail "--sweep without --out" 2 "--sweep needs --out" "$bin/wvol" report p32.nrrd --sweep 3
+expect_ok "report --sweep" "$bin/wvol" report p32.nrrd --sweep 3,7 --out sweep --repeat 1 --no-charts -q
+header="dataset,method,setting,tolerance,bytes,ratio,bits_per_voxel,rmse,psnr_db,snr_db,max_abs_error,encode_mbps_1t,encode_mbps_all,decode_mbps_1t,decode_mbps_all"
+[[ $(head -1 sweep/results-p32.csv) == "$header" ]] && ok "sweep CSV header" || bad "sweep CSV header" "$(head -1 sweep/results-p32.csv)"
+for row in "p32,wvol,keep=3," "p32,wvol,keep=7," "p32,wvol_lossless,lossless,,[0-9]+,[0-9.]+,[0-9.]+,0,inf,inf,0," "p32,zstd,level=3," "p32,zstd,level=19,"; do
+  grep -qE "^$row" sweep/results-p32.csv || bad "sweep CSV has $row" "$(cat sweep/results-p32.csv)"
+done
+if grep -q '"zfp_version": null' sweep/results-p32.json; then
+  echo "# zfp not built in: no zfp rows to check"
+else
+  grep -qE '^p32,zfp,tol=' sweep/results-p32.csv && grep -qE '^p32,zfp_matched,keep=7,[0-9.e+]+,' sweep/results-p32.csv \
+    && grep -qE '^p32,zfp_interp,keep=7,,' sweep/results-p32.csv \
+    && ok "sweep CSV has zfp, zfp_matched and zfp_interp rows" || bad "sweep zfp rows" "$(grep zfp sweep/results-p32.csv)"
+fi
+json_ok sweep/results-p32.json && ok "sweep JSON parses" || bad "sweep JSON parses"
+grep -q "Table 1" out.txt && grep -q "zfp_matched bytes" out.txt && ok "sweep prints its tables" || bad "sweep prints its tables" "$(head -5 out.txt)"
+expect_fail "sweep refuses existing results" 1 "sweep/results-p32.csv: already exists \(use -f" "$bin/wvol" report p32.nrrd --sweep 3 --out sweep --repeat 1 --no-charts -q
+expect_ok "sweep -f" "$bin/wvol" report p32.nrrd --sweep 3 --out sweep --repeat 1 --no-charts -q -f --name other_name
+[[ -f sweep/results-other_name.csv ]] && ok "--name names the files" || bad "--name names the files" "$(ls sweep)"
+PATH=/nonexistent "$bin/wvol" report p32.nrrd --sweep 3 --out nognuplot --repeat 1 -q > out.txt 2> err.txt
+rc=$?
+[[ $rc -eq 0 && -f nognuplot/results-p32.csv ]] && grep -q "gnuplot is not on PATH" err.txt && ok "sweep without gnuplot: one line, exit 0" || bad "sweep without gnuplot" "exit $rc: $(cat err.txt)"
+no_temp_files "no temp files after report"
 
 # ---- pinned outputs ----
 "$bin/wvol" --help > help.txt

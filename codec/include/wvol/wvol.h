@@ -20,7 +20,9 @@
 
 namespace wvol {
 
-inline constexpr int kFormatMajor = 1;
+// The newest format version this library reads and writes. Files without exact blocks
+// (formats/wvol.md) are written as 1.0, which 1.0 readers understand.
+inline constexpr int kFormatMajor = 2;
 inline constexpr int kFormatMinor = 0;
 
 // ---------------------------------------------------------------------------------
@@ -57,6 +59,11 @@ struct EncodeStats {
     uint64_t file_bytes = 0;
     uint64_t detail_slots = 0;     // detail coefficients in the volume (63 per cell)
     uint64_t kept_details = 0;     // stored nonzero details
+    // Blocks coded exactly (formats/wvol.md, "Exact blocks"): lossy float blocks with NaN,
+    // Inf or |v| > 1e37, and blocks whose coded form would outgrow their voxels (noise);
+    // `stored_blocks` of them verbatim. Same count as VolumeInfo::exact_blocks.
+    uint64_t exact_blocks = 0;
+    uint64_t stored_blocks = 0;
     double threshold = 0;          // weighted-magnitude threshold (lossy)
     double seconds = 0;
     ErrorStats error;
@@ -67,11 +74,13 @@ struct Encoded {
     EncodeStats stats;
 };
 
-// Rejects NaN/Inf in lossy float input with kNonFinite (count and first position in the
-// message); lossless float keeps them exactly.
+// Lossy float32 input may hold NaN and Inf: the blocks that do are coded exactly, so
+// every non-finite voxel comes back bit for bit. No file exceeds the voxels' raw size
+// by more than 17 bytes per block plus 32 per chunk plus 136 (formats/wvol.md).
 Result<Encoded> encode(const VolumeView& volume, const EncodeOptions& options);
 
-// Computes ErrorStats of `decoded` against `original` (same dims and type).
+// Computes ErrorStats of `decoded` against `original` (same dims and type), over the
+// voxels whose original is finite; a finite voxel decoded as NaN counts as infinite error.
 ErrorStats compare_volumes(const VolumeView& original, const VolumeView& decoded);
 
 // ---------------------------------------------------------------------------------
@@ -105,6 +114,14 @@ struct VolumeInfo {
     uint64_t blocks = 0;
     uint64_t constant_blocks = 0; // decoded min == max
     uint64_t empty_blocks = 0;    // no detail coefficient at all
+    // Blocks whose record is stored verbatim or, in a lossy file, lifting-coded: NaN/Inf
+    // in lossy float, or noise cheaper verbatim (formats/wvol.md, "Exact blocks").
+    uint64_t exact_blocks = 0;
+    // Where the block records' bytes go before zstd: averages (with kind bytes), cell masks
+    // and significance bytes, detail values, and stored (verbatim) records.
+    struct RecordBytes {
+        uint64_t averages = 0, significance = 0, values = 0, stored = 0;
+    } record_bytes;
     uint32_t chunks = 0;
     uint64_t file_bytes = 0;
     uint64_t memory_bytes = 0;    // the random-access in-memory form
@@ -131,7 +148,8 @@ public:
     // per block): the level-1 averages. Level 2 is one value per 4^3 cell (4^3 per
     // block): the cell averages. A level decodes only the coefficients it needs. Values
     // are in the volume's type. Lossy: the mean of the decoded values before rounding
-    // (integer types then round it to nearest). Lossless: the lifting averages, nested
+    // (integer types then round it to nearest); in a lossy file's exact blocks, the mean of
+    // the decoded voxels (NaN if one is NaN). Lossless: the lifting averages, nested
     // floor means of the voxels (at most 1.5 per level below the mean); for float32 they
     // average the order-preserving integer codes, so they lie between the group's extremes
     // but are not arithmetic means.
