@@ -49,12 +49,14 @@ bench: build
 	@bench/access.sh $(BUILD)
 
 # wvol beside zfp and zstd on the real volumes: bench/charts/results-NAME.{csv,json} and
-# the charts rd-, speed- and maxerr-NAME.{png,svg}, per dataset (REPEAT runs each).
+# the charts rd-, speed- and maxerr-NAME.{png,svg}, per dataset (REPEAT runs each); and
+# the stability table, bench/results/stability.{md,csv,json}.
 REPEAT ?= 3
 CHART_DATA = ../shared/data/vhm_head.nhdr ../shared/data/cthead.nhdr
 charts: build
 	@scripts/install-deps.sh bench
 	@cmake -S . -B $(BUILD) > /dev/null && cmake --build $(BUILD) -j$(JOBS) -- --no-print-directory
+	@$(BUILD)/cli/wvol report --stability --out bench/results -f > /dev/null
 	@for f in $(CHART_DATA); do \
 	  if [ -f "$$f" ]; then \
 	    $(BUILD)/cli/wvol report "$$f" --sweep 1,2,3,5,7,10,15,20 --out bench/charts --repeat $(REPEAT) -f || exit 1; \

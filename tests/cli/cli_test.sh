@@ -189,7 +189,21 @@ expect_ok "sweep -f" "$bin/wvol" report p32.nrrd --sweep 3 --out sweep --repeat 
 PATH=/nonexistent "$bin/wvol" report p32.nrrd --sweep 3 --out nognuplot --repeat 1 -q > out.txt 2> err.txt
 rc=$?
 [[ $rc -eq 0 && -f nognuplot/results-p32.csv ]] && grep -q "gnuplot is not on PATH" err.txt && ok "sweep without gnuplot: one line, exit 0" || bad "sweep without gnuplot" "exit $rc: $(cat err.txt)"
+expect_ok "report --stability" "$bin/wvol" report --stability --out stab
+[[ -f stab/stability.md && -f stab/stability.csv ]] && grep -q "nan_inf_f32 | wvol | keep=5 " stab/stability.md &&
+  grep -q "NaN/Inf turned into numbers" stab/stability.md && ok "stability table names each case and what went wrong" ||
+  bad "stability table" "$(ls stab; head -5 stab/stability.md)"
+expect_fail "report --stability refuses existing tables" 1 "stab/stability.md: already exists" "$bin/wvol" report --stability --out stab
+expect_fail "report --stability takes no ORIGINAL" 2 "give no ORIGINAL" "$bin/wvol" report head.nrrd --stability
 no_temp_files "no temp files after report"
+
+# ---- phantom kinds ----
+expect_ok "phantom --kind list" "$bin/wvol" phantom --kind list
+grep -q "^nan_inf_f32 " out.txt && grep -q "^size_17x1x300 " out.txt && ok "phantom --kind list names the cases" || bad "phantom --kind list" "$(head -3 out.txt)"
+expect_ok "phantom --kind nan_inf_f32" "$bin/wvol" phantom --kind nan_inf_f32 -o naninf.nrrd -q
+expect_ok "lossy encode of NaN/Inf phantom" "$bin/wvol-encode" naninf.nrrd -o naninf.wvol --keep 5 -q
+expect_ok "decode of NaN/Inf phantom" "$bin/wvol-decode" naninf.wvol -o naninf_back.nrrd -q
+expect_fail "phantom --kind unknown" 1 "bogus: no such phantom kind" "$bin/wvol" phantom --kind bogus -o x.nrrd
 
 # ---- pinned outputs ----
 "$bin/wvol" --help > help.txt
