@@ -16,6 +16,7 @@
 namespace wvol::cli {
 
 int bench_access(int argc, char** argv);
+int bench_render(int argc, char** argv);
 
 namespace {
 
@@ -160,7 +161,7 @@ int bench_codec(int argc, char** argv) {
 
 int cmd_bench(int argc, char** argv) {
     if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
-        std::fprintf(argc < 2 ? stderr : stdout, "usage: %s codec|access INPUT [options]   (%s codec --help)\n", argv[0], argv[0]);
+        std::fprintf(argc < 2 ? stderr : stdout, "usage: %s codec|access|render INPUT [options]   (%s codec --help)\n", argv[0], argv[0]);
         return argc < 2 ? kExitUsage : kExitOk;
     }
     std::string sub = argv[1];
@@ -168,7 +169,8 @@ int cmd_bench(int argc, char** argv) {
     argv[1] = name.data();
     if (sub == "codec") return bench_codec(argc - 1, argv + 1);
     if (sub == "access") return bench_access(argc - 1, argv + 1);
-    std::fprintf(stderr, "%s: unknown benchmark '%s' (have: codec, access)\n", argv[0], sub.c_str());
+    if (sub == "render") return bench_render(argc - 1, argv + 1);
+    std::fprintf(stderr, "%s: unknown benchmark '%s' (have: codec, access, render)\n", argv[0], sub.c_str());
     return kExitUsage;
 }
 

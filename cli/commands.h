@@ -9,6 +9,7 @@ int cmd_info(int argc, char** argv);
 int cmd_check(int argc, char** argv);
 int cmd_phantom(int argc, char** argv);
 int cmd_bench(int argc, char** argv);
+int cmd_render(int argc, char** argv);
 int cmd_report(int argc, char** argv);
 
 }  // namespace wvol::cli

@@ -17,9 +17,10 @@ void usage(FILE* f) {
                  "  decode    decompress a .wvol file (also: wvol-decode)\n"
                  "  info      describe a .wvol file\n"
                  "  check     validate .wvol files completely\n"
-                 "  phantom   write the built-in CT head phantom\n"
-                 "  bench     measure ratio, quality and speed (wvol bench codec INPUT)\n"
-                 "  report    compare a .wvol with its original; --sweep: wvol beside zfp and zstd\n");
+                 "  phantom   write the built-in CT head phantom, or an adversarial volume (--kind list)\n"
+                 "  render    ray-cast a .wvol (or an original volume) into a PNG or EXR image\n"
+                 "  bench     measure ratio, quality and speed (wvol bench codec|access|render INPUT)\n"
+                 "  report    compare a .wvol with its original; --sweep: beside zfp and zstd; --stability\n");
 }
 
 std::string basename_of(const char* path) {
@@ -56,6 +57,7 @@ int main(int argc, char** argv) {
     if (sub == "check") return cmd_check(sargc, sargv);
     if (sub == "phantom") return cmd_phantom(sargc, sargv);
     if (sub == "bench") return cmd_bench(sargc, sargv);
+    if (sub == "render") return cmd_render(sargc, sargv);
     if (sub == "report") return cmd_report(sargc, sargv);
     std::fprintf(stderr, "wvol: unknown command '%s'\n", sub.c_str());
     usage(stderr);

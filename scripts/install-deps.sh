@@ -4,7 +4,7 @@
 set -euo pipefail
 
 declare -A GROUPS_=(
-  [core]="cmake make g++ pkg-config libzstd-dev libcli11-dev doctest-dev zlib1g-dev libpng-dev libxxhash-dev nlohmann-json3-dev"
+  [core]="cmake make g++ pkg-config libzstd-dev libcli11-dev doctest-dev zlib1g-dev libpng-dev libopenexr-dev libxxhash-dev nlohmann-json3-dev libtinyxml2-dev"
   [bench]="zstd libzfp-dev gnuplot-nox"
   [mpi]="libopenmpi-dev openmpi-bin"
   [fuzz]="clang libclang-rt-dev"

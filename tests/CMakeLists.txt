@@ -6,14 +6,19 @@ add_executable(wvol_tests
   test_main.cpp
   test_codec.cpp
   test_volume_io.cpp
+  test_image_io.cpp
   test_data.cpp
   test_testvectors.cpp
   test_access.cpp
   test_stability.cpp
   test_quality.cpp
   test_peers.cpp
+  test_transfer_function.cpp
+  test_render.cpp
 )
-target_link_libraries(wvol_tests PRIVATE wvol_cli wvol_codec wvol_formats doctest::doctest ZLIB::ZLIB PNG::PNG zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
+target_link_libraries(wvol_tests PRIVATE wvol_cli wvol_codec wvol_formats wvol_render doctest::doctest ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
+# The renderer's internal headers (tf_table.h), for its unit tests.
+target_include_directories(wvol_tests PRIVATE ${PROJECT_SOURCE_DIR}/render/src)
 target_compile_definitions(wvol_tests PRIVATE
   WVOL_DATA_DIR="${WVOL_DATA_DIR}"
   WVOL_TESTVECTORS_DIR="${PROJECT_SOURCE_DIR}/formats/testvectors")

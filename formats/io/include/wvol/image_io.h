@@ -1,4 +1,5 @@
-// wvol formats: writing 8-bit images (PNG), for slice views and rendered frames.
+// wvol formats: writing images: 8-bit PNG (slice views, rendered frames) and OpenEXR
+// (rendered frames in linear light).
 #pragma once
 
 #include <cstdint>
@@ -17,5 +18,20 @@ namespace wvol::io {
 // libpng's default limit is 1,000,000), kTooLarge above 2^31 pixel bytes, kIo.
 Status write_png(const std::string& path, uint32_t width, uint32_t height, int channels,
                  const uint8_t* pixels, bool overwrite);
+
+// Writes a rendered frame, chosen by the extension of `path` (case-insensitive).
+// `rgba` holds width * height pixels of 4 floats: linear light, premultiplied alpha, top
+// row first.
+// - .png: un-premultiplied, clamped to [0, 1] (NaN counts as 0; a pixel with alpha 0 is
+//   black), encoded with the piecewise sRGB curve and rounded to 8 bits, straight alpha
+//   (write_png's limits apply).
+// - .exr: OpenEXR, linear and premultiplied as given (negative and NaN values are kept);
+//   RGBA half floats (ZIP compression), or 32-bit FLOAT channels when `exr_float`.
+// Written atomically like write_png: an existing `path` is refused (kIo, "already
+// exists") unless `overwrite`, and a failure leaves no partial file.
+// Errors: kInvalidArgument for another extension (named in the message), an empty image
+// or a null `rgba`; kTooLarge above 2^31 pixels; kOutOfMemory; kIo / kNoSpace.
+Status write_rgba_image(const std::string& path, uint32_t width, uint32_t height, const float* rgba,
+                        bool overwrite, bool exr_float = false);
 
 }  // namespace wvol::io

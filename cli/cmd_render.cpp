@@ -1,0 +1,231 @@
+// `wvol render IN -o OUT.png|OUT.exr`: direct volume rendering of a .wvol file (the
+// paper's object-order ray caster), or of an original volume (the baseline/reference).
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <optional>
+
+#include "app.h"
+#include "commands.h"
+#include "wvol/image_io.h"
+#include "wvol/render.h"
+#include "wvol/volume_io.h"
+#include "wvol/wvol.h"
+
+namespace wvol::cli {
+namespace {
+
+bool ends_with(const std::string& s, const char* suffix) {
+    const size_t n = std::strlen(suffix);
+    return s.size() >= n && s.compare(s.size() - n, n, suffix) == 0;
+}
+
+bool is_wvol(const std::string& path) { return ends_with(path, ".wvol"); }
+
+std::optional<render::Vec3> parse_vec3(const std::string& s) {
+    render::Vec3 v;
+    char tail;
+    if (std::sscanf(s.c_str(), "%lf,%lf,%lf%c", &v.x, &v.y, &v.z, &tail) != 3) return std::nullopt;
+    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return std::nullopt;
+    return v;
+}
+
+std::string vec3_text(const render::Vec3& v) {
+    char b[96];
+    std::snprintf(b, sizeof b, "%g,%g,%g", v.x, v.y, v.z);
+    return b;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+int cmd_render(int argc, char** argv) {
+    const std::string tool = argv[0];
+    CLI::App app{"Render a volume with the paper's object-order ray caster: tiles from a dynamic pool, a\n"
+                 "min-max octree listed front to back, and an image-space quadtree for early ray termination.",
+                 tool};
+    std::string input, output, tf_arg = "skin", tf_name, size = "512x1024", view = "front", eye_s, at_s, up_s,
+                                 shading = "on", method = "object", type_name, endian = "little";
+    double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99;
+    bool ortho = false, stats = false, json = false, verbose = false, force = false, exr_float = false;
+    uint32_t tile = 32;
+    int threads = 0;
+    std::vector<uint32_t> dims;
+    uint64_t max_voxels = kDefaultMaxVoxels;
+    app.add_option("INPUT", input, ".wvol file, or an original volume (.nrrd, .nhdr, raw with --dims/--type)")->required();
+    app.add_option("-o,--output", output, "image: .png (sRGB, 8-bit) or .exr (linear, premultiplied)")->required();
+    app.add_option("--tf", tf_arg, "transfer function: skin, bone, muscle, or a ParaView JSON / Slicer XML file");
+    app.add_option("--tf-name", tf_name, "preset name inside a --tf file holding several");
+    app.add_option("--size", size, "image WIDTHxHEIGHT (default 512x1024)");
+    app.add_option("--view", view, "front, back, left, right, top, bottom (default front)");
+    app.add_option("--azimuth", azimuth, "orbit from the front view about +z, degrees");
+    app.add_option("--elevation", elevation, "orbit: tilt towards +z, degrees");
+    app.add_option("--eye", eye_s, "camera position X,Y,Z in mm (with --at and --up)");
+    app.add_option("--at", at_s, "camera target X,Y,Z in mm");
+    app.add_option("--up", up_s, "camera up vector X,Y,Z");
+    app.add_option("--fov", fov, "vertical field of view, degrees (default 30)");
+    app.add_flag("--ortho", ortho, "orthographic projection");
+    app.add_option("--step", step, "sample distance in voxels (default 1)");
+    app.add_option("--shading", shading, "on|off (default on)")->check(CLI::IsMember({"on", "off"}));
+    app.add_option("--ert", ert, "early ray termination opacity (default 0.99; 1 disables)");
+    app.add_option("--tile", tile, "tile size 16 or 32 (default 32)")->check(CLI::IsMember({16u, 32u}));
+    app.add_option("-T,--threads", threads, "render threads, 0 = all cores")->check(CLI::Range(0, 1024));
+    app.add_option("--method", method, "object (the paper's) or ray (the reference)")
+        ->check(CLI::IsMember({"object", "ray"}));
+    app.add_flag("--stats", stats, "print timings and counters");
+    app.add_flag("--json", json, "print the statistics as one JSON object");
+    app.add_flag("-v,--verbose", verbose, "echo every effective parameter");
+    app.add_flag("-f,--force", force, "overwrite an existing output");
+    app.add_flag("--exr-float", exr_float, "EXR with 32-bit float channels (default half)");
+    app.add_option("--dims", dims, "raw INPUT: X Y Z")->expected(3);
+    app.add_option("--type", type_name, "raw INPUT: u8|i16|u16|f32");
+    app.add_option("--endian", endian, "raw INPUT byte order")->check(CLI::IsMember({"little", "big"}));
+    app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+
+    render::RenderOptions ro;
+    {
+        char x, tail;
+        if (std::sscanf(size.c_str(), "%u%c%u%c", &ro.width, &x, &ro.height, &tail) != 3 || (x != 'x' && x != 'X'))
+            return report_error(tool, "", "--size takes WIDTHxHEIGHT, e.g. 512x1024"), kExitUsage;
+    }
+    ro.tile = tile;
+    ro.threads = threads;
+    ro.step = step;
+    ro.ert_threshold = ert;
+    ro.method = method == "ray" ? render::Method::kRayOrder : render::Method::kObjectOrder;
+    if (!ends_with(output, ".png") && !ends_with(output, ".exr"))
+        return report_error(tool, output, "output must end in .png or .exr");
+    if (!force && path_exists(output)) return report_error(tool, output, "already exists (use -f to overwrite)");
+
+    // Transfer function: a preset name, else a file.
+    render::TransferFunction tf;
+    {
+        auto preset = render::transfer_function_preset(tf_arg);
+        if (preset.ok()) {
+            tf = std::move(preset).value();
+        } else if (path_exists(tf_arg)) {
+            auto loaded = render::load_transfer_function(tf_arg, tf_name);
+            if (!loaded.ok()) return report_error(tool, tf_arg, loaded.status());
+            tf = std::move(loaded).value();
+        } else {
+            return report_error(tool, tf_arg, "is neither a preset (skin, bone, muscle) nor a readable file");
+        }
+    }
+    if (shading == "off") tf.shade = false;
+
+    const auto t_open = std::chrono::steady_clock::now();
+    std::optional<CompressedVolume> cv;
+    io::Volume raw;
+    Dims d;
+    double spacing[3];
+    if (is_wvol(input)) {
+        OpenOptions oo;
+        oo.threads = threads;
+        oo.max_voxels = max_voxels;
+        oo.cell_ranges = false;  // the renderer reads block ranges only
+        auto v = CompressedVolume::open(input, oo);
+        if (!v.ok()) return report_error(tool, input, v.status());
+        cv.emplace(std::move(v).value());
+        d = cv->info().dims;
+        for (int i = 0; i < 3; ++i) spacing[i] = cv->info().spacing[i];
+    } else {
+        io::ReadLimits lim;
+        lim.max_voxels = max_voxels;
+        std::optional<io::RawLayout> layout;
+        if (!dims.empty() || !type_name.empty()) {
+            auto t = parse_voxel_type(type_name);
+            if (dims.size() != 3 || !t) return report_error(tool, "", "raw input needs --dims X Y Z and --type"), kExitUsage;
+            layout = io::RawLayout{{dims[0], dims[1], dims[2]}, *t, endian == "big"};
+        }
+        auto v = io::read_volume(input, layout, lim);
+        if (!v.ok()) return report_error(tool, input, v.status());
+        raw = std::move(v).value();
+        d = raw.dims;
+        for (int i = 0; i < 3; ++i) spacing[i] = raw.spacing[i];
+    }
+    const double open_s = seconds_since(t_open);
+
+    render::Camera cam;
+    if (!eye_s.empty() || !at_s.empty() || !up_s.empty()) {
+        auto e = parse_vec3(eye_s), a = parse_vec3(at_s), u = parse_vec3(up_s);
+        if (!e || !a || !u) return report_error(tool, "", "--eye, --at and --up each take X,Y,Z, all three"), kExitUsage;
+        cam.eye = *e;
+        cam.at = *a;
+        cam.up = *u;
+        cam.fov_deg = fov;
+        cam.orthographic = ortho;
+        if (ortho) {
+            // Frame the volume's bounding sphere, as the named views do.
+            const double ex = (d.x - 1) * spacing[0], ey = (d.y - 1) * spacing[1], ez = (d.z - 1) * spacing[2];
+            cam.ortho_half_height = 0.5 * std::sqrt(ex * ex + ey * ey + ez * ez);
+        }
+    } else if (app.count("--azimuth") || app.count("--elevation")) {
+        cam = render::camera_orbit(d, spacing, azimuth, elevation, fov, ortho);
+    } else {
+        auto c = render::camera_view(d, spacing, view, fov, ortho);
+        if (!c.ok()) return report_error(tool, "", c.status().message()), kExitUsage;
+        cam = *c;
+    }
+    if (verbose) {
+        std::fprintf(stderr,
+                     "%s: input %s (%ux%ux%u, spacing %g %g %g), output %s\n"
+                     "%s: tf %s (shading %s, unit distance %g), size %ux%u, tile %u, threads %d, method %s\n"
+                     "%s: camera eye %s at %s up %s, %s %g, step %g voxels, ert %g\n",
+                     tool.c_str(), input.c_str(), d.x, d.y, d.z, spacing[0], spacing[1], spacing[2], output.c_str(),
+                     tool.c_str(), tf.name.c_str(), tf.shade ? "on" : "off", tf.opacity_unit_distance, ro.width,
+                     ro.height, ro.tile, ro.threads, method.c_str(), tool.c_str(), vec3_text(cam.eye).c_str(),
+                     vec3_text(cam.at).c_str(), vec3_text(cam.up).c_str(), cam.orthographic ? "ortho half height" : "fov",
+                     cam.orthographic ? cam.ortho_half_height : cam.fov_deg, ro.step, ro.ert_threshold);
+    }
+
+    install_signal_handlers();
+    render::RenderStats st;
+    auto img = cv ? render::render(*cv, cam, tf, ro, &st) : render::render(raw.view(), cam, tf, ro, &st);
+    if (!img.ok()) return report_error(tool, input, img.status());
+    Status ws = io::write_rgba_image(output, img->width, img->height, img->rgba.data(), force, exr_float);
+    if (!ws.ok()) return report_error(tool, output, ws);
+
+    if (json) {
+        nlohmann::json j;
+        j["input"] = input;
+        j["output"] = output;
+        j["width"] = img->width;
+        j["height"] = img->height;
+        j["method"] = method;
+        j["tile"] = ro.tile;
+        j["seconds"] = {{"open", open_s}, {"octree", st.seconds_octree}, {"render", st.seconds_render}};
+        j["tiles"] = st.tiles;
+        j["tiles_per_thread"] = st.tiles_per_thread;
+        j["blocks_listed"] = st.blocks_listed;
+        j["blocks_skipped_tf"] = st.blocks_skipped_tf;
+        j["blocks_skipped_opaque"] = st.blocks_skipped_opaque;
+        j["blocks_decoded"] = st.blocks_decoded;
+        j["cells_decoded"] = st.cells_decoded;
+        j["samples"] = st.samples;
+        j["rays_terminated"] = st.rays_terminated;
+        j["tiles_stopped_opaque"] = st.tiles_stopped_opaque;
+        std::printf("%s\n", j.dump(1).c_str());
+    } else if (stats) {
+        std::string per;
+        for (uint64_t t : st.tiles_per_thread) per += (per.empty() ? "" : " ") + std::to_string(t);
+        std::printf("image:        %ux%u -> %s\n", img->width, img->height, output.c_str());
+        std::printf("time:         open %.3f s, octree %.3f s, render %.3f s\n", open_s, st.seconds_octree,
+                    st.seconds_render);
+        std::printf("tiles:        %llu (per thread: %s)\n", (unsigned long long)st.tiles, per.c_str());
+        std::printf("blocks:       %llu listed, %llu skipped by the TF, %llu skipped as opaque, %llu decoded\n",
+                    (unsigned long long)st.blocks_listed, (unsigned long long)st.blocks_skipped_tf,
+                    (unsigned long long)st.blocks_skipped_opaque, (unsigned long long)st.blocks_decoded);
+        std::printf("cells:        %llu decoded\n", (unsigned long long)st.cells_decoded);
+        std::printf("samples:      %llu, %llu rays terminated early, %llu tiles stopped opaque\n",
+                    (unsigned long long)st.samples, (unsigned long long)st.rays_terminated,
+                    (unsigned long long)st.tiles_stopped_opaque);
+    }
+    return kExitOk;
+}
+
+}  // namespace wvol::cli

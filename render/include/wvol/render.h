@@ -1,0 +1,134 @@
+// wvol render: direct volume rendering of .wvol files (and raw volumes) by the method of
+// Ihm & Park (../shared/seeds/000): the image is cut into tiles handed out from a dynamic
+// pool; per tile, the unit blocks in its view volume are listed front to back from a
+// min-max octree, blocks the transfer function makes invisible are skipped, the rays of
+// a block's footprint advance through it together (object order), and an image-space
+// quadtree of opaque pixels gives early ray termination.
+//
+// Coordinates. World space is millimetres: voxel (i, j, k) has its centre at
+// (i * sx, j * sy, k * sz) for spacing (sx, sy, sz), so the volume spans
+// [0, (dims - 1) * spacing] between voxel centres. Images are stored top row first.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "wvol/status.h"
+#include "wvol/types.h"
+#include "wvol/wvol.h"
+
+namespace wvol::render {
+
+struct Vec3 {
+    double x = 0, y = 0, z = 0;
+};
+
+// ---------------------------------------------------------------------------------
+// Transfer functions
+// ---------------------------------------------------------------------------------
+
+// Piecewise-linear colour and opacity over the voxel value (e.g. Hounsfield units),
+// constant beyond the end points. Opacity is given per `opacity_unit_distance` mm, as in
+// VTK's vtkVolumeProperty: a sample taken over a step of d mm gets
+// alpha = 1 - (1 - a)^(d / unit).
+struct TransferFunction {
+    struct ColorPoint {
+        double x, r, g, b;  // linear RGB in [0, 1]
+    };
+    struct OpacityPoint {
+        double x, a;  // a in [0, 1]
+    };
+    std::string name;
+    std::vector<ColorPoint> color;      // sorted by x, at least one point
+    std::vector<OpacityPoint> opacity;  // sorted by x, at least one point
+    double opacity_unit_distance = 1;
+    // Phong shading with the gradient (central differences) as normal.
+    bool shade = true;
+    double ambient = 0.1, diffuse = 0.9, specular = 0.2, specular_power = 10;
+};
+
+// Built-in CT presets in Hounsfield units: "skin", "bone", "muscle" (after VTK's
+// FixedPointVolumeRayCastMapperCT example; skin has no opacity below -800 HU).
+Result<TransferFunction> transfer_function_preset(std::string_view name);
+
+// A ParaView JSON preset (RGBPoints, opacity Points with midpoint/sharpness) or a 3D
+// Slicer presets.xml VolumeProperty. `name` picks one preset of a file holding several
+// (empty: the first). Errors name the problem (kInvalidArgument / kIo / kCorrupt).
+Result<TransferFunction> load_transfer_function(const std::string& path, const std::string& name = "");
+
+// Names of the built-in presets, for --help.
+std::vector<std::string> transfer_function_preset_names();
+
+// ---------------------------------------------------------------------------------
+// Camera
+// ---------------------------------------------------------------------------------
+
+struct Camera {
+    Vec3 eye{0, 0, -1}, at{0, 0, 0}, up{0, 1, 0};
+    bool orthographic = false;
+    double fov_deg = 30;        // perspective: vertical field of view (VTK's ViewAngle)
+    double ortho_half_height = 1;  // orthographic: half the view height in mm (VTK's ParallelScale)
+};
+
+// A camera that frames the whole volume from a named side. Patient axes as in DICOM LPS:
+// +x to the patient's left, +y posterior, +z superior. "front" looks from anterior (-y)
+// towards +y with +z up; "back", "left", "right", "top", "bottom" likewise.
+Result<Camera> camera_view(const Dims& dims, const double spacing[3], std::string_view view,
+                           double fov_deg = 30, bool orthographic = false);
+// Orbit from the front view: azimuth about +z, then elevation towards +z, in degrees.
+Camera camera_orbit(const Dims& dims, const double spacing[3], double azimuth_deg, double elevation_deg,
+                    double fov_deg = 30, bool orthographic = false);
+
+// ---------------------------------------------------------------------------------
+// Rendering
+// ---------------------------------------------------------------------------------
+
+enum class Method : uint8_t {
+    kObjectOrder,  // the paper's renderer: tiles, octree, per-block footprints, quadtree
+    kRayOrder,     // the reference: every ray on its own through the volume's voxel access
+};
+
+struct RenderOptions {
+    uint32_t width = 512, height = 1024;  // the paper's image size
+    uint32_t tile = 32;                   // 16 or 32
+    int threads = 0;                      // 0: all cores
+    double step = 1;                      // sample distance along a ray, in voxels (min spacing)
+    double ert_threshold = 0.99;          // early ray termination opacity; >= 1 disables it
+    Method method = Method::kObjectOrder;
+};
+
+struct RenderStats {
+    double seconds_octree = 0, seconds_render = 0;
+    uint64_t tiles = 0;
+    std::vector<uint64_t> tiles_per_thread;
+    uint64_t blocks_listed = 0;          // blocks in tiles' front-to-back lists
+    uint64_t blocks_skipped_tf = 0;      // listed blocks (or octree subtrees' blocks) invisible under the TF
+    uint64_t blocks_skipped_opaque = 0;  // footprint already opaque in the quadtree
+    uint64_t blocks_decoded = 0;         // block decodes (each voxel at most once per tile)
+    uint64_t cells_decoded = 0;          // 64 per decoded block
+    uint64_t samples = 0;                // trilinear samples taken
+    uint64_t rays_terminated = 0;        // rays stopped by early ray termination
+    uint64_t tiles_stopped_opaque = 0;   // tiles whose block list stopped at an opaque root
+};
+
+// Linear, premultiplied RGBA, top row first. Written to PNG or EXR by
+// wvol::io::write_rgba_image (formats/io/include/wvol/image_io.h).
+struct Image {
+    uint32_t width = 0, height = 0;
+    std::vector<float> rgba;
+};
+
+// Renders a compressed volume (through its public random-access API).
+Result<Image> render(const CompressedVolume& volume, const Camera& camera, const TransferFunction& tf,
+                     const RenderOptions& options, RenderStats* stats = nullptr);
+// Renders an uncompressed volume with the same renderer (the baseline and the reference).
+Result<Image> render(const VolumeView& volume, const Camera& camera, const TransferFunction& tf,
+                     const RenderOptions& options, RenderStats* stats = nullptr);
+
+// PSNR in dB of `test` against `reference` over premultiplied RGB in [0, 1] (peak 1);
+// +inf for identical images. Sizes must match (else NaN).
+double image_psnr(const Image& reference, const Image& test);
+
+}  // namespace wvol::render

@@ -1,0 +1,939 @@
+// The object-order ray caster (paper section 3) and the ray-order reference.
+//
+// Both take the same samples: sample k of a ray lies at t = k * dt from the ray origin,
+// and belongs to the unit block whose half-open box [16 b, 16 b + 16) (voxel units,
+// clipped to [0, dim - 1)) contains it. Block boxes are bounded by the same plane
+// values whichever block computes them, so the per-block sample ranges of a ray
+// partition its samples exactly: no sample is taken twice or lost at block faces.
+// Samples are trilinear; gradients are central differences of trilinear samples, taken
+// only where the sample is visible. A block is processed from a brick of its voxels
+// plus an apron (1 below, 2 above), so interpolation and gradients cross block faces
+// without seams.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <numbers>
+#include <thread>
+
+#include "tf_table.h"
+#include "wvol/render.h"
+
+namespace wvol::render {
+namespace {
+
+using detail::TfTable;
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+constexpr int kBlock = 16;
+constexpr int kApronLo = 1, kApronHi = 2;
+constexpr int kBrick = kBlock + kApronLo + kApronHi;  // 19 voxels per axis
+
+struct V3 {
+    float x, y, z;
+};
+inline V3 operator-(V3 a, V3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline V3 operator+(V3 a, V3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline V3 operator*(V3 a, float s) { return {a.x * s, a.y * s, a.z * s}; }
+inline float dot(V3 a, V3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline V3 cross(V3 a, V3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+inline V3 normalize(V3 a) {
+    const float l = std::sqrt(dot(a, a));
+    return l > 0 ? a * (1 / l) : a;
+}
+inline V3 to_v3(Vec3 v) { return {float(v.x), float(v.y), float(v.z)}; }
+
+// ---- the volume as the renderer sees it: blocks of float voxels with header ranges ----
+
+class Source {
+public:
+    virtual ~Source() = default;
+    Dims dims;
+    double spacing[3] = {1, 1, 1};
+    uint32_t nbx = 0, nby = 0, nbz = 0;
+    std::vector<float> bmin, bmax;  // per block, from the headers (compressed) or a scan (raw)
+    // Voxels of block b as floats, 16^3, x fastest (padding arbitrary but finite).
+    virtual void block(uint64_t b, float* out) const = 0;
+    // One voxel (the ray-order reference).
+    virtual float voxel(uint32_t x, uint32_t y, uint32_t z) const = 0;
+    uint64_t blocks() const { return uint64_t(nbx) * nby * nbz; }
+    uint64_t id(uint32_t bx, uint32_t by, uint32_t bz) const { return (uint64_t(bz) * nby + by) * nbx + bx; }
+    void init_grid() {
+        nbx = (dims.x + kBlock - 1) / kBlock;
+        nby = (dims.y + kBlock - 1) / kBlock;
+        nbz = (dims.z + kBlock - 1) / kBlock;
+    }
+};
+
+template <class T>
+float as_float(T v) {
+    return float(v);
+}
+
+class CompressedSource final : public Source {
+public:
+    explicit CompressedSource(const CompressedVolume& cv) : cv_(cv) {
+        const VolumeInfo& i = cv.info();
+        dims = i.dims;
+        for (int k = 0; k < 3; ++k) spacing[k] = i.spacing[k];
+        init_grid();
+        bmin.resize(blocks());
+        bmax.resize(blocks());
+        for (uint32_t z = 0; z < nbz; ++z)
+            for (uint32_t y = 0; y < nby; ++y)
+                for (uint32_t x = 0; x < nbx; ++x) {
+                    bmin[id(x, y, z)] = cv.block_min(x, y, z);
+                    bmax[id(x, y, z)] = cv.block_max(x, y, z);
+                }
+    }
+    void block(uint64_t b, float* out) const override {
+        const uint32_t bx = uint32_t(b % nbx), by = uint32_t(b / nbx % nby), bz = uint32_t(b / (uint64_t(nbx) * nby));
+        switch (cv_.info().type) {
+            case VoxelType::kU8: convert<uint8_t>(bx, by, bz, out); break;
+            case VoxelType::kI16: convert<int16_t>(bx, by, bz, out); break;
+            case VoxelType::kU16: convert<uint16_t>(bx, by, bz, out); break;
+            case VoxelType::kF32: cv_.block(bx, by, bz, out); break;
+        }
+    }
+    float voxel(uint32_t x, uint32_t y, uint32_t z) const override { return float(cv_.voxel(x, y, z)); }
+
+private:
+    template <class T>
+    void convert(uint32_t bx, uint32_t by, uint32_t bz, float* out) const {
+        T buf[kBlock * kBlock * kBlock];
+        cv_.block(bx, by, bz, buf);
+        for (int i = 0; i < kBlock * kBlock * kBlock; ++i) out[i] = float(buf[i]);
+    }
+    const CompressedVolume& cv_;
+};
+
+class RawSource final : public Source {
+public:
+    explicit RawSource(const VolumeView& v) : v_(v) {
+        dims = v.dims;
+        for (int k = 0; k < 3; ++k) spacing[k] = v.spacing[k];
+        init_grid();
+        bmin.assign(blocks(), INFINITY);
+        bmax.assign(blocks(), -INFINITY);
+        for (uint32_t z = 0; z < dims.z; ++z)
+            for (uint32_t y = 0; y < dims.y; ++y)
+                for (uint32_t x = 0; x < dims.x; ++x) {
+                    const float f = voxel(x, y, z);
+                    const uint64_t b = id(x / kBlock, y / kBlock, z / kBlock);
+                    if (f < bmin[b]) bmin[b] = f;
+                    if (f > bmax[b]) bmax[b] = f;
+                }
+    }
+    void block(uint64_t b, float* out) const override {
+        const uint32_t x0 = uint32_t(b % nbx) * kBlock, y0 = uint32_t(b / nbx % nby) * kBlock,
+                       z0 = uint32_t(b / (uint64_t(nbx) * nby)) * kBlock;
+        for (int z = 0; z < kBlock; ++z)
+            for (int y = 0; y < kBlock; ++y)
+                for (int x = 0; x < kBlock; ++x)
+                    out[(z * kBlock + y) * kBlock + x] =
+                        voxel(std::min(x0 + x, dims.x - 1), std::min(y0 + y, dims.y - 1), std::min(z0 + z, dims.z - 1));
+    }
+    float voxel(uint32_t x, uint32_t y, uint32_t z) const override {
+        const uint64_t i = (uint64_t(z) * dims.y + y) * dims.x + x;
+        switch (v_.type) {
+            case VoxelType::kU8: return float(static_cast<const uint8_t*>(v_.data)[i]);
+            case VoxelType::kI16: return float(static_cast<const int16_t*>(v_.data)[i]);
+            case VoxelType::kU16: return float(static_cast<const uint16_t*>(v_.data)[i]);
+            case VoxelType::kF32: return static_cast<const float*>(v_.data)[i];
+        }
+        return 0;
+    }
+
+private:
+    VolumeView v_;
+};
+
+// ---- min-max octree over the unit blocks ----
+
+// Node ranges cover what the samples inside a block can interpolate: the block's own
+// range joined with its upper neighbours' (a sample near the +x face reads the next
+// block's first voxels), so skipping a node never drops a visible sample.
+struct Octree {
+    struct Node {
+        uint32_t x0, y0, z0, size;  // in blocks; leaves have size 1
+        float mn, mx;
+        int32_t child[8];           // -1: none
+    };
+    std::vector<Node> nodes;
+    std::vector<float> smin, smax;  // per block: the sample range
+
+    void build(const Source& s) {
+        smin.resize(s.blocks());
+        smax.resize(s.blocks());
+        for (uint32_t z = 0; z < s.nbz; ++z)
+            for (uint32_t y = 0; y < s.nby; ++y)
+                for (uint32_t x = 0; x < s.nbx; ++x) {
+                    float mn = INFINITY, mx = -INFINITY;
+                    for (uint32_t dz = 0; dz < 2; ++dz)
+                        for (uint32_t dy = 0; dy < 2; ++dy)
+                            for (uint32_t dx = 0; dx < 2; ++dx) {
+                                if (x + dx >= s.nbx || y + dy >= s.nby || z + dz >= s.nbz) continue;
+                                const uint64_t b = s.id(x + dx, y + dy, z + dz);
+                                if (s.bmin[b] < mn) mn = s.bmin[b];
+                                if (s.bmax[b] > mx) mx = s.bmax[b];
+                            }
+                    smin[s.id(x, y, z)] = mn;
+                    smax[s.id(x, y, z)] = mx;
+                }
+        uint32_t size = 1;
+        while (size < std::max({s.nbx, s.nby, s.nbz})) size *= 2;
+        nodes.clear();
+        make(s, 0, 0, 0, size);
+    }
+
+    int32_t make(const Source& s, uint32_t x0, uint32_t y0, uint32_t z0, uint32_t size) {
+        if (x0 >= s.nbx || y0 >= s.nby || z0 >= s.nbz) return -1;
+        const int32_t me = int32_t(nodes.size());
+        nodes.push_back({x0, y0, z0, size, INFINITY, -INFINITY, {-1, -1, -1, -1, -1, -1, -1, -1}});
+        if (size == 1) {
+            const uint64_t b = s.id(x0, y0, z0);
+            nodes[me].mn = smin[b];
+            nodes[me].mx = smax[b];
+            return me;
+        }
+        const uint32_t h = size / 2;
+        for (int c = 0; c < 8; ++c) {
+            const int32_t k = make(s, x0 + h * (c & 1), y0 + h * ((c >> 1) & 1), z0 + h * (c >> 2), h);
+            nodes[me].child[c] = k;
+            if (k >= 0) {
+                nodes[me].mn = std::min(nodes[me].mn, nodes[k].mn);
+                nodes[me].mx = std::max(nodes[me].mx, nodes[k].mx);
+            }
+        }
+        return me;
+    }
+};
+
+// ---- per-tile image-space quadtree of opaque pixels ----
+
+class OpaqueQuadtree {
+public:
+    explicit OpaqueQuadtree(uint32_t tile) : n_(tile) {
+        levels_ = 0;
+        for (uint32_t s = tile; s >= 1; s /= 2) {
+            count_.emplace_back(size_t(s) * s, uint8_t(0));
+            ++levels_;
+            if (s == 1) break;
+        }
+    }
+    void reset() {
+        for (auto& c : count_) std::fill(c.begin(), c.end(), uint8_t(0));
+    }
+    bool opaque(uint32_t x, uint32_t y) const { return count_[0][size_t(y) * n_ + x] != 0; }
+    bool root_opaque() const { return count_.back()[0] == (levels_ == 1 ? 1 : 4); }
+    // Marks a pixel opaque; a node whose four children are all opaque is opaque in its parent.
+    void set(uint32_t x, uint32_t y) {
+        uint8_t& p = count_[0][size_t(y) * n_ + x];
+        if (p) return;
+        p = 1;
+        uint32_t s = n_;
+        for (int l = 1; l < levels_; ++l) {
+            x /= 2;
+            y /= 2;
+            s /= 2;
+            uint8_t& c = count_[size_t(l)][size_t(y) * s + x];
+            if (++c < 4) return;
+        }
+    }
+    // Whether every pixel of [x0, x1) x [y0, y1) is opaque, visiting only the nodes the
+    // rectangle touches and stopping at full ones.
+    bool rect_opaque(uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1) const {
+        return node_covers(levels_ - 1, 0, 0, x0, y0, x1, y1);
+    }
+
+private:
+    bool full(int l, uint32_t x, uint32_t y) const {
+        const uint32_t s = n_ >> l;
+        return count_[size_t(l)][size_t(y) * s + x] == (l == 0 ? 1 : 4);
+    }
+    bool node_covers(int l, uint32_t x, uint32_t y, uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1) const {
+        const uint32_t e = 1u << l, nx0 = x * e, ny0 = y * e;
+        if (nx0 >= x1 || ny0 >= y1 || nx0 + e <= x0 || ny0 + e <= y0) return true;  // outside the rect
+        if (full(l, x, y)) return true;
+        if (l == 0) return false;
+        for (uint32_t c = 0; c < 4; ++c)
+            if (!node_covers(l - 1, 2 * x + (c & 1), 2 * y + (c >> 1), x0, y0, x1, y1)) return false;
+        return true;
+    }
+    uint32_t n_;
+    int levels_;
+    std::vector<std::vector<uint8_t>> count_;
+};
+
+// ---- shared sampling and compositing ----
+
+struct Shading {
+    bool on;
+    float ambient, diffuse, specular, power;
+};
+
+// Trilinear interpolation through `fetch(ix, iy, iz)` at voxel coordinates (u, v, w).
+template <class Fetch>
+inline float trilinear(const Fetch& fetch, float u, float v, float w) {
+    const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
+    const int ix = int(fu), iy = int(fv), iz = int(fw);
+    const float a = u - fu, b = v - fv, c = w - fw;
+    const float c000 = fetch(ix, iy, iz), c100 = fetch(ix + 1, iy, iz);
+    const float c010 = fetch(ix, iy + 1, iz), c110 = fetch(ix + 1, iy + 1, iz);
+    const float c001 = fetch(ix, iy, iz + 1), c101 = fetch(ix + 1, iy, iz + 1);
+    const float c011 = fetch(ix, iy + 1, iz + 1), c111 = fetch(ix + 1, iy + 1, iz + 1);
+    const float x00 = c000 + a * (c100 - c000), x10 = c010 + a * (c110 - c010);
+    const float x01 = c001 + a * (c101 - c001), x11 = c011 + a * (c111 - c011);
+    const float y0 = x00 + b * (x10 - x00), y1 = x01 + b * (x11 - x01);
+    return y0 + c * (y1 - y0);
+}
+
+struct Pixel {
+    float r = 0, g = 0, b = 0, a = 0;
+};
+
+// One sample: TF lookup, shading, front-to-back compositing. Returns the sample's alpha
+// (0: nothing composited). `fetch` is used for the gradient only when the sample shows.
+template <class Fetch>
+inline void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch, float u, float v, float w,
+                      const float inv_sp[3], V3 view, Pixel& px) {
+    const float value = trilinear(fetch, u, v, w);
+    const TfTable::Entry e = lut.at_linear(value);
+    if (e.a <= 0) return;
+    float r = e.r, g = e.g, b = e.b;
+    if (sh.on) {
+        // Central differences in mm: the normal points towards lower values.
+        V3 grad{(trilinear(fetch, u + 1, v, w) - trilinear(fetch, u - 1, v, w)) * 0.5f * inv_sp[0],
+                (trilinear(fetch, u, v + 1, w) - trilinear(fetch, u, v - 1, w)) * 0.5f * inv_sp[1],
+                (trilinear(fetch, u, v, w + 1) - trilinear(fetch, u, v, w - 1)) * 0.5f * inv_sp[2]};
+        const float gl = std::sqrt(dot(grad, grad));
+        float lit = sh.ambient + sh.diffuse, spec = 0;
+        if (gl > 1e-6f) {
+            // Headlight: the light comes from the eye; two-sided, as VTK's default.
+            const float nl = std::fabs(dot(grad, view)) / gl;
+            lit = sh.ambient + sh.diffuse * nl;
+            spec = sh.specular * std::pow(nl, sh.power);
+        }
+        r = r * lit + spec;
+        g = g * lit + spec;
+        b = b * lit + spec;
+    }
+    const float t = (1 - px.a) * e.a;
+    px.r += t * r;
+    px.g += t * g;
+    px.b += t * b;
+    px.a += t;
+}
+
+// ---- the renderer ----
+
+struct Ray {
+    V3 o, d, inv;  // in voxel coordinates (world / spacing)
+};
+
+class Renderer {
+public:
+    // `lut` is the transfer function's table over the volume's range, for one step.
+    Renderer(const Source& src, const Camera& cam, const TransferFunction& tf, const RenderOptions& opt, TfTable lut,
+             double dt_mm)
+        : src_(src), opt_(opt), dt_mm_(dt_mm), lut_(std::move(lut)) {
+        for (int k = 0; k < 3; ++k) inv_sp_[k] = float(1 / src.spacing[k]);
+        shading_ = {tf.shade, float(tf.ambient), float(tf.diffuse), float(tf.specular), float(tf.specular_power)};
+        // Camera basis in world mm.
+        eye_ = to_v3(cam.eye);
+        fwd_ = normalize(to_v3(cam.at) - eye_);
+        right_ = normalize(cross(fwd_, to_v3(cam.up)));
+        up_ = cross(right_, fwd_);
+        ortho_ = cam.orthographic;
+        half_h_ = ortho_ ? float(cam.ortho_half_height) : float(std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180));
+        aspect_ = float(opt.width) / float(opt.height);
+        lim_ = {float(src.dims.x) - 1, float(src.dims.y) - 1, float(src.dims.z) - 1};
+    }
+
+    const TfTable& lut() const { return lut_; }
+
+    // The ray of pixel (px, py), in voxel coordinates, with t in mm.
+    Ray ray(uint32_t px, uint32_t py) const {
+        const float sx = (2 * (float(px) + 0.5f) / float(opt_.width) - 1) * half_h_ * aspect_;
+        const float sy = (1 - 2 * (float(py) + 0.5f) / float(opt_.height)) * half_h_;
+        V3 o = eye_, d;
+        if (ortho_) {
+            o = eye_ + right_ * sx + up_ * sy;
+            d = fwd_;
+        } else {
+            d = normalize(fwd_ + right_ * sx + up_ * sy);
+        }
+        Ray r;
+        r.o = {o.x * inv_sp_[0], o.y * inv_sp_[1], o.z * inv_sp_[2]};
+        r.d = {d.x * inv_sp_[0], d.y * inv_sp_[1], d.z * inv_sp_[2]};
+        r.inv = {1 / r.d.x, 1 / r.d.y, 1 / r.d.z};
+        return r;
+    }
+
+    // Samples k in [k0, k1) of the ray inside box [lo, hi) (voxel units): slab test with the
+    // box planes as given, so adjacent boxes agree on their shared faces to the bit.
+    bool span(const Ray& r, V3 lo, V3 hi, int64_t& k0, int64_t& k1) const {
+        float t0 = 0, t1 = INFINITY;
+        const float o[3] = {r.o.x, r.o.y, r.o.z}, inv[3] = {r.inv.x, r.inv.y, r.inv.z};
+        const float l[3] = {lo.x, lo.y, lo.z}, h[3] = {hi.x, hi.y, hi.z};
+        for (int a = 0; a < 3; ++a) {
+            if (std::isinf(inv[a])) {  // parallel to this slab
+                if (o[a] < l[a] || o[a] >= h[a]) return false;
+                continue;
+            }
+            float ta = (l[a] - o[a]) * inv[a], tb = (h[a] - o[a]) * inv[a];
+            if (ta > tb) std::swap(ta, tb);
+            t0 = std::max(t0, ta);
+            t1 = std::min(t1, tb);
+        }
+        if (!(t0 < t1)) return false;
+        // One sample of slack each way: membership is decided by inside() on the sample's
+        // position, which is the same number whichever block computes it.
+        k0 = std::max<int64_t>(0, int64_t(std::ceil(t0 / float(dt_mm_))) - 1);
+        k1 = int64_t(std::ceil(t1 / float(dt_mm_))) + 1;
+        return k0 < k1;
+    }
+
+    // Position of sample k (voxel units).
+    V3 at(const Ray& r, int64_t k) const {
+        const float t = float(k) * float(dt_mm_);
+        return {r.o.x + t * r.d.x, r.o.y + t * r.d.y, r.o.z + t * r.d.z};
+    }
+    // Half-open membership of the box, for samples at faces computed by rounding.
+    static bool inside(V3 p, V3 lo, V3 hi) {
+        return p.x >= lo.x && p.x < hi.x && p.y >= lo.y && p.y < hi.y && p.z >= lo.z && p.z < hi.z;
+    }
+
+    // The box of block (bx, by, bz) in voxel units, clipped to the sampled domain [0, dim - 1).
+    void block_box(uint32_t bx, uint32_t by, uint32_t bz, V3& lo, V3& hi) const {
+        lo = {float(bx * kBlock), float(by * kBlock), float(bz * kBlock)};
+        hi = {std::min(float((bx + 1) * kBlock), lim_.x), std::min(float((by + 1) * kBlock), lim_.y),
+              std::min(float((bz + 1) * kBlock), lim_.z)};
+    }
+
+    V3 view_dir(const Ray& r) const { return normalize({r.d.x * float(src_.spacing[0]), r.d.y * float(src_.spacing[1]), r.d.z * float(src_.spacing[2])}); }
+
+    const Source& src_;
+    RenderOptions opt_;
+    float inv_sp_[3];
+    double dt_mm_;
+    TfTable lut_;
+    Shading shading_;
+    V3 eye_, fwd_, right_, up_, lim_;
+    bool ortho_;
+    float half_h_, aspect_;
+};
+
+// Decoded blocks kept per thread across tiles. Tiles come from the pool in image order,
+// so consecutive tiles of a thread share most blocks; first in, first out is enough.
+// A tile needs far fewer blocks than the capacity, so within a tile every block is
+// decoded at most once.
+constexpr uint32_t kCacheBlocks = 1024;  // 16 MiB per thread
+
+// Per-thread state of the object-order renderer.
+struct Worker {
+    std::vector<uint64_t> cells_of;   // per block: its cell_visible, once known
+    std::vector<uint8_t> cells_known;
+    std::vector<int32_t> slot_of;     // per block: its slot in `decoded`, or -1
+    std::vector<int64_t> block_in;    // per slot: the block it holds, or -1
+    std::unique_ptr<float[]> decoded; // 4096 floats per slot; not zeroed: pages fault in as used
+    uint32_t next_slot = 0;
+    std::vector<float> brick = std::vector<float>(size_t(kBrick) * kBrick * kBrick);
+    uint64_t cell_visible = 0;        // bit c: cell c of the current brick may show
+    std::vector<int32_t> list;        // the tile's blocks, front to back
+    std::vector<std::pair<float, int32_t>> keys;
+    struct LiveRay {
+        uint32_t pixel;
+        int64_t k0, k1;
+    };
+    std::vector<LiveRay> live;        // the current block's rays still to composite
+    std::vector<Ray> rays;
+    std::vector<Pixel> pixels;
+    std::vector<uint8_t> done;        // ray terminated
+    OpaqueQuadtree quad;
+    RenderStats stats;
+    Worker(uint64_t blocks, uint32_t tile)
+        : cells_of(blocks, 0),
+          cells_known(blocks, 0),
+          slot_of(blocks, -1),
+          block_in(std::min<uint64_t>(kCacheBlocks, blocks), -1),
+          decoded(new float[block_in.size() * 4096]),
+          quad(tile) {}
+};
+
+class ObjectOrder {
+public:
+    ObjectOrder(const Renderer& r, const Octree& tree) : r_(r), tree_(tree) {}
+
+    void render_tile(Worker& w, uint32_t tx0, uint32_t ty0, Image& img) const {
+        const uint32_t T = r_.opt_.tile;
+        const uint32_t tw = std::min(T, r_.opt_.width - tx0), th = std::min(T, r_.opt_.height - ty0);
+        w.rays.resize(size_t(T) * T);
+        w.pixels.assign(size_t(T) * T, Pixel{});
+        w.done.assign(size_t(T) * T, 0);
+        w.quad.reset();
+        // Pixels beyond the image edge count as opaque, so partial tiles can terminate.
+        for (uint32_t y = 0; y < T; ++y)
+            for (uint32_t x = 0; x < T; ++x)
+                if (x >= tw || y >= th) w.quad.set(x, y);
+        for (uint32_t y = 0; y < th; ++y)
+            for (uint32_t x = 0; x < tw; ++x) w.rays[size_t(y) * T + x] = r_.ray(tx0 + x, ty0 + y);
+
+        list_blocks(w, tx0, ty0, tw, th);
+        sort_front_to_back(w);
+        w.stats.blocks_listed += w.list.size();
+        const float ert = float(r_.opt_.ert_threshold);
+        for (size_t li = 0; li < w.list.size(); ++li) {
+            if (w.quad.root_opaque()) {
+                ++w.stats.tiles_stopped_opaque;
+                break;
+            }
+            const uint64_t b = uint64_t(w.list[li]);
+            const uint32_t bx = uint32_t(b % r_.src_.nbx), by = uint32_t(b / r_.src_.nbx % r_.src_.nby),
+                           bz = uint32_t(b / (uint64_t(r_.src_.nbx) * r_.src_.nby));
+            V3 lo, hi;
+            r_.block_box(bx, by, bz, lo, hi);
+            // Footprint: the pixels whose rays cross the box (found per ray; the quadtree
+            // first rejects the footprint's bounding rectangle when it is all opaque).
+            uint32_t fx0, fy0, fx1, fy1;
+            if (!footprint(lo, hi, tx0, ty0, tw, th, fx0, fy0, fx1, fy1)) continue;
+            if (w.quad.rect_opaque(fx0, fy0, fx1, fy1)) {
+                ++w.stats.blocks_skipped_opaque;
+                continue;
+            }
+            // The live rays that cross the box, before anything is decoded for it.
+            w.live.clear();
+            for (uint32_t y = fy0; y < fy1; ++y)
+                for (uint32_t x = fx0; x < fx1; ++x) {
+                    const size_t p = size_t(y) * T + x;
+                    if (w.done[p]) continue;
+                    int64_t k0, k1;
+                    if (r_.span(w.rays[p], lo, hi, k0, k1)) w.live.push_back({uint32_t(p), k0, k1});
+                }
+            if (w.live.empty()) {
+                ++w.stats.blocks_skipped_opaque;
+                continue;
+            }
+            const float* brick = make_brick(w, bx, by, bz);
+            const uint64_t cells = w.cell_visible;
+            if (!cells) {
+                ++w.stats.blocks_skipped_tf;  // the decoded voxels show nothing
+                continue;
+            }
+            const int ox = int(bx) * kBlock - kApronLo, oy = int(by) * kBlock - kApronLo, oz = int(bz) * kBlock - kApronLo;
+            auto fetch = [brick, ox, oy, oz](int x, int y, int z) {
+                return brick[(size_t(z - oz) * kBrick + size_t(y - oy)) * kBrick + size_t(x - ox)];
+            };
+            for (const Worker::LiveRay& lr : w.live) {
+                const Ray& ray = w.rays[lr.pixel];
+                Pixel& px = w.pixels[lr.pixel];
+                const V3 view = r_.view_dir(ray);
+                for (int64_t k = lr.k0; k < lr.k1; ++k) {
+                    const V3 s = r_.at(ray, k);
+                    if (!Renderer::inside(s, lo, hi)) continue;
+                    // Cells whose voxels (and +1 neighbours) the TF hides: no sample needed.
+                    const int c = ((int(s.x) - ox - kApronLo) >> 2) | ((int(s.y) - oy - kApronLo) >> 2) << 2 |
+                                  ((int(s.z) - oz - kApronLo) >> 2) << 4;
+                    if (!(cells >> c & 1)) continue;
+                    ++w.stats.samples;
+                    composite(r_.lut_, r_.shading_, fetch, s.x, s.y, s.z, r_.inv_sp_, view, px);
+                    if (px.a >= ert) {
+                        w.done[lr.pixel] = 1;
+                        w.quad.set(lr.pixel % T, lr.pixel / T);
+                        ++w.stats.rays_terminated;
+                        break;
+                    }
+                }
+            }
+        }
+        for (uint32_t y = 0; y < th; ++y)
+            for (uint32_t x = 0; x < tw; ++x) {
+                const Pixel& px = w.pixels[size_t(y) * T + x];
+                float* o = &img.rgba[(size_t(ty0 + y) * img.width + tx0 + x) * 4];
+                o[0] = px.r;
+                o[1] = px.g;
+                o[2] = px.b;
+                o[3] = px.a;
+            }
+    }
+
+private:
+    // The tile's view volume against a node's box: the node's corners projected to the
+    // image must overlap the tile rectangle (conservative for boxes behind the eye).
+    bool overlaps_tile(V3 lo, V3 hi, uint32_t tx0, uint32_t ty0, uint32_t tw, uint32_t th) const {
+        float x0, y0, x1, y1;
+        if (!project_box(lo, hi, x0, y0, x1, y1)) return true;
+        return !(x1 < float(tx0) || y1 < float(ty0) || x0 > float(tx0 + tw) || y0 > float(ty0 + th));
+    }
+
+    // Pixel-space bounds of a box (voxel units); false when a corner lies behind the eye.
+    bool project_box(V3 lo, V3 hi, float& x0, float& y0, float& x1, float& y1) const {
+        x0 = y0 = INFINITY;
+        x1 = y1 = -INFINITY;
+        const RenderOptions& o = r_.opt_;
+        for (int c = 0; c < 8; ++c) {
+            const V3 pv{c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z};
+            const V3 p{pv.x * float(r_.src_.spacing[0]), pv.y * float(r_.src_.spacing[1]), pv.z * float(r_.src_.spacing[2])};
+            const V3 rel = p - r_.eye_;
+            const float depth = dot(rel, r_.fwd_);
+            float sx = dot(rel, r_.right_), sy = dot(rel, r_.up_);
+            if (!r_.ortho_) {
+                if (depth <= 1e-6f) return false;
+                sx /= depth;
+                sy /= depth;
+            }
+            const float px = (sx / (r_.half_h_ * r_.aspect_) + 1) * 0.5f * float(o.width);
+            const float py = (1 - sy / r_.half_h_) * 0.5f * float(o.height);
+            x0 = std::min(x0, px);
+            x1 = std::max(x1, px);
+            y0 = std::min(y0, py);
+            y1 = std::max(y1, py);
+        }
+        return true;
+    }
+
+    // The tile-local rectangle of pixels a box may cover, one pixel of margin for rounding;
+    // the whole tile when the box reaches behind the eye.
+    bool footprint(V3 lo, V3 hi, uint32_t tx0, uint32_t ty0, uint32_t tw, uint32_t th, uint32_t& fx0, uint32_t& fy0,
+                   uint32_t& fx1, uint32_t& fy1) const {
+        float x0, y0, x1, y1;
+        if (!project_box(lo, hi, x0, y0, x1, y1)) {
+            fx0 = fy0 = 0;
+            fx1 = tw;
+            fy1 = th;
+            return true;
+        }
+        const float lx0 = std::floor(x0) - 1 - float(tx0), ly0 = std::floor(y0) - 1 - float(ty0);
+        const float lx1 = std::ceil(x1) + 1 - float(tx0), ly1 = std::ceil(y1) + 1 - float(ty0);
+        if (lx1 <= 0 || ly1 <= 0 || lx0 >= float(tw) || ly0 >= float(th)) return false;
+        fx0 = uint32_t(std::max(0.0f, lx0));
+        fy0 = uint32_t(std::max(0.0f, ly0));
+        fx1 = uint32_t(std::min(float(tw), lx1));
+        fy1 = uint32_t(std::min(float(th), ly1));
+        return fx0 < fx1 && fy0 < fy1;
+    }
+
+    // Front to back: at each node, children nearer the eye first (the split planes
+    // separate the children, so this orders any two of them correctly for any eye).
+    void list_blocks(Worker& w, uint32_t tx0, uint32_t ty0, uint32_t tw, uint32_t th) const {
+        w.list.clear();
+        if (tree_.nodes.empty()) return;
+        const V3 eye_v{r_.eye_.x * r_.inv_sp_[0], r_.eye_.y * r_.inv_sp_[1], r_.eye_.z * r_.inv_sp_[2]};
+        const V3 back{r_.fwd_.x * r_.inv_sp_[0], r_.fwd_.y * r_.inv_sp_[1], r_.fwd_.z * r_.inv_sp_[2]};
+        struct Item {
+            int32_t node;
+        };
+        Item stack[512];
+        int sp = 0;
+        stack[sp++] = {0};
+        while (sp) {
+            const Octree::Node& n = tree_.nodes[size_t(stack[--sp].node)];
+            if (!r_.lut_.visible(n.mn, n.mx)) {
+                const Source& s = r_.src_;
+                w.stats.blocks_skipped_tf += uint64_t(std::min(n.x0 + n.size, s.nbx) - n.x0) *
+                                             (std::min(n.y0 + n.size, s.nby) - n.y0) *
+                                             (std::min(n.z0 + n.size, s.nbz) - n.z0);
+                continue;
+            }
+            const V3 lo{float(n.x0 * kBlock), float(n.y0 * kBlock), float(n.z0 * kBlock)};
+            const V3 hi{std::min(float((n.x0 + n.size) * kBlock), r_.lim_.x),
+                        std::min(float((n.y0 + n.size) * kBlock), r_.lim_.y),
+                        std::min(float((n.z0 + n.size) * kBlock), r_.lim_.z)};
+            if (!(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z)) continue;
+            if (!overlaps_tile(lo, hi, tx0, ty0, tw, th)) continue;
+            if (n.size == 1) {
+                w.list.push_back(int32_t(r_.src_.id(n.x0, n.y0, n.z0)));
+                continue;
+            }
+            // Which side of each split plane the eye is on (orthographic: the view direction).
+            const float mx = float((n.x0 + n.size / 2) * kBlock), my = float((n.y0 + n.size / 2) * kBlock),
+                        mz = float((n.z0 + n.size / 2) * kBlock);
+            int near = 0;
+            if (r_.ortho_) {
+                near = (back.x < 0 ? 1 : 0) | (back.y < 0 ? 2 : 0) | (back.z < 0 ? 4 : 0);
+            } else {
+                near = (eye_v.x >= mx ? 1 : 0) | (eye_v.y >= my ? 2 : 0) | (eye_v.z >= mz ? 4 : 0);
+            }
+            // Push far children first so the nearest pops first: order by the number of
+            // axes on which a child differs from the near child.
+            static constexpr int kByDistance[8] = {7, 6, 5, 3, 4, 2, 1, 0};
+            for (int i = 0; i < 8; ++i) {
+                const int c = kByDistance[i] ^ near;
+                if (n.child[c] >= 0) stack[sp++] = {n.child[c]};
+            }
+        }
+    }
+
+    // The octree's nearest-child-first order is a valid visibility order, but it finishes a
+    // subtree before the next: blocks behind the first ones come before blocks beside them,
+    // so the front of a tile is complete (and the quadtree opaque) later than it could be.
+    // Equal cubes of a grid sorted by their centres' distance from the eye (depth along the
+    // view for orthographic) are also in visibility order, and in the order the rays meet them.
+    void sort_front_to_back(Worker& w) const {
+        const Source& s = r_.src_;
+        w.keys.resize(w.list.size());
+        for (size_t i = 0; i < w.list.size(); ++i) {
+            const uint64_t b = uint64_t(w.list[i]);
+            const V3 c{(float(b % s.nbx) + 0.5f) * kBlock * float(s.spacing[0]),
+                       (float(b / s.nbx % s.nby) + 0.5f) * kBlock * float(s.spacing[1]),
+                       (float(b / (uint64_t(s.nbx) * s.nby)) + 0.5f) * kBlock * float(s.spacing[2])};
+            const V3 rel = c - r_.eye_;
+            w.keys[i] = {r_.ortho_ ? dot(rel, r_.fwd_) : dot(rel, rel), w.list[i]};
+        }
+        std::sort(w.keys.begin(), w.keys.end(), [](const auto& a, const auto& b) {
+            return a.first < b.first || (a.first == b.first && a.second < b.second);
+        });
+        for (size_t i = 0; i < w.list.size(); ++i) w.list[i] = w.keys[i].second;
+    }
+
+    // The block's voxels plus apron, assembled from the tile's decoded blocks (each
+    // decoded at most once per tile; constant blocks are filled, not decoded).
+    const float* make_brick(Worker& w, uint32_t bx, uint32_t by, uint32_t bz) const {
+        const Source& s = r_.src_;
+        float* brick = w.brick.data();
+        auto decoded = [&](uint32_t x, uint32_t y, uint32_t z) -> const float* {
+            const uint64_t b = s.id(x, y, z);
+            if (w.slot_of[b] < 0) {
+                const uint32_t slot = w.next_slot;
+                w.next_slot = (w.next_slot + 1) % uint32_t(w.block_in.size());
+                if (w.block_in[slot] >= 0) w.slot_of[size_t(w.block_in[slot])] = -1;
+                w.block_in[slot] = int64_t(b);
+                w.slot_of[b] = int32_t(slot);
+                float* dst = w.decoded.get() + size_t(slot) * 4096;
+                if (s.bmin[b] == s.bmax[b]) {
+                    std::fill(dst, dst + 4096, s.bmin[b]);
+                } else {
+                    s.block(b, dst);
+                    ++w.stats.blocks_decoded;
+                    w.stats.cells_decoded += 64;
+                }
+            }
+            return w.decoded.get() + size_t(w.slot_of[b]) * 4096;
+        };
+        const int x0 = int(bx) * kBlock - kApronLo, y0 = int(by) * kBlock - kApronLo, z0 = int(bz) * kBlock - kApronLo;
+        const int dx = int(s.dims.x) - 1, dy = int(s.dims.y) - 1, dz = int(s.dims.z) - 1;
+        for (int k = 0; k < kBrick; ++k) {
+            const int z = std::clamp(z0 + k, 0, dz);
+            for (int j = 0; j < kBrick; ++j) {
+                const int y = std::clamp(y0 + j, 0, dy);
+                float* row = brick + (size_t(k) * kBrick + j) * kBrick;
+                int i = 0;
+                while (i < kBrick) {
+                    const int x = std::clamp(x0 + i, 0, dx);
+                    const float* blk = decoded(uint32_t(x) / kBlock, uint32_t(y) / kBlock, uint32_t(z) / kBlock);
+                    const float* src_row = blk + (size_t(z % kBlock) * kBlock + size_t(y % kBlock)) * kBlock;
+                    // Copy the run of this row that stays in the same block (and inside the volume).
+                    int run_end = i + 1;
+                    while (run_end < kBrick) {
+                        const int xn = x0 + run_end;
+                        if (xn < 0 || xn > dx || xn / kBlock != x / kBlock) break;
+                        ++run_end;
+                    }
+                    if (x0 + i < 0 || x0 + i > dx) {
+                        row[i] = src_row[x % kBlock];
+                        ++i;
+                        continue;
+                    }
+                    const float* from = src_row + (x % kBlock) - i;
+                    for (; i < run_end; ++i) row[i] = from[i];  // short runs: a loop beats memcpy calls
+                }
+            }
+        }
+        // Which cells can show: a sample in cell c interpolates voxels [4c, 4c + 5) of the
+        // block (brick offset kApronLo); gradients are only taken where the sample shows.
+        // It depends on the block alone, so it is computed once per render and thread.
+        const uint64_t b = s.id(bx, by, bz);
+        if (w.cells_known[b]) {
+            w.cell_visible = w.cells_of[b];
+            return brick;
+        }
+        uint64_t visible = 0;
+        for (int c = 0; c < 64; ++c) {
+            const int cx = kApronLo + 4 * (c & 3), cy = kApronLo + 4 * ((c >> 2) & 3), cz = kApronLo + 4 * (c >> 4);
+            float mn = INFINITY, mx = -INFINITY;
+            for (int z = cz; z < cz + 5; ++z)
+                for (int y = cy; y < cy + 5; ++y) {
+                    const float* row = brick + (size_t(z) * kBrick + y) * kBrick + cx;
+                    for (int x = 0; x < 5; ++x) {
+                        mn = std::min(mn, row[x]);
+                        mx = std::max(mx, row[x]);
+                    }
+                }
+            if (r_.lut_.visible(mn, mx)) visible |= uint64_t(1) << c;
+        }
+        w.cell_visible = visible;
+        w.cells_of[b] = visible;
+        w.cells_known[b] = 1;
+        return brick;
+    }
+
+    const Renderer& r_;
+    const Octree& tree_;
+};
+
+// The reference: each ray on its own, every sample through the source's voxel access.
+void render_ray_order(const Renderer& r, uint32_t tx0, uint32_t ty0, Image& img, RenderStats& st) {
+    const Source& s = r.src_;
+    const uint32_t T = r.opt_.tile;
+    const uint32_t tw = std::min(T, r.opt_.width - tx0), th = std::min(T, r.opt_.height - ty0);
+    const int dx = int(s.dims.x) - 1, dy = int(s.dims.y) - 1, dz = int(s.dims.z) - 1;
+    auto fetch = [&](int x, int y, int z) {
+        return s.voxel(uint32_t(std::clamp(x, 0, dx)), uint32_t(std::clamp(y, 0, dy)), uint32_t(std::clamp(z, 0, dz)));
+    };
+    const float ert = float(r.opt_.ert_threshold);
+    for (uint32_t y = 0; y < th; ++y)
+        for (uint32_t x = 0; x < tw; ++x) {
+            const Ray ray = r.ray(tx0 + x, ty0 + y);
+            Pixel px;
+            const V3 view = r.view_dir(ray);
+            // Walk the blocks the ray crosses in order, with the same boxes as the object-order
+            // renderer, so both take exactly the same samples.
+            int64_t k0, k1;
+            const V3 vlo{0, 0, 0};
+            if (r.span(ray, vlo, r.lim_, k0, k1)) {
+                bool stop = false;
+                for (int64_t k = k0; k < k1 && !stop; ++k) {
+                    const V3 p = r.at(ray, k);
+                    if (!Renderer::inside(p, vlo, r.lim_)) continue;
+                    ++st.samples;
+                    composite(r.lut_, r.shading_, fetch, p.x, p.y, p.z, r.inv_sp_, view, px);
+                    if (px.a >= ert) {
+                        ++st.rays_terminated;
+                        stop = true;
+                    }
+                }
+            }
+            float* o = &img.rgba[(size_t(ty0 + y) * img.width + tx0 + x) * 4];
+            o[0] = px.r;
+            o[1] = px.g;
+            o[2] = px.b;
+            o[3] = px.a;
+        }
+}
+
+Status check(const RenderOptions& o, const Camera& c, const TransferFunction& tf, const Dims& d) {
+    if (o.width < 1 || o.height < 1 || o.width > 16384 || o.height > 16384)
+        return {ErrorCode::kInvalidArgument, "image size must be 1..16384 on each side"};
+    if (o.tile != 16 && o.tile != 32) return {ErrorCode::kInvalidArgument, "tile size must be 16 or 32"};
+    if (!(o.step > 0.01 && o.step <= 64)) return {ErrorCode::kInvalidArgument, "step must be in (0.01, 64] voxels"};
+    if (!(o.ert_threshold > 0)) return {ErrorCode::kInvalidArgument, "early ray termination threshold must be > 0"};
+    if (c.orthographic ? !(c.ortho_half_height > 0) : !(c.fov_deg > 0 && c.fov_deg < 180))
+        return {ErrorCode::kInvalidArgument, "field of view must be in (0, 180) degrees"};
+    const V3 f = to_v3(c.at) - to_v3(c.eye);
+    if (!(dot(f, f) > 0)) return {ErrorCode::kInvalidArgument, "camera eye and target coincide"};
+    const V3 side = cross(f, to_v3(c.up));
+    if (!(dot(side, side) > 0)) return {ErrorCode::kInvalidArgument, "camera up is parallel to the view direction"};
+    if (tf.color.empty() || tf.opacity.empty()) return {ErrorCode::kInvalidArgument, "transfer function has no points"};
+    if (d.x < 2 || d.y < 2 || d.z < 2) return {ErrorCode::kInvalidArgument, "volume must be at least 2 voxels on each axis"};
+    return Status::Ok();
+}
+
+Result<Image> run(const Source& src, const Camera& cam, const TransferFunction& tf, const RenderOptions& opt,
+                  RenderStats* stats_out) {
+    WVOL_RETURN_IF_ERROR(check(opt, cam, tf, src.dims));
+    WVOL_RETURN_IF_ERROR(detail::validate_transfer_function(tf));
+    const auto t0 = Clock::now();
+    // The table spans the volume's decoded range (finite block headers only: NaN voxels
+    // map to entry 0 and infinities clamp to the ends).
+    double lo = INFINITY, hi = -INFINITY;
+    for (uint64_t b = 0; b < src.blocks(); ++b) {
+        if (std::isfinite(src.bmin[b]) && src.bmin[b] < lo) lo = src.bmin[b];
+        if (std::isfinite(src.bmax[b]) && src.bmax[b] > hi) hi = src.bmax[b];
+    }
+    if (!(lo <= hi)) lo = hi = 0;
+    const double dt_mm = opt.step * std::min({src.spacing[0], src.spacing[1], src.spacing[2]});
+    auto table = TfTable::build(tf, lo, hi);
+    if (!table.ok()) return table.status();
+    auto stepped = table->for_step(dt_mm);
+    if (!stepped.ok()) return stepped.status();
+    Renderer r(src, cam, tf, opt, std::move(stepped).value(), dt_mm);
+    Octree tree;
+    if (opt.method == Method::kObjectOrder) tree.build(src);
+    RenderStats stats;
+    stats.seconds_octree = since(t0);
+
+    Image img;
+    img.width = opt.width;
+    img.height = opt.height;
+    img.rgba.assign(size_t(opt.width) * opt.height * 4, 0.0f);
+    const uint32_t ntx = (opt.width + opt.tile - 1) / opt.tile, nty = (opt.height + opt.tile - 1) / opt.tile;
+    const uint64_t ntiles = uint64_t(ntx) * nty;
+    int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    threads = int(std::min<uint64_t>(uint64_t(threads), ntiles));
+    std::atomic<uint64_t> next{0};
+    std::vector<RenderStats> per(static_cast<size_t>(threads));
+    const auto t1 = Clock::now();
+    ObjectOrder oo(r, tree);
+    auto work = [&](int t) {
+        std::unique_ptr<Worker> w;
+        if (opt.method == Method::kObjectOrder) w = std::make_unique<Worker>(src.blocks(), opt.tile);
+        RenderStats& st = w ? w->stats : per[size_t(t)];
+        uint64_t mine = 0;
+        for (uint64_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < ntiles;) {
+            const uint32_t tx0 = uint32_t(i % ntx) * opt.tile, ty0 = uint32_t(i / ntx) * opt.tile;
+            if (w)
+                oo.render_tile(*w, tx0, ty0, img);
+            else
+                render_ray_order(r, tx0, ty0, img, st);
+            ++mine;
+        }
+        st.tiles = mine;
+        if (w) per[size_t(t)] = w->stats;
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (auto& th : pool) th.join();
+    stats.seconds_render = since(t1);
+    for (const RenderStats& s : per) {
+        stats.tiles += s.tiles;
+        stats.tiles_per_thread.push_back(s.tiles);
+        stats.blocks_listed += s.blocks_listed;
+        stats.blocks_skipped_tf += s.blocks_skipped_tf;
+        stats.blocks_skipped_opaque += s.blocks_skipped_opaque;
+        stats.blocks_decoded += s.blocks_decoded;
+        stats.cells_decoded += s.cells_decoded;
+        stats.samples += s.samples;
+        stats.rays_terminated += s.rays_terminated;
+        stats.tiles_stopped_opaque += s.tiles_stopped_opaque;
+    }
+    if (stats_out) *stats_out = std::move(stats);
+    return img;
+}
+
+}  // namespace
+
+Result<Image> render(const CompressedVolume& volume, const Camera& camera, const TransferFunction& tf,
+                     const RenderOptions& options, RenderStats* stats) {
+    CompressedSource src(volume);
+    return run(src, camera, tf, options, stats);
+}
+
+Result<Image> render(const VolumeView& volume, const Camera& camera, const TransferFunction& tf,
+                     const RenderOptions& options, RenderStats* stats) {
+    if (!volume.data) return Status(ErrorCode::kInvalidArgument, "no voxel data");
+    RawSource src(volume);
+    return run(src, camera, tf, options, stats);
+}
+
+double image_psnr(const Image& a, const Image& b) {
+    if (a.width != b.width || a.height != b.height || a.rgba.size() != b.rgba.size())
+        return std::numeric_limits<double>::quiet_NaN();
+    double se = 0;
+    uint64_t n = 0;
+    for (size_t i = 0; i < a.rgba.size(); i += 4)
+        for (int c = 0; c < 3; ++c) {
+            const double d = std::clamp(double(a.rgba[i + c]), 0.0, 1.0) - std::clamp(double(b.rgba[i + c]), 0.0, 1.0);
+            se += d * d;
+            ++n;
+        }
+    if (se == 0) return std::numeric_limits<double>::infinity();
+    return 10 * std::log10(double(n) / se);
+}
+
+}  // namespace wvol::render

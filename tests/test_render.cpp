@@ -1,0 +1,277 @@
+// The ray caster on small synthetic volumes whose right image is known.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "test_util.h"
+#include "wvol/render.h"
+#include "wvol/wvol.h"
+
+namespace wvol::test {
+namespace {
+
+using render::Camera;
+using render::Image;
+using render::RenderOptions;
+using render::RenderStats;
+using render::TransferFunction;
+
+// Opacity `a` per unit distance for values >= `from`, 0 below; one colour.
+TransferFunction ramp_tf(double from, double a, double r = 1, double g = 0.5, double b = 0.25) {
+    TransferFunction tf;
+    tf.name = "test";
+    tf.color = {{0, r, g, b}};
+    tf.opacity = {{from - 1e-3, 0}, {from, a}};
+    tf.opacity_unit_distance = 1;
+    tf.shade = false;
+    return tf;
+}
+
+TestVolume constant_volume(Dims d, int16_t v) {
+    TestVolume t = blank(VoxelType::kI16, d);
+    for (uint64_t i = 0; i < d.count(); ++i) t.set<int16_t>(i, v);
+    return t;
+}
+
+// A looking-down-z orthographic camera centred on the volume's x-y extent.
+Camera ortho_along_z(Dims d, double distance) {
+    Camera c;
+    c.orthographic = true;
+    c.eye = {(d.x - 1) / 2.0, (d.y - 1) / 2.0, -distance};
+    c.at = {(d.x - 1) / 2.0, (d.y - 1) / 2.0, 0};
+    c.up = {0, 1, 0};
+    c.ortho_half_height = (d.y - 1) / 4.0;  // the middle half: every ray crosses the full depth
+    return c;
+}
+
+const float* pixel(const Image& im, uint32_t x, uint32_t y) { return &im.rgba[(size_t(y) * im.width + x) * 4]; }
+
+TEST_CASE("render: a constant-opacity slab gives the analytic transmittance") {
+    const Dims d{20, 20, 41};
+    TestVolume v = constant_volume(d, 100);
+    const double a = 0.05;
+    RenderOptions o;
+    o.width = o.height = 16;
+    o.tile = 16;
+    o.ert_threshold = 2;  // off: every sample counts
+    o.step = 1;
+    for (auto method : {render::Method::kObjectOrder, render::Method::kRayOrder}) {
+        RenderStats st;
+        auto im = render::render(v.view(), ortho_along_z(d, 10), ramp_tf(50, a), [&] {
+            RenderOptions x = o;
+            x.method = method;
+            return x;
+        }(), &st);
+        REQUIRE(im.ok());
+        // Samples at t = 10, 11, ... from the eye: z = 0 .. 39 lie in [0, 40), 40 samples.
+        const double alpha = 1 - std::pow(1 - a, 40.0);
+        for (uint32_t y = 0; y < 16; ++y)
+            for (uint32_t x = 0; x < 16; ++x) {
+                const float* p = pixel(*im, x, y);
+                CHECK(p[3] == doctest::Approx(alpha).epsilon(1e-4));
+                CHECK(p[0] == doctest::Approx(alpha).epsilon(1e-4));        // colour 1, premultiplied
+                CHECK(p[1] == doctest::Approx(0.5 * alpha).epsilon(1e-4));
+            }
+        CHECK(st.samples == 16u * 16u * 40u);
+    }
+}
+
+// A dark volume with a bright blob centred at (cx, cy, cz).
+TestVolume blob_volume(Dims d, double cx, double cy, double cz) {
+    TestVolume t = blank(VoxelType::kI16, d);
+    uint64_t i = 0;
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x, ++i) {
+                const double r2 = (x - cx) * (x - cx) + (y - cy) * (y - cy) + (z - cz) * (z - cz);
+                t.set<int16_t>(i, int16_t(r2 < 16 ? 1000 : 0));
+            }
+    return t;
+}
+
+// Alpha-weighted centroid of the image, in [0, 1] of width and height (y down).
+void centroid(const Image& im, double& cx, double& cy) {
+    double sx = 0, sy = 0, sw = 0;
+    for (uint32_t y = 0; y < im.height; ++y)
+        for (uint32_t x = 0; x < im.width; ++x) {
+            const double w = pixel(im, x, y)[3];
+            sx += w * (x + 0.5);
+            sy += w * (y + 0.5);
+            sw += w;
+        }
+    REQUIRE(sw > 0);
+    cx = sx / sw / im.width;
+    cy = sy / sw / im.height;
+}
+
+TEST_CASE("render: camera conventions: front view shows +x on the right and +z at the top") {
+    const Dims d{48, 48, 48};
+    const double sp[3] = {1, 1, 1};
+    RenderOptions o;
+    o.width = 64;
+    o.height = 64;
+    o.tile = 16;
+    double cx, cy;
+    // Blob at high x, high z.
+    TestVolume v = blob_volume(d, 38, 24, 38);
+    auto front = render::camera_view(d, sp, "front");
+    REQUIRE(front.ok());
+    auto im = render::render(v.view(), *front, ramp_tf(500, 0.5), o);
+    REQUIRE(im.ok());
+    centroid(*im, cx, cy);
+    CHECK(cx > 0.55);  // patient's left (+x) on the image's right, as seen from the front
+    CHECK(cy < 0.45);  // superior (+z) up
+    auto back = render::camera_view(d, sp, "back");
+    im = render::render(v.view(), *back, ramp_tf(500, 0.5), o);
+    REQUIRE(im.ok());
+    centroid(*im, cx, cy);
+    CHECK(cx < 0.45);  // from the back, +x is on the left
+    CHECK(cy < 0.45);
+    auto top = render::camera_view(d, sp, "top");
+    TestVolume w = blob_volume(d, 24, 10, 24);  // anterior (low y)
+    im = render::render(w.view(), *top, ramp_tf(500, 0.5), o);
+    REQUIRE(im.ok());
+    centroid(*im, cx, cy);
+    CHECK(cy < 0.45);  // from the top, the face (anterior) is at the image top
+    CHECK(!render::camera_view(d, sp, "sideways").ok());
+}
+
+TestVolume phantom_like(Dims d) {
+    TestVolume t = make_volume(VoxelType::kI16, d, 11);
+    return t;
+}
+
+Image must_render(const VolumeView& v, const Camera& c, const TransferFunction& tf, const RenderOptions& o,
+                  RenderStats* st = nullptr) {
+    auto im = render::render(v, c, tf, o, st);
+    REQUIRE_MESSAGE(im.ok(), im.status().message());
+    return std::move(im).value();
+}
+
+TEST_CASE("render: tiles 16 and 32, 1 and 2 threads give identical images") {
+    const Dims d{50, 37, 45};
+    TestVolume v = phantom_like(d);
+    const double sp[3] = {1, 1, 1};
+    Camera cam = render::camera_orbit(d, sp, 30, 20);
+    TransferFunction tf = ramp_tf(5000, 0.08);
+    tf.shade = true;
+    RenderOptions o;
+    o.width = 70;
+    o.height = 90;  // partial tiles on both axes
+    o.tile = 16;
+    o.threads = 1;
+    const Image ref = must_render(v.view(), cam, tf, o);
+    for (uint32_t tile : {16u, 32u})
+        for (int threads : {1, 2}) {
+            o.tile = tile;
+            o.threads = threads;
+            const Image im = must_render(v.view(), cam, tf, o);
+            CHECK(std::memcmp(im.rgba.data(), ref.rgba.data(), ref.rgba.size() * sizeof(float)) == 0);
+        }
+}
+
+TEST_CASE("render: object-order and ray-order renderers agree") {
+    const Dims d{40, 44, 36};
+    TestVolume v = phantom_like(d);
+    const double sp[3] = {1, 1.5, 0.8};
+    TransferFunction tf = ramp_tf(0, 0.1);
+    tf.color = {{-20000, 0.2, 0.4, 0.9}, {20000, 1, 0.9, 0.6}};
+    tf.opacity = {{-5000, 0}, {15000, 0.3}};
+    tf.shade = true;
+    for (bool ortho : {false, true}) {
+        Camera cam = render::camera_orbit(d, sp, -40, 25, 35, ortho);
+        RenderOptions o;
+        o.width = 64;
+        o.height = 48;
+        o.tile = 16;
+        RenderStats so, sr;
+        const Image obj = must_render(v.view(), cam, tf, o, &so);
+        o.method = render::Method::kRayOrder;
+        const Image ray = must_render(v.view(), cam, tf, o, &sr);
+        CHECK(render::image_psnr(ray, obj) >= 45);
+        CHECK(so.samples <= sr.samples);  // never more samples than the brute-force path
+    }
+    // From the compressed volume, nearly lossless: close to the raw render.
+    EncodeOptions eo;
+    eo.keep_percent = 100;
+    auto enc = encode(v.view(), eo);
+    REQUIRE(enc.ok());
+    auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
+    REQUIRE(cv.ok());
+    Camera cam = render::camera_orbit(d, sp, 10, 10);
+    RenderOptions o;
+    o.width = o.height = 48;
+    o.tile = 16;
+    auto a = render::render(*cv, cam, tf, o);
+    REQUIRE(a.ok());
+    const Image b = must_render(v.view(), cam, tf, o);
+    CHECK(render::image_psnr(b, *a) >= 40);
+}
+
+TEST_CASE("render: an opaque front stops the tile's block list") {
+    // A dense slab at low y in front of more material: from the front, rays end in the slab.
+    const Dims d{48, 64, 48};
+    TestVolume v = blank(VoxelType::kI16, d);
+    uint64_t i = 0;
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x, ++i) v.set<int16_t>(i, int16_t(y < 36 || (y >= 52 && x % 7 == 0) ? 1000 : 0));
+    const double sp[3] = {1, 1, 1};
+    Camera cam = render::camera_view(d, sp, "front", 30, true).value();
+    cam.ortho_half_height = 10;  // inside the slab's face: every ray hits it
+    RenderOptions o;
+    o.width = o.height = 32;
+    o.tile = 16;
+    RenderStats st, all;
+    must_render(v.view(), cam, ramp_tf(500, 0.9), o, &st);
+    CHECK(st.tiles_stopped_opaque == 4);
+    CHECK(st.rays_terminated == 32u * 32u);
+    o.ert_threshold = 2;  // no early termination: every listed block is rendered
+    must_render(v.view(), cam, ramp_tf(500, 0.9), o, &all);
+    CHECK(all.tiles_stopped_opaque == 0);
+    CHECK(st.blocks_decoded < all.blocks_decoded);  // the blocks behind the slab are never decoded
+    CHECK(st.samples * 2 < all.samples);
+}
+
+TEST_CASE("render: a fully transparent transfer function gives an empty image and decodes nothing") {
+    const Dims d{40, 40, 40};
+    TestVolume v = phantom_like(d);
+    EncodeOptions eo;
+    auto enc = encode(v.view(), eo);
+    REQUIRE(enc.ok());
+    auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
+    REQUIRE(cv.ok());
+    const double sp[3] = {1, 1, 1};
+    TransferFunction tf = ramp_tf(1e9, 1);  // opacity only above any value
+    RenderOptions o;
+    o.width = o.height = 32;
+    o.tile = 16;
+    RenderStats st;
+    auto im = render::render(*cv, render::camera_view(d, sp, "front").value(), tf, o, &st);
+    REQUIRE(im.ok());
+    for (float f : im->rgba) CHECK(f == 0);
+    CHECK(st.cells_decoded == 0);
+    CHECK(st.samples == 0);
+    CHECK(st.blocks_skipped_tf > 0);
+}
+
+TEST_CASE("render: bad options are errors, not crashes") {
+    const Dims d{8, 8, 8};
+    TestVolume v = constant_volume(d, 1);
+    const double sp[3] = {1, 1, 1};
+    Camera c = render::camera_view(d, sp, "front").value();
+    RenderOptions o;
+    o.tile = 24;
+    CHECK(!render::render(v.view(), c, ramp_tf(0, 1), o).ok());
+    o.tile = 16;
+    o.width = 0;
+    CHECK(!render::render(v.view(), c, ramp_tf(0, 1), o).ok());
+    o.width = 8;
+    c.up = {0, 1, 0};  // parallel to the front view's direction
+    CHECK(!render::render(v.view(), c, ramp_tf(0, 1), o).ok());
+}
+
+}  // namespace
+}  // namespace wvol::test
