@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The main job: encode a volume at keep 7 and losslessly, decode it, and summarize.
+# The main job: encode a volume at keep 7 and losslessly, decode it, summarize, and render
+# the keep-7 file with the skin and bone presets.
 # Usage: scripts/demo.sh BUILD_DIR [VOLUME]   (default: the built-in CT head phantom)
 set -euo pipefail
 build=${1:?build dir}
@@ -34,5 +35,10 @@ for mode in keep7 lossless; do
   num() { local v; v=$(field "$json" "$1"); [[ $v == inf ]] && echo inf || printf "%.${2}f" "$v"; }
   printf '%-10s %12s %9s %11s %10s %10s %8s %9s\n' "$mode" "$(field "$json" file_bytes)" "$(num ratio 2)" \
     "$(num bits_per_voxel 3)" "$(num psnr_db 2)" "$(num snr_db 2)" "$(num rmse 3)" "$(num max_abs_error 0)"
+done
+echo "== render (front view, 512x1024, from the keep-7 file)"
+for tf in skin bone; do
+  "$bin/wvol" render "$out/$name.wvol" -o "$out/$name-$tf.png" --tf "$tf" -f --stats | sed -n '2p;6p'
+  echo "   image: $out/$name-$tf.png"
 done
 echo "outputs are in $out/"

@@ -434,6 +434,9 @@ public:
 // A tile needs far fewer blocks than the capacity, so within a tile every block is
 // decoded at most once.
 constexpr uint32_t kCacheBlocks = 1024;  // 16 MiB per thread
+// Assembled bricks (block + apron) are kept too: most blocks are listed by several tiles.
+constexpr uint32_t kCacheBricks = 512;   // 14 MiB per thread
+constexpr size_t kBrickFloats = size_t(kBrick) * kBrick * kBrick;
 
 // Per-thread state of the object-order renderer.
 struct Worker {
@@ -443,7 +446,10 @@ struct Worker {
     std::vector<int64_t> block_in;    // per slot: the block it holds, or -1
     std::unique_ptr<float[]> decoded; // 4096 floats per slot; not zeroed: pages fault in as used
     uint32_t next_slot = 0;
-    std::vector<float> brick = std::vector<float>(size_t(kBrick) * kBrick * kBrick);
+    std::vector<int32_t> brick_slot_of;  // per block: its slot in `bricks`, or -1
+    std::vector<int64_t> brick_in;       // per brick slot: the block, or -1
+    std::unique_ptr<float[]> bricks;
+    uint32_t next_brick = 0;
     uint64_t cell_visible = 0;        // bit c: cell c of the current brick may show
     std::vector<int32_t> list;        // the tile's blocks, front to back
     std::vector<std::pair<float, int32_t>> keys;
@@ -463,6 +469,9 @@ struct Worker {
           slot_of(blocks, -1),
           block_in(std::min<uint64_t>(kCacheBlocks, blocks), -1),
           decoded(new float[block_in.size() * 4096]),
+          brick_slot_of(blocks, -1),
+          brick_in(std::min<uint64_t>(kCacheBricks, blocks), -1),
+          bricks(new float[brick_in.size() * kBrickFloats]),
           quad(tile) {}
 };
 
@@ -695,7 +704,17 @@ private:
     // decoded at most once per tile; constant blocks are filled, not decoded).
     const float* make_brick(Worker& w, uint32_t bx, uint32_t by, uint32_t bz) const {
         const Source& s = r_.src_;
-        float* brick = w.brick.data();
+        const uint64_t me = s.id(bx, by, bz);
+        if (w.brick_slot_of[me] >= 0) {
+            w.cell_visible = w.cells_of[me];
+            return w.bricks.get() + size_t(w.brick_slot_of[me]) * kBrickFloats;
+        }
+        const uint32_t bslot = w.next_brick;
+        w.next_brick = (w.next_brick + 1) % uint32_t(w.brick_in.size());
+        if (w.brick_in[bslot] >= 0) w.brick_slot_of[size_t(w.brick_in[bslot])] = -1;
+        w.brick_in[bslot] = int64_t(me);
+        w.brick_slot_of[me] = int32_t(bslot);
+        float* brick = w.bricks.get() + size_t(bslot) * kBrickFloats;
         auto decoded = [&](uint32_t x, uint32_t y, uint32_t z) -> const float* {
             const uint64_t b = s.id(x, y, z);
             if (w.slot_of[b] < 0) {

@@ -205,6 +205,23 @@ expect_ok "lossy encode of NaN/Inf phantom" "$bin/wvol-encode" naninf.nrrd -o na
 expect_ok "decode of NaN/Inf phantom" "$bin/wvol-decode" naninf.wvol -o naninf_back.nrrd -q
 expect_fail "phantom --kind unknown" 1 "bogus: no such phantom kind" "$bin/wvol" phantom --kind bogus -o x.nrrd
 
+# ---- wvol render ----
+expect_ok "render a .wvol to PNG" "$bin/wvol" render k7.wvol -o r.png --size 64x96 --tile 16 -T 2
+[[ -s r.png ]] && head -c 8 r.png | od -An -tx1 | grep -q "89 50 4e 47" && ok "render writes a PNG" || bad "render writes a PNG"
+expect_ok "render the original to EXR" "$bin/wvol" render head.nrrd -o r.exr --size 64x96 --tf bone --method ray
+[[ -s r.exr ]] && head -c 4 r.exr | od -An -tx1 | grep -q "76 2f 31 01" && ok "render writes an EXR" || bad "render writes an EXR"
+expect_ok "render --json" "$bin/wvol" render k7.wvol -o r.png --size 64x96 -f --json
+json_ok out.txt && grep -q '"samples"' out.txt && grep -q '"tiles_per_thread"' out.txt && ok "render --json parses" || bad "render --json" "$(head -c 300 out.txt)"
+expect_fail "render refuses an existing image" 1 "r.png: already exists" "$bin/wvol" render k7.wvol -o r.png --size 64x96
+expect_fail "render: unknown transfer function" 1 "nosuch: is neither a preset" "$bin/wvol" render k7.wvol -o r2.png --tf nosuch
+echo "not json" > bad_tf.json
+expect_fail "render: unparsable transfer function file" 1 "bad_tf.json: " "$bin/wvol" render k7.wvol -o r2.png --tf bad_tf.json
+expect_fail "render: bad --size" 2 "WIDTHxHEIGHT" "$bin/wvol" render k7.wvol -o r2.png --size 64
+expect_fail "render: bad output extension" 1 "r2.jpg: output must end in .png or .exr" "$bin/wvol" render k7.wvol -o r2.jpg
+expect_fail "render: truncated input" 1 "trunc.wvol: .*truncated" "$bin/wvol" render trunc.wvol -o r2.png
+[[ ! -e r2.png ]] && ok "no image after failures" || bad "no image after failures"
+no_temp_files "no temp files after render"
+
 # ---- pinned outputs ----
 "$bin/wvol" --help > help.txt
 if diff -u "$here/expected/wvol-help.txt" help.txt > diff.txt; then ok "wvol --help is pinned"; else bad "wvol --help is pinned" "$(head -20 diff.txt)"; fi
