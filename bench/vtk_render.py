@@ -6,7 +6,7 @@ renderer, and prints one JSON object on stdout.
 Usage:
   /usr/bin/python3 bench/vtk_render.py VOLUME.nhdr|.nrrd [--preset skin|bone|muscle]
       [--view front|back|left|right|top|bottom] [--width 512] [--height 1024] [--threads 2]
-      [--frames 7] [--sample-distance 1] [--fov 30] [--fit narrower|vertical]
+      [--frames 15] [--sample-distance 1] [--fov 30] [--fit vertical|narrower]
       [--eye X,Y,Z --at X,Y,Z --up X,Y,Z] [--out IMAGE.png] [-f]
 Needs python3-vtk9 and, with an X11 build of VTK (Debian's), xvfb: the script re-runs itself
 under `xvfb-run -a` when DISPLAY is unset (scripts/install-deps.sh vtk installs both).
@@ -19,12 +19,15 @@ Camera rule (perspective, VTK's ViewAngle = vertical field of view `fov`, defaul
   c   = (dims - 1) * spacing / 2                  the centre of the voxel-centre box
   r   = |(dims - 1) * spacing| / 2                the radius of the sphere round that box
   fov_h = 2 * atan(tan(fov / 2) * width / height) horizontal field of view
-  --fit narrower (default): d = r / sin(min(fov, fov_h) / 2)
-                            (the sphere fits the narrower image axis, so the whole volume is
-                            in the frame whatever the aspect; this is exactly the distance
-                            VTK's vtkRenderer::ResetCamera() picks: 2872.03 mm for vhm_head
-                            at 512x1024, where the sphere fits the width)
-  --fit vertical:           d = r / sin(fov / 2)  (the sphere fits the image height only)
+  --fit vertical (default): d = r / sin(fov / 2): the sphere fits the image height. This is
+                            wvol::render::camera_view (render/src/camera.cpp), which knows no
+                            aspect; in a tall image (512x1024) the sides of the volume's box
+                            fall outside the frame (vhm_head: d = 1473.51 mm; 395 of its
+                            511 mm across show at the centre plane; the head is inside).
+  --fit narrower:           d = r / sin(min(fov, fov_h) / 2): the sphere fits the narrower
+                            image axis, so the whole box is in the frame whatever the aspect;
+                            exactly the distance of VTK's vtkRenderer::ResetCamera()
+                            (vhm_head at 512x1024: 2872.03 mm).
   eye = c + d * v, at = c, where v and up are, by view:
     front (0, -1, 0) up (0, 0, 1)    back   (0, 1, 0) up (0, 0, 1)
     left  (1, 0, 0)  up (0, 0, 1)    right  (-1, 0, 0) up (0, 0, 1)
@@ -39,10 +42,14 @@ specular 0.2, power 10) under VTK's default light (one white headlight at the ca
 voxel for vhm_head), one ray per pixel (image sample distance 1, automatic adjustment off),
 black background. Presets (VTK's FixedPointVolumeRayCastMapperCT example, points as
 (HU, value, midpoint, sharpness)):
-  skin:   opacity (-3024, 0) (-800, 0) (-500, 1, .33, .45) (3071, 1); the example's
-          (-1000, 0) point is moved to -800 HU, so that air noise near -1000 HU stays clear
-          (it becomes fog otherwise). Colour (-3024: 0 0 0) (-1000: .62 .36 .18)
-          (-500: .88 .60 .29, .33, .45) (3071: .83 .66 1).
+  skin:   the example's opacity (-3024, 0) (-1000, 0) (-500, 1, .33, .45) (3071, 1), made 0
+          below -800 HU as wvol's "skin" preset is (render/src/transfer_function.cpp), so
+          that air noise near -1000 HU stays clear (it becomes fog otherwise). A node's
+          midpoint and sharpness shape the segment after it, so VTK's ramp from -1000 to
+          -500 is linear (0.4 at -800): the nodes are (-3024, 0) (-800.01, 0) (-800, 0.4)
+          (-500, 1, .33, .45) (3071, 1), a jump from 0 to 0.4 at -800 HU.
+          Colour (-3024: 0 0 0) (-1000: .62 .36 .18) (-500: .88 .60 .29, .33, .45)
+          (3071: .83 .66 1).
   bone:   opacity (-3024, 0) (-16, 0, .49, .61) (641, .72) (3071, .71).
           Colour (-3024: 0 0 0) (-16: .73 .25 .30, .49, .61) (641: .90 .82 .56) (3071: 1 1 1).
   muscle: opacity (-3024, 0) (-155, 0, .5, .92) (217, .68, .33, .45) (420, .83) (3071, .80).
@@ -83,8 +90,8 @@ import zlib
 
 PRESETS = {
     "skin": {
-        "opacity": [(-3024, 0, 0.5, 0.0), (-800, 0, 0.5, 0.0), (-500, 1.0, 0.33, 0.45),
-                    (3071, 1.0, 0.5, 0.0)],
+        "opacity": [(-3024, 0, 0.5, 0.0), (-800.01, 0, 0.5, 0.0), (-800, 0.4, 0.5, 0.0),
+                    (-500, 1.0, 0.33, 0.45), (3071, 1.0, 0.5, 0.0)],
         "color": [(-3024, 0, 0, 0, 0.5, 0.0), (-1000, .62, .36, .18, 0.5, 0.0),
                   (-500, .88, .60, .29, 0.33, 0.45), (3071, .83, .66, 1, 0.5, 0.0)],
     },
@@ -151,10 +158,10 @@ def parse_args(argv):
     p.add_argument("--width", type=int, default=512)
     p.add_argument("--height", type=int, default=1024)
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--frames", type=int, default=7, help="frames timed after the first (>= 5)")
+    p.add_argument("--frames", type=int, default=15, help="frames timed after the first (>= 5)")
     p.add_argument("--sample-distance", type=float, default=1.0, help="ray step in mm")
     p.add_argument("--fov", type=float, default=30.0, help="vertical view angle in degrees")
-    p.add_argument("--fit", choices=["narrower", "vertical"], default="narrower",
+    p.add_argument("--fit", choices=["vertical", "narrower"], default="vertical",
                    help="which image axis the bounding sphere fits (see the header)")
     p.add_argument("--eye", type=vec3)
     p.add_argument("--at", type=vec3)
@@ -466,6 +473,9 @@ def main():
                 fail("%s: VTK could not write the PNG" % a.out)
             if not a.force and os.path.lexists(a.out):
                 fail("%s: already exists (use -f to overwrite)" % a.out)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(temp, 0o666 & ~umask)  # mkstemp made it private
             os.replace(temp, a.out)
             temp = None
         finally:

@@ -196,8 +196,8 @@ int bench_render(int argc, char** argv) {
             const std::string script = vtk_script.empty() ? "bench/vtk_render.py" : vtk_script;
             const std::string png = out_dir + "/vtk-" + tfn + ".png", js = out_dir + "/vtk-" + tfn + ".json";
             const std::string cmd = "/usr/bin/python3 " + shell_quote(script) + " " + shell_quote(input) + " --preset " +
-                                    tfn + " --size " + std::to_string(ro.width) + "x" + std::to_string(ro.height) +
-                                    " --threads " + std::to_string(threads) + " --frames " + std::to_string(frames) +
+                                    tfn + " --width " + std::to_string(ro.width) + " --height " + std::to_string(ro.height) +
+                                    " -f --threads " + std::to_string(threads) + " --frames " + std::to_string(frames) +
                                     " --eye " + vec(cam->eye) + " --at " + vec(cam->at) + " --up " + vec(cam->up) +
                                     " --fov " + fmt(cam->fov_deg, "%g") + " --out " + shell_quote(png) + " > " +
                                     shell_quote(js);

@@ -19,6 +19,11 @@
 #include <numbers>
 #include <thread>
 
+#include <cstdlib>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 #include "tf_table.h"
 #include "wvol/render.h"
 
@@ -275,7 +280,19 @@ private:
 struct Shading {
     bool on;
     float ambient, diffuse, specular, power;
+    int int_power;  // power as an integer when it is one (the presets' 10), else -1
 };
+
+// x^n by squaring: an integer specular power costs a few multiplies, not a powf call.
+inline float pow_int(float x, int n) {
+    float r = 1;
+    while (n) {
+        if (n & 1) r *= x;
+        x *= x;
+        n >>= 1;
+    }
+    return r;
+}
 
 // Trilinear interpolation through `fetch(ix, iy, iz)` at voxel coordinates (u, v, w).
 template <class Fetch>
@@ -287,6 +304,33 @@ inline float trilinear(const Fetch& fetch, float u, float v, float w) {
     const float c010 = fetch(ix, iy + 1, iz), c110 = fetch(ix + 1, iy + 1, iz);
     const float c001 = fetch(ix, iy, iz + 1), c101 = fetch(ix + 1, iy, iz + 1);
     const float c011 = fetch(ix, iy + 1, iz + 1), c111 = fetch(ix + 1, iy + 1, iz + 1);
+    const float x00 = c000 + a * (c100 - c000), x10 = c010 + a * (c110 - c010);
+    const float x01 = c001 + a * (c101 - c001), x11 = c011 + a * (c111 - c011);
+    const float y0 = x00 + b * (x10 - x00), y1 = x01 + b * (x11 - x01);
+    return y0 + c * (y1 - y0);
+}
+
+// Voxels of a brick: the eight corners of a trilinear sample sit at fixed offsets from
+// one base index, so they cost one index computation instead of eight.
+struct BrickFetch {
+    const float* brick;
+    int ox, oy, oz;  // volume coordinates of brick voxel (0, 0, 0)
+    float operator()(int x, int y, int z) const {
+        return brick[(size_t(z - oz) * kBrick + size_t(y - oy)) * kBrick + size_t(x - ox)];
+    }
+};
+
+// The same arithmetic as the generic trilinear(), so both renderers agree to the bit.
+inline float trilinear(const BrickFetch& f, float u, float v, float w) {
+    const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
+    const int ix = int(fu), iy = int(fv), iz = int(fw);
+    const float a = u - fu, b = v - fv, c = w - fw;
+    const float* p = f.brick + (size_t(iz - f.oz) * kBrick + size_t(iy - f.oy)) * kBrick + size_t(ix - f.ox);
+    constexpr size_t sy = kBrick, sz = size_t(kBrick) * kBrick;
+    const float c000 = p[0], c100 = p[1];
+    const float c010 = p[sy], c110 = p[sy + 1];
+    const float c001 = p[sz], c101 = p[sz + 1];
+    const float c011 = p[sz + sy], c111 = p[sz + sy + 1];
     const float x00 = c000 + a * (c100 - c000), x10 = c010 + a * (c110 - c010);
     const float x01 = c001 + a * (c101 - c001), x11 = c011 + a * (c111 - c011);
     const float y0 = x00 + b * (x10 - x00), y1 = x01 + b * (x11 - x01);
@@ -317,7 +361,7 @@ inline void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch,
             // Headlight: the light comes from the eye; two-sided, as VTK's default.
             const float nl = std::fabs(dot(grad, view)) / gl;
             lit = sh.ambient + sh.diffuse * nl;
-            spec = sh.specular * std::pow(nl, sh.power);
+            spec = sh.specular * (sh.int_power >= 0 ? pow_int(nl, sh.int_power) : std::pow(nl, sh.power));
         }
         r = r * lit + spec;
         g = g * lit + spec;
@@ -343,7 +387,9 @@ public:
              double dt_mm)
         : src_(src), opt_(opt), dt_mm_(dt_mm), lut_(std::move(lut)) {
         for (int k = 0; k < 3; ++k) inv_sp_[k] = float(1 / src.spacing[k]);
-        shading_ = {tf.shade, float(tf.ambient), float(tf.diffuse), float(tf.specular), float(tf.specular_power)};
+        const double p = tf.specular_power;
+        shading_ = {tf.shade, float(tf.ambient), float(tf.diffuse), float(tf.specular), float(p),
+                    p == std::floor(p) && p >= 0 && p <= 1024 ? int(p) : -1};
         // Camera basis in world mm.
         eye_ = to_v3(cam.eye);
         fwd_ = normalize(to_v3(cam.at) - eye_);
@@ -429,6 +475,30 @@ public:
     float half_h_, aspect_;
 };
 
+// Scratch memory for the caches, on huge pages where the kernel allows: a render touches
+// tens of MB per thread, and on a VM each 4 KiB page fault costs microseconds and
+// serializes the threads on the address-space lock.
+class PageBuffer {
+public:
+    explicit PageBuffer(size_t floats) {
+        constexpr size_t kHuge = size_t(2) << 20;
+        bytes_ = (floats * sizeof(float) + kHuge - 1) / kHuge * kHuge;
+        p_ = static_cast<float*>(std::aligned_alloc(kHuge, bytes_));
+        if (!p_) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+        madvise(p_, bytes_, MADV_HUGEPAGE);
+#endif
+    }
+    ~PageBuffer() { std::free(p_); }
+    PageBuffer(const PageBuffer&) = delete;
+    PageBuffer& operator=(const PageBuffer&) = delete;
+    float* get() const { return p_; }
+
+private:
+    float* p_ = nullptr;
+    size_t bytes_ = 0;
+};
+
 // Decoded blocks kept per thread across tiles. Tiles come from the pool in image order,
 // so consecutive tiles of a thread share most blocks; first in, first out is enough.
 // A tile needs far fewer blocks than the capacity, so within a tile every block is
@@ -444,11 +514,11 @@ struct Worker {
     std::vector<uint8_t> cells_known;
     std::vector<int32_t> slot_of;     // per block: its slot in `decoded`, or -1
     std::vector<int64_t> block_in;    // per slot: the block it holds, or -1
-    std::unique_ptr<float[]> decoded; // 4096 floats per slot; not zeroed: pages fault in as used
+    PageBuffer decoded;               // 4096 floats per slot
     uint32_t next_slot = 0;
     std::vector<int32_t> brick_slot_of;  // per block: its slot in `bricks`, or -1
     std::vector<int64_t> brick_in;       // per brick slot: the block, or -1
-    std::unique_ptr<float[]> bricks;
+    PageBuffer bricks;
     uint32_t next_brick = 0;
     uint64_t cell_visible = 0;        // bit c: cell c of the current brick may show
     std::vector<int32_t> list;        // the tile's blocks, front to back
@@ -468,10 +538,10 @@ struct Worker {
           cells_known(blocks, 0),
           slot_of(blocks, -1),
           block_in(std::min<uint64_t>(kCacheBlocks, blocks), -1),
-          decoded(new float[block_in.size() * 4096]),
+          decoded(block_in.size() * 4096),
           brick_slot_of(blocks, -1),
           brick_in(std::min<uint64_t>(kCacheBricks, blocks), -1),
-          bricks(new float[brick_in.size() * kBrickFloats]),
+          bricks(brick_in.size() * kBrickFloats),
           quad(tile) {}
 };
 
@@ -535,9 +605,7 @@ public:
                 continue;
             }
             const int ox = int(bx) * kBlock - kApronLo, oy = int(by) * kBlock - kApronLo, oz = int(bz) * kBlock - kApronLo;
-            auto fetch = [brick, ox, oy, oz](int x, int y, int z) {
-                return brick[(size_t(z - oz) * kBrick + size_t(y - oy)) * kBrick + size_t(x - ox)];
-            };
+            const BrickFetch fetch{brick, ox, oy, oz};
             for (const Worker::LiveRay& lr : w.live) {
                 const Ray& ray = w.rays[lr.pixel];
                 Pixel& px = w.pixels[lr.pixel];

@@ -30,7 +30,8 @@ Status write_png(const std::string& path, uint32_t width, uint32_t height, int c
 // Written atomically like write_png: an existing `path` is refused (kIo, "already
 // exists") unless `overwrite`, and a failure leaves no partial file.
 // Errors: kInvalidArgument for another extension (named in the message), an empty image
-// or a null `rgba`; kTooLarge above 2^31 pixels; kOutOfMemory; kIo / kNoSpace.
+// or a null `rgba`; kTooLarge above 2^31 pixels (PNG: above 2^31 bytes of 8-bit RGBA);
+// kOutOfMemory; kIo / kNoSpace.
 Status write_rgba_image(const std::string& path, uint32_t width, uint32_t height, const float* rgba,
                         bool overwrite, bool exr_float = false);
 
