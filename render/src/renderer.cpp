@@ -294,47 +294,64 @@ inline float pow_int(float x, int n) {
     return r;
 }
 
-// Trilinear interpolation through `fetch(ix, iy, iz)` at voxel coordinates (u, v, w).
+// Voxel access around a sample: c(dx, dy, dz) is the voxel at the sample's base corner
+// (floor of its position) plus (dx, dy, dz), for dx, dy, dz in -1 .. 2.
 template <class Fetch>
-inline float trilinear(const Fetch& fetch, float u, float v, float w) {
-    const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
-    const int ix = int(fu), iy = int(fv), iz = int(fw);
-    const float a = u - fu, b = v - fv, c = w - fw;
-    const float c000 = fetch(ix, iy, iz), c100 = fetch(ix + 1, iy, iz);
-    const float c010 = fetch(ix, iy + 1, iz), c110 = fetch(ix + 1, iy + 1, iz);
-    const float c001 = fetch(ix, iy, iz + 1), c101 = fetch(ix + 1, iy, iz + 1);
-    const float c011 = fetch(ix, iy + 1, iz + 1), c111 = fetch(ix + 1, iy + 1, iz + 1);
+struct Corners {
+    const Fetch& fetch;
+    int ix, iy, iz;
+    float operator()(int dx, int dy, int dz) const { return fetch(ix + dx, iy + dy, iz + dz); }
+};
+
+// Voxels of a brick: all corners sit at fixed offsets from one pointer.
+struct BrickFetch {
+    const float* brick;
+    int ox, oy, oz;  // volume coordinates of brick voxel (0, 0, 0)
+};
+struct BrickCorners {
+    const float* p;
+    float operator()(int dx, int dy, int dz) const {
+        return p[(ptrdiff_t(dz) * kBrick + dy) * kBrick + dx];
+    }
+};
+
+template <class Fetch>
+inline Corners<Fetch> corners_at(const Fetch& f, int ix, int iy, int iz) {
+    return {f, ix, iy, iz};
+}
+inline BrickCorners corners_at(const BrickFetch& f, int ix, int iy, int iz) {
+    return {f.brick + (size_t(iz - f.oz) * kBrick + size_t(iy - f.oy)) * kBrick + size_t(ix - f.ox)};
+}
+
+// Trilinear blend of eight corner values with weights (a, b, c); one arithmetic order
+// for every renderer, so object order and ray order agree to the bit.
+inline float lerp3(float c000, float c100, float c010, float c110, float c001, float c101, float c011, float c111,
+                   float a, float b, float c) {
     const float x00 = c000 + a * (c100 - c000), x10 = c010 + a * (c110 - c010);
     const float x01 = c001 + a * (c101 - c001), x11 = c011 + a * (c111 - c011);
     const float y0 = x00 + b * (x10 - x00), y1 = x01 + b * (x11 - x01);
     return y0 + c * (y1 - y0);
 }
 
-// Voxels of a brick: the eight corners of a trilinear sample sit at fixed offsets from
-// one base index, so they cost one index computation instead of eight.
-struct BrickFetch {
-    const float* brick;
-    int ox, oy, oz;  // volume coordinates of brick voxel (0, 0, 0)
-    float operator()(int x, int y, int z) const {
-        return brick[(size_t(z - oz) * kBrick + size_t(y - oy)) * kBrick + size_t(x - ox)];
-    }
-};
+template <class C>
+inline float trilinear_c(const C& v, float a, float b, float c) {
+    return lerp3(v(0, 0, 0), v(1, 0, 0), v(0, 1, 0), v(1, 1, 0), v(0, 0, 1), v(1, 0, 1), v(0, 1, 1), v(1, 1, 1), a, b, c);
+}
 
-// The same arithmetic as the generic trilinear(), so both renderers agree to the bit.
-inline float trilinear(const BrickFetch& f, float u, float v, float w) {
-    const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
-    const int ix = int(fu), iy = int(fv), iz = int(fw);
-    const float a = u - fu, b = v - fv, c = w - fw;
-    const float* p = f.brick + (size_t(iz - f.oz) * kBrick + size_t(iy - f.oy)) * kBrick + size_t(ix - f.ox);
-    constexpr size_t sy = kBrick, sz = size_t(kBrick) * kBrick;
-    const float c000 = p[0], c100 = p[1];
-    const float c010 = p[sy], c110 = p[sy + 1];
-    const float c001 = p[sz], c101 = p[sz + 1];
-    const float c011 = p[sz + sy], c111 = p[sz + sy + 1];
-    const float x00 = c000 + a * (c100 - c000), x10 = c010 + a * (c110 - c010);
-    const float x01 = c001 + a * (c101 - c001), x11 = c011 + a * (c111 - c011);
-    const float y0 = x00 + b * (x10 - x00), y1 = x01 + b * (x11 - x01);
-    return y0 + c * (y1 - y0);
+// The gradient at the sample: central differences at the eight corner voxels, blended
+// trilinearly with the sample's weights (per voxel unit; scaled to mm by the caller).
+template <class C>
+inline V3 gradient_c(const C& v, float a, float b, float c) {
+    float gx[8], gy[8], gz[8];
+    for (int k = 0; k < 8; ++k) {
+        const int i = k & 1, j = (k >> 1) & 1, l = k >> 2;
+        gx[k] = v(i + 1, j, l) - v(i - 1, j, l);
+        gy[k] = v(i, j + 1, l) - v(i, j - 1, l);
+        gz[k] = v(i, j, l + 1) - v(i, j, l - 1);
+    }
+    return {lerp3(gx[0], gx[1], gx[2], gx[3], gx[4], gx[5], gx[6], gx[7], a, b, c),
+            lerp3(gy[0], gy[1], gy[2], gy[3], gy[4], gy[5], gy[6], gy[7], a, b, c),
+            lerp3(gz[0], gz[1], gz[2], gz[3], gz[4], gz[5], gz[6], gz[7], a, b, c)};
 }
 
 struct Pixel {
@@ -346,15 +363,17 @@ struct Pixel {
 template <class Fetch>
 inline void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch, float u, float v, float w,
                       const float inv_sp[3], V3 view, Pixel& px) {
-    const float value = trilinear(fetch, u, v, w);
+    const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
+    const float wa = u - fu, wb = v - fv, wc = w - fw;
+    const auto corner = corners_at(fetch, int(fu), int(fv), int(fw));
+    const float value = trilinear_c(corner, wa, wb, wc);
     const TfTable::Entry e = lut.at_linear(value);
     if (e.a <= 0) return;
     float r = e.r, g = e.g, b = e.b;
     if (sh.on) {
-        // Central differences in mm: the normal points towards lower values.
-        V3 grad{(trilinear(fetch, u + 1, v, w) - trilinear(fetch, u - 1, v, w)) * 0.5f * inv_sp[0],
-                (trilinear(fetch, u, v + 1, w) - trilinear(fetch, u, v - 1, w)) * 0.5f * inv_sp[1],
-                (trilinear(fetch, u, v, w + 1) - trilinear(fetch, u, v, w - 1)) * 0.5f * inv_sp[2]};
+        // Central differences in mm; only the direction matters (two-sided lighting).
+        const V3 dg = gradient_c(corner, wa, wb, wc);
+        const V3 grad{dg.x * 0.5f * inv_sp[0], dg.y * 0.5f * inv_sp[1], dg.z * 0.5f * inv_sp[2]};
         const float gl = std::sqrt(dot(grad, grad));
         float lit = sh.ambient + sh.diffuse, spec = 0;
         if (gl > 1e-6f) {
