@@ -157,9 +157,11 @@ int bench_render(int argc, char** argv) {
             auto t = now();
             auto im = render::render(vol->view(), *cam, *tf, ro, &raw.stats);
             if (!im.ok()) return report_error(tool, input, im.status());
-            const double s = seconds_since(t);
+            // Per frame: octree and tiles; the raw source's one-time min-max scan (what a
+            // .wvol file carries in its headers) is left out, as VTK's set-up is.
+            const double s = raw.stats.seconds_octree + raw.stats.seconds_render;
             if (f == 0) {
-                raw.first_s = s;
+                raw.first_s = seconds_since(t);
                 raw.psnr = render::image_psnr(*refimg, *im);
                 raw.image = save(*im, "raw-" + tfn);
             } else {
@@ -177,10 +179,9 @@ int bench_render(int argc, char** argv) {
             auto cv = CompressedVolume::open(files[i], oo);
             if (!cv.ok()) return report_error(tool, files[i], cv.status());
             for (int f = 0; f <= frames; ++f) {
-                auto tf0 = now();
                 auto im = render::render(*cv, *cam, *tf, ro, &e.stats);
                 if (!im.ok()) return report_error(tool, files[i], im.status());
-                const double s = seconds_since(tf0);
+                const double s = e.stats.seconds_octree + e.stats.seconds_render;
                 if (f == 0) {
                     e.first_s = seconds_since(t);
                     e.psnr = render::image_psnr(*refimg, *im);
@@ -227,6 +228,23 @@ int bench_render(int argc, char** argv) {
         if (!vtk.frames.empty()) entries.push_back(std::move(vtk));
     }
 
+    for (const std::string& f : files) std::filesystem::remove(f, ec);  // scratch, not results
+    // Render time against image PSNR, as `render` rows of the report's CSV schema, for
+    // bench/charts.gp (decode_mbps_1t carries the median frame time in ms there).
+    {
+        std::string name = std::filesystem::path(input).stem().string();
+        std::string csv =
+            "dataset,method,setting,tolerance,bytes,ratio,bits_per_voxel,rmse,psnr_db,snr_db,max_abs_error,"
+            "encode_mbps_1t,encode_mbps_all,decode_mbps_1t,decode_mbps_all\n";
+        for (const Entry& e : entries) {
+            if (!e.keep || e.frames.empty()) continue;
+            csv += name + "-" + e.tf + ",render,keep=" + format_number(e.keep) + ",," + std::to_string(e.bytes) + ",,,," +
+                   fmt(e.psnr, "%.4f") + ",,,,," + fmt(1000 * median(e.frames), "%.2f") + ",\n";
+        }
+        const std::string path = out_dir + "/render-" + name + ".csv";
+        Status s = io::write_file_atomic(path, csv.data(), csv.size(), io::WriteOptions{true});
+        if (!s.ok()) return report_error(tool, path, s);
+    }
     if (json) {
         nlohmann::json j = nlohmann::json::array();
         for (const Entry& e : entries) {

@@ -125,23 +125,20 @@ public:
         init_grid();
         bmin.assign(blocks(), INFINITY);
         bmax.assign(blocks(), -INFINITY);
-        for (uint32_t z = 0; z < dims.z; ++z)
-            for (uint32_t y = 0; y < dims.y; ++y)
-                for (uint32_t x = 0; x < dims.x; ++x) {
-                    const float f = voxel(x, y, z);
-                    const uint64_t b = id(x / kBlock, y / kBlock, z / kBlock);
-                    if (f < bmin[b]) bmin[b] = f;
-                    if (f > bmax[b]) bmax[b] = f;
-                }
+        switch (v_.type) {
+            case VoxelType::kU8: scan<uint8_t>(); break;
+            case VoxelType::kI16: scan<int16_t>(); break;
+            case VoxelType::kU16: scan<uint16_t>(); break;
+            case VoxelType::kF32: scan<float>(); break;
+        }
     }
     void block(uint64_t b, float* out) const override {
-        const uint32_t x0 = uint32_t(b % nbx) * kBlock, y0 = uint32_t(b / nbx % nby) * kBlock,
-                       z0 = uint32_t(b / (uint64_t(nbx) * nby)) * kBlock;
-        for (int z = 0; z < kBlock; ++z)
-            for (int y = 0; y < kBlock; ++y)
-                for (int x = 0; x < kBlock; ++x)
-                    out[(z * kBlock + y) * kBlock + x] =
-                        voxel(std::min(x0 + x, dims.x - 1), std::min(y0 + y, dims.y - 1), std::min(z0 + z, dims.z - 1));
+        switch (v_.type) {
+            case VoxelType::kU8: copy_block<uint8_t>(b, out); break;
+            case VoxelType::kI16: copy_block<int16_t>(b, out); break;
+            case VoxelType::kU16: copy_block<uint16_t>(b, out); break;
+            case VoxelType::kF32: copy_block<float>(b, out); break;
+        }
     }
     float voxel(uint32_t x, uint32_t y, uint32_t z) const override {
         const uint64_t i = (uint64_t(z) * dims.y + y) * dims.x + x;
@@ -155,6 +152,44 @@ public:
     }
 
 private:
+    // Per-block min and max, the headers a .wvol file carries (NaN left out).
+    template <class T>
+    void scan() {
+        const T* src = static_cast<const T*>(v_.data);
+        for (uint32_t z = 0; z < dims.z; ++z)
+            for (uint32_t y = 0; y < dims.y; ++y) {
+                const T* row = src + (uint64_t(z) * dims.y + y) * dims.x;
+                const uint64_t base = id(0, y / kBlock, z / kBlock);
+                for (uint32_t bx = 0; bx < nbx; ++bx) {
+                    float mn = bmin[base + bx], mx = bmax[base + bx];
+                    const uint32_t x1 = std::min<uint32_t>(dims.x, (bx + 1) * kBlock);
+                    for (uint32_t x = bx * kBlock; x < x1; ++x) {
+                        const float f = float(row[x]);
+                        mn = f < mn ? f : mn;
+                        mx = f > mx ? f : mx;
+                    }
+                    bmin[base + bx] = mn;
+                    bmax[base + bx] = mx;
+                }
+            }
+    }
+    // Rows of the block converted to float; padding repeats the last voxel, as the
+    // compressed volume's edge blocks do not matter beyond the volume either.
+    template <class T>
+    void copy_block(uint64_t b, float* out) const {
+        const T* src = static_cast<const T*>(v_.data);
+        const uint32_t x0 = uint32_t(b % nbx) * kBlock, y0 = uint32_t(b / nbx % nby) * kBlock,
+                       z0 = uint32_t(b / (uint64_t(nbx) * nby)) * kBlock;
+        const uint32_t nx = std::min<uint32_t>(kBlock, dims.x - x0);
+        for (int z = 0; z < kBlock; ++z)
+            for (int y = 0; y < kBlock; ++y) {
+                const uint32_t yy = std::min(y0 + y, dims.y - 1), zz = std::min(z0 + z, dims.z - 1);
+                const T* row = src + (uint64_t(zz) * dims.y + yy) * dims.x + x0;
+                float* o = out + (z * kBlock + y) * kBlock;
+                for (uint32_t x = 0; x < nx; ++x) o[x] = float(row[x]);
+                for (uint32_t x = nx; x < uint32_t(kBlock); ++x) o[x] = float(row[nx - 1]);
+            }
+    }
     VolumeView v_;
 };
 
