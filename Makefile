@@ -27,7 +27,7 @@ test-sanitize: deps
 	@cd build-asan && ctest --output-on-failure -j$(JOBS)
 
 # The concurrent-reader and multi-threaded codec tests under ThreadSanitizer.
-TSAN_TESTS = *eight threads*,*thread count*,*any thread count*
+TSAN_TESTS = *eight threads*,*thread count*,*any thread count*,*1 and 2 threads*
 test-tsan: deps
 	@cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_TSAN=ON > build-tsan.configure.log 2>&1 || { cat build-tsan.configure.log; exit 1; }
 	@cmake --build build-tsan -j$(JOBS) --target wvol_tests -- --no-print-directory

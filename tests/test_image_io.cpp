@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "temp_dir.h"
 #include "wvol/image_io.h"
 
 namespace fs = std::filesystem;
@@ -28,28 +29,10 @@ using wvol::io::write_rgba_image;
 
 namespace {
 
-struct ImageDir {
-    fs::path path;
-    ImageDir() {
-        static std::atomic<unsigned> counter{0};
-        const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() / ("wvol_image_test." + std::to_string(::getpid()) + "." +
-                                            std::to_string(now) + "." + std::to_string(counter.fetch_add(1)));
-        fs::create_directories(path);
-    }
-    ~ImageDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-    ImageDir(const ImageDir&) = delete;
-    ImageDir& operator=(const ImageDir&) = delete;
-    std::string file(const std::string& name) const { return (path / name).string(); }
-    size_t entries() const {
-        size_t n = 0;
-        for ([[maybe_unused]] const auto& e : fs::directory_iterator(path)) ++n;
-        return n;
-    }
-};
+using wvol::test::TempDir;
+
+size_t entries(const TempDir& d) { return d.names().size(); }
+
 
 std::string slurp(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
@@ -89,7 +72,7 @@ const std::vector<float> kFrame = {
 }  // namespace
 
 TEST_CASE("write_rgba_image: PNG is sRGB with straight alpha") {
-    ImageDir dir;
+    TempDir dir;
     const std::string path = dir.file("frame.png");
     REQUIRE(write_rgba_image(path, 3, 2, kFrame.data(), false).ok());
     png_uint_32 w = 0, h = 0;
@@ -111,7 +94,7 @@ TEST_CASE("write_rgba_image: PNG is sRGB with straight alpha") {
 }
 
 TEST_CASE("write_rgba_image: EXR half round trip") {
-    ImageDir dir;
+    TempDir dir;
     const std::string path = dir.file("frame.exr");
     REQUIRE(write_rgba_image(path, 3, 2, kFrame.data(), false).ok());
     CHECK(slurp(path).substr(0, 4) == std::string("\x76\x2f\x31\x01", 4));
@@ -144,7 +127,7 @@ TEST_CASE("write_rgba_image: EXR half round trip") {
 }
 
 TEST_CASE("write_rgba_image: EXR float channels are exact") {
-    ImageDir dir;
+    TempDir dir;
     const std::string path = dir.file("frame.exr");
     REQUIRE(write_rgba_image(path, 3, 2, kFrame.data(), false, /*exr_float=*/true).ok());
     Imf::InputFile in(path.c_str());
@@ -171,7 +154,7 @@ TEST_CASE("write_rgba_image: EXR float channels are exact") {
 }
 
 TEST_CASE("write_rgba_image: existing files, bad paths") {
-    ImageDir dir;
+    TempDir dir;
     const float one[4] = {1, 1, 1, 1}, zero[4] = {0, 0, 0, 0};
     for (const char* name : {"a.png", "a.exr"}) {
         CAPTURE(name);
@@ -185,7 +168,7 @@ TEST_CASE("write_rgba_image: existing files, bad paths") {
         REQUIRE(write_rgba_image(path, 1, 1, zero, true).ok());
         CHECK(slurp(path) != before);
     }
-    CHECK(dir.entries() == 2);  // no temporaries left behind
+    CHECK(entries(dir) == 2);  // no temporaries left behind
 
     auto st = write_rgba_image(dir.file("a.tif"), 1, 1, one, false);
     CHECK(st.code() == ErrorCode::kInvalidArgument);
@@ -200,5 +183,5 @@ TEST_CASE("write_rgba_image: existing files, bad paths") {
     CHECK(write_rgba_image(dir.file("e.exr"), 1u << 16, 1u << 16, one, false).code() == ErrorCode::kTooLarge);
     CHECK(write_rgba_image(dir.file("no/such/dir.exr"), 1, 1, one, false).code() == ErrorCode::kIo);
     CHECK(write_rgba_image(dir.file("no/such/dir.png"), 1, 1, one, false).code() == ErrorCode::kIo);
-    CHECK(dir.entries() == 2);
+    CHECK(entries(dir) == 2);
 }

@@ -9,6 +9,7 @@
 
 #include "peers.h"
 #include "quality.h"
+#include "test_util.h"
 
 namespace wvol::test {
 namespace {
@@ -25,14 +26,6 @@ std::vector<T> smooth_field(Dims d, double amplitude, double offset) {
     return v;
 }
 
-template <class T>
-VolumeView view_of(const std::vector<T>& v, VoxelType type, Dims d) {
-    VolumeView out;
-    out.data = v.data();
-    out.type = type;
-    out.dims = d;
-    return out;
-}
 
 template <class T>
 void check_type(VoxelType type, double amplitude, double offset) {

@@ -6,18 +6,11 @@
 #include <vector>
 
 #include "quality.h"
+#include "test_util.h"
 
 namespace wvol::test {
 namespace {
 
-template <class T>
-VolumeView view_of(const std::vector<T>& v, VoxelType type, Dims d) {
-    VolumeView out;
-    out.data = v.data();
-    out.type = type;
-    out.dims = d;
-    return out;
-}
 
 TEST_CASE("quality: PSNR, SNR, RMSE and max error of a 2x2x1 volume, by hand") {
     // Original 0, 10, 20, 30: range 30, mean 15, variance (225+25+25+225)/4 = 125.

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "temp_dir.h"
 #include "tf_table.h"
 #include "wvol/render.h"
 
@@ -30,27 +31,8 @@ using wvol::render::detail::tf_opacity;
 
 namespace {
 
-struct TempDir {
-    fs::path path;
-    TempDir() {
-        static std::atomic<unsigned> counter{0};
-        const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() / ("wvol_tf_test." + std::to_string(::getpid()) + "." +
-                                            std::to_string(now) + "." + std::to_string(counter.fetch_add(1)));
-        fs::create_directories(path);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-    TempDir(const TempDir&) = delete;
-    TempDir& operator=(const TempDir&) = delete;
-    std::string write(const std::string& name, const std::string& text) const {
-        const std::string p = (path / name).string();
-        std::ofstream(p, std::ios::binary) << text;
-        return p;
-    }
-};
+using wvol::test::TempDir;
+
 
 // VTK's vtkPiecewiseFunction::GetTable between two nodes, written out again from VTK's
 // source for the test (independent of the library's copy).

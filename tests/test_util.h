@@ -30,6 +30,16 @@ struct TestVolume {
     }
 };
 
+// A view of a plain vector of voxels.
+template <class T>
+VolumeView view_of(const std::vector<T>& v, VoxelType type, Dims d) {
+    VolumeView out;
+    out.data = v.data();
+    out.type = type;
+    out.dims = d;
+    return out;
+}
+
 // A zero-filled volume of the given type and size.
 inline TestVolume blank(VoxelType type, Dims d) {
     return TestVolume{type, d, std::vector<uint8_t>(d.count() * voxel_size(type), 0)};

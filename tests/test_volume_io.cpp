@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "wvol/image_io.h"
+#include "temp_dir.h"
 #include "wvol/volume_io.h"
 
 namespace fs = std::filesystem;
@@ -33,37 +34,9 @@ using namespace wvol::io;
 
 namespace {
 
+using wvol::test::TempDir;
+
 // A fresh directory per test case, removed afterwards.
-struct TempDir {
-    fs::path path;
-    TempDir() {
-        static std::atomic<unsigned> counter{0};
-        const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
-        path = fs::temp_directory_path() /
-               ("wvol_io_test." + std::to_string(::getpid()) + "." + std::to_string(now) + "." +
-                std::to_string(counter.fetch_add(1)));
-        fs::create_directories(path);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path, ec);
-    }
-    TempDir(const TempDir&) = delete;
-    TempDir& operator=(const TempDir&) = delete;
-    std::string file(const std::string& name) const { return (path / name).string(); }
-    std::vector<std::string> names() const {
-        std::vector<std::string> out;
-        for (const auto& e : fs::directory_iterator(path)) out.push_back(e.path().filename().string());
-        std::sort(out.begin(), out.end());
-        return out;
-    }
-    bool has_temp_files() const {
-        for (const auto& n : names()) {
-            if (n.find(".tmp.") != std::string::npos) return true;
-        }
-        return false;
-    }
-};
 
 void put(const std::string& path, const std::string& bytes) {
     std::ofstream f(path, std::ios::binary | std::ios::trunc);
