@@ -75,11 +75,6 @@ public:
     }
 };
 
-template <class T>
-float as_float(T v) {
-    return float(v);
-}
-
 class CompressedSource final : public Source {
 public:
     explicit CompressedSource(const CompressedVolume& cv) : cv_(cv) {
@@ -454,8 +449,6 @@ public:
         aspect_ = float(opt.width) / float(opt.height);
         lim_ = {float(src.dims.x) - 1, float(src.dims.y) - 1, float(src.dims.z) - 1};
     }
-
-    const TfTable& lut() const { return lut_; }
 
     // The ray of pixel (px, py), in voxel coordinates, with t in mm.
     Ray ray(uint32_t px, uint32_t py) const {
