@@ -221,7 +221,6 @@ int bench_render(int argc, char** argv) {
             }
         }
         entries.push_back(std::move(ref));
-        brute.frames.clear();
         entries.push_back(std::move(brute));
         entries.push_back(std::move(raw));
         for (auto& e : mine) entries.push_back(std::move(e));

@@ -15,11 +15,11 @@ namespace wvol::cli {
 int cmd_encode(int argc, char** argv) {
     const std::string tool = argv[0];
     CLI::App app{"Compress a volume (NRRD or raw) into a .wvol file.", tool};
-    std::string input, output, type_name, endian = "little";
+    std::string input, output;
     double keep = 7.0;
     bool lossless = false, force = false, quiet = false, verbose = false, json = false, no_progress = false;
     int threads = 0, level = 1;
-    std::vector<uint32_t> dims;
+    RawInputOptions raw_opts;
     uint64_t max_voxels = kDefaultMaxVoxels;
     app.add_option("INPUT", input, "input volume: .nrrd, .nhdr, or raw with --dims and --type")->required();
     app.add_option("-o,--output", output, "output .wvol file")->required();
@@ -32,22 +32,19 @@ int cmd_encode(int argc, char** argv) {
     app.add_flag("-v,--verbose", verbose, "print the effective parameters");
     app.add_flag("--json", json, "print one JSON object with the results on stdout");
     app.add_flag("--no-progress", no_progress, "never draw a progress bar");
-    app.add_option("--dims", dims, "raw input: X Y Z (x fastest)")->expected(3);
-    app.add_option("--type", type_name, "raw input: u8|i16|u16|f32");
-    app.add_option("--endian", endian, "raw input byte order")->check(CLI::IsMember({"little", "big"}));
+    raw_opts.add(app, "input");
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
     app.add_option("--zstd-level", level, "zstd level of the storage stage (default 1; 19 saves ~2%)")->check(CLI::Range(1, 19));
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
     if (keep <= 0 && !lossless) return report_error(tool, "", "--keep must be above 0"), kExitUsage;
 
     std::optional<io::RawLayout> raw;
-    if (!dims.empty() || !type_name.empty()) {
-        auto t = parse_voxel_type(type_name);
-        if (dims.size() != 3 || !t) {
-            report_error(tool, "", "raw input needs --dims X Y Z and --type u8|i16|u16|f32");
+    if (raw_opts.given()) {
+        raw = raw_opts.layout();
+        if (!raw) {
+            report_error(tool, "", RawInputOptions::kIncomplete);
             return kExitUsage;
         }
-        raw = io::RawLayout{{dims[0], dims[1], dims[2]}, *t, endian == "big"};
         std::string ext = input.size() >= 5 ? input.substr(input.size() - 5) : "";
         for (auto& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
         if (ext == ".nrrd" || ext == ".nhdr") {

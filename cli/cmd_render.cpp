@@ -49,12 +49,12 @@ int cmd_render(int argc, char** argv) {
                  "min-max octree listed front to back, and an image-space quadtree for early ray termination.",
                  tool};
     std::string input, output, tf_arg = "skin", tf_name, size = "512x1024", view = "front", eye_s, at_s, up_s,
-                                 shading = "on", method = "object", type_name, endian = "little";
+                                 shading = "on", method = "object";
     double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99;
     bool ortho = false, stats = false, json = false, verbose = false, force = false, exr_float = false;
     uint32_t tile = 32;
     int threads = 0;
-    std::vector<uint32_t> dims;
+    RawInputOptions raw_opts;
     uint64_t max_voxels = kDefaultMaxVoxels;
     app.add_option("INPUT", input, ".wvol file, or an original volume (.nrrd, .nhdr, raw with --dims/--type)")->required();
     app.add_option("-o,--output", output, "image: .png (sRGB, 8-bit) or .exr (linear, premultiplied)")->required();
@@ -81,9 +81,7 @@ int cmd_render(int argc, char** argv) {
     app.add_flag("-v,--verbose", verbose, "echo every effective parameter");
     app.add_flag("-f,--force", force, "overwrite an existing output");
     app.add_flag("--exr-float", exr_float, "EXR with 32-bit float channels (default half)");
-    app.add_option("--dims", dims, "raw INPUT: X Y Z")->expected(3);
-    app.add_option("--type", type_name, "raw INPUT: u8|i16|u16|f32");
-    app.add_option("--endian", endian, "raw INPUT byte order")->check(CLI::IsMember({"little", "big"}));
+    raw_opts.add(app, "INPUT");
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
 
@@ -136,12 +134,8 @@ int cmd_render(int argc, char** argv) {
     } else {
         io::ReadLimits lim;
         lim.max_voxels = max_voxels;
-        std::optional<io::RawLayout> layout;
-        if (!dims.empty() || !type_name.empty()) {
-            auto t = parse_voxel_type(type_name);
-            if (dims.size() != 3 || !t) return report_error(tool, "", "raw input needs --dims X Y Z and --type"), kExitUsage;
-            layout = io::RawLayout{{dims[0], dims[1], dims[2]}, *t, endian == "big"};
-        }
+        const std::optional<io::RawLayout> layout = raw_opts.layout();
+        if (raw_opts.given() && !layout) return report_error(tool, "", RawInputOptions::kIncomplete), kExitUsage;
         auto v = io::read_volume(input, layout, lim);
         if (!v.ok()) return report_error(tool, input, v.status());
         raw = std::move(v).value();
@@ -159,11 +153,8 @@ int cmd_render(int argc, char** argv) {
         cam.up = *u;
         cam.fov_deg = fov;
         cam.orthographic = ortho;
-        if (ortho) {
-            // Frame the volume's bounding sphere, as the named views do.
-            const double ex = (d.x - 1) * spacing[0], ey = (d.y - 1) * spacing[1], ez = (d.z - 1) * spacing[2];
-            cam.ortho_half_height = 0.5 * std::sqrt(ex * ex + ey * ey + ez * ez);
-        }
+        // Frame the volume as the named views do.
+        if (ortho) cam.ortho_half_height = render::camera_view(d, spacing, "front", fov, true)->ortho_half_height;
     } else if (app.count("--azimuth") || app.count("--elevation")) {
         cam = render::camera_orbit(d, spacing, azimuth, elevation, fov, ortho);
     } else {

@@ -1165,10 +1165,10 @@ int cmd_report(int argc, char** argv) {
         "images); with --sweep, measure wvol at many keeps beside zfp and zstd; with --stability, run\n"
         "every adversarial volume (wvol phantom --kind list) through wvol, zfp and zstd.",
         a.tool};
-    std::string file, slices, sweep, out_dir, tolerances, name, type_name, endian = "little";
+    std::string file, slices, sweep, out_dir, tolerances, name;
     int repeat = 3;
     bool no_charts = false, stability = false;
-    std::vector<uint32_t> dims;
+    RawInputOptions raw_opts;
     // Not required by the parser: a mode without ORIGINAL (--stability) may come.
     app.add_option("ORIGINAL", a.original, "original volume: .nrrd, .nhdr, or raw with --dims and --type");
     app.add_option("FILE", file, ".wvol file to compare with ORIGINAL (not with --sweep)");
@@ -1190,18 +1190,13 @@ int cmd_report(int argc, char** argv) {
     app.add_flag("-q,--quiet", a.quiet, "sweep: no progress lines on stderr");
     app.add_flag("--stability", stability,
                  "the stability table: every adversarial case, for wvol, zfp and zstd (--out DIR also writes it)");
-    app.add_option("--dims", dims, "raw ORIGINAL: X Y Z (x fastest)")->expected(3);
-    app.add_option("--type", type_name, "raw ORIGINAL: u8|i16|u16|f32");
-    app.add_option("--endian", endian, "raw ORIGINAL byte order")->check(CLI::IsMember({"little", "big"}));
+    raw_opts.add(app, "ORIGINAL");
     app.add_option("--max-voxels", a.max_voxels, "refuse volumes with more voxels (default 2^34)");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
 
-    if (!dims.empty() || !type_name.empty()) {
-        auto t = parse_voxel_type(type_name);
-        if (dims.size() != 3 || !t)
-            return report_error(a.tool, "", "raw input needs --dims X Y Z and --type u8|i16|u16|f32"),
-                   kExitUsage;
-        a.raw = io::RawLayout{{dims[0], dims[1], dims[2]}, *t, endian == "big"};
+    if (raw_opts.given()) {
+        a.raw = raw_opts.layout();
+        if (!a.raw) return report_error(a.tool, "", RawInputOptions::kIncomplete), kExitUsage;
     }
     const bool sweeping = !sweep.empty();
     auto usage = [&](const std::string& msg) { return report_error(a.tool, "", msg), kExitUsage; };

@@ -427,6 +427,7 @@ inline void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch,
 
 struct Ray {
     V3 o, d, inv;  // in voxel coordinates (world / spacing)
+    V3 view;       // unit direction in world mm, for shading
 };
 
 class Renderer {
@@ -465,6 +466,7 @@ public:
         r.o = {o.x * inv_sp_[0], o.y * inv_sp_[1], o.z * inv_sp_[2]};
         r.d = {d.x * inv_sp_[0], d.y * inv_sp_[1], d.z * inv_sp_[2]};
         r.inv = {1 / r.d.x, 1 / r.d.y, 1 / r.d.z};
+        r.view = d;
         return r;
     }
 
@@ -509,7 +511,6 @@ public:
               std::min(float((bz + 1) * kBlock), lim_.z)};
     }
 
-    V3 view_dir(const Ray& r) const { return normalize({r.d.x * float(src_.spacing[0]), r.d.y * float(src_.spacing[1]), r.d.z * float(src_.spacing[2])}); }
 
     const Source& src_;
     RenderOptions opt_;
@@ -656,7 +657,6 @@ public:
             for (const Worker::LiveRay& lr : w.live) {
                 const Ray& ray = w.rays[lr.pixel];
                 Pixel& px = w.pixels[lr.pixel];
-                const V3 view = r_.view_dir(ray);
                 for (int64_t k = lr.k0; k < lr.k1; ++k) {
                     const V3 s = r_.at(ray, k);
                     if (!Renderer::inside(s, lo, hi)) continue;
@@ -665,7 +665,7 @@ public:
                                   ((int(s.z) - oz - kApronLo) >> 2) << 4;
                     if (!(cells >> c & 1)) continue;
                     ++w.stats.samples;
-                    composite(r_.lut_, r_.shading_, fetch, s.x, s.y, s.z, r_.inv_sp_, view, px);
+                    composite(r_.lut_, r_.shading_, fetch, s.x, s.y, s.z, r_.inv_sp_, ray.view, px);
                     if (px.a >= ert) {
                         w.done[lr.pixel] = 1;
                         w.quad.set(lr.pixel % T, lr.pixel / T);
@@ -924,7 +924,6 @@ void render_ray_order(const Renderer& r, uint32_t tx0, uint32_t ty0, Image& img,
         for (uint32_t x = 0; x < tw; ++x) {
             const Ray ray = r.ray(tx0 + x, ty0 + y);
             Pixel px;
-            const V3 view = r.view_dir(ray);
             // Walk the blocks the ray crosses in order, with the same boxes as the object-order
             // renderer, so both take exactly the same samples.
             int64_t k0, k1;
@@ -935,7 +934,7 @@ void render_ray_order(const Renderer& r, uint32_t tx0, uint32_t ty0, Image& img,
                     const V3 p = r.at(ray, k);
                     if (!Renderer::inside(p, vlo, r.lim_)) continue;
                     ++st.samples;
-                    composite(r.lut_, r.shading_, fetch, p.x, p.y, p.z, r.inv_sp_, view, px);
+                    composite(r.lut_, r.shading_, fetch, p.x, p.y, p.z, r.inv_sp_, ray.view, px);
                     if (px.a >= ert) {
                         ++st.rays_terminated;
                         stop = true;
