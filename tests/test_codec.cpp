@@ -13,6 +13,8 @@
 
 using namespace wvol;
 using wvol::test::TestVolume;
+using wvol::test::lossless;
+using wvol::test::lossy;
 
 namespace {
 
@@ -28,18 +30,6 @@ CompressedVolume must_open(const Encoded& e) {
     auto cv = CompressedVolume::from_bytes(e.bytes.data(), e.bytes.size());
     REQUIRE_MESSAGE(cv.ok(), cv.status().message());
     return std::move(cv).value();
-}
-
-EncodeOptions lossless() {
-    EncodeOptions o;
-    o.lossless = true;
-    return o;
-}
-
-EncodeOptions lossy(double keep) {
-    EncodeOptions o;
-    o.keep_percent = keep;
-    return o;
 }
 
 // Every voxel through voxel() equals the full decode, and block headers bound it exactly.

@@ -6,10 +6,13 @@
 #include <cstdio>
 
 #include "data_files.h"
+#include "test_util.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
 using namespace wvol;
+using wvol::test::lossless;
+using wvol::test::lossy;
 
 namespace {
 
@@ -45,18 +48,6 @@ RoundTrip round_trip(const io::Volume& v, EncodeOptions opt) {
     return r;
 }
 
-EncodeOptions lossless() {
-    EncodeOptions o;
-    o.lossless = true;
-    return o;
-}
-
-EncodeOptions keep(double k) {
-    EncodeOptions o;
-    o.keep_percent = k;
-    return o;
-}
-
 }  // namespace
 
 TEST_SUITE("data") {
@@ -66,7 +57,7 @@ TEST_SUITE("data") {
         io::Volume v = load(*path);
         RoundTrip r = round_trip(v, lossless());
         CHECK(r.decoded == v.data);
-        RoundTrip l = round_trip(v, keep(7));
+        RoundTrip l = round_trip(v, lossy(7));
         CHECK(l.enc.stats.error.psnr_db > 40);
     }
 
@@ -79,7 +70,7 @@ TEST_SUITE("data") {
             CHECK(round_trip(v, lossless()).decoded == v.data);
             double prev = INFINITY;
             for (double k : {3.0, 7.0, 10.0}) {
-                RoundTrip r = round_trip(v, keep(k));
+                RoundTrip r = round_trip(v, lossy(k));
                 ErrorStats s = compare_volumes(v.view(), VolumeView{r.decoded.data(), v.type, v.dims});
                 CHECK(s.rmse == doctest::Approx(r.enc.stats.error.rmse));
                 CHECK(s.rmse < prev);
@@ -92,7 +83,7 @@ TEST_SUITE("data") {
         auto path = test::data_file("vhm_head.nhdr");
         if (!path) return;
         io::Volume v = load(*path);
-        RoundTrip k7 = round_trip(v, keep(7));
+        RoundTrip k7 = round_trip(v, lossy(7));
         MESSAGE("keep 7: ratio " << k7.info.ratio() << ", PSNR " << k7.enc.stats.error.psnr_db << " dB");
         CHECK(k7.enc.stats.error.psnr_db >= 58);
         CHECK(k7.info.ratio() >= 18);

@@ -30,6 +30,18 @@ struct TestVolume {
     }
 };
 
+// Encoder options for the two modes.
+inline EncodeOptions lossless() {
+    EncodeOptions o;
+    o.lossless = true;
+    return o;
+}
+inline EncodeOptions lossy(double keep) {
+    EncodeOptions o;
+    o.keep_percent = keep;
+    return o;
+}
+
 // A view of a plain vector of voxels.
 template <class T>
 VolumeView view_of(const std::vector<T>& v, VoxelType type, Dims d) {
