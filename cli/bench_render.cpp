@@ -153,12 +153,16 @@ int bench_render(int argc, char** argv) {
         std::fprintf(stderr, "%s: %s: wvol object order on raw\n", tool.c_str(), tfn.c_str());
         Entry raw{"wvol object order, raw", tfn};
         raw.bytes = vol->data.size();
+        // One renderer per contender for all its frames, as a viewer keeps one (VTK's
+        // mapper keeps its state between frames too).
+        auto t = now();
+        render::VolumeRenderer raw_renderer(vol->view());
         for (int f = 0; f <= frames; ++f) {
-            auto t = now();
-            auto im = render::render(vol->view(), *cam, *tf, ro, &raw.stats);
+            auto im = raw_renderer.render(*cam, *tf, ro, &raw.stats);
             if (!im.ok()) return report_error(tool, input, im.status());
-            // Per frame: octree and tiles; the raw source's one-time min-max scan (what a
-            // .wvol file carries in its headers) is left out, as VTK's set-up is.
+            // Per frame: the TF table and the tiles. The raw source's min-max scan (what a
+            // .wvol file carries in its headers) and the octree are built once, in the
+            // first image, as VTK's set-up is.
             const double s = raw.stats.seconds_octree + raw.stats.seconds_render;
             if (f == 0) {
                 raw.first_s = seconds_since(t);
@@ -174,12 +178,14 @@ int bench_render(int argc, char** argv) {
             Entry e{"wvol keep " + format_number((*keep_list)[i]), tfn, (*keep_list)[i], sizes[i]};
             auto t = now();
             OpenOptions oo;
-            oo.cell_ranges = false;
+            // Cell ranges (one decode pass at open) let the renderer decode only the cells
+            // that can show; the pass counts in the first image.
             oo.threads = threads;
             auto cv = CompressedVolume::open(files[i], oo);
             if (!cv.ok()) return report_error(tool, files[i], cv.status());
+            render::VolumeRenderer renderer(*cv);
             for (int f = 0; f <= frames; ++f) {
-                auto im = render::render(*cv, *cam, *tf, ro, &e.stats);
+                auto im = renderer.render(*cam, *tf, ro, &e.stats);
                 if (!im.ok()) return report_error(tool, files[i], im.status());
                 const double s = e.stats.seconds_octree + e.stats.seconds_render;
                 if (f == 0) {

@@ -1,5 +1,6 @@
 // `wvol render IN -o OUT.png|OUT.exr`: direct volume rendering of a .wvol file (the
 // paper's object-order ray caster), or of an original volume (the baseline/reference).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -53,7 +54,7 @@ int cmd_render(int argc, char** argv) {
     double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99;
     bool ortho = false, stats = false, json = false, verbose = false, force = false, exr_float = false;
     uint32_t tile = 32;
-    int threads = 0;
+    int threads = 0, frames = 0;
     RawInputOptions raw_opts;
     uint64_t max_voxels = kDefaultMaxVoxels;
     app.add_option("INPUT", input, ".wvol file, or an original volume (.nrrd, .nhdr, raw with --dims/--type)")->required();
@@ -76,6 +77,8 @@ int cmd_render(int argc, char** argv) {
     app.add_option("-T,--threads", threads, "render threads, 0 = all cores")->check(CLI::Range(0, 1024));
     app.add_option("--method", method, "object (the paper's) or ray (the reference)")
         ->check(CLI::IsMember({"object", "ray"}));
+    app.add_option("--frames", frames, "render N more frames with the same renderer and report their median time")
+        ->check(CLI::Range(0, 1000));
     app.add_flag("--stats", stats, "print timings and counters");
     app.add_flag("--json", json, "print the statistics as one JSON object");
     app.add_flag("-v,--verbose", verbose, "echo every effective parameter");
@@ -125,7 +128,6 @@ int cmd_render(int argc, char** argv) {
         OpenOptions oo;
         oo.threads = threads;
         oo.max_voxels = max_voxels;
-        oo.cell_ranges = false;  // the renderer reads block ranges only
         auto v = CompressedVolume::open(input, oo);
         if (!v.ok()) return report_error(tool, input, v.status());
         cv.emplace(std::move(v).value());
@@ -176,8 +178,19 @@ int cmd_render(int argc, char** argv) {
 
     install_signal_handlers();
     render::RenderStats st;
-    auto img = cv ? render::render(*cv, cam, tf, ro, &st) : render::render(raw.view(), cam, tf, ro, &st);
+    auto renderer = cv ? render::VolumeRenderer(*cv) : render::VolumeRenderer(raw.view());
+    auto img = renderer.render(cam, tf, ro, &st);
     if (!img.ok()) return report_error(tool, input, img.status());
+    // Further frames reuse the renderer; their median is the per-frame time.
+    std::vector<double> frame_s;
+    for (int f = 0; f < frames; ++f) {
+        render::RenderStats fs;
+        auto again = renderer.render(cam, tf, ro, &fs);
+        if (!again.ok()) return report_error(tool, input, again.status());
+        frame_s.push_back(fs.seconds_octree + fs.seconds_render);
+    }
+    std::sort(frame_s.begin(), frame_s.end());
+    const double frame_median = frame_s.empty() ? 0.0 : frame_s[frame_s.size() / 2];
     Status ws = io::write_rgba_image(output, img->width, img->height, img->rgba.data(), force, exr_float);
     if (!ws.ok()) return report_error(tool, output, ws);
 
@@ -190,6 +203,7 @@ int cmd_render(int argc, char** argv) {
         j["method"] = method;
         j["tile"] = ro.tile;
         j["seconds"] = {{"open", open_s}, {"octree", st.seconds_octree}, {"render", st.seconds_render}};
+        if (frames > 0) j["seconds"]["frame_median"] = frame_median, j["frames"] = frames;
         j["tiles"] = st.tiles;
         j["tiles_per_thread"] = st.tiles_per_thread;
         j["blocks_listed"] = st.blocks_listed;
@@ -207,6 +221,7 @@ int cmd_render(int argc, char** argv) {
         std::printf("image:        %ux%u -> %s\n", img->width, img->height, output.c_str());
         std::printf("time:         open %.3f s, octree %.3f s, render %.3f s\n", open_s, st.seconds_octree,
                     st.seconds_render);
+        if (frames > 0) std::printf("frames:       %d more, median %.4f s per frame\n", frames, frame_median);
         std::printf("tiles:        %llu (per thread: %s)\n", (unsigned long long)st.tiles, per.c_str());
         std::printf("blocks:       %llu listed, %llu skipped by the TF, %llu skipped as opaque, %llu decoded\n",
                     (unsigned long long)st.blocks_listed, (unsigned long long)st.blocks_skipped_tf,

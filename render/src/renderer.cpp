@@ -11,6 +11,7 @@
 // without seams.
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -22,6 +23,10 @@
 #include <cstdlib>
 #if defined(__linux__)
 #include <sys/mman.h>
+#endif
+
+#if defined(__SSE__)
+#include <xmmintrin.h>
 #endif
 
 #include "tf_table.h"
@@ -62,12 +67,20 @@ public:
     double spacing[3] = {1, 1, 1};
     uint32_t nbx = 0, nby = 0, nbz = 0;
     std::vector<float> bmin, bmax;  // per block, from the headers (compressed) or a scan (raw)
-    // Voxels of block b as floats, 16^3, x fastest (padding arbitrary but finite).
-    virtual void block(uint64_t b, float* out) const = 0;
+    // Per cell, index 64 b + c (c: x fastest in the block): the range of its in-volume
+    // voxels (+inf, -inf for none); the block's range where the volume has no cell ranges.
+    std::vector<float> cmin, cmax;
+    // Cell c of block b as floats, written into `block_out`, the block's 16^3 layout.
+    virtual void cell(uint64_t b, int c, float* block_out) const = 0;
     // One voxel (the ray-order reference).
     virtual float voxel(uint32_t x, uint32_t y, uint32_t z) const = 0;
     uint64_t blocks() const { return uint64_t(nbx) * nby * nbz; }
     uint64_t id(uint32_t bx, uint32_t by, uint32_t bz) const { return (uint64_t(bz) * nby + by) * nbx + bx; }
+    void block_xyz(uint64_t b, uint32_t& bx, uint32_t& by, uint32_t& bz) const {
+        bx = uint32_t(b % nbx);
+        by = uint32_t(b / nbx % nby);
+        bz = uint32_t(b / (uint64_t(nbx) * nby));
+    }
     void init_grid() {
         nbx = (dims.x + kBlock - 1) / kBlock;
         nby = (dims.y + kBlock - 1) / kBlock;
@@ -90,24 +103,42 @@ public:
                     bmin[id(x, y, z)] = cv.block_min(x, y, z);
                     bmax[id(x, y, z)] = cv.block_max(x, y, z);
                 }
-    }
-    void block(uint64_t b, float* out) const override {
-        const uint32_t bx = uint32_t(b % nbx), by = uint32_t(b / nbx % nby), bz = uint32_t(b / (uint64_t(nbx) * nby));
-        switch (cv_.info().type) {
-            case VoxelType::kU8: convert<uint8_t>(bx, by, bz, out); break;
-            case VoxelType::kI16: convert<int16_t>(bx, by, bz, out); break;
-            case VoxelType::kU16: convert<uint16_t>(bx, by, bz, out); break;
-            case VoxelType::kF32: cv_.block(bx, by, bz, out); break;
+        cmin.resize(blocks() * 64);
+        cmax.resize(blocks() * 64);
+        for (uint64_t b = 0; b < blocks(); ++b) {
+            uint32_t bx, by, bz;
+            block_xyz(b, bx, by, bz);
+            for (int c = 0; c < 64; ++c) {
+                const uint32_t cx = 4 * bx + (c & 3), cy = 4 * by + ((c >> 2) & 3), cz = 4 * bz + (c >> 4);
+                cmin[b * 64 + c] = cv.cell_min(cx, cy, cz);
+                cmax[b * 64 + c] = cv.cell_max(cx, cy, cz);
+            }
         }
     }
     float voxel(uint32_t x, uint32_t y, uint32_t z) const override { return float(cv_.voxel(x, y, z)); }
+    void cell(uint64_t b, int c, float* block_out) const override {
+        switch (cv_.info().type) {
+            case VoxelType::kU8: convert_cell<uint8_t>(b, c, block_out); break;
+            case VoxelType::kI16: convert_cell<int16_t>(b, c, block_out); break;
+            case VoxelType::kU16: convert_cell<uint16_t>(b, c, block_out); break;
+            case VoxelType::kF32: convert_cell<float>(b, c, block_out); break;
+        }
+    }
 
 private:
     template <class T>
-    void convert(uint32_t bx, uint32_t by, uint32_t bz, float* out) const {
-        T buf[kBlock * kBlock * kBlock];
-        cv_.block(bx, by, bz, buf);
-        for (int i = 0; i < kBlock * kBlock * kBlock; ++i) out[i] = float(buf[i]);
+    void convert_cell(uint64_t b, int c, float* block_out) const {
+        uint32_t bx, by, bz;
+        block_xyz(b, bx, by, bz);
+        const int lx = 4 * (c & 3), ly = 4 * ((c >> 2) & 3), lz = 4 * (c >> 4);
+        T buf[64];
+        cv_.cell(4 * bx + (c & 3), 4 * by + ((c >> 2) & 3), 4 * bz + (c >> 4), buf);
+        for (int z = 0; z < 4; ++z)
+            for (int y = 0; y < 4; ++y) {
+                float* o = block_out + (size_t(lz + z) * kBlock + size_t(ly + y)) * kBlock + lx;
+                const T* in = buf + (z * 4 + y) * 4;
+                for (int x = 0; x < 4; ++x) o[x] = float(in[x]);
+            }
     }
     const CompressedVolume& cv_;
 };
@@ -120,6 +151,8 @@ public:
         init_grid();
         bmin.assign(blocks(), INFINITY);
         bmax.assign(blocks(), -INFINITY);
+        cmin.assign(blocks() * 64, INFINITY);
+        cmax.assign(blocks() * 64, -INFINITY);
         switch (v_.type) {
             case VoxelType::kU8: scan<uint8_t>(); break;
             case VoxelType::kI16: scan<int16_t>(); break;
@@ -127,12 +160,12 @@ public:
             case VoxelType::kF32: scan<float>(); break;
         }
     }
-    void block(uint64_t b, float* out) const override {
+    void cell(uint64_t b, int c, float* block_out) const override {
         switch (v_.type) {
-            case VoxelType::kU8: copy_block<uint8_t>(b, out); break;
-            case VoxelType::kI16: copy_block<int16_t>(b, out); break;
-            case VoxelType::kU16: copy_block<uint16_t>(b, out); break;
-            case VoxelType::kF32: copy_block<float>(b, out); break;
+            case VoxelType::kU8: copy_cell<uint8_t>(b, c, block_out); break;
+            case VoxelType::kI16: copy_cell<int16_t>(b, c, block_out); break;
+            case VoxelType::kU16: copy_cell<uint16_t>(b, c, block_out); break;
+            case VoxelType::kF32: copy_cell<float>(b, c, block_out); break;
         }
     }
     float voxel(uint32_t x, uint32_t y, uint32_t z) const override {
@@ -147,7 +180,7 @@ public:
     }
 
 private:
-    // Per-block min and max, the headers a .wvol file carries (NaN left out).
+    // Per-block and per-cell min and max, what a .wvol file carries (NaN left out).
     template <class T>
     void scan() {
         const T* src = static_cast<const T*>(v_.data);
@@ -155,34 +188,42 @@ private:
             for (uint32_t y = 0; y < dims.y; ++y) {
                 const T* row = src + (uint64_t(z) * dims.y + y) * dims.x;
                 const uint64_t base = id(0, y / kBlock, z / kBlock);
-                for (uint32_t bx = 0; bx < nbx; ++bx) {
-                    float mn = bmin[base + bx], mx = bmax[base + bx];
-                    const uint32_t x1 = std::min<uint32_t>(dims.x, (bx + 1) * kBlock);
-                    for (uint32_t x = bx * kBlock; x < x1; ++x) {
+                const int cyz = int((y % kBlock) / 4) * 4 + int((z % kBlock) / 4) * 16;
+                for (uint32_t x0 = 0; x0 < dims.x; x0 += 4) {
+                    const uint64_t b = base + x0 / kBlock;
+                    const size_t ci = size_t(b) * 64 + size_t(cyz + int((x0 % kBlock) / 4));
+                    float mn = cmin[ci], mx = cmax[ci];
+                    const uint32_t x1 = std::min<uint32_t>(dims.x, x0 + 4);
+                    for (uint32_t x = x0; x < x1; ++x) {
                         const float f = float(row[x]);
                         mn = f < mn ? f : mn;
                         mx = f > mx ? f : mx;
                     }
-                    bmin[base + bx] = mn;
-                    bmax[base + bx] = mx;
+                    cmin[ci] = mn;
+                    cmax[ci] = mx;
                 }
             }
+        for (uint64_t b = 0; b < blocks(); ++b)
+            for (int c = 0; c < 64; ++c) {
+                bmin[b] = std::min(bmin[b], cmin[b * 64 + c]);
+                bmax[b] = std::max(bmax[b], cmax[b * 64 + c]);
+            }
     }
-    // Rows of the block converted to float; padding repeats the last voxel, as the
-    // compressed volume's edge blocks do not matter beyond the volume either.
+    // One cell; voxels beyond the volume repeat the edge voxels (the padding's values do
+    // not matter: no sample reads them).
     template <class T>
-    void copy_block(uint64_t b, float* out) const {
+    void copy_cell(uint64_t b, int c, float* block_out) const {
         const T* src = static_cast<const T*>(v_.data);
-        const uint32_t x0 = uint32_t(b % nbx) * kBlock, y0 = uint32_t(b / nbx % nby) * kBlock,
-                       z0 = uint32_t(b / (uint64_t(nbx) * nby)) * kBlock;
-        const uint32_t nx = std::min<uint32_t>(kBlock, dims.x - x0);
-        for (int z = 0; z < kBlock; ++z)
-            for (int y = 0; y < kBlock; ++y) {
-                const uint32_t yy = std::min(y0 + y, dims.y - 1), zz = std::min(z0 + z, dims.z - 1);
-                const T* row = src + (uint64_t(zz) * dims.y + yy) * dims.x + x0;
-                float* o = out + (z * kBlock + y) * kBlock;
-                for (uint32_t x = 0; x < nx; ++x) o[x] = float(row[x]);
-                for (uint32_t x = nx; x < uint32_t(kBlock); ++x) o[x] = float(row[nx - 1]);
+        uint32_t bx, by, bz;
+        block_xyz(b, bx, by, bz);
+        const int lx = 4 * (c & 3), ly = 4 * ((c >> 2) & 3), lz = 4 * (c >> 4);
+        for (int z = lz; z < lz + 4; ++z)
+            for (int y = ly; y < ly + 4; ++y) {
+                const uint32_t yy = std::min(by * kBlock + uint32_t(y), dims.y - 1);
+                const uint32_t zz = std::min(bz * kBlock + uint32_t(z), dims.z - 1);
+                const T* row = src + (uint64_t(zz) * dims.y + yy) * dims.x;
+                float* o = block_out + (size_t(z) * kBlock + size_t(y)) * kBlock;
+                for (int x = lx; x < lx + 4; ++x) o[x] = float(row[std::min(bx * kBlock + uint32_t(x), dims.x - 1)]);
             }
     }
     VolumeView v_;
@@ -264,6 +305,7 @@ public:
     void reset() {
         for (auto& c : count_) std::fill(c.begin(), c.end(), uint8_t(0));
     }
+    uint32_t size() const { return n_; }
     bool opaque(uint32_t x, uint32_t y) const { return count_[0][size_t(y) * n_ + x] != 0; }
     bool root_opaque() const { return count_.back()[0] == (levels_ == 1 ? 1 : 4); }
     // Marks a pixel opaque; a node whose four children are all opaque is opaque in its parent.
@@ -333,24 +375,9 @@ struct Corners {
     float operator()(int dx, int dy, int dz) const { return fetch(ix + dx, iy + dy, iz + dz); }
 };
 
-// Voxels of a brick: all corners sit at fixed offsets from one pointer.
-struct BrickFetch {
-    const float* brick;
-    int ox, oy, oz;  // volume coordinates of brick voxel (0, 0, 0)
-};
-struct BrickCorners {
-    const float* p;
-    float operator()(int dx, int dy, int dz) const {
-        return p[(ptrdiff_t(dz) * kBrick + dy) * kBrick + dx];
-    }
-};
-
 template <class Fetch>
 inline Corners<Fetch> corners_at(const Fetch& f, int ix, int iy, int iz) {
     return {f, ix, iy, iz};
-}
-inline BrickCorners corners_at(const BrickFetch& f, int ix, int iy, int iz) {
-    return {f.brick + (size_t(iz - f.oz) * kBrick + size_t(iy - f.oy)) * kBrick + size_t(ix - f.ox)};
 }
 
 // Trilinear blend of eight corner values with weights (a, b, c); one arithmetic order
@@ -388,27 +415,30 @@ struct Pixel {
     float r = 0, g = 0, b = 0, a = 0;
 };
 
-// One sample: TF lookup, shading, front-to-back compositing. Returns the sample's alpha
-// (0: nothing composited). `fetch` is used for the gradient only when the sample shows.
-template <class Fetch>
-inline void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch, float u, float v, float w,
-                      const float inv_sp[3], V3 view, Pixel& px) {
-    const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
-    const float wa = u - fu, wb = v - fv, wc = w - fw;
-    const auto corner = corners_at(fetch, int(fu), int(fv), int(fw));
-    const float value = trilinear_c(corner, wa, wb, wc);
-    const TfTable::Entry e = lut.at_linear(value);
-    if (e.a <= 0) return;
+// 1 / sqrt(x) for x > 0 to about 2^-22 relative: the hardware estimate and one Newton
+// step, a few cycles where sqrt and a divide take tens.
+inline float inv_sqrt(float x) {
+#if defined(__SSE__)
+    const float y = _mm_cvtss_f32(_mm_rsqrt_ss(_mm_set_ss(x)));
+    return y * (1.5f - 0.5f * x * y * y);
+#else
+    return 1 / std::sqrt(x);
+#endif
+}
+
+// Shading and front-to-back compositing of a sample with TF entry `e` and central-
+// difference gradient `dg` in voxel units (not yet halved).
+inline void shade_composite(const TfTable::Entry& e, const Shading& sh, V3 dg, const float inv_sp[3], V3 view,
+                            Pixel& px) {
     float r = e.r, g = e.g, b = e.b;
     if (sh.on) {
-        // Central differences in mm; only the direction matters (two-sided lighting).
-        const V3 dg = gradient_c(corner, wa, wb, wc);
+        // The gradient in mm; only its direction matters (two-sided lighting).
         const V3 grad{dg.x * 0.5f * inv_sp[0], dg.y * 0.5f * inv_sp[1], dg.z * 0.5f * inv_sp[2]};
-        const float gl = std::sqrt(dot(grad, grad));
+        const float gg = dot(grad, grad);
         float lit = sh.ambient + sh.diffuse, spec = 0;
-        if (gl > 1e-6f) {
+        if (gg > 1e-12f) {
             // Headlight: the light comes from the eye; two-sided, as VTK's default.
-            const float nl = std::fabs(dot(grad, view)) / gl;
+            const float nl = std::min(1.0f, std::fabs(dot(grad, view)) * inv_sqrt(gg));
             lit = sh.ambient + sh.diffuse * nl;
             spec = sh.specular * (sh.int_power >= 0 ? pow_int(nl, sh.int_power) : std::pow(nl, sh.power));
         }
@@ -421,6 +451,19 @@ inline void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch,
     px.g += t * g;
     px.b += t * b;
     px.a += t;
+}
+
+// One sample of the reference: trilinear value, TF lookup, and the gradient only when
+// the sample shows.
+template <class Fetch>
+inline void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch, float u, float v, float w,
+                      const float inv_sp[3], V3 view, Pixel& px) {
+    const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
+    const float wa = u - fu, wb = v - fv, wc = w - fw;
+    const auto corner = corners_at(fetch, int(fu), int(fv), int(fw));
+    const TfTable::Entry e = lut.at_linear(trilinear_c(corner, wa, wb, wc));
+    if (e.a <= 0) return;
+    shade_composite(e, sh, sh.on ? gradient_c(corner, wa, wb, wc) : V3{0, 0, 0}, inv_sp, view, px);
 }
 
 // ---- the renderer ----
@@ -555,20 +598,35 @@ constexpr uint32_t kCacheBlocks = 1024;  // 16 MiB per thread
 // Assembled bricks (block + apron) are kept too: most blocks are listed by several tiles.
 constexpr uint32_t kCacheBricks = 512;   // 14 MiB per thread
 constexpr size_t kBrickFloats = size_t(kBrick) * kBrick * kBrick;
+// Per brick, the corners its samples use (block voxels 0..16 on each axis) as (dx, dy, dz,
+// value), dx.. the central differences: filled cell by cell at a cell's first sample, so
+// a sample's value and gradient are one blend of 8 vector loads instead of 40 voxel reads.
+constexpr int kGradSide = kBlock + 1;
+constexpr size_t kGradFloats = size_t(kGradSide) * kGradSide * kGradSide * 4;
 
-// Per-thread state of the object-order renderer.
+using F4 = float __attribute__((vector_size(16)));
+inline F4 lerp4(F4 x, F4 y, float t) { return x + t * (y - x); }
+
+// Per-thread state of the object-order renderer. It lives as long as its VolumeRenderer,
+// so the caches' memory is allocated and faulted in once, not every frame; what they
+// hold is dropped at the start of each frame.
 struct Worker {
-    std::vector<uint64_t> cells_of;   // per block: its cell_visible, once known
-    std::vector<uint8_t> cells_known;
+    std::vector<uint64_t> cells_of;   // per block: its cell_visible, when cells_frame[b] == frame
+    std::vector<uint32_t> cells_frame;
+    uint32_t frame = 0;
     std::vector<int32_t> slot_of;     // per block: its slot in `decoded`, or -1
     std::vector<int64_t> block_in;    // per slot: the block it holds, or -1
+    std::vector<uint64_t> cells_in;   // per slot: bit c: cell c is decoded
     PageBuffer decoded;               // 4096 floats per slot
     uint32_t next_slot = 0;
     std::vector<int32_t> brick_slot_of;  // per block: its slot in `bricks`, or -1
     std::vector<int64_t> brick_in;       // per brick slot: the block, or -1
     PageBuffer bricks;
     uint32_t next_brick = 0;
-    uint64_t cell_visible = 0;        // bit c: cell c of the current brick may show
+    PageBuffer grads;                    // kGradFloats per brick slot
+    std::vector<uint64_t> grads_ready;   // per brick slot: bit c: cell c's corners are in
+    std::vector<uint64_t> brick_cells;   // per brick slot: bit c: cell c's samples may show
+    uint32_t brick_slot = 0;             // slot of the current brick
     std::vector<int32_t> list;        // the tile's blocks, front to back
     std::vector<std::pair<float, int32_t>> keys;
     struct LiveRay {
@@ -583,14 +641,36 @@ struct Worker {
     RenderStats stats;
     Worker(uint64_t blocks, uint32_t tile)
         : cells_of(blocks, 0),
-          cells_known(blocks, 0),
+          cells_frame(blocks, 0),
           slot_of(blocks, -1),
           block_in(std::min<uint64_t>(kCacheBlocks, blocks), -1),
+          cells_in(block_in.size(), 0),
           decoded(block_in.size() * 4096),
           brick_slot_of(blocks, -1),
           brick_in(std::min<uint64_t>(kCacheBricks, blocks), -1),
           bricks(brick_in.size() * kBrickFloats),
-          quad(tile) {}
+          grads(brick_in.size() * kGradFloats),
+          grads_ready(brick_in.size(), 0),
+          brick_cells(brick_in.size(), 0),
+          quad(tile) {
+        // Cells never decoded are copied into bricks (and never sampled): keep them defined.
+        std::memset(decoded.get(), 0, block_in.size() * 4096 * sizeof(float));
+    }
+
+    // Forgets what the caches hold (the transfer function may have changed) and the stats.
+    void begin_frame(uint32_t tile) {
+        for (int64_t& b : block_in)
+            if (b >= 0) slot_of[size_t(b)] = -1, b = -1;
+        for (int64_t& b : brick_in)
+            if (b >= 0) brick_slot_of[size_t(b)] = -1, b = -1;
+        next_slot = next_brick = 0;
+        if (++frame == 0) {  // wrapped: no stale entry may read as current
+            std::fill(cells_frame.begin(), cells_frame.end(), 0u);
+            frame = 1;
+        }
+        if (quad.size() != tile) quad = OpaqueQuadtree(tile);
+        stats = {};
+    }
 };
 
 class ObjectOrder {
@@ -646,26 +726,39 @@ public:
                 ++w.stats.blocks_skipped_opaque;
                 continue;
             }
-            const float* brick = make_brick(w, bx, by, bz);
-            const uint64_t cells = w.cell_visible;
+            const uint64_t cells = visible_cells(w, b);
             if (!cells) {
-                ++w.stats.blocks_skipped_tf;  // the decoded voxels show nothing
+                ++w.stats.blocks_skipped_tf;  // no cell's samples can show: nothing decoded
                 continue;
             }
+            const float* brick = make_brick(w, bx, by, bz, cells);
+            const uint64_t shows = w.brick_cells[w.brick_slot];
             const int ox = int(bx) * kBlock - kApronLo, oy = int(by) * kBlock - kApronLo, oz = int(bz) * kBlock - kApronLo;
-            const BrickFetch fetch{brick, ox, oy, oz};
+            float* grads = w.grads.get() + size_t(w.brick_slot) * kGradFloats;
+            uint64_t& ready = w.grads_ready[w.brick_slot];
+            uint64_t samples = 0;
             for (const Worker::LiveRay& lr : w.live) {
                 const Ray& ray = w.rays[lr.pixel];
-                Pixel& px = w.pixels[lr.pixel];
+                // In registers while the ray crosses the block.
+                Pixel px = w.pixels[lr.pixel];
                 for (int64_t k = lr.k0; k < lr.k1; ++k) {
                     const V3 s = r_.at(ray, k);
                     if (!Renderer::inside(s, lo, hi)) continue;
                     // Cells whose voxels (and +1 neighbours) the TF hides: no sample needed.
                     const int c = ((int(s.x) - ox - kApronLo) >> 2) | ((int(s.y) - oy - kApronLo) >> 2) << 2 |
                                   ((int(s.z) - oz - kApronLo) >> 2) << 4;
-                    if (!(cells >> c & 1)) continue;
-                    ++w.stats.samples;
-                    composite(r_.lut_, r_.shading_, fetch, s.x, s.y, s.z, r_.inv_sp_, ray.view, px);
+                    if (!(shows >> c & 1)) continue;
+                    ++samples;
+                    if (!(ready >> c & 1)) {
+                        fill_cell_gradients(brick, grads, c);
+                        ready |= uint64_t(1) << c;
+                    }
+                    // Value and gradient in one blend of the corners' (dx, dy, dz, value).
+                    const float fu = std::floor(s.x), fv = std::floor(s.y), fw = std::floor(s.z);
+                    const F4 vg = blend_corners(grads, int(fu) - ox - kApronLo, int(fv) - oy - kApronLo,
+                                                int(fw) - oz - kApronLo, s.x - fu, s.y - fv, s.z - fw);
+                    const TfTable::Entry e = r_.lut_.at_linear(vg[3]);
+                    if (e.a > 0) shade_composite(e, r_.shading_, {vg[0], vg[1], vg[2]}, r_.inv_sp_, ray.view, px);
                     if (px.a >= ert) {
                         w.done[lr.pixel] = 1;
                         w.quad.set(lr.pixel % T, lr.pixel / T);
@@ -673,7 +766,9 @@ public:
                         break;
                     }
                 }
+                w.pixels[lr.pixel] = px;
             }
+            w.stats.samples += samples;
         }
         for (uint32_t y = 0; y < th; ++y)
             for (uint32_t x = 0; x < tw; ++x) {
@@ -815,79 +910,179 @@ private:
         for (size_t i = 0; i < w.list.size(); ++i) w.list[i] = w.keys[i].second;
     }
 
-    // The block's voxels plus apron, assembled from the tile's decoded blocks (each
-    // decoded at most once per tile; constant blocks are filled, not decoded).
-    const float* make_brick(Worker& w, uint32_t bx, uint32_t by, uint32_t bz) const {
+    // Central differences at the 5^3 corners the samples of cell c use (block voxels
+    // 4c .. 4c + 4), the same differences gradient_c() takes.
+    static void fill_cell_gradients(const float* brick, float* grads, int c) {
+        const int cx = 4 * (c & 3), cy = 4 * ((c >> 2) & 3), cz = 4 * (c >> 4);
+        constexpr ptrdiff_t sy = kBrick, sz = ptrdiff_t(kBrick) * kBrick;
+        for (int z = cz; z <= cz + 4; ++z)
+            for (int y = cy; y <= cy + 4; ++y) {
+                const float* v = brick + ((z + kApronLo) * sz + (y + kApronLo) * sy + kApronLo);
+                float* g = grads + (size_t(z) * kGradSide + y) * kGradSide * 4;
+                for (int x = cx; x <= cx + 4; ++x) {
+                    g[4 * x + 0] = v[x + 1] - v[x - 1];
+                    g[4 * x + 1] = v[x + sy] - v[x - sy];
+                    g[4 * x + 2] = v[x + sz] - v[x - sz];
+                    g[4 * x + 3] = v[x];
+                }
+            }
+    }
+
+    // trilinear_c() and gradient_c() from the cached corners: the same blend, four lanes at once.
+    static F4 blend_corners(const float* grads, int lx, int ly, int lz, float a, float b, float c) {
+        constexpr size_t sy = size_t(kGradSide) * 4, sz = size_t(kGradSide) * kGradSide * 4;
+        const float* g = grads + size_t(lz) * sz + size_t(ly) * sy + size_t(lx) * 4;
+        auto ld = [](const float* q) {
+            F4 v;
+            std::memcpy(&v, q, sizeof v);
+            return v;
+        };
+        const F4 x00 = lerp4(ld(g), ld(g + 4), a), x10 = lerp4(ld(g + sy), ld(g + sy + 4), a);
+        const F4 x01 = lerp4(ld(g + sz), ld(g + sz + 4), a), x11 = lerp4(ld(g + sz + sy), ld(g + sz + sy + 4), a);
+        const F4 y0 = lerp4(x00, x10, b), y1 = lerp4(x01, x11, b);
+        return lerp4(y0, y1, c);
+    }
+
+    // Bit c: a sample in cell c of block b may show. Such a sample interpolates voxels
+    // [4c, 4c + 5) of its block, inside cells c .. c + 1 on each axis, so the TF is asked
+    // about the joined ranges of those cells (from the cell ranges: nothing is decoded).
+    // It depends on the block and the TF alone: computed once per frame and thread.
+    uint64_t visible_cells(Worker& w, uint64_t b) const {
+        if (w.cells_frame[b] == w.frame) return w.cells_of[b];
+        const Source& s = r_.src_;
+        uint32_t bx, by, bz;
+        s.block_xyz(b, bx, by, bz);
+        const uint32_t ncx = s.nbx * 4, ncy = s.nby * 4, ncz = s.nbz * 4;
+        uint64_t visible = 0;
+        for (int c = 0; c < 64; ++c) {
+            const uint32_t cx = 4 * bx + uint32_t(c & 3), cy = 4 * by + uint32_t((c >> 2) & 3), cz = 4 * bz + uint32_t(c >> 4);
+            float mn = INFINITY, mx = -INFINITY;
+            for (uint32_t z = cz; z < std::min(cz + 2, ncz); ++z)
+                for (uint32_t y = cy; y < std::min(cy + 2, ncy); ++y)
+                    for (uint32_t x = cx; x < std::min(cx + 2, ncx); ++x) {
+                        const size_t i = size_t(s.id(x / 4, y / 4, z / 4)) * 64 + (x & 3) + (y & 3) * 4 + (z & 3) * 16;
+                        mn = std::min(mn, s.cmin[i]);
+                        mx = std::max(mx, s.cmax[i]);
+                    }
+            if (mn <= mx && r_.lut_.visible(mn, mx)) visible |= uint64_t(1) << c;
+        }
+        w.cells_of[b] = visible;
+        w.cells_frame[b] = w.frame;
+        return visible;
+    }
+
+    // The slot holding block b's decoded cells, with at least the cells in `need` decoded
+    // (constant blocks are filled, not decoded).
+    const float* decoded_cells(Worker& w, uint64_t b, uint64_t need) const {
+        const Source& s = r_.src_;
+        if (w.slot_of[b] < 0) {
+            const uint32_t slot = w.next_slot;
+            w.next_slot = (w.next_slot + 1) % uint32_t(w.block_in.size());
+            if (w.block_in[slot] >= 0) w.slot_of[size_t(w.block_in[slot])] = -1;
+            w.block_in[slot] = int64_t(b);
+            w.slot_of[b] = int32_t(slot);
+            w.cells_in[slot] = 0;
+            if (s.bmin[b] == s.bmax[b]) {
+                float* dst = w.decoded.get() + size_t(slot) * 4096;
+                std::fill(dst, dst + 4096, s.bmin[b]);
+                w.cells_in[slot] = ~uint64_t(0);
+            }
+        }
+        const uint32_t slot = uint32_t(w.slot_of[b]);
+        float* dst = w.decoded.get() + size_t(slot) * 4096;
+        uint64_t missing = need & ~w.cells_in[slot];
+        if (missing) {
+            if (w.cells_in[slot] == 0) ++w.stats.blocks_decoded;
+            w.cells_in[slot] |= missing;
+            for (; missing; missing &= missing - 1) {
+                s.cell(b, std::countr_zero(missing), dst);
+                ++w.stats.cells_decoded;
+            }
+        }
+        return dst;
+    }
+
+    // The block's voxels plus apron (1 below, 2 above), assembled from decoded cells: the
+    // visible cells and their neighbours (a gradient reads one voxel beyond the cell's
+    // corners), in this block and the 26 around it. Cells nobody samples stay undecoded.
+    const float* make_brick(Worker& w, uint32_t bx, uint32_t by, uint32_t bz, uint64_t visible) const {
         const Source& s = r_.src_;
         const uint64_t me = s.id(bx, by, bz);
         if (w.brick_slot_of[me] >= 0) {
-            w.cell_visible = w.cells_of[me];
-            return w.bricks.get() + size_t(w.brick_slot_of[me]) * kBrickFloats;
+            w.brick_slot = uint32_t(w.brick_slot_of[me]);
+            return w.bricks.get() + size_t(w.brick_slot) * kBrickFloats;
         }
         const uint32_t bslot = w.next_brick;
         w.next_brick = (w.next_brick + 1) % uint32_t(w.brick_in.size());
         if (w.brick_in[bslot] >= 0) w.brick_slot_of[size_t(w.brick_in[bslot])] = -1;
         w.brick_in[bslot] = int64_t(me);
         w.brick_slot_of[me] = int32_t(bslot);
+        w.brick_slot = bslot;
+        w.grads_ready[bslot] = 0;
         float* brick = w.bricks.get() + size_t(bslot) * kBrickFloats;
-        auto decoded = [&](uint32_t x, uint32_t y, uint32_t z) -> const float* {
-            const uint64_t b = s.id(x, y, z);
-            if (w.slot_of[b] < 0) {
-                const uint32_t slot = w.next_slot;
-                w.next_slot = (w.next_slot + 1) % uint32_t(w.block_in.size());
-                if (w.block_in[slot] >= 0) w.slot_of[size_t(w.block_in[slot])] = -1;
-                w.block_in[slot] = int64_t(b);
-                w.slot_of[b] = int32_t(slot);
-                float* dst = w.decoded.get() + size_t(slot) * 4096;
-                if (s.bmin[b] == s.bmax[b]) {
-                    std::fill(dst, dst + 4096, s.bmin[b]);
-                } else {
-                    s.block(b, dst);
-                    ++w.stats.blocks_decoded;
-                    w.stats.cells_decoded += 64;
-                }
+
+        // Needed cells, local cell coordinates -1 .. 4 (index + 1): the visible ones dilated.
+        bool need[6][6][6] = {};
+        for (uint64_t v = visible; v; v &= v - 1) {
+            const int c = std::countr_zero(v), cx = c & 3, cy = (c >> 2) & 3, cz = c >> 4;
+            for (int z = cz; z <= cz + 2; ++z)
+                for (int y = cy; y <= cy + 2; ++y)
+                    for (int x = cx; x <= cx + 2; ++x) need[z][y][x] = true;
+        }
+        // Per axis, for brick index i: the block offset (-1, 0, 1) and the voxel in that block,
+        // after clamping to the volume (beyond its edges the edge voxels repeat).
+        int8_t nb[3][kBrick], vox[3][kBrick];
+        const uint32_t base[3] = {bx * kBlock, by * kBlock, bz * kBlock}, dim[3] = {s.dims.x, s.dims.y, s.dims.z};
+        for (int a = 0; a < 3; ++a)
+            for (int i = 0; i < kBrick; ++i) {
+                const int g = std::clamp(int(base[a]) + i - kApronLo, 0, int(dim[a]) - 1);
+                nb[a][i] = int8_t(g / kBlock - int(base[a]) / kBlock);
+                vox[a][i] = int8_t(g % kBlock);
             }
-            return w.decoded.get() + size_t(w.slot_of[b]) * 4096;
-        };
-        const int x0 = int(bx) * kBlock - kApronLo, y0 = int(by) * kBlock - kApronLo, z0 = int(bz) * kBlock - kApronLo;
-        const int dx = int(s.dims.x) - 1, dy = int(s.dims.y) - 1, dz = int(s.dims.z) - 1;
-        for (int k = 0; k < kBrick; ++k) {
-            const int z = std::clamp(z0 + k, 0, dz);
+        // The 27 neighbours' decoded voxels (null: none needed there).
+        const float* blocks[3][3][3] = {};
+        const uint32_t nbk[3] = {s.nbx, s.nby, s.nbz}, bc[3] = {bx, by, bz};
+        for (int oz = -1; oz <= 1; ++oz)
+            for (int oy = -1; oy <= 1; ++oy)
+                for (int ox = -1; ox <= 1; ++ox) {
+                    const int o[3] = {ox, oy, oz};
+                    bool inside = true;
+                    for (int a = 0; a < 3; ++a)
+                        inside = inside && int(bc[a]) + o[a] >= 0 && int(bc[a]) + o[a] < int(nbk[a]);
+                    if (!inside) continue;
+                    uint64_t mask = 0;
+                    for (int c = 0; c < 64; ++c) {
+                        const int x = (c & 3) + 4 * ox + 1, y = ((c >> 2) & 3) + 4 * oy + 1, z = (c >> 4) + 4 * oz + 1;
+                        if (x >= 0 && x < 6 && y >= 0 && y < 6 && z >= 0 && z < 6 && need[z][y][x])
+                            mask |= uint64_t(1) << c;
+                    }
+                    if (mask)
+                        blocks[oz + 1][oy + 1][ox + 1] = decoded_cells(w, s.id(bx + ox, by + oy, bz + oz), mask);
+                }
+        // Rows of the brick: the middle 16 voxels from one block where no clamping applies.
+        static const float kZeros[4096] = {};
+        const bool plain_x = nb[0][1] == 0 && vox[0][1] == 0 && nb[0][kBlock] == 0 && vox[0][kBlock] == kBlock - 1;
+        for (int k = 0; k < kBrick; ++k)
             for (int j = 0; j < kBrick; ++j) {
-                const int y = std::clamp(y0 + j, 0, dy);
+                const float* rows[3];
+                for (int ox = 0; ox < 3; ++ox) {
+                    const float* blk = blocks[nb[2][k] + 1][nb[1][j] + 1][ox];
+                    rows[ox] = (blk ? blk : kZeros) + (size_t(vox[2][k]) * kBlock + size_t(vox[1][j])) * kBlock;
+                }
                 float* row = brick + (size_t(k) * kBrick + j) * kBrick;
-                int i = 0;
-                while (i < kBrick) {
-                    const int x = std::clamp(x0 + i, 0, dx);
-                    const float* blk = decoded(uint32_t(x) / kBlock, uint32_t(y) / kBlock, uint32_t(z) / kBlock);
-                    const float* src_row = blk + (size_t(z % kBlock) * kBlock + size_t(y % kBlock)) * kBlock;
-                    // Copy the run of this row that stays in the same block (and inside the volume).
-                    int run_end = i + 1;
-                    while (run_end < kBrick) {
-                        const int xn = x0 + run_end;
-                        if (xn < 0 || xn > dx || xn / kBlock != x / kBlock) break;
-                        ++run_end;
-                    }
-                    if (x0 + i < 0 || x0 + i > dx) {
-                        row[i] = src_row[x % kBlock];
-                        ++i;
-                        continue;
-                    }
-                    const float* from = src_row + (x % kBlock) - i;
-                    for (; i < run_end; ++i) row[i] = from[i];  // short runs: a loop beats memcpy calls
+                if (plain_x) {
+                    row[0] = rows[nb[0][0] + 1][vox[0][0]];
+                    std::memcpy(row + 1, rows[1], kBlock * sizeof(float));
+                    for (int i = kBlock + 1; i < kBrick; ++i) row[i] = rows[nb[0][i] + 1][vox[0][i]];
+                } else {
+                    for (int i = 0; i < kBrick; ++i) row[i] = rows[nb[0][i] + 1][vox[0][i]];
                 }
             }
-        }
-        // Which cells can show: a sample in cell c interpolates voxels [4c, 4c + 5) of the
-        // block (brick offset kApronLo); gradients are only taken where the sample shows.
-        // It depends on the block alone, so it is computed once per render and thread.
-        const uint64_t b = s.id(bx, by, bz);
-        if (w.cells_known[b]) {
-            w.cell_visible = w.cells_of[b];
-            return brick;
-        }
-        uint64_t visible = 0;
-        for (int c = 0; c < 64; ++c) {
+        // The cell ranges over-cover what a cell's samples read (eight cells for 5^3
+        // voxels); the decoded voxels settle it for the candidates.
+        uint64_t shows = 0;
+        for (uint64_t v = visible; v; v &= v - 1) {
+            const int c = std::countr_zero(v);
             const int cx = kApronLo + 4 * (c & 3), cy = kApronLo + 4 * ((c >> 2) & 3), cz = kApronLo + 4 * (c >> 4);
             float mn = INFINITY, mx = -INFINITY;
             for (int z = cz; z < cz + 5; ++z)
@@ -898,11 +1093,9 @@ private:
                         mx = std::max(mx, row[x]);
                     }
                 }
-            if (r_.lut_.visible(mn, mx)) visible |= uint64_t(1) << c;
+            if (r_.lut_.visible(mn, mx)) shows |= uint64_t(1) << c;
         }
-        w.cell_visible = visible;
-        w.cells_of[b] = visible;
-        w.cells_known[b] = 1;
+        w.brick_cells[bslot] = shows;
         return brick;
     }
 
@@ -966,8 +1159,18 @@ Status check(const RenderOptions& o, const Camera& c, const TransferFunction& tf
     return Status::Ok();
 }
 
-Result<Image> run(const Source& src, const Camera& cam, const TransferFunction& tf, const RenderOptions& opt,
+// What a VolumeRenderer keeps between frames: the source with its block ranges, the
+// octree (it depends on the volume alone) and the workers' scratch memory.
+struct State {
+    std::unique_ptr<Source> src;
+    Octree tree;
+    bool tree_built = false;
+    std::vector<std::unique_ptr<Worker>> workers;
+};
+
+Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, const RenderOptions& opt,
                   RenderStats* stats_out) {
+    const Source& src = *state.src;
     WVOL_RETURN_IF_ERROR(check(opt, cam, tf, src.dims));
     WVOL_RETURN_IF_ERROR(detail::validate_transfer_function(tf));
     const auto t0 = Clock::now();
@@ -985,8 +1188,11 @@ Result<Image> run(const Source& src, const Camera& cam, const TransferFunction& 
     auto stepped = table->for_step(dt_mm);
     if (!stepped.ok()) return stepped.status();
     Renderer r(src, cam, tf, opt, std::move(stepped).value(), dt_mm);
-    Octree tree;
-    if (opt.method == Method::kObjectOrder) tree.build(src);
+    if (opt.method == Method::kObjectOrder && !state.tree_built) {
+        state.tree.build(src);
+        state.tree_built = true;
+    }
+    const Octree& tree = state.tree;
     RenderStats stats;
     stats.seconds_octree = since(t0);
 
@@ -1002,18 +1208,39 @@ Result<Image> run(const Source& src, const Camera& cam, const TransferFunction& 
     std::vector<RenderStats> per(static_cast<size_t>(threads));
     const auto t1 = Clock::now();
     ObjectOrder oo(r, tree);
+    if (opt.method == Method::kObjectOrder && state.workers.size() < size_t(threads))
+        state.workers.resize(size_t(threads));
     auto work = [&](int t) {
-        std::unique_ptr<Worker> w;
-        if (opt.method == Method::kObjectOrder) w = std::make_unique<Worker>(src.blocks(), opt.tile);
+        Worker* w = nullptr;
+        if (opt.method == Method::kObjectOrder) {
+            // Each thread allocates (and first touches) its own worker's memory.
+            auto& slot = state.workers[size_t(t)];
+            if (!slot) slot = std::make_unique<Worker>(src.blocks(), opt.tile);
+            w = slot.get();
+            w->begin_frame(opt.tile);
+        }
         RenderStats& st = w ? w->stats : per[size_t(t)];
         uint64_t mine = 0;
-        for (uint64_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < ntiles;) {
-            const uint32_t tx0 = uint32_t(i % ntx) * opt.tile, ty0 = uint32_t(i / ntx) * opt.tile;
-            if (w)
-                oo.render_tile(*w, tx0, ty0, img);
-            else
-                render_ray_order(r, tx0, ty0, img, st);
-            ++mine;
+        // Guided self-scheduling: a thread takes a run of consecutive tiles, a share of
+        // what is left that shrinks to one tile at the end. Neighbouring tiles list mostly
+        // the same blocks, so a run keeps them in one thread's caches, where single tiles
+        // handed out in turn would make every thread decode every block; the shrinking
+        // runs still balance the load dynamically.
+        for (;;) {
+            uint64_t first = next.load(std::memory_order_relaxed), n;
+            do {
+                if (first >= ntiles) break;
+                n = std::max<uint64_t>(1, (ntiles - first) / (2 * uint64_t(threads)));
+            } while (!next.compare_exchange_weak(first, first + n, std::memory_order_relaxed));
+            if (first >= ntiles) break;
+            for (uint64_t i = first; i < first + n; ++i) {
+                const uint32_t tx0 = uint32_t(i % ntx) * opt.tile, ty0 = uint32_t(i / ntx) * opt.tile;
+                if (w)
+                    oo.render_tile(*w, tx0, ty0, img);
+                else
+                    render_ray_order(r, tx0, ty0, img, st);
+                ++mine;
+            }
         }
         st.tiles = mine;
         if (w) per[size_t(t)] = w->stats;
@@ -1041,17 +1268,34 @@ Result<Image> run(const Source& src, const Camera& cam, const TransferFunction& 
 
 }  // namespace
 
+struct VolumeRenderer::Impl {
+    State state;
+};
+
+VolumeRenderer::VolumeRenderer(const CompressedVolume& volume) : impl_(std::make_unique<Impl>()) {
+    impl_->state.src = std::make_unique<CompressedSource>(volume);
+}
+VolumeRenderer::VolumeRenderer(const VolumeView& volume) : impl_(std::make_unique<Impl>()) {
+    if (volume.data) impl_->state.src = std::make_unique<RawSource>(volume);
+}
+VolumeRenderer::~VolumeRenderer() = default;
+VolumeRenderer::VolumeRenderer(VolumeRenderer&&) noexcept = default;
+VolumeRenderer& VolumeRenderer::operator=(VolumeRenderer&&) noexcept = default;
+
+Result<Image> VolumeRenderer::render(const Camera& camera, const TransferFunction& tf, const RenderOptions& options,
+                                     RenderStats* stats) {
+    if (!impl_->state.src) return Status(ErrorCode::kInvalidArgument, "no voxel data");
+    return run(impl_->state, camera, tf, options, stats);
+}
+
 Result<Image> render(const CompressedVolume& volume, const Camera& camera, const TransferFunction& tf,
                      const RenderOptions& options, RenderStats* stats) {
-    CompressedSource src(volume);
-    return run(src, camera, tf, options, stats);
+    return VolumeRenderer(volume).render(camera, tf, options, stats);
 }
 
 Result<Image> render(const VolumeView& volume, const Camera& camera, const TransferFunction& tf,
                      const RenderOptions& options, RenderStats* stats) {
-    if (!volume.data) return Status(ErrorCode::kInvalidArgument, "no voxel data");
-    RawSource src(volume);
-    return run(src, camera, tf, options, stats);
+    return VolumeRenderer(volume).render(camera, tf, options, stats);
 }
 
 double image_psnr(const Image& a, const Image& b) {

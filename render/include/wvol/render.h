@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -126,6 +127,28 @@ Result<Image> render(const CompressedVolume& volume, const Camera& camera, const
 // Renders an uncompressed volume with the same renderer (the baseline and the reference).
 Result<Image> render(const VolumeView& volume, const Camera& camera, const TransferFunction& tf,
                      const RenderOptions& options, RenderStats* stats = nullptr);
+
+// A renderer bound to one volume, for many frames (an orbit, a TF being edited): it keeps
+// the block ranges, the octree and each thread's scratch memory between calls, so a frame
+// pays for rendering, not for allocating and faulting in tens of MB per thread. Nothing
+// decoded is carried over: every frame decodes the blocks it needs. The volume must
+// outlive the renderer. One render() at a time per object; separate objects may render
+// the same volume concurrently.
+class VolumeRenderer {
+public:
+    explicit VolumeRenderer(const CompressedVolume& volume);
+    explicit VolumeRenderer(const VolumeView& volume);  // render() fails if volume.data is null
+    ~VolumeRenderer();
+    VolumeRenderer(VolumeRenderer&&) noexcept;
+    VolumeRenderer& operator=(VolumeRenderer&&) noexcept;
+
+    Result<Image> render(const Camera& camera, const TransferFunction& tf, const RenderOptions& options,
+                         RenderStats* stats = nullptr);
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
 
 // PSNR in dB of `test` against `reference` over premultiplied RGB in [0, 1] (peak 1);
 // +inf for identical images. Sizes must match (else NaN).
