@@ -155,7 +155,7 @@ int bench_render(int argc, char** argv) {
         raw.bytes = vol->data.size();
         // One renderer per contender for all its frames, as a viewer keeps one (VTK's
         // mapper keeps its state between frames too).
-        auto t = now();
+        auto t_raw = now();
         render::VolumeRenderer raw_renderer(vol->view());
         for (int f = 0; f <= frames; ++f) {
             auto im = raw_renderer.render(*cam, *tf, ro, &raw.stats);
@@ -165,7 +165,7 @@ int bench_render(int argc, char** argv) {
             // first image, as VTK's set-up is.
             const double s = raw.stats.seconds_octree + raw.stats.seconds_render;
             if (f == 0) {
-                raw.first_s = seconds_since(t);
+                raw.first_s = seconds_since(t_raw);
                 raw.psnr = render::image_psnr(*refimg, *im);
                 raw.image = save(*im, "raw-" + tfn);
             } else {

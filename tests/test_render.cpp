@@ -72,7 +72,8 @@ TEST_CASE("render: a constant-opacity slab gives the analytic transmittance") {
                 const float* p = pixel(*im, x, y);
                 CHECK(p[3] == doctest::Approx(alpha).epsilon(1e-4));
                 CHECK(p[0] == doctest::Approx(alpha).epsilon(1e-4));        // colour 1, premultiplied
-                CHECK(p[1] == doctest::Approx(0.5 * alpha).epsilon(1e-4));
+                // TF colours are sRGB-encoded: 0.5 is 0.21404 in linear light.
+                CHECK(p[1] == doctest::Approx(0.2140411 * alpha).epsilon(1e-4));
             }
         CHECK(st.samples == 16u * 16u * 40u);
     }

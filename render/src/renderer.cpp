@@ -37,6 +37,16 @@ namespace {
 
 using detail::TfTable;
 
+// The per-tile loops are built twice, for x86-64-v3 (AVX2, FMA) and for the baseline, and
+// the loader picks one for the CPU (GNU ifunc); elsewhere there is one build. Both
+// renderers get the same clones, so on one machine they do the same arithmetic.
+#if defined(__x86_64__) && defined(__gnu_linux__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__) && \
+    !defined(__SANITIZE_THREAD__)
+#define WVOL_HOT_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define WVOL_HOT_CLONES
+#endif
+
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -350,21 +360,23 @@ private:
 // ---- shared sampling and compositing ----
 
 struct Shading {
-    bool on;
-    float ambient, diffuse, specular, power;
-    int int_power;  // power as an integer when it is one (the presets' 10), else -1
-};
+    static constexpr int kSpecularSteps = 2048;
+    bool on = false;
+    float ambient = 0, diffuse = 0;
+    // specular * (i / steps)^power: the nearest entry is within 0.5 / steps * power *
+    // specular of the exact term (0.0005 for the presets' 0.2 and 10), a load instead of
+    // a pow() per visible sample.
+    std::vector<float> specular_table;
 
-// x^n by squaring: an integer specular power costs a few multiplies, not a powf call.
-inline float pow_int(float x, int n) {
-    float r = 1;
-    while (n) {
-        if (n & 1) r *= x;
-        x *= x;
-        n >>= 1;
+    Shading() = default;
+    Shading(bool shade, double ka, double kd, double ks, double power)
+        : on(shade), ambient(float(ka)), diffuse(float(kd)), specular_table(kSpecularSteps + 1) {
+        for (int i = 0; i <= kSpecularSteps; ++i)
+            specular_table[size_t(i)] = float(ks * std::pow(double(i) / kSpecularSteps, power));
     }
-    return r;
-}
+    // nl in [0, 1].
+    float specular_at(float nl) const { return specular_table[size_t(nl * kSpecularSteps + 0.5f)]; }
+};
 
 // Voxel access around a sample: c(dx, dy, dz) is the voxel at the sample's base corner
 // (floor of its position) plus (dx, dy, dz), for dx, dy, dz in -1 .. 2.
@@ -411,9 +423,9 @@ inline V3 gradient_c(const C& v, float a, float b, float c) {
             lerp3(gz[0], gz[1], gz[2], gz[3], gz[4], gz[5], gz[6], gz[7], a, b, c)};
 }
 
-struct Pixel {
-    float r = 0, g = 0, b = 0, a = 0;
-};
+using detail::F4;
+// Premultiplied (r, g, b, a).
+using Pixel = F4;
 
 // 1 / sqrt(x) for x > 0 to about 2^-22 relative: the hardware estimate and one Newton
 // step, a few cycles where sqrt and a divide take tens.
@@ -426,11 +438,10 @@ inline float inv_sqrt(float x) {
 #endif
 }
 
-// Shading and front-to-back compositing of a sample with TF entry `e` and central-
-// difference gradient `dg` in voxel units (not yet halved).
-inline void shade_composite(const TfTable::Entry& e, const Shading& sh, V3 dg, const float inv_sp[3], V3 view,
-                            Pixel& px) {
-    float r = e.r, g = e.g, b = e.b;
+// Shading and front-to-back compositing of a sample with TF entry `e` (r, g, b, a) and
+// central-difference gradient `dg` in voxel units (not yet halved).
+inline void shade_composite(F4 e, const Shading& sh, V3 dg, const float inv_sp[3], V3 view, Pixel& px) {
+    F4 c = e;
     if (sh.on) {
         // The gradient in mm; only its direction matters (two-sided lighting).
         const V3 grad{dg.x * 0.5f * inv_sp[0], dg.y * 0.5f * inv_sp[1], dg.z * 0.5f * inv_sp[2]};
@@ -440,17 +451,12 @@ inline void shade_composite(const TfTable::Entry& e, const Shading& sh, V3 dg, c
             // Headlight: the light comes from the eye; two-sided, as VTK's default.
             const float nl = std::min(1.0f, std::fabs(dot(grad, view)) * inv_sqrt(gg));
             lit = sh.ambient + sh.diffuse * nl;
-            spec = sh.specular * (sh.int_power >= 0 ? pow_int(nl, sh.int_power) : std::pow(nl, sh.power));
+            spec = sh.specular_at(nl);
         }
-        r = r * lit + spec;
-        g = g * lit + spec;
-        b = b * lit + spec;
+        c = c * lit + spec;
     }
-    const float t = (1 - px.a) * e.a;
-    px.r += t * r;
-    px.g += t * g;
-    px.b += t * b;
-    px.a += t;
+    c[3] = 1;
+    px += ((1 - px[3]) * e[3]) * c;
 }
 
 // One sample of the reference: trilinear value, TF lookup, and the gradient only when
@@ -461,8 +467,8 @@ inline void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch,
     const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
     const float wa = u - fu, wb = v - fv, wc = w - fw;
     const auto corner = corners_at(fetch, int(fu), int(fv), int(fw));
-    const TfTable::Entry e = lut.at_linear(trilinear_c(corner, wa, wb, wc));
-    if (e.a <= 0) return;
+    const F4 e = lut.at_linear4(trilinear_c(corner, wa, wb, wc));
+    if (e[3] <= 0) return;
     shade_composite(e, sh, sh.on ? gradient_c(corner, wa, wb, wc) : V3{0, 0, 0}, inv_sp, view, px);
 }
 
@@ -480,9 +486,7 @@ public:
              double dt_mm)
         : src_(src), opt_(opt), dt_mm_(dt_mm), lut_(std::move(lut)) {
         for (int k = 0; k < 3; ++k) inv_sp_[k] = float(1 / src.spacing[k]);
-        const double p = tf.specular_power;
-        shading_ = {tf.shade, float(tf.ambient), float(tf.diffuse), float(tf.specular), float(p),
-                    p == std::floor(p) && p >= 0 && p <= 1024 ? int(p) : -1};
+        shading_ = Shading(tf.shade, tf.ambient, tf.diffuse, tf.specular, tf.specular_power);
         // Camera basis in world mm.
         eye_ = to_v3(cam.eye);
         fwd_ = normalize(to_v3(cam.at) - eye_);
@@ -677,11 +681,11 @@ class ObjectOrder {
 public:
     ObjectOrder(const Renderer& r, const Octree& tree) : r_(r), tree_(tree) {}
 
-    void render_tile(Worker& w, uint32_t tx0, uint32_t ty0, Image& img) const {
+    WVOL_HOT_CLONES void render_tile(Worker& w, uint32_t tx0, uint32_t ty0, Image& img) const {
         const uint32_t T = r_.opt_.tile;
         const uint32_t tw = std::min(T, r_.opt_.width - tx0), th = std::min(T, r_.opt_.height - ty0);
         w.rays.resize(size_t(T) * T);
-        w.pixels.assign(size_t(T) * T, Pixel{});
+        w.pixels.assign(size_t(T) * T, Pixel{0, 0, 0, 0});
         w.done.assign(size_t(T) * T, 0);
         w.quad.reset();
         // Pixels beyond the image edge count as opaque, so partial tiles can terminate.
@@ -720,7 +724,12 @@ public:
                     const size_t p = size_t(y) * T + x;
                     if (w.done[p]) continue;
                     int64_t k0, k1;
-                    if (r_.span(w.rays[p], lo, hi, k0, k1)) w.live.push_back({uint32_t(p), k0, k1});
+                    if (!r_.span(w.rays[p], lo, hi, k0, k1)) continue;
+                    // The samples inside the box are consecutive (positions move monotonically
+                    // along each axis): trim the span's slack once here, not per sample.
+                    while (k0 < k1 && !Renderer::inside(r_.at(w.rays[p], k0), lo, hi)) ++k0;
+                    while (k1 > k0 && !Renderer::inside(r_.at(w.rays[p], k1 - 1), lo, hi)) --k1;
+                    if (k0 < k1) w.live.push_back({uint32_t(p), k0, k1});
                 }
             if (w.live.empty()) {
                 ++w.stats.blocks_skipped_opaque;
@@ -733,7 +742,7 @@ public:
             }
             const float* brick = make_brick(w, bx, by, bz, cells);
             const uint64_t shows = w.brick_cells[w.brick_slot];
-            const int ox = int(bx) * kBlock - kApronLo, oy = int(by) * kBlock - kApronLo, oz = int(bz) * kBlock - kApronLo;
+            const int x0 = int(bx) * kBlock, y0 = int(by) * kBlock, z0 = int(bz) * kBlock;
             float* grads = w.grads.get() + size_t(w.brick_slot) * kGradFloats;
             uint64_t& ready = w.grads_ready[w.brick_slot];
             uint64_t samples = 0;
@@ -743,10 +752,11 @@ public:
                 Pixel px = w.pixels[lr.pixel];
                 for (int64_t k = lr.k0; k < lr.k1; ++k) {
                     const V3 s = r_.at(ray, k);
-                    if (!Renderer::inside(s, lo, hi)) continue;
+                    // Positions are >= 0, so truncation is floor.
+                    const int ix = int(s.x), iy = int(s.y), iz = int(s.z);
+                    const int lx = ix - x0, ly = iy - y0, lz = iz - z0;
                     // Cells whose voxels (and +1 neighbours) the TF hides: no sample needed.
-                    const int c = ((int(s.x) - ox - kApronLo) >> 2) | ((int(s.y) - oy - kApronLo) >> 2) << 2 |
-                                  ((int(s.z) - oz - kApronLo) >> 2) << 4;
+                    const int c = (lx >> 2) | (ly >> 2) << 2 | (lz >> 2) << 4;
                     if (!(shows >> c & 1)) continue;
                     ++samples;
                     if (!(ready >> c & 1)) {
@@ -754,12 +764,10 @@ public:
                         ready |= uint64_t(1) << c;
                     }
                     // Value and gradient in one blend of the corners' (dx, dy, dz, value).
-                    const float fu = std::floor(s.x), fv = std::floor(s.y), fw = std::floor(s.z);
-                    const F4 vg = blend_corners(grads, int(fu) - ox - kApronLo, int(fv) - oy - kApronLo,
-                                                int(fw) - oz - kApronLo, s.x - fu, s.y - fv, s.z - fw);
-                    const TfTable::Entry e = r_.lut_.at_linear(vg[3]);
-                    if (e.a > 0) shade_composite(e, r_.shading_, {vg[0], vg[1], vg[2]}, r_.inv_sp_, ray.view, px);
-                    if (px.a >= ert) {
+                    const F4 vg = blend_corners(grads, lx, ly, lz, s.x - float(ix), s.y - float(iy), s.z - float(iz));
+                    const F4 e = r_.lut_.at_linear4(vg[3]);
+                    if (e[3] > 0) shade_composite(e, r_.shading_, {vg[0], vg[1], vg[2]}, r_.inv_sp_, ray.view, px);
+                    if (px[3] >= ert) {
                         w.done[lr.pixel] = 1;
                         w.quad.set(lr.pixel % T, lr.pixel / T);
                         ++w.stats.rays_terminated;
@@ -774,10 +782,10 @@ public:
             for (uint32_t x = 0; x < tw; ++x) {
                 const Pixel& px = w.pixels[size_t(y) * T + x];
                 float* o = &img.rgba[(size_t(ty0 + y) * img.width + tx0 + x) * 4];
-                o[0] = px.r;
-                o[1] = px.g;
-                o[2] = px.b;
-                o[3] = px.a;
+                o[0] = px[0];
+                o[1] = px[1];
+                o[2] = px[2];
+                o[3] = px[3];
             }
     }
 
@@ -1050,12 +1058,18 @@ private:
                     for (int a = 0; a < 3; ++a)
                         inside = inside && int(bc[a]) + o[a] >= 0 && int(bc[a]) + o[a] < int(nbk[a]);
                     if (!inside) continue;
-                    uint64_t mask = 0;
-                    for (int c = 0; c < 64; ++c) {
-                        const int x = (c & 3) + 4 * ox + 1, y = ((c >> 2) & 3) + 4 * oy + 1, z = (c >> 4) + 4 * oz + 1;
-                        if (x >= 0 && x < 6 && y >= 0 && y < 6 && z >= 0 && z < 6 && need[z][y][x])
-                            mask |= uint64_t(1) << c;
+                    // The part of the needed grid inside this neighbour: its cells lo[a] .. hi[a].
+                    int clo[3], chi[3];
+                    for (int a = 0; a < 3; ++a) {
+                        clo[a] = o[a] < 0 ? 3 : 0;
+                        chi[a] = o[a] > 0 ? 0 : 3;
                     }
+                    uint64_t mask = 0;
+                    for (int z = clo[2]; z <= chi[2]; ++z)
+                        for (int y = clo[1]; y <= chi[1]; ++y)
+                            for (int x = clo[0]; x <= chi[0]; ++x)
+                                if (need[z + 4 * oz + 1][y + 4 * oy + 1][x + 4 * ox + 1])
+                                    mask |= uint64_t(1) << (x + 4 * y + 16 * z);
                     if (mask)
                         blocks[oz + 1][oy + 1][ox + 1] = decoded_cells(w, s.id(bx + ox, by + oy, bz + oz), mask);
                 }
@@ -1104,7 +1118,7 @@ private:
 };
 
 // The reference: each ray on its own, every sample through the source's voxel access.
-void render_ray_order(const Renderer& r, uint32_t tx0, uint32_t ty0, Image& img, RenderStats& st) {
+WVOL_HOT_CLONES void render_ray_order(const Renderer& r, uint32_t tx0, uint32_t ty0, Image& img, RenderStats& st) {
     const Source& s = r.src_;
     const uint32_t T = r.opt_.tile;
     const uint32_t tw = std::min(T, r.opt_.width - tx0), th = std::min(T, r.opt_.height - ty0);
@@ -1116,7 +1130,7 @@ void render_ray_order(const Renderer& r, uint32_t tx0, uint32_t ty0, Image& img,
     for (uint32_t y = 0; y < th; ++y)
         for (uint32_t x = 0; x < tw; ++x) {
             const Ray ray = r.ray(tx0 + x, ty0 + y);
-            Pixel px;
+            Pixel px{0, 0, 0, 0};
             // Walk the blocks the ray crosses in order, with the same boxes as the object-order
             // renderer, so both take exactly the same samples.
             int64_t k0, k1;
@@ -1128,17 +1142,17 @@ void render_ray_order(const Renderer& r, uint32_t tx0, uint32_t ty0, Image& img,
                     if (!Renderer::inside(p, vlo, r.lim_)) continue;
                     ++st.samples;
                     composite(r.lut_, r.shading_, fetch, p.x, p.y, p.z, r.inv_sp_, ray.view, px);
-                    if (px.a >= ert) {
+                    if (px[3] >= ert) {
                         ++st.rays_terminated;
                         stop = true;
                     }
                 }
             }
             float* o = &img.rgba[(size_t(ty0 + y) * img.width + tx0 + x) * 4];
-            o[0] = px.r;
-            o[1] = px.g;
-            o[2] = px.b;
-            o[3] = px.a;
+            o[0] = px[0];
+            o[1] = px[1];
+            o[2] = px[2];
+            o[3] = px[3];
         }
 }
 

@@ -20,6 +20,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <utility>
 #include <vector>
 
@@ -28,11 +29,16 @@
 
 namespace wvol::render::detail {
 
+// Four floats in one SSE register (GCC and Clang vector extension): an RGBA entry.
+using F4 = float __attribute__((vector_size(16)));
+
 // The TF's own piecewise-linear functions, evaluated exactly in double. Constant beyond
 // the end points; where several points share an x (a jump), the last of them holds from
 // that x on.
 double tf_opacity(const TransferFunction& tf, double v);
 void tf_color(const TransferFunction& tf, double v, double rgb[3]);
+// The sRGB decoding of one channel in [0, 1] (IEC 61966-2-1).
+double srgb_to_linear(double c);
 // The largest opacity of the TF over [a, b] (a <= b), exactly.
 double tf_max_opacity(const TransferFunction& tf, double a, double b);
 
@@ -68,17 +74,22 @@ public:
     }
     const Entry& at(float v) const { return entries_[index(v)]; }
 
-    // Linear interpolation between the two nearest entries (one more load than at()).
-    Entry at_linear(float v) const {
+    // Linear interpolation between the two nearest entries (one more load than at()), as
+    // (r, g, b, a) in one register.
+    F4 at_linear4(float v) const {
         float t = (v - lo_) * scale_;
         t = 0.0f < t ? t : 0.0f;
         t = t < last_ ? t : last_;
         const uint32_t i = uint32_t(t);
         const float f = t - float(i);
-        const Entry& e0 = entries_[i];
-        const Entry& e1 = entries_[i + 1];  // entries_ holds a copy of the last entry at n
-        return {e0.r + f * (e1.r - e0.r), e0.g + f * (e1.g - e0.g), e0.b + f * (e1.b - e0.b),
-                e0.a + f * (e1.a - e0.a)};
+        F4 e0, e1;
+        std::memcpy(&e0, &entries_[i], sizeof e0);
+        std::memcpy(&e1, &entries_[i + 1], sizeof e1);  // entries_ holds a copy of the last entry at n
+        return e0 + f * (e1 - e0);
+    }
+    Entry at_linear(float v) const {
+        const F4 e = at_linear4(v);
+        return {e[0], e[1], e[2], e[3]};
     }
 
     // Whether the TF has opacity > 0 anywhere in [a, b]: never false when it has (see the

@@ -694,6 +694,10 @@ double tf_opacity(const TransferFunction& tf, double v) {
     return interpolate(tf.opacity, v, [](const P& a, const P& b, double t) { return a.a + t * (b.a - a.a); });
 }
 
+double srgb_to_linear(double c) {
+    return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+}
+
 void tf_color(const TransferFunction& tf, double v, double rgb[3]) {
     if (tf.color.empty()) {
         rgb[0] = rgb[1] = rgb[2] = 0;
@@ -755,7 +759,10 @@ Result<TfTable> TfTable::build(const TransferFunction& tf, double lo, double hi,
         const double x = i + 1 == n ? hi : lo + i * h;
         double rgb[3];
         tf_color(tf, x, rgb);
-        t.entries_[i] = {float(rgb[0]), float(rgb[1]), float(rgb[2]), float(tf_opacity(tf, x))};
+        // The points' colours are sRGB-encoded (as ParaView's, Slicer's and VTK's presets
+        // are); light adds up in linear values, so the table holds those.
+        t.entries_[i] = {float(srgb_to_linear(rgb[0])), float(srgb_to_linear(rgb[1])), float(srgb_to_linear(rgb[2])),
+                         float(tf_opacity(tf, x))};
         // The end bins stop at lo and hi: the table spans the data's range, lookups clamp
         // to the end entries, so opacity beyond it can never be sampled.
         const double b0 = i == 0 ? lo : x - 0.5 * h;

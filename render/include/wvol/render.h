@@ -36,7 +36,7 @@ struct Vec3 {
 // alpha = 1 - (1 - a)^(d / unit).
 struct TransferFunction {
     struct ColorPoint {
-        double x, r, g, b;  // linear RGB in [0, 1]
+        double x, r, g, b;  // sRGB-encoded in [0, 1], as ParaView, Slicer and VTK presets give them
     };
     struct OpacityPoint {
         double x, a;  // a in [0, 1]
