@@ -218,7 +218,11 @@ TEST_CASE("table lookups and the visibility query around the opacity onset") {
     CHECK(t.index(std::numeric_limits<float>::quiet_NaN()) == 0);
     CHECK(t.index(std::numeric_limits<float>::infinity()) == 4095);
     CHECK(t.at(641).a == doctest::Approx(0.72).epsilon(1e-6));
-    CHECK(t.at(641).g == doctest::Approx(0.82).epsilon(1e-6));
+    // Colours are sRGB-encoded in the TF and linear in the table: 0.82 is 0.63828.
+    CHECK(t.at(641).g == doctest::Approx(std::pow((0.82 + 0.055) / 1.055, 2.4)).epsilon(1e-6));
+    CHECK(wvol::render::detail::srgb_to_linear(0.0) == 0.0);
+    CHECK(wvol::render::detail::srgb_to_linear(1.0) == doctest::Approx(1.0).epsilon(1e-12));
+    CHECK(wvol::render::detail::srgb_to_linear(0.04) == doctest::Approx(0.04 / 12.92).epsilon(1e-12));
     CHECK(t.at_linear(640.5f).a == doctest::Approx(0.5f * (t.at(640).a + t.at(641).a)).epsilon(1e-6));
     CHECK(t.at_linear(1e30f).a == doctest::Approx(0.71).epsilon(1e-6));
 
