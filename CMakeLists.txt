@@ -36,6 +36,20 @@ find_package(OpenEXR CONFIG REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
+# Distributed rendering (wvol render under mpirun). Off by default in sanitizer builds:
+# Open MPI's own allocations would read as leaks there.
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND AND NOT WVOL_SANITIZE AND NOT WVOL_TSAN)
+  set(WVOL_MPI_DEFAULT ON)
+else()
+  set(WVOL_MPI_DEFAULT OFF)
+endif()
+option(WVOL_WITH_MPI "Distributed rendering over MPI" ${WVOL_MPI_DEFAULT})
+if(WVOL_WITH_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "WVOL_WITH_MPI is on but no MPI was found (apt-get install libopenmpi-dev openmpi-bin)")
+endif()
+message(STATUS "wvol: MPI ${WVOL_WITH_MPI}")
+
 set(WVOL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
 add_subdirectory(codec)

@@ -6,9 +6,14 @@
 #include <cstdio>
 #include <cstring>
 #include <optional>
+#include <thread>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 #include "app.h"
 #include "commands.h"
+#include "distributed.h"
 #include "wvol/image_io.h"
 #include "wvol/render.h"
 #include "wvol/volume_io.h"
@@ -42,15 +47,40 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Under MPI every rank checks the same arguments; only rank 0 says what is wrong with them.
+class QuietStderr {
+public:
+    explicit QuietStderr(bool quiet) {
+        if (!quiet) return;
+        std::fflush(stderr);
+        saved_ = dup(2);
+        const int null = open("/dev/null", O_WRONLY);
+        if (null >= 0) dup2(null, 2), close(null);
+    }
+    ~QuietStderr() { restore(); }
+    void restore() {
+        if (saved_ < 0) return;
+        std::fflush(stderr);
+        dup2(saved_, 2);
+        close(saved_);
+        saved_ = -1;
+    }
+
+private:
+    int saved_ = -1;
+};
+
 }  // namespace
 
 int cmd_render(int argc, char** argv) {
     const std::string tool = argv[0];
+    Distributed dist;  // MPI when started by mpirun/mpiexec; else one rank
+    QuietStderr quiet(dist.active() && dist.rank() != 0);
     CLI::App app{"Render a volume with the paper's object-order ray caster: tiles from a dynamic pool, a\n"
                  "min-max octree listed front to back, and an image-space quadtree for early ray termination.",
                  tool};
     std::string input, output, tf_arg = "skin", tf_name, size = "512x1024", view = "front", eye_s, at_s, up_s,
-                                 shading = "on", method = "object";
+                                 shading = "on", method = "object", replicate = "broadcast";
     double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99;
     bool ortho = false, stats = false, json = false, verbose = false, force = false, exr_float = false;
     uint32_t tile = 32;
@@ -86,7 +116,11 @@ int cmd_render(int argc, char** argv) {
     app.add_flag("--exr-float", exr_float, "EXR with 32-bit float channels (default half)");
     raw_opts.add(app, "INPUT");
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
+    app.add_option("--replicate", replicate,
+                   "under mpirun: broadcast (rank 0 reads the .wvol and sends its bytes) or read (every rank reads it)")
+        ->check(CLI::IsMember({"broadcast", "read"}));
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    if (dist.active() && frames > 0) return report_error(tool, "", "--frames is for one process, not under mpirun"), kExitUsage;
 
     render::RenderOptions ro;
     {
@@ -101,7 +135,9 @@ int cmd_render(int argc, char** argv) {
     ro.method = method == "ray" ? render::Method::kRayOrder : render::Method::kObjectOrder;
     if (!ends_with(output, ".png") && !ends_with(output, ".exr"))
         return report_error(tool, output, "output must end in .png or .exr");
-    if (!force && path_exists(output)) return report_error(tool, output, "already exists (use -f to overwrite)");
+    // Rank 0 writes the image, so its view of the output decides, for every rank.
+    if (!dist.agree(dist.rank() != 0 || force || !path_exists(output), tool + ": " + output + ": already exists (use -f to overwrite)"))
+        return kExitData;
 
     // Transfer function: a preset name, else a file.
     render::TransferFunction tf;
@@ -124,12 +160,27 @@ int cmd_render(int argc, char** argv) {
     io::Volume raw;
     Dims d;
     double spacing[3];
+    double replicate_s = 0;
     if (is_wvol(input)) {
         OpenOptions oo;
         oo.threads = threads;
         oo.max_voxels = max_voxels;
-        auto v = CompressedVolume::open(input, oo);
-        if (!v.ok()) return report_error(tool, input, v.status());
+        Result<CompressedVolume> v = Status(ErrorCode::kIo, "not opened");
+        if (dist.active() && replicate == "broadcast") {
+            // The paper's replication: the compressed bytes go to every rank's memory.
+            quiet.restore();
+            std::vector<uint8_t> bytes;
+            const auto t_rep = std::chrono::steady_clock::now();
+            if (!dist.broadcast_file(input, bytes, tool)) return kExitData;
+            replicate_s = seconds_since(t_rep);
+            v = CompressedVolume::from_bytes(bytes.data(), bytes.size(), oo);
+        } else {
+            const auto t_rep = std::chrono::steady_clock::now();
+            v = CompressedVolume::open(input, oo);
+            replicate_s = seconds_since(t_rep);
+        }
+        quiet.restore();
+        if (!dist.agree(v.ok(), v.ok() ? "" : tool + ": " + input + ": " + v.status().message())) return kExitData;
         cv.emplace(std::move(v).value());
         d = cv->info().dims;
         for (int i = 0; i < 3; ++i) spacing[i] = cv->info().spacing[i];
@@ -139,7 +190,8 @@ int cmd_render(int argc, char** argv) {
         const std::optional<io::RawLayout> layout = raw_opts.layout();
         if (raw_opts.given() && !layout) return report_error(tool, "", RawInputOptions::kIncomplete), kExitUsage;
         auto v = io::read_volume(input, layout, lim);
-        if (!v.ok()) return report_error(tool, input, v.status());
+        quiet.restore();
+        if (!dist.agree(v.ok(), v.ok() ? "" : tool + ": " + input + ": " + v.status().message())) return kExitData;
         raw = std::move(v).value();
         d = raw.dims;
         for (int i = 0; i < 3; ++i) spacing[i] = raw.spacing[i];
@@ -164,7 +216,9 @@ int cmd_render(int argc, char** argv) {
         if (!c.ok()) return report_error(tool, "", c.status().message()), kExitUsage;
         cam = *c;
     }
-    if (verbose) {
+    if (verbose && dist.rank() == 0) {
+        if (dist.active())
+            std::fprintf(stderr, "%s: %d ranks, replicate %s\n", tool.c_str(), dist.size(), replicate.c_str());
         std::fprintf(stderr,
                      "%s: input %s (%ux%ux%u, spacing %g %g %g), output %s\n"
                      "%s: tf %s (shading %s, unit distance %g), size %ux%u, tile %u, threads %d, method %s\n"
@@ -179,8 +233,34 @@ int cmd_render(int argc, char** argv) {
     install_signal_handlers();
     render::RenderStats st;
     auto renderer = cv ? render::VolumeRenderer(*cv) : render::VolumeRenderer(raw.view());
-    auto img = renderer.render(cam, tf, ro, &st);
-    if (!img.ok()) return report_error(tool, input, img.status());
+    // Every rank renders the tiles it takes from one pool; rank 0 collects them.
+    const int my_threads = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    const int all_threads = dist.sum(my_threads);
+    dist.barrier();
+    std::unique_ptr<render::TilePool> pool = dist.active() ? dist.make_pool(all_threads) : nullptr;
+    auto img = renderer.render(cam, tf, ro, &st, pool.get());
+    if (!dist.agree(img.ok(), img.ok() ? "" : tool + ": " + input + ": " + img.status().message())) return kExitData;
+    const auto t_gather = std::chrono::steady_clock::now();
+    dist.gather_tiles(*img, ro.tile, st.tile_times);
+    const double comm_s = dist.pool_seconds() + seconds_since(t_gather);
+    pool.reset();
+    const std::vector<double> rank_tiles = dist.gather(double(st.tiles)), rank_render = dist.gather(st.seconds_render),
+                              rank_comm = dist.gather(comm_s);
+    // Counters over all ranks (each rank counted its own tiles).
+    auto total = [&](uint64_t v) {
+        double t = 0;
+        for (double x : dist.gather(double(v))) t += x;
+        return uint64_t(t);
+    };
+    st.blocks_listed = total(st.blocks_listed);
+    st.blocks_skipped_tf = total(st.blocks_skipped_tf);
+    st.blocks_skipped_opaque = total(st.blocks_skipped_opaque);
+    st.blocks_decoded = total(st.blocks_decoded);
+    st.cells_decoded = total(st.cells_decoded);
+    st.samples = total(st.samples);
+    st.rays_terminated = total(st.rays_terminated);
+    st.tiles_stopped_opaque = total(st.tiles_stopped_opaque);
+    st.tiles = total(st.tiles);
     // Further frames reuse the renderer; their median is the per-frame time.
     std::vector<double> frame_s;
     for (int f = 0; f < frames; ++f) {
@@ -191,6 +271,7 @@ int cmd_render(int argc, char** argv) {
     }
     std::sort(frame_s.begin(), frame_s.end());
     const double frame_median = frame_s.empty() ? 0.0 : frame_s[frame_s.size() / 2];
+    if (dist.rank() != 0) return kExitOk;
     Status ws = io::write_rgba_image(output, img->width, img->height, img->rgba.data(), force, exr_float);
     if (!ws.ok()) return report_error(tool, output, ws);
 
@@ -214,6 +295,22 @@ int cmd_render(int argc, char** argv) {
         j["samples"] = st.samples;
         j["rays_terminated"] = st.rays_terminated;
         j["tiles_stopped_opaque"] = st.tiles_stopped_opaque;
+        // Per-tile render times of this process (for `wvol bench mpi-model`).
+        nlohmann::json tt = nlohmann::json::array();
+        for (const auto& t : st.tile_times) tt.push_back({t.tile, t.seconds});
+        j["tile_seconds"] = tt;
+        if (dist.active()) {
+            j["ranks"] = dist.size();
+            j["replicate"] = replicate;
+            j["seconds"]["replicate"] = replicate_s;
+            j["rank_tiles"] = rank_tiles;
+            j["rank_render_s"] = rank_render;
+            j["rank_comm_s"] = rank_comm;
+            std::vector<double> ratio;
+            for (size_t r = 0; r < rank_comm.size(); ++r)
+                ratio.push_back(rank_render[r] > 0 ? rank_comm[r] / rank_render[r] : 0.0);
+            j["rank_comm_ratio"] = ratio;
+        }
         std::printf("%s\n", j.dump(1).c_str());
     } else if (stats) {
         std::string per;
@@ -230,6 +327,13 @@ int cmd_render(int argc, char** argv) {
         std::printf("samples:      %llu, %llu rays terminated early, %llu tiles stopped opaque\n",
                     (unsigned long long)st.samples, (unsigned long long)st.rays_terminated,
                     (unsigned long long)st.tiles_stopped_opaque);
+        if (dist.active()) {
+            std::printf("ranks:        %d, replicate %s %.3f s\n", dist.size(), replicate.c_str(), replicate_s);
+            for (size_t r = 0; r < rank_tiles.size(); ++r)
+                std::printf("rank %-3zu      %.0f tiles, render %.4f s, communication %.6f s (%.2e of render)\n", r,
+                            rank_tiles[r], rank_render[r], rank_comm[r],
+                            rank_render[r] > 0 ? rank_comm[r] / rank_render[r] : 0.0);
+        }
     }
     return kExitOk;
 }

@@ -33,6 +33,12 @@ set_tests_properties(data data_vhm_head PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE_DIR:wvol>
   ${PROJECT_SOURCE_DIR}/formats/testvectors)
 
+# Distributed rendering: 1, 2 and 4 ranks through mpiexec, images against the threaded render.
+if(WVOL_WITH_MPI)
+  add_test(NAME mpi COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi_test.sh $<TARGET_FILE_DIR:wvol> ${MPIEXEC_EXECUTABLE})
+  set_tests_properties(mpi PROPERTIES TIMEOUT 600)
+endif()
+
 # Both tool names work after `cmake --install`, not only in the build tree.
 add_test(NAME install COMMAND sh -c "rm -rf '${CMAKE_BINARY_DIR}/install-test' && \
 '${CMAKE_COMMAND}' --install '${CMAKE_BINARY_DIR}' --prefix '${CMAKE_BINARY_DIR}/install-test' > /dev/null && \

@@ -1182,8 +1182,27 @@ struct State {
     std::vector<std::unique_ptr<Worker>> workers;
 };
 
+// Guided self-scheduling: a thread takes a run of consecutive tiles, a share of what is
+// left that shrinks to one tile at the end. Neighbouring tiles list mostly the same blocks,
+// so a run keeps them in one thread's caches, where single tiles handed out in turn would
+// make every thread decode every block; the shrinking runs still balance the load.
+class LocalPool final : public TilePool {
+public:
+    bool take(uint64_t tiles, int workers, uint64_t& first, uint64_t& count) override {
+        first = next_.load(std::memory_order_relaxed);
+        do {
+            if (first >= tiles) return false;
+            count = std::max<uint64_t>(1, (tiles - first) / (2 * uint64_t(std::max(workers, 1))));
+        } while (!next_.compare_exchange_weak(first, first + count, std::memory_order_relaxed));
+        return true;
+    }
+
+private:
+    std::atomic<uint64_t> next_{0};
+};
+
 Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, const RenderOptions& opt,
-                  RenderStats* stats_out) {
+                  RenderStats* stats_out, TilePool* shared_pool) {
     const Source& src = *state.src;
     WVOL_RETURN_IF_ERROR(check(opt, cam, tf, src.dims));
     WVOL_RETURN_IF_ERROR(detail::validate_transfer_function(tf));
@@ -1218,7 +1237,8 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     const uint64_t ntiles = uint64_t(ntx) * nty;
     int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
     threads = int(std::min<uint64_t>(uint64_t(threads), ntiles));
-    std::atomic<uint64_t> next{0};
+    LocalPool local_pool;
+    TilePool& tiles = shared_pool ? *shared_pool : local_pool;
     std::vector<RenderStats> per(static_cast<size_t>(threads));
     const auto t1 = Clock::now();
     ObjectOrder oo(r, tree);
@@ -1235,28 +1255,21 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
         }
         RenderStats& st = w ? w->stats : per[size_t(t)];
         uint64_t mine = 0;
-        // Guided self-scheduling: a thread takes a run of consecutive tiles, a share of
-        // what is left that shrinks to one tile at the end. Neighbouring tiles list mostly
-        // the same blocks, so a run keeps them in one thread's caches, where single tiles
-        // handed out in turn would make every thread decode every block; the shrinking
-        // runs still balance the load dynamically.
-        for (;;) {
-            uint64_t first = next.load(std::memory_order_relaxed), n;
-            do {
-                if (first >= ntiles) break;
-                n = std::max<uint64_t>(1, (ntiles - first) / (2 * uint64_t(threads)));
-            } while (!next.compare_exchange_weak(first, first + n, std::memory_order_relaxed));
-            if (first >= ntiles) break;
-            for (uint64_t i = first; i < first + n; ++i) {
+        std::vector<RenderStats::TileTime> times;
+        for (uint64_t first, n; tiles.take(ntiles, threads, first, n);) {
+            for (uint64_t i = first; i < std::min(first + n, ntiles); ++i) {
+                const auto tt = Clock::now();
                 const uint32_t tx0 = uint32_t(i % ntx) * opt.tile, ty0 = uint32_t(i / ntx) * opt.tile;
                 if (w)
                     oo.render_tile(*w, tx0, ty0, img);
                 else
                     render_ray_order(r, tx0, ty0, img, st);
+                times.push_back({i, since(tt)});
                 ++mine;
             }
         }
         st.tiles = mine;
+        st.tile_times = std::move(times);
         if (w) per[size_t(t)] = w->stats;
     };
     std::vector<std::thread> pool;
@@ -1275,6 +1288,7 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
         stats.samples += s.samples;
         stats.rays_terminated += s.rays_terminated;
         stats.tiles_stopped_opaque += s.tiles_stopped_opaque;
+        stats.tile_times.insert(stats.tile_times.end(), s.tile_times.begin(), s.tile_times.end());
     }
     if (stats_out) *stats_out = std::move(stats);
     return img;
@@ -1297,9 +1311,9 @@ VolumeRenderer::VolumeRenderer(VolumeRenderer&&) noexcept = default;
 VolumeRenderer& VolumeRenderer::operator=(VolumeRenderer&&) noexcept = default;
 
 Result<Image> VolumeRenderer::render(const Camera& camera, const TransferFunction& tf, const RenderOptions& options,
-                                     RenderStats* stats) {
+                                     RenderStats* stats, TilePool* pool) {
     if (!impl_->state.src) return Status(ErrorCode::kInvalidArgument, "no voxel data");
-    return run(impl_->state, camera, tf, options, stats);
+    return run(impl_->state, camera, tf, options, stats, pool);
 }
 
 Result<Image> render(const CompressedVolume& volume, const Camera& camera, const TransferFunction& tf,

@@ -112,6 +112,24 @@ struct RenderStats {
     uint64_t samples = 0;                // trilinear samples taken
     uint64_t rays_terminated = 0;        // rays stopped by early ray termination
     uint64_t tiles_stopped_opaque = 0;   // tiles whose block list stopped at an opaque root
+    // Every tile this call rendered (index: row-major over the image's tiles), with its time.
+    struct TileTime {
+        uint64_t tile;
+        double seconds;
+    };
+    std::vector<TileTime> tile_times;
+};
+
+// Where a render's threads take their tiles from. By default one pool per render() call,
+// shared by its threads; a distributed render shares one across processes (wvol render
+// under mpirun), and then each process renders only the tiles it takes.
+class TilePool {
+public:
+    virtual ~TilePool() = default;
+    // Hands out a run [first, first + count) of the `tiles` tiles, count >= 1, none twice;
+    // false when none are left. `workers` is how many threads of this process take tiles.
+    // Called by several threads at once.
+    virtual bool take(uint64_t tiles, int workers, uint64_t& first, uint64_t& count) = 0;
 };
 
 // Linear, premultiplied RGBA, top row first. Written to PNG or EXR by
@@ -142,8 +160,9 @@ public:
     VolumeRenderer(VolumeRenderer&&) noexcept;
     VolumeRenderer& operator=(VolumeRenderer&&) noexcept;
 
+    // With a `pool`, only the tiles taken from it are rendered; the rest of the image is 0.
     Result<Image> render(const Camera& camera, const TransferFunction& tf, const RenderOptions& options,
-                         RenderStats* stats = nullptr);
+                         RenderStats* stats = nullptr, TilePool* pool = nullptr);
 
 private:
     struct Impl;

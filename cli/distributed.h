@@ -1,0 +1,58 @@
+// Distributed rendering over MPI (the paper's scheme): the compressed volume is replicated
+// on every rank, ranks take tiles from one dynamic pool, and finished tiles go to rank 0.
+// Without WVOL_WITH_MPI, or when the process was not started by mpirun/mpiexec, this is a
+// one-rank stand-in and nothing here touches MPI.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "wvol/render.h"
+
+namespace wvol::cli {
+
+class Distributed {
+public:
+    // Starts MPI when the process was launched by an MPI launcher (and MPI is built in).
+    Distributed();
+    ~Distributed();  // MPI_Finalize
+    Distributed(const Distributed&) = delete;
+    Distributed& operator=(const Distributed&) = delete;
+
+    bool active() const { return size_ > 1; }
+    int rank() const { return rank_; }
+    int size() const { return size_; }
+
+    // True on every rank if `ok` holds on every rank. When not, the lowest failing rank's
+    // `message` is printed once (by that rank) and every rank returns false.
+    bool agree(bool ok, const std::string& message);
+
+    // The file's bytes on every rank: rank 0 reads, then broadcasts (false on every rank,
+    // with one message, if rank 0 cannot read it).
+    bool broadcast_file(const std::string& path, std::vector<uint8_t>& bytes, const std::string& tool);
+
+    // A tile pool shared by all ranks (a counter in an MPI window on rank 0, advanced with
+    // MPI_Fetch_and_op); `threads_total` is the number of rendering threads over all ranks.
+    // Time spent in it counts as communication.
+    std::unique_ptr<render::TilePool> make_pool(int threads_total);
+    double pool_seconds() const;
+
+    // Copies the tiles other ranks rendered into rank 0's image (they are 0 in it).
+    // Collective; rank 0's image is complete afterwards.
+    void gather_tiles(render::Image& image, uint32_t tile, const std::vector<render::RenderStats::TileTime>& mine);
+
+    // Per-rank numbers, gathered on rank 0 (empty elsewhere).
+    std::vector<double> gather(double value);
+    int sum(int value);
+    void barrier();
+
+private:
+    int rank_ = 0, size_ = 1;
+    bool started_ = false;
+    struct Pool;
+    Pool* pool_ = nullptr;
+};
+
+}  // namespace wvol::cli
