@@ -120,7 +120,6 @@ int cmd_render(int argc, char** argv) {
                    "under mpirun: broadcast (rank 0 reads the .wvol and sends its bytes) or read (every rank reads it)")
         ->check(CLI::IsMember({"broadcast", "read"}));
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
-    if (dist.active() && frames > 0) return report_error(tool, "", "--frames is for one process, not under mpirun"), kExitUsage;
 
     render::RenderOptions ro;
     {
@@ -233,17 +232,27 @@ int cmd_render(int argc, char** argv) {
     install_signal_handlers();
     render::RenderStats st;
     auto renderer = cv ? render::VolumeRenderer(*cv) : render::VolumeRenderer(raw.view());
-    // Every rank renders the tiles it takes from one pool; rank 0 collects them.
+    // Every rank renders the tiles it takes from one pool; rank 0 collects them. A frame's
+    // time runs from a barrier to rank 0 holding every tile.
     const int my_threads = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
     const int all_threads = dist.sum(my_threads);
-    dist.barrier();
-    std::unique_ptr<render::TilePool> pool = dist.active() ? dist.make_pool(all_threads) : nullptr;
-    auto img = renderer.render(cam, tf, ro, &st, pool.get());
-    if (!dist.agree(img.ok(), img.ok() ? "" : tool + ": " + input + ": " + img.status().message())) return kExitData;
-    const auto t_gather = std::chrono::steady_clock::now();
-    dist.gather_tiles(*img, ro.tile, st.tile_times);
-    const double comm_s = dist.pool_seconds() + seconds_since(t_gather);
-    pool.reset();
+    auto frame = [&](render::RenderStats& fs, double& comm_s, double& wall_s) -> Result<render::Image> {
+        dist.barrier();
+        const auto t0 = std::chrono::steady_clock::now();
+        std::unique_ptr<render::TilePool> pool = dist.active() ? dist.make_pool(all_threads) : nullptr;
+        auto im = renderer.render(cam, tf, ro, &fs, pool.get());
+        if (!dist.agree(im.ok(), im.ok() ? "" : tool + ": " + input + ": " + im.status().message()))
+            return Status(ErrorCode::kInvalidArgument, "");  // reported
+        const auto t_gather = std::chrono::steady_clock::now();
+        dist.gather_tiles(*im, ro.tile, fs.tile_times);
+        comm_s = dist.pool_seconds() + seconds_since(t_gather);
+        pool.reset();
+        wall_s = dist.active() ? seconds_since(t0) : fs.seconds_octree + fs.seconds_render;
+        return im;
+    };
+    double comm_s = 0, first_wall_s = 0;
+    auto img = frame(st, comm_s, first_wall_s);
+    if (!img.ok()) return kExitData;
     const std::vector<double> rank_tiles = dist.gather(double(st.tiles)), rank_render = dist.gather(st.seconds_render),
                               rank_comm = dist.gather(comm_s);
     // Counters over all ranks (each rank counted its own tiles).
@@ -263,11 +272,14 @@ int cmd_render(int argc, char** argv) {
     st.tiles = total(st.tiles);
     // Further frames reuse the renderer; their median is the per-frame time.
     std::vector<double> frame_s;
+    std::vector<render::RenderStats::TileTime> last_tile_times = st.tile_times;
     for (int f = 0; f < frames; ++f) {
         render::RenderStats fs;
-        auto again = renderer.render(cam, tf, ro, &fs);
-        if (!again.ok()) return report_error(tool, input, again.status());
-        frame_s.push_back(fs.seconds_octree + fs.seconds_render);
+        double fc = 0, fw = 0;
+        auto again = frame(fs, fc, fw);
+        if (!again.ok()) return kExitData;
+        frame_s.push_back(fw);
+        last_tile_times = std::move(fs.tile_times);
     }
     std::sort(frame_s.begin(), frame_s.end());
     const double frame_median = frame_s.empty() ? 0.0 : frame_s[frame_s.size() / 2];
@@ -284,6 +296,7 @@ int cmd_render(int argc, char** argv) {
         j["method"] = method;
         j["tile"] = ro.tile;
         j["seconds"] = {{"open", open_s}, {"octree", st.seconds_octree}, {"render", st.seconds_render}};
+        j["seconds"]["first_frame"] = first_wall_s;
         if (frames > 0) j["seconds"]["frame_median"] = frame_median, j["frames"] = frames;
         j["tiles"] = st.tiles;
         j["tiles_per_thread"] = st.tiles_per_thread;
@@ -295,9 +308,10 @@ int cmd_render(int argc, char** argv) {
         j["samples"] = st.samples;
         j["rays_terminated"] = st.rays_terminated;
         j["tiles_stopped_opaque"] = st.tiles_stopped_opaque;
-        // Per-tile render times of this process (for `wvol bench mpi-model`).
+        // Per-tile render times of this process, of the last frame (for `wvol bench
+        // mpi-model`: with --frames, free of the first frame's allocations).
         nlohmann::json tt = nlohmann::json::array();
-        for (const auto& t : st.tile_times) tt.push_back({t.tile, t.seconds});
+        for (const auto& t : last_tile_times) tt.push_back({t.tile, t.seconds});
         j["tile_seconds"] = tt;
         if (dist.active()) {
             j["ranks"] = dist.size();

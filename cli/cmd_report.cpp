@@ -24,6 +24,7 @@
 #include "bench_util.h"
 #include "charts_gp.h"  // generated at build time from bench/charts.gp
 #include "commands.h"
+#include "gnuplot.h"
 #include "peers.h"
 #include "quality.h"
 #include "report_stability.h"
@@ -985,60 +986,15 @@ std::vector<std::string> chart_files(const std::string& dir, const std::string& 
     return out;
 }
 
-std::string find_in_path(const std::string& program) {
-    const char* path = std::getenv("PATH");
-    if (!path) return "";
-    std::string all = path;
-    size_t start = 0;
-    while (start <= all.size()) {
-        size_t end = all.find(':', start);
-        if (end == std::string::npos) end = all.size();
-        std::string dir = all.substr(start, end - start);
-        if (dir.empty()) dir = ".";
-        const std::string candidate = dir + "/" + program;
-        struct stat st {};
-        if (::stat(candidate.c_str(), &st) == 0 && S_ISREG(st.st_mode) &&
-            ::access(candidate.c_str(), X_OK) == 0)
-            return candidate;
-        start = end + 1;
-    }
-    return "";
-}
-
-// gnuplot strings in single quotes: a quote is written twice.
-std::string gnuplot_quote(const std::string& s) {
-    std::string out = "'";
-    for (char c : s) out += c == '\'' ? std::string("''") : std::string(1, c);
-    return out + "'";
-}
-
 std::string embedded_script() {
     return std::string(reinterpret_cast<const char*>(wvol_charts_gp), wvol_charts_gp_size);
 }
 
-// Runs gnuplot on DIR/charts.gp with its stdout sent to stderr (stdout may carry JSON).
-// Returns gnuplot's exit status, or -1 when it could not be started.
+// Runs gnuplot on DIR/charts.gp (stdout to stderr). Returns its exit status, or -1.
 int run_gnuplot(const std::string& gnuplot, const std::string& script, const std::string& csv,
                 const std::string& dir, const std::string& name) {
-    const std::string vars =
-        "csv=" + gnuplot_quote(csv) + "; outdir=" + gnuplot_quote(dir) + "; dataset=" + gnuplot_quote(name);
-    std::vector<std::string> args = {gnuplot, "-e", vars, script};
-    std::vector<char*> argv;
-    for (auto& s : args) argv.push_back(s.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_adddup2(&fa, STDERR_FILENO, STDOUT_FILENO);
-    pid_t pid = 0;
-    std::fflush(stdout);
-    const int rc = posix_spawn(&pid, gnuplot.c_str(), &fa, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    if (rc != 0) return -1;
-    int status = 0;
-    while (::waitpid(pid, &status, 0) < 0)
-        if (errno != EINTR) return -1;
-    if (WIFEXITED(status)) return WEXITSTATUS(status);
-    return 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+    return run_gnuplot_script(gnuplot, script,
+                              "csv=" + gnuplot_quote(csv) + "; outdir=" + gnuplot_quote(dir) + "; dataset=" + gnuplot_quote(name));
 }
 
 int run_sweep(const CommonArgs& a, const std::string& sweep, const std::string& out_dir, int repeat,

@@ -52,7 +52,7 @@ struct Distributed::Pool final : render::TilePool {
     // The same guided runs as the threaded pool: read the counter, then add a share of what
     // is left to it atomically. Another rank may move it in between; then the run is a
     // little longer than its share, never overlapping another (the add is atomic).
-    bool take(uint64_t tiles, int, uint64_t& first, uint64_t& count) override {
+    bool take(uint64_t tiles, uint64_t row, int, uint64_t& first, uint64_t& count) override {
         std::lock_guard<std::mutex> lock(mu);
         if (exhausted) return false;
         const double t0 = now_s();
@@ -61,8 +61,7 @@ struct Distributed::Pool final : render::TilePool {
         MPI_Win_lock(MPI_LOCK_SHARED, 0, 0, win);
         MPI_Fetch_and_op(&zero, &current, MPI_UINT64_T, 0, 0, MPI_NO_OP, win);
         MPI_Win_flush(0, win);
-        uint64_t n = std::max<uint64_t>(1, (tiles - std::min(current, tiles)) / (2 * uint64_t(threads_total)));
-        if (current >= tiles) n = 1;
+        const uint64_t n = current >= tiles ? 1 : render::tile_run_length(tiles - current, row, uint64_t(threads_total));
         MPI_Fetch_and_op(&n, &first, MPI_UINT64_T, 0, 0, MPI_SUM, win);
         MPI_Win_unlock(0, win);
         seconds += now_s() - t0;
@@ -155,6 +154,7 @@ void Distributed::gather_tiles(render::Image& image, uint32_t tile,
     // Each rank sends its tile indices and their pixels, row by row, in that order.
     std::vector<uint64_t> ids;
     std::vector<float> pixels;
+    if (rank_ != 0) pixels.reserve(mine.size() * size_t(tile) * tile * 4);
     for (const auto& tt : mine) {
         ids.push_back(tt.tile);
         if (rank_ == 0) continue;  // rank 0's tiles are in place already

@@ -1182,17 +1182,16 @@ struct State {
     std::vector<std::unique_ptr<Worker>> workers;
 };
 
-// Guided self-scheduling: a thread takes a run of consecutive tiles, a share of what is
-// left that shrinks to one tile at the end. Neighbouring tiles list mostly the same blocks,
-// so a run keeps them in one thread's caches, where single tiles handed out in turn would
-// make every thread decode every block; the shrinking runs still balance the load.
+// Guided self-scheduling: a thread takes a run of consecutive tiles (tile_run_length) that
+// shrinks to one tile at the end. Single tiles handed out in turn would make every thread
+// decode every block; the shrinking runs still balance the load.
 class LocalPool final : public TilePool {
 public:
-    bool take(uint64_t tiles, int workers, uint64_t& first, uint64_t& count) override {
+    bool take(uint64_t tiles, uint64_t row, int workers, uint64_t& first, uint64_t& count) override {
         first = next_.load(std::memory_order_relaxed);
         do {
             if (first >= tiles) return false;
-            count = std::max<uint64_t>(1, (tiles - first) / (2 * uint64_t(std::max(workers, 1))));
+            count = tile_run_length(tiles - first, row, uint64_t(std::max(workers, 1)));
         } while (!next_.compare_exchange_weak(first, first + count, std::memory_order_relaxed));
         return true;
     }
@@ -1256,7 +1255,7 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
         RenderStats& st = w ? w->stats : per[size_t(t)];
         uint64_t mine = 0;
         std::vector<RenderStats::TileTime> times;
-        for (uint64_t first, n; tiles.take(ntiles, threads, first, n);) {
+        for (uint64_t first, n; tiles.take(ntiles, ntx, threads, first, n);) {
             for (uint64_t i = first; i < std::min(first + n, ntiles); ++i) {
                 const auto tt = Clock::now();
                 const uint32_t tx0 = uint32_t(i % ntx) * opt.tile, ty0 = uint32_t(i / ntx) * opt.tile;
@@ -1295,6 +1294,11 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
 }
 
 }  // namespace
+
+uint64_t tile_run_length(uint64_t left, uint64_t row, uint64_t workers) {
+    const uint64_t share = left / (4 * std::max<uint64_t>(workers, 1));
+    return std::clamp<uint64_t>(share, 1, std::max<uint64_t>(row, 1));
+}
 
 struct VolumeRenderer::Impl {
     State state;
