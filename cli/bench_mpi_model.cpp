@@ -4,10 +4,12 @@
 // tile times); its tile size and per-tile seconds drive the model.
 //
 // The model, event by event: a free rank takes the next run of tiles from the counter on
-// rank 0 (the renderer's runs, render::tile_run_length), paying two one-sided
-// round trips (read, then fetch-and-add: 4 latencies); it renders them for their measured
+// rank 0 (the renderer's runs in render::tile_order, render::tile_run_length), paying two
+// one-sided round trips (read, then fetch-and-add: 4 latencies; nothing on rank 0, which
+// holds the counter); it renders them for their measured
 // times; when the counter is exhausted (one more round trip) it is done. Then rank 0
-// receives every other rank's pixels (16 bytes each, float RGBA) one message after
+// receives every other rank's pixels (16 bytes each, float RGBA; empty tiles as their
+// 8-byte index alone) one message after
 // another through its own link: latency + bytes / bandwidth each. Replication (a binomial
 // broadcast of the .wvol: ceil(log2 ranks) steps of latency + size / bandwidth) is reported
 // apart, as in the paper. Not modelled: cache effects (a rank's tiles are less contiguous
@@ -37,6 +39,7 @@ struct Run {
     std::string path;
     uint32_t tile = 0, width = 0, height = 0;
     std::vector<double> seconds;  // per tile index
+    std::vector<uint8_t> empty;   // per tile index: all pixels 0 (sent as an index alone)
     uint64_t file_bytes = 0;      // the .wvol's size, for the broadcast
 };
 
@@ -59,33 +62,39 @@ Outcome simulate(const Run& run, const Network& net, int ranks) {
     using Slot = std::pair<double, int>;  // (free at, rank): earliest first, then lowest rank
     std::priority_queue<Slot, std::vector<Slot>, std::greater<>> free;
     for (int r = 0; r < ranks; ++r) free.push({0.0, r});
-    std::vector<uint64_t> tiles(size_t(ranks), 0);
+    std::vector<uint64_t> tiles(size_t(ranks), 0), full(size_t(ranks), 0);
     std::vector<double> busy(size_t(ranks), 0), comm(size_t(ranks), 0), done(size_t(ranks), 0);
+    const uint32_t tiles_x = (run.width + run.tile - 1) / run.tile, tiles_y = (run.height + run.tile - 1) / run.tile;
+    const std::vector<uint32_t> order = render::tile_order(tiles_x, tiles_y);  // the pool's order
     uint64_t next = 0;
     while (!free.empty()) {
         auto [t, r] = free.top();
         free.pop();
-        comm[size_t(r)] += take_cost;
+        const double cost = r == 0 ? 0.0 : take_cost;  // the counter lives in rank 0's memory
+        comm[size_t(r)] += cost;
         if (next >= n) {  // the take that finds the pool empty
-            done[size_t(r)] = t + take_cost;
+            done[size_t(r)] = t + cost;
             continue;
         }
-        const uint64_t row = (run.width + run.tile - 1) / run.tile;
-        const uint64_t count = std::min<uint64_t>(n - next, render::tile_run_length(n - next, row, uint64_t(ranks)));
+        const uint64_t count = std::min<uint64_t>(n - next, render::tile_run_length(n - next, tiles_x, uint64_t(ranks)));
         double work = 0;
-        for (uint64_t i = next; i < next + count; ++i) work += run.seconds[i];
+        for (uint64_t i = next; i < next + count; ++i) {
+            work += run.seconds[order[i]];
+            full[size_t(r)] += run.empty[order[i]] ? 0 : 1;
+        }
         next += count;
         tiles[size_t(r)] += count;
         busy[size_t(r)] += work;
-        free.push({t + take_cost + work, r});
+        free.push({t + cost + work, r});
     }
     double end = 0;
     for (double d : done) end = std::max(end, d);
     // Rank 0 takes the other ranks' tiles one message after another.
     double gather = 0;
-    const double tile_bytes = double(run.tile) * run.tile * 16 + 8;
+    const double tile_bytes = double(run.tile) * run.tile * 16;
     for (int r = 1; r < ranks; ++r) {
-        const double g = net.latency_s + double(tiles[size_t(r)]) * tile_bytes / net.bytes_per_s;
+        const double bytes = double(full[size_t(r)]) * tile_bytes + double(tiles[size_t(r)]) * 8;
+        const double g = net.latency_s + bytes / net.bytes_per_s;
         gather += g;
         comm[size_t(r)] += g;
     }
@@ -120,12 +129,16 @@ Result<Run> load_run(const std::string& path) {
     if (run.tile == 0 || run.width == 0 || run.height == 0) return Status(ErrorCode::kCorrupt, "zero tile or image size");
     const uint64_t ntiles = uint64_t((run.width + run.tile - 1) / run.tile) * ((run.height + run.tile - 1) / run.tile);
     run.seconds.assign(ntiles, -1);
+    run.empty.assign(ntiles, 0);
     for (const auto& e : j["tile_seconds"]) {
-        if (!e.is_array() || e.size() != 2) return Status(ErrorCode::kCorrupt, "tile_seconds entries are [tile, seconds]");
+        if (!e.is_array() || e.size() < 2 || e.size() > 3 || !e[0].is_number_unsigned() || !e[1].is_number() ||
+            (e.size() == 3 && !e[2].is_boolean()))
+            return Status(ErrorCode::kCorrupt, "tile_seconds entries are [tile, seconds, empty]");
         const uint64_t t = e[0].get<uint64_t>();
         const double s = e[1].get<double>();
         if (t >= ntiles || !(s >= 0)) return Status(ErrorCode::kCorrupt, "tile index or time out of range");
         run.seconds[t] = s;
+        run.empty[t] = e.size() == 3 && e[2].get<bool>();
     }
     for (double s : run.seconds)
         if (s < 0) return Status(ErrorCode::kCorrupt, "tile_seconds misses tiles: give a one-process run");

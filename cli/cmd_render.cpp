@@ -236,25 +236,43 @@ int cmd_render(int argc, char** argv) {
     // time runs from a barrier to rank 0 holding every tile.
     const int my_threads = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
     const int all_threads = dist.sum(my_threads);
+    std::unique_ptr<render::TilePool> pool = dist.active() ? dist.make_pool(all_threads) : nullptr;
+    bool first_frame = true;
     auto frame = [&](render::RenderStats& fs, double& comm_s, double& wall_s) -> Result<render::Image> {
-        dist.barrier();
+        if (!first_frame) dist.reset_pool();  // ends with a barrier
+        first_frame = false;
         const auto t0 = std::chrono::steady_clock::now();
-        std::unique_ptr<render::TilePool> pool = dist.active() ? dist.make_pool(all_threads) : nullptr;
         auto im = renderer.render(cam, tf, ro, &fs, pool.get());
         if (!dist.agree(im.ok(), im.ok() ? "" : tool + ": " + input + ": " + im.status().message()))
             return Status(ErrorCode::kInvalidArgument, "");  // reported
         const auto t_gather = std::chrono::steady_clock::now();
         dist.gather_tiles(*im, ro.tile, fs.tile_times);
         comm_s = dist.pool_seconds() + seconds_since(t_gather);
-        pool.reset();
-        wall_s = dist.active() ? seconds_since(t0) : fs.seconds_octree + fs.seconds_render;
+        wall_s = seconds_since(t0);
         return im;
     };
     double comm_s = 0, first_wall_s = 0;
     auto img = frame(st, comm_s, first_wall_s);
     if (!img.ok()) return kExitData;
-    const std::vector<double> rank_tiles = dist.gather(double(st.tiles)), rank_render = dist.gather(st.seconds_render),
-                              rank_comm = dist.gather(comm_s);
+    // Further frames reuse the renderer; their median is the per-frame time, and the last
+    // one's tiles, render and communication times are reported (free of the first frame's
+    // allocations).
+    std::vector<double> frame_s;
+    std::vector<render::RenderStats::TileTime> last_tile_times = st.tile_times;
+    double last_tiles = double(st.tiles), last_render_s = st.seconds_render, last_comm_s = comm_s;
+    for (int f = 0; f < frames; ++f) {
+        render::RenderStats fs;
+        double fc = 0, fw = 0;
+        auto again = frame(fs, fc, fw);
+        if (!again.ok()) return kExitData;
+        frame_s.push_back(fw);
+        last_tile_times = std::move(fs.tile_times);
+        last_tiles = double(fs.tiles);
+        last_render_s = fs.seconds_render;
+        last_comm_s = fc;
+    }
+    const std::vector<double> rank_tiles = dist.gather(last_tiles), rank_render = dist.gather(last_render_s),
+                              rank_comm = dist.gather(last_comm_s);
     // Counters over all ranks (each rank counted its own tiles).
     auto total = [&](uint64_t v) {
         double t = 0;
@@ -270,17 +288,6 @@ int cmd_render(int argc, char** argv) {
     st.rays_terminated = total(st.rays_terminated);
     st.tiles_stopped_opaque = total(st.tiles_stopped_opaque);
     st.tiles = total(st.tiles);
-    // Further frames reuse the renderer; their median is the per-frame time.
-    std::vector<double> frame_s;
-    std::vector<render::RenderStats::TileTime> last_tile_times = st.tile_times;
-    for (int f = 0; f < frames; ++f) {
-        render::RenderStats fs;
-        double fc = 0, fw = 0;
-        auto again = frame(fs, fc, fw);
-        if (!again.ok()) return kExitData;
-        frame_s.push_back(fw);
-        last_tile_times = std::move(fs.tile_times);
-    }
     std::sort(frame_s.begin(), frame_s.end());
     const double frame_median = frame_s.empty() ? 0.0 : frame_s[frame_s.size() / 2];
     if (dist.rank() != 0) return kExitOk;
@@ -310,8 +317,18 @@ int cmd_render(int argc, char** argv) {
         j["tiles_stopped_opaque"] = st.tiles_stopped_opaque;
         // Per-tile render times of this process, of the last frame (for `wvol bench
         // mpi-model`: with --frames, free of the first frame's allocations).
+        // Each entry: [tile, seconds, empty], empty when all its pixels are 0 (such tiles
+        // cross the network as an index alone).
         nlohmann::json tt = nlohmann::json::array();
-        for (const auto& t : last_tile_times) tt.push_back({t.tile, t.seconds});
+        const uint32_t ntx = (img->width + ro.tile - 1) / ro.tile;
+        for (const auto& t : last_tile_times) {
+            const uint32_t x0 = uint32_t(t.tile % ntx) * ro.tile, y0 = uint32_t(t.tile / ntx) * ro.tile;
+            bool empty = true;
+            for (uint32_t y = y0; y < std::min(y0 + ro.tile, img->height) && empty; ++y)
+                for (uint32_t x = x0; x < std::min(x0 + ro.tile, img->width) && empty; ++x)
+                    for (int c = 0; c < 4; ++c) empty = empty && img->rgba[(size_t(y) * img->width + x) * 4 + c] == 0;
+            tt.push_back({t.tile, t.seconds, empty});
+        }
         j["tile_seconds"] = tt;
         if (dist.active()) {
             j["ranks"] = dist.size();

@@ -1,6 +1,7 @@
 #include "distributed.h"
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <climits>
 #include <cstdio>
@@ -37,14 +38,21 @@ struct Distributed::Pool final : render::TilePool {
     bool exhausted = false;
     double seconds = 0;
 
-    Pool(int ranks_rank, int threads) : threads_total(std::max(threads, 1)) {
+    int rank = 0;
+    Pool(int ranks_rank, int threads) : threads_total(std::max(threads, 1)), rank(ranks_rank) {
         MPI_Win_allocate(ranks_rank == 0 ? MPI_Aint(sizeof(uint64_t)) : 0, sizeof(uint64_t), MPI_INFO_NULL,
                          MPI_COMM_WORLD, &counter, &win);
-        if (ranks_rank == 0) {
+        reset();
+    }
+    // Collective: the counter back to 0 for the next frame.
+    void reset() {
+        if (rank == 0) {
             MPI_Win_lock(MPI_LOCK_EXCLUSIVE, 0, 0, win);
             *counter = 0;
             MPI_Win_unlock(0, win);
         }
+        exhausted = false;
+        seconds = 0;
         MPI_Barrier(MPI_COMM_WORLD);
     }
     ~Pool() override { MPI_Win_free(&win); }
@@ -139,6 +147,10 @@ std::unique_ptr<render::TilePool> Distributed::make_pool(int threads_total) {
     return p;
 }
 
+void Distributed::reset_pool() {
+    if (pool_) pool_->reset();
+}
+
 double Distributed::pool_seconds() const { return pool_ ? pool_->seconds : 0.0; }
 
 void Distributed::gather_tiles(render::Image& image, uint32_t tile,
@@ -152,20 +164,32 @@ void Distributed::gather_tiles(render::Image& image, uint32_t tile,
         h = std::min(tile, image.height - y0);
     };
     // Each rank sends its tile indices and their pixels, row by row, in that order.
-    std::vector<uint64_t> ids;
-    std::vector<float> pixels;
-    if (rank_ != 0) pixels.reserve(mine.size() * size_t(tile) * tile * 4);
+    // The buffers live as long as this object: fresh pages each frame cost milliseconds
+    // of faults on a VM, more than the transfer itself.
+    std::vector<uint64_t>& ids = ids_;
+    std::vector<float>& pixels = pixels_;
+    ids.clear();
+    pixels.clear();
+    // Tiles whose pixels are all zero bits (empty space: most tiles of a CT image) go as
+    // their index alone, flagged: rank 0's image starts out zero.
+    constexpr uint64_t kEmpty = uint64_t(1) << 63;
     for (const auto& tt : mine) {
-        ids.push_back(tt.tile);
         if (rank_ == 0) continue;  // rank 0's tiles are in place already
         uint32_t x0, y0, w, h;
         rect(tt.tile, x0, y0, w, h);
+        bool empty = true;
+        for (uint32_t y = 0; y < h && empty; ++y) {
+            const float* row = &image.rgba[(size_t(y0 + y) * image.width + x0) * 4];
+            for (size_t i = 0; i < size_t(w) * 4 && empty; ++i) empty = std::bit_cast<uint32_t>(row[i]) == 0;
+        }
+        ids.push_back(empty ? tt.tile | kEmpty : tt.tile);
+        if (empty) continue;
         for (uint32_t y = 0; y < h; ++y) {
             const float* row = &image.rgba[(size_t(y0 + y) * image.width + x0) * 4];
             pixels.insert(pixels.end(), row, row + size_t(w) * 4);
         }
     }
-    const int nid = rank_ == 0 ? 0 : int(ids.size()), npx = int(pixels.size());
+    const int nid = int(ids.size()), npx = int(pixels.size());
     std::vector<int> id_counts(static_cast<size_t>(size_)), px_counts(static_cast<size_t>(size_));
     MPI_Gather(&nid, 1, MPI_INT, id_counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
     MPI_Gather(&npx, 1, MPI_INT, px_counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
@@ -174,8 +198,8 @@ void Distributed::gather_tiles(render::Image& image, uint32_t tile,
         id_displ[size_t(r)] = id_displ[size_t(r) - 1] + id_counts[size_t(r) - 1];
         px_displ[size_t(r)] = px_displ[size_t(r) - 1] + px_counts[size_t(r) - 1];
     }
-    std::vector<uint64_t> all_ids;
-    std::vector<float> all_px;
+    std::vector<uint64_t>& all_ids = all_ids_;
+    std::vector<float>& all_px = all_px_;
     if (rank_ == 0) {
         all_ids.resize(size_t(id_displ.back() + id_counts.back()));
         all_px.resize(size_t(px_displ.back() + px_counts.back()));
@@ -187,6 +211,7 @@ void Distributed::gather_tiles(render::Image& image, uint32_t tile,
     if (rank_ != 0) return;
     size_t at = 0;
     for (uint64_t t : all_ids) {
+        if (t & kEmpty) continue;
         uint32_t x0, y0, w, h;
         rect(t, x0, y0, w, h);
         for (uint32_t y = 0; y < h; ++y) {
@@ -230,6 +255,7 @@ bool Distributed::agree(bool ok, const std::string& message) {
 }
 bool Distributed::broadcast_file(const std::string&, std::vector<uint8_t>&, const std::string&) { return false; }
 std::unique_ptr<render::TilePool> Distributed::make_pool(int) { return nullptr; }
+void Distributed::reset_pool() {}
 double Distributed::pool_seconds() const { return 0; }
 void Distributed::gather_tiles(render::Image&, uint32_t, const std::vector<render::RenderStats::TileTime>&) {}
 std::vector<double> Distributed::gather(double value) { return {value}; }

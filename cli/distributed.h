@@ -37,7 +37,9 @@ public:
     // MPI_Fetch_and_op); `threads_total` is the number of rendering threads over all ranks.
     // Time spent in it counts as communication.
     std::unique_ptr<render::TilePool> make_pool(int threads_total);
-    double pool_seconds() const;
+    // Collective: the pool made last starts again at tile 0 (for the next frame).
+    void reset_pool();
+    double pool_seconds() const;  // since the last reset
 
     // Copies the tiles other ranks rendered into rank 0's image (they are 0 in it).
     // Collective; rank 0's image is complete afterwards.
@@ -53,6 +55,8 @@ private:
     bool started_ = false;
     struct Pool;
     Pool* pool_ = nullptr;
+    std::vector<uint64_t> ids_, all_ids_;  // gather_tiles' buffers, kept between frames
+    std::vector<float> pixels_, all_px_;
 };
 
 }  // namespace wvol::cli

@@ -18,6 +18,7 @@
 #include <limits>
 #include <memory>
 #include <numbers>
+#include <optional>
 #include <thread>
 
 #include <cstdlib>
@@ -481,10 +482,10 @@ struct Ray {
 
 class Renderer {
 public:
-    // `lut` is the transfer function's table over the volume's range, for one step.
-    Renderer(const Source& src, const Camera& cam, const TransferFunction& tf, const RenderOptions& opt, TfTable lut,
+    // `lut` is the transfer function's table over the volume's range, for one step; it must outlive this.
+    Renderer(const Source& src, const Camera& cam, const TransferFunction& tf, const RenderOptions& opt, const TfTable& lut,
              double dt_mm)
-        : src_(src), opt_(opt), dt_mm_(dt_mm), lut_(std::move(lut)) {
+        : src_(src), opt_(opt), dt_mm_(dt_mm), lut_(lut) {
         for (int k = 0; k < 3; ++k) inv_sp_[k] = float(1 / src.spacing[k]);
         shading_ = Shading(tf.shade, tf.ambient, tf.diffuse, tf.specular, tf.specular_power);
         // Camera basis in world mm.
@@ -563,7 +564,7 @@ public:
     RenderOptions opt_;
     float inv_sp_[3];
     double dt_mm_;
-    TfTable lut_;
+    const TfTable& lut_;  // owned by the State
     Shading shading_;
     V3 eye_, fwd_, right_, up_, lim_;
     bool ortho_;
@@ -1180,7 +1181,24 @@ struct State {
     Octree tree;
     bool tree_built = false;
     std::vector<std::unique_ptr<Worker>> workers;
+    // The last frame's table and what it was built from: an unchanged TF and step reuse it
+    // (building one evaluates the TF's exact maxima for 4096 bins, milliseconds a frame).
+    std::optional<TfTable> table;
+    TransferFunction table_tf;
+    double table_dt = 0;
 };
+
+bool same_tf(const TransferFunction& a, const TransferFunction& b) {
+    auto color_eq = [](const TransferFunction::ColorPoint& p, const TransferFunction::ColorPoint& q) {
+        return p.x == q.x && p.r == q.r && p.g == q.g && p.b == q.b;
+    };
+    auto opacity_eq = [](const TransferFunction::OpacityPoint& p, const TransferFunction::OpacityPoint& q) {
+        return p.x == q.x && p.a == q.a;
+    };
+    return std::equal(a.color.begin(), a.color.end(), b.color.begin(), b.color.end(), color_eq) &&
+           std::equal(a.opacity.begin(), a.opacity.end(), b.opacity.begin(), b.opacity.end(), opacity_eq) &&
+           a.opacity_unit_distance == b.opacity_unit_distance;
+}
 
 // Guided self-scheduling: a thread takes a run of consecutive tiles (tile_run_length) that
 // shrinks to one tile at the end. Single tiles handed out in turn would make every thread
@@ -1215,11 +1233,17 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     }
     if (!(lo <= hi)) lo = hi = 0;
     const double dt_mm = opt.step * std::min({src.spacing[0], src.spacing[1], src.spacing[2]});
-    auto table = TfTable::build(tf, lo, hi);
-    if (!table.ok()) return table.status();
-    auto stepped = table->for_step(dt_mm);
-    if (!stepped.ok()) return stepped.status();
-    Renderer r(src, cam, tf, opt, std::move(stepped).value(), dt_mm);
+    if (!state.table || state.table_dt != dt_mm || !same_tf(state.table_tf, tf)) {
+        state.table.reset();
+        auto table = TfTable::build(tf, lo, hi);
+        if (!table.ok()) return table.status();
+        auto stepped = table->for_step(dt_mm);
+        if (!stepped.ok()) return stepped.status();
+        state.table = std::move(stepped).value();
+        state.table_tf = tf;
+        state.table_dt = dt_mm;
+    }
+    Renderer r(src, cam, tf, opt, *state.table, dt_mm);
     if (opt.method == Method::kObjectOrder && !state.tree_built) {
         state.tree.build(src);
         state.tree_built = true;
@@ -1234,6 +1258,7 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     img.rgba.assign(size_t(opt.width) * opt.height * 4, 0.0f);
     const uint32_t ntx = (opt.width + opt.tile - 1) / opt.tile, nty = (opt.height + opt.tile - 1) / opt.tile;
     const uint64_t ntiles = uint64_t(ntx) * nty;
+    const std::vector<uint32_t> order = tile_order(ntx, nty);
     int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
     threads = int(std::min<uint64_t>(uint64_t(threads), ntiles));
     LocalPool local_pool;
@@ -1256,9 +1281,10 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
         uint64_t mine = 0;
         std::vector<RenderStats::TileTime> times;
         for (uint64_t first, n; tiles.take(ntiles, ntx, threads, first, n);) {
-            for (uint64_t i = first; i < std::min(first + n, ntiles); ++i) {
+            for (uint64_t k = first; k < std::min(first + n, ntiles); ++k) {
                 const auto tt = Clock::now();
-                const uint32_t tx0 = uint32_t(i % ntx) * opt.tile, ty0 = uint32_t(i / ntx) * opt.tile;
+                const uint32_t i = order[k];
+                const uint32_t tx0 = i % ntx * opt.tile, ty0 = i / ntx * opt.tile;
                 if (w)
                     oo.render_tile(*w, tx0, ty0, img);
                 else
@@ -1295,8 +1321,36 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
 
 }  // namespace
 
+std::vector<uint32_t> tile_order(uint32_t tiles_x, uint32_t tiles_y) {
+    // The Hilbert curve over the enclosing power-of-two square, cells outside left out:
+    // consecutive cells stay neighbours, so a run of them is a compact patch.
+    uint32_t side = 1;
+    while (side < std::max(tiles_x, tiles_y)) side *= 2;
+    std::vector<uint32_t> order;
+    order.reserve(size_t(tiles_x) * tiles_y);
+    for (uint64_t d = 0; d < uint64_t(side) * side; ++d) {
+        uint32_t x = 0, y = 0;
+        uint64_t t = d;
+        for (uint32_t s = 1; s < side; s *= 2) {
+            const uint32_t rx = uint32_t(1 & (t / 2)), ry = uint32_t(1 & (t ^ rx));
+            if (ry == 0) {
+                if (rx == 1) {
+                    x = s - 1 - x;
+                    y = s - 1 - y;
+                }
+                std::swap(x, y);
+            }
+            x += s * rx;
+            y += s * ry;
+            t /= 4;
+        }
+        if (x < tiles_x && y < tiles_y) order.push_back(y * tiles_x + x);
+    }
+    return order;
+}
+
 uint64_t tile_run_length(uint64_t left, uint64_t row, uint64_t workers) {
-    const uint64_t share = left / (4 * std::max<uint64_t>(workers, 1));
+    const uint64_t share = left / (8 * std::max<uint64_t>(workers, 1));
     return std::clamp<uint64_t>(share, 1, std::max<uint64_t>(row, 1));
 }
 

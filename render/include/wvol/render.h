@@ -112,7 +112,8 @@ struct RenderStats {
     uint64_t samples = 0;                // trilinear samples taken
     uint64_t rays_terminated = 0;        // rays stopped by early ray termination
     uint64_t tiles_stopped_opaque = 0;   // tiles whose block list stopped at an opaque root
-    // Every tile this call rendered (index: row-major over the image's tiles), with its time.
+    // Every tile this call rendered (index: row-major over the image's tiles), with its time,
+    // in the order this call's threads took them.
     struct TileTime {
         uint64_t tile;
         double seconds;
@@ -126,14 +127,19 @@ struct RenderStats {
 class TilePool {
 public:
     virtual ~TilePool() = default;
-    // Hands out a run [first, first + count) of the `tiles` tiles (row-major, `row` to a
-    // row), count >= 1, none twice; false when none are left. `workers` is how many threads
+    // Hands out a run [first, first + count) of the `tiles` positions in tile_order()
+    // (`row` tiles to an image row), count >= 1, none twice; false when none are left. `workers` is how many threads
     // of this process take tiles. Called by several threads at once.
     virtual bool take(uint64_t tiles, uint64_t row, int workers, uint64_t& first, uint64_t& count) = 0;
 };
 
+// The order in which pools hand out tiles: a Hilbert curve over the tiles_x x tiles_y grid,
+// as row-major tile indices (y * tiles_x + x). A run of consecutive entries is a compact
+// patch of the image, whose tiles list mostly the same blocks.
+std::vector<uint32_t> tile_order(uint32_t tiles_x, uint32_t tiles_y);
+
 // How many consecutive tiles a pool hands out when `left` remain for `workers` threads in
-// all: a quarter of a fair share, at most one row, at least one. Runs keep neighbouring
+// all: an eighth of a fair share, at most one row, at least one. Runs keep neighbouring
 // tiles (which list the same blocks) in one thread's caches; capping them at a row keeps
 // one run from holding a costly band of the image (the head) while others idle.
 uint64_t tile_run_length(uint64_t left, uint64_t row, uint64_t workers);
