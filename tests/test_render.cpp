@@ -1,7 +1,9 @@
 // The ray caster on small synthetic volumes whose right image is known.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <cstring>
 #include <vector>
 
@@ -171,6 +173,86 @@ TEST_CASE("render: tiles 16 and 32, 1 and 2 threads give identical images") {
             const Image im = must_render(v.view(), cam, tf, o);
             CHECK(std::memcmp(im.rgba.data(), ref.rgba.data(), ref.rgba.size() * sizeof(float)) == 0);
         }
+}
+
+TEST_CASE("render: tile_order is a permutation whose neighbours touch, and runs stay in bounds") {
+    for (auto [tx, ty] : std::vector<std::pair<uint32_t, uint32_t>>{{1, 1}, {16, 32}, {3, 5}, {17, 1}, {32, 32}}) {
+        const std::vector<uint32_t> order = render::tile_order(tx, ty);
+        REQUIRE(order.size() == size_t(tx) * ty);
+        std::vector<uint32_t> sorted = order;
+        std::sort(sorted.begin(), sorted.end());
+        for (uint32_t i = 0; i < sorted.size(); ++i) CHECK(sorted[i] == i);
+        if (tx == ty && (tx & (tx - 1)) == 0)  // a full Hilbert square: every step is to a side neighbour
+            for (size_t i = 1; i < order.size(); ++i) {
+                const int dx = std::abs(int(order[i] % tx) - int(order[i - 1] % tx));
+                const int dy = std::abs(int(order[i] / tx) - int(order[i - 1] / tx));
+                CHECK(dx + dy == 1);
+            }
+    }
+    CHECK(render::tile_run_length(512, 16, 2) == 16);   // capped at a row
+    CHECK(render::tile_run_length(100, 16, 2) == 6);    // an eighth of a fair share
+    CHECK(render::tile_run_length(3, 16, 8) == 1);      // never 0
+    CHECK(render::tile_run_length(1000, 0, 0) == 1);    // degenerate arguments
+}
+
+// Tiles [from, to) of tile_order(), and nothing else: two such pools split a frame the way
+// two MPI ranks do.
+class RangePool final : public render::TilePool {
+public:
+    RangePool(uint64_t from, uint64_t to) : next_(from), to_(to) {}
+    bool take(uint64_t tiles, uint64_t, int, uint64_t& first, uint64_t& count) override {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (next_ >= std::min(to_, tiles)) return false;
+        first = next_;
+        count = std::min<uint64_t>(3, std::min(to_, tiles) - next_);
+        next_ += count;
+        return true;
+    }
+
+private:
+    std::mutex mu_;
+    uint64_t next_, to_;
+};
+
+TEST_CASE("render: a shared tile pool renders only its tiles, and disjoint pools add up to the frame") {
+    const Dims d{40, 33, 30};
+    TestVolume v = phantom_like(d);
+    const double sp[3] = {1, 1, 1};
+    const Camera cam = render::camera_orbit(d, sp, 20, 10);
+    TransferFunction tf = ramp_tf(5000, 0.1);
+    tf.shade = true;
+    RenderOptions o;
+    o.width = 50;
+    o.height = 70;
+    o.tile = 16;
+    o.threads = 2;
+    const Image whole = must_render(v.view(), cam, tf, o);
+    const uint64_t ntiles = 4 * 5;
+    render::VolumeRenderer renderer(v.view());
+    RangePool first_half(0, 9), second_half(9, ntiles);
+    RenderStats s1, s2;
+    auto a = renderer.render(cam, tf, o, &s1, &first_half);
+    auto b = renderer.render(cam, tf, o, &s2, &second_half);
+    REQUIRE(a.ok());
+    REQUIRE(b.ok());
+    CHECK(s1.tiles == 9);
+    CHECK(s2.tiles == ntiles - 9);
+    CHECK(s1.tile_times.size() == 9);
+    // Every pixel comes from exactly one of the two, bit for bit the whole frame's.
+    const std::vector<uint32_t> order = render::tile_order(4, 5);
+    std::vector<int> owner(ntiles);
+    for (uint64_t k = 0; k < ntiles; ++k) owner[order[k]] = k < 9 ? 0 : 1;
+    uint64_t mismatches = 0, nonzero_elsewhere = 0;
+    for (uint32_t y = 0; y < o.height; ++y)
+        for (uint32_t x = 0; x < o.width; ++x) {
+            const int who = owner[(y / 16) * 4 + x / 16];
+            const float* mine = pixel(who == 0 ? *a : *b, x, y);
+            const float* other = pixel(who == 0 ? *b : *a, x, y);
+            if (std::memcmp(mine, pixel(whole, x, y), 4 * sizeof(float)) != 0) ++mismatches;
+            for (int c = 0; c < 4; ++c) nonzero_elsewhere += other[c] != 0;
+        }
+    CHECK(mismatches == 0);
+    CHECK(nonzero_elsewhere == 0);
 }
 
 TEST_CASE("render: object-order and ray-order renderers agree") {
