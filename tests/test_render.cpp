@@ -189,8 +189,8 @@ TEST_CASE("render: tile_order is a permutation whose neighbours touch, and runs 
                 CHECK(dx + dy == 1);
             }
     }
-    CHECK(render::tile_run_length(512, 16, 2) == 16);   // capped at a row
-    CHECK(render::tile_run_length(100, 16, 2) == 6);    // an eighth of a fair share
+    CHECK(render::tile_run_length(512, 16, 2) == 32);   // capped at two rows
+    CHECK(render::tile_run_length(100, 16, 2) == 12);   // a quarter of a fair share
     CHECK(render::tile_run_length(3, 16, 8) == 1);      // never 0
     CHECK(render::tile_run_length(1000, 0, 0) == 1);    // degenerate arguments
 }

@@ -1350,8 +1350,8 @@ std::vector<uint32_t> tile_order(uint32_t tiles_x, uint32_t tiles_y) {
 }
 
 uint64_t tile_run_length(uint64_t left, uint64_t row, uint64_t workers) {
-    const uint64_t share = left / (8 * std::max<uint64_t>(workers, 1));
-    return std::clamp<uint64_t>(share, 1, std::max<uint64_t>(row, 1));
+    const uint64_t share = left / (4 * std::max<uint64_t>(workers, 1));
+    return std::clamp<uint64_t>(share, 1, std::max<uint64_t>(2 * row, 1));
 }
 
 struct VolumeRenderer::Impl {

@@ -128,8 +128,9 @@ class TilePool {
 public:
     virtual ~TilePool() = default;
     // Hands out a run [first, first + count) of the `tiles` positions in tile_order()
-    // (`row` tiles to an image row), count >= 1, none twice; false when none are left. `workers` is how many threads
-    // of this process take tiles. Called by several threads at once.
+    // (`row` tiles to an image row), count >= 1, none twice; false when none are left.
+    // `workers` is how many threads of this process take tiles. Called by several threads
+    // at once.
     virtual bool take(uint64_t tiles, uint64_t row, int workers, uint64_t& first, uint64_t& count) = 0;
 };
 
@@ -139,9 +140,9 @@ public:
 std::vector<uint32_t> tile_order(uint32_t tiles_x, uint32_t tiles_y);
 
 // How many consecutive tiles a pool hands out when `left` remain for `workers` threads in
-// all: an eighth of a fair share, at most one row, at least one. Runs keep neighbouring
-// tiles (which list the same blocks) in one thread's caches; capping them at a row keeps
-// one run from holding a costly band of the image (the head) while others idle.
+// all: a quarter of a fair share, at most two rows, at least one. Runs keep neighbouring
+// tiles (which list the same blocks) in one thread's caches; the cap keeps one run from
+// holding a costly patch of the image (the head) while other threads idle.
 uint64_t tile_run_length(uint64_t left, uint64_t row, uint64_t workers);
 
 // Linear, premultiplied RGBA, top row first. Written to PNG or EXR by
