@@ -4,7 +4,7 @@ BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 DATA ?=
 
-.PHONY: all deps build test test-sanitize test-tsan demo testvectors bench charts clean
+.PHONY: all deps build test test-sanitize test-tsan fuzz demo testvectors bench charts clean
 
 all: build
 
@@ -33,6 +33,17 @@ test-tsan: deps
 	@cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_TSAN=ON > build-tsan.configure.log 2>&1 || { cat build-tsan.configure.log; exit 1; }
 	@cmake --build build-tsan -j$(JOBS) --target wvol_tests -- --no-print-directory
 	@TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/wvol_tests --test-case='$(TSAN_TESTS)'
+
+# libFuzzer targets (clang, ASan+UBSan, every library instrumented), SECONDS each.
+SECONDS ?= 60
+FUZZ_TARGETS = decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer
+fuzz: deps
+	@scripts/install-deps.sh fuzz
+	@CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_FUZZ_INSTRUMENT=ON \
+	  -DWVOL_BUILD_FUZZERS=ON -DWVOL_WITH_MPI=OFF -DWVOL_BUILD_TESTS=OFF > build-fuzz.configure.log 2>&1 \
+	  || { cat build-fuzz.configure.log; exit 1; }
+	@cmake --build build-fuzz -j$(JOBS) --target $(FUZZ_TARGETS) -- --no-print-directory
+	@fuzz/run.sh build-fuzz $(SECONDS)
 
 # The main job on the built-in phantom (or DATA=path/to/volume.nhdr).
 demo: build

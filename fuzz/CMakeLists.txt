@@ -1,0 +1,45 @@
+# Fuzz targets. Each is built twice where it can be:
+# - TARGET_replay (any compiler): runs the target over fuzz/corpus/TARGET and
+#   fuzz/crashes/TARGET; ctest runs these on every build;
+# - TARGET (clang with libFuzzer, WVOL_BUILD_FUZZERS): the fuzzer itself, with ASan and
+#   UBSan. `make fuzz` configures build-fuzz with clang and instruments the libraries too.
+set(WVOL_FUZZ_TARGETS decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer)
+set(WVOL_FUZZ_LIBS_decode_fuzzer wvol_codec)
+set(WVOL_FUZZ_LIBS_access_fuzzer wvol_codec)
+set(WVOL_FUZZ_LIBS_roundtrip_fuzzer wvol_codec)
+set(WVOL_FUZZ_LIBS_nrrd_fuzzer wvol_formats)
+set(WVOL_FUZZ_LIBS_tf_fuzzer wvol_render)
+# Seeds read from elsewhere in the tree (not copied into fuzz/corpus).
+set(WVOL_FUZZ_SEEDS_decode_fuzzer ${PROJECT_SOURCE_DIR}/formats/testvectors/v1.0
+  ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.0 ${PROJECT_SOURCE_DIR}/formats/testvectors/must-fail)
+
+include(CheckCXXSourceCompiles)
+set(CMAKE_REQUIRED_FLAGS "-fsanitize=fuzzer")
+set(CMAKE_REQUIRED_LINK_OPTIONS "-fsanitize=fuzzer")
+check_cxx_source_compiles("#include <cstdint>
+#include <cstddef>
+extern \"C\" int LLVMFuzzerTestOneInput(const uint8_t*, size_t) { return 0; }" WVOL_HAVE_LIBFUZZER)
+unset(CMAKE_REQUIRED_FLAGS)
+unset(CMAKE_REQUIRED_LINK_OPTIONS)
+option(WVOL_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" ${WVOL_HAVE_LIBFUZZER})
+if(WVOL_BUILD_FUZZERS AND NOT WVOL_HAVE_LIBFUZZER)
+  message(FATAL_ERROR "WVOL_BUILD_FUZZERS: this compiler has no libFuzzer (use clang)")
+endif()
+
+foreach(t ${WVOL_FUZZ_TARGETS})
+  add_executable(${t}_replay ${t}.cpp replay_main.cpp)
+  target_link_libraries(${t}_replay PRIVATE ${WVOL_FUZZ_LIBS_${t}})
+  target_include_directories(${t}_replay PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  if(WVOL_BUILD_TESTS)
+    add_test(NAME fuzz_replay_${t}
+      COMMAND ${t}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${CMAKE_CURRENT_SOURCE_DIR}/crashes/${t}
+              ${WVOL_FUZZ_SEEDS_${t}})
+  endif()
+  if(WVOL_BUILD_FUZZERS)
+    add_executable(${t} ${t}.cpp)
+    target_link_libraries(${t} PRIVATE ${WVOL_FUZZ_LIBS_${t}})
+    target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
+    target_link_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined)
+  endif()
+endforeach()

@@ -1,0 +1,54 @@
+// Shared pieces of the fuzz targets: reading fields from the input, and a per-process
+// scratch file for readers that take a path.
+#pragma once
+
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+namespace wvol::fuzz {
+
+// Takes fields off the front of the input; past the end every field reads as 0.
+class Input {
+public:
+    Input(const uint8_t* data, size_t size) : p_(data), end_(data + size) {}
+    template <class T>
+    T take() {
+        T v{};
+        const size_t n = std::min<size_t>(sizeof v, size_t(end_ - p_));
+        std::memcpy(&v, p_, n);
+        p_ += n;
+        return v;
+    }
+    const uint8_t* rest() const { return p_; }
+    size_t rest_size() const { return size_t(end_ - p_); }
+
+private:
+    const uint8_t* p_;
+    const uint8_t* end_;
+};
+
+// The input written to a scratch file with `suffix`, reused for every run of this process.
+inline std::string scratch_file(const uint8_t* data, size_t size, const char* suffix) {
+    const std::string path = std::string("/tmp/wvol-fuzz-") + std::to_string(getpid()) + suffix;
+    FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) std::abort();
+    if (size && std::fwrite(data, 1, size, f) != size) std::abort();
+    std::fclose(f);
+    return path;
+}
+
+// A finding: the target's own invariant broke (libFuzzer saves the input).
+#define WVOL_FUZZ_CHECK(cond)                                                                  \
+    do {                                                                                       \
+        if (!(cond)) {                                                                         \
+            std::fprintf(stderr, "%s:%d: invariant broken: %s\n", __FILE__, __LINE__, #cond); \
+            std::abort();                                                                      \
+        }                                                                                      \
+    } while (0)
+
+}  // namespace wvol::fuzz

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Runs every fuzz target for SECONDS each (libFuzzer, ASan+UBSan), from the seeds in
+# fuzz/corpus/TARGET (and the golden vectors for decode_fuzzer). New inputs go to a
+# scratch corpus in BUILD/corpus/TARGET; crashes to fuzz/crashes/TARGET/ (then: minimize,
+# fix, commit the file: ctest replays it from then on). Limits make a decompression bomb
+# or a runaway allocation a finding: -malloc_limit_mb, -rss_limit_mb, -timeout.
+# Usage: fuzz/run.sh BUILD_DIR SECONDS
+set -uo pipefail
+cd "$(dirname "$0")/.."
+build=$1
+seconds=${2:-60}
+targets="decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer"
+summary=$build/fuzz-summary.txt
+: > "$summary"
+failed=0
+for t in $targets; do
+  mkdir -p "$build/corpus/$t" "fuzz/crashes/$t"
+  seeds=(fuzz/corpus/$t)
+  [[ $t == decode_fuzzer ]] && seeds+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/must-fail)
+  log=$build/fuzz-$t.log
+  "$build/fuzz/$t" "$build/corpus/$t" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 \
+    -rss_limit_mb=2048 -malloc_limit_mb=1024 -artifact_prefix="fuzz/crashes/$t/" -print_final_stats=1 \
+    > "$log" 2>&1
+  rc=$?
+  runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$')
+  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
+  ft=$(grep -o 'ft: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
+  line="$t: ${runs:-?} executions in ${seconds} s, coverage ${cov:-?} edges, ${ft:-?} features, exit $rc"
+  echo "$line" | tee -a "$summary"
+  if [[ $rc -ne 0 ]]; then
+    failed=1
+    grep -E "ERROR|invariant|SUMMARY|Test unit written" "$log" | head -5
+  fi
+done
+exit $failed
