@@ -19,9 +19,6 @@
 namespace wvol::cli {
 
 namespace {
-double now_s() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 // Set by the launchers of Open MPI, MPICH/Hydra and PMIx: a plain run never starts MPI.
 bool launched_by_mpi() {
     return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE") || std::getenv("PMIX_RANK");
@@ -29,6 +26,12 @@ bool launched_by_mpi() {
 }  // namespace
 
 #if WVOL_WITH_MPI
+
+namespace {
+double now_s() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
 
 struct Distributed::Pool final : render::TilePool {
     MPI_Win win = MPI_WIN_NULL;
