@@ -22,9 +22,10 @@ std::string find_in_path(const std::string& program) {
     while (start <= all.size()) {
         size_t end = all.find(':', start);
         if (end == std::string::npos) end = all.size();
-        std::string dir = all.substr(start, end - start);
-        if (dir.empty()) dir = ".";
-        const std::string candidate = dir + "/" + program;
+        // Appended piece by piece: GCC 12 warns (-Wrestrict, falsely) on a + "/" + b here.
+        std::string candidate = end > start ? all.substr(start, end - start) : std::string(".");
+        candidate += '/';
+        candidate += program;
         struct stat st {};
         if (::stat(candidate.c_str(), &st) == 0 && S_ISREG(st.st_mode) &&
             ::access(candidate.c_str(), X_OK) == 0)

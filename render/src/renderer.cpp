@@ -595,13 +595,14 @@ private:
     size_t bytes_ = 0;
 };
 
-// Decoded blocks kept per thread across tiles. Tiles come from the pool in image order,
-// so consecutive tiles of a thread share most blocks; first in, first out is enough.
-// A tile needs far fewer blocks than the capacity, so within a tile every block is
-// decoded at most once.
+// Decoded cells kept per thread across tiles, by block (a slot holds a block's 16^3 floats
+// and which of its cells are decoded). Tiles come from the pool as compact patches, so
+// consecutive tiles of a thread share most blocks; first in, first out is enough. A tile
+// needs far fewer blocks than the capacity, so within a tile every cell is decoded at
+// most once.
 constexpr uint32_t kCacheBlocks = 1024;  // 16 MiB per thread
 // Assembled bricks (block + apron) are kept too: most blocks are listed by several tiles.
-constexpr uint32_t kCacheBricks = 512;   // 14 MiB per thread
+constexpr uint32_t kCacheBricks = 512;   // 14 MiB per thread, and 40 MiB of corner quads
 constexpr size_t kBrickFloats = size_t(kBrick) * kBrick * kBrick;
 // Per brick, the corners its samples use (block voxels 0..16 on each axis) as (dx, dy, dz,
 // value), dx.. the central differences: filled cell by cell at a cell's first sample, so
@@ -609,7 +610,6 @@ constexpr size_t kBrickFloats = size_t(kBrick) * kBrick * kBrick;
 constexpr int kGradSide = kBlock + 1;
 constexpr size_t kGradFloats = size_t(kGradSide) * kGradSide * kGradSide * 4;
 
-using F4 = float __attribute__((vector_size(16)));
 inline F4 lerp4(F4 x, F4 y, float t) { return x + t * (y - x); }
 
 // Per-thread state of the object-order renderer. It lives as long as its VolumeRenderer,
