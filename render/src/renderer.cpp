@@ -706,8 +706,8 @@ public:
                 break;
             }
             const uint64_t b = uint64_t(w.list[li]);
-            const uint32_t bx = uint32_t(b % r_.src_.nbx), by = uint32_t(b / r_.src_.nbx % r_.src_.nby),
-                           bz = uint32_t(b / (uint64_t(r_.src_.nbx) * r_.src_.nby));
+            uint32_t bx, by, bz;
+            r_.src_.block_xyz(b, bx, by, bz);
             V3 lo, hi;
             r_.block_box(bx, by, bz, lo, hi);
             // Footprint: the pixels whose rays cross the box (found per ray; the quadtree
