@@ -33,8 +33,11 @@ private:
 };
 
 // The input written to a scratch file with `suffix`, reused for every run of this process.
+// On tmpfs (/dev/shm) when there is one: on a disk file system the open-truncate-close
+// of every run costs more than the reader under test.
 inline std::string scratch_file(const uint8_t* data, size_t size, const char* suffix) {
-    const std::string path = std::string("/tmp/wvol-fuzz-") + std::to_string(getpid()) + suffix;
+    static const std::string dir = access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp";
+    const std::string path = dir + "/wvol-fuzz-" + std::to_string(getpid()) + suffix;
     FILE* f = std::fopen(path.c_str(), "wb");
     if (!f) std::abort();
     if (size && std::fwrite(data, 1, size, f) != size) std::abort();

@@ -25,7 +25,14 @@ double get(const std::vector<uint8_t>& buf, wvol::VoxelType t, uint64_t i) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     wvol::fuzz::Input in(data, size);
     const auto type = static_cast<wvol::VoxelType>(in.take<uint8_t>() % 4);
-    const wvol::Dims d{1u + in.take<uint8_t>() % 40u, 1u + in.take<uint8_t>() % 40u, 1u + in.take<uint8_t>() % 40u};
+    // Any size up to 40, but mostly up to 17 (one block, or one plus a sliver), where a run
+    // costs a few blocks rather than 27: three quarters of the byte values map there.
+    auto extent = [&in] {
+        const uint8_t b = in.take<uint8_t>();
+        return b < 192 ? 1u + b % 17u : 1u + b % 40u;
+    };
+    const uint32_t dx = extent(), dy = extent(), dz = extent();
+    const wvol::Dims d{dx, dy, dz};
     const uint8_t keep_byte = in.take<uint8_t>();
     const size_t vs = wvol::voxel_size(type);
     std::vector<uint8_t> voxels(size_t(d.count()) * vs);

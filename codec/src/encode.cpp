@@ -264,52 +264,67 @@ inline float weighted(const float* cell, int i) {
     return std::fabs(cell[i]) * (i < 8 ? kWeightL2 : kWeightL1);
 }
 
-// `hi` is the histogram of the top 16 bits of every nonzero weighted magnitude, built
-// during the transform pass.
+// The threshold is the n_keep-th largest weighted magnitude, as float bits (nonnegative,
+// so they order as the values do and bit 31 is 0). It is found by a radix select over
+// three digits of bits 30..20, 19..10 and 9..0: small tables (16 KB a worker) rather
+// than two 16-bit ones (512 KB), which dominated small encodes; the first digit's
+// histogram comes free with the transform pass.
+struct RadixDigit {
+    int shift, width;
+};
+constexpr RadixDigit kDigits[3] = {{20, 11}, {10, 10}, {0, 10}};
+constexpr size_t kBuckets = size_t(1) << 11;  // the widest digit
+
+// Sums the per-worker histograms of `scratch` (workers * kBuckets counts) into its first.
+void sum_histograms(std::vector<uint64_t>& scratch) {
+    for (size_t w = kBuckets; w < scratch.size(); w += kBuckets)
+        for (size_t i = 0; i < kBuckets; ++i) scratch[i] += scratch[w + i];
+}
+
+// `scratch` holds, in its first kBuckets counts, the histogram of the first digit of every
+// nonzero weighted magnitude; it is reused for the other digits.
 Threshold select_threshold(const HugeBuffer<float>& coefs, uint64_t nblocks, uint64_t n_keep,
-                           const std::vector<uint64_t>& hi, int threads) {
+                           std::vector<uint64_t>& scratch, int threads) {
     Threshold t;
     if (n_keep == 0) {
         t.bits = 0x7F800000u;  // +inf: nothing passes
         return t;
     }
-    int workers = resolve_threads(threads);
-    auto histogram = [&](auto bucket_of, std::vector<uint64_t>& total) {
-        std::vector<std::vector<uint64_t>> local(workers, std::vector<uint64_t>(65536, 0));
-        parallel_for(nblocks, workers, 16, [&](uint64_t b, int w) {
-            const float* blk = coefs.data() + b * kBlockVoxels;
-            auto& h = local[w];
-            for (int c = 0; c < kCellsPerBlock; ++c)
-                for (int i = 1; i < kCoefsPerCell; ++i) {
-                    uint32_t bits = float_bits(weighted(blk + c * kCoefsPerCell, i));
-                    if (bits == 0) continue;
-                    int64_t k = bucket_of(bits);
-                    if (k >= 0) ++h[size_t(k)];
-                }
-        });
-        total.assign(65536, 0);
-        for (auto& h : local)
-            for (size_t i = 0; i < 65536; ++i) total[i] += h[i];
-    };
-    uint64_t above = 0;
-    int64_t bucket = 65535;
-    for (; bucket >= 0; --bucket) {
-        if (above + hi[size_t(bucket)] >= n_keep) break;
-        above += hi[size_t(bucket)];
+    const int workers = parallel_workers(nblocks, threads, 16);
+    uint64_t above = 0;   // magnitudes known to be larger than the threshold
+    uint32_t prefix = 0;  // the threshold's digits chosen so far
+    for (int d = 0; d < 3; ++d) {
+        const RadixDigit digit = kDigits[d];
+        if (d > 0) {
+            // Counts of this digit among the magnitudes whose higher digits match.
+            const int prefix_shift = kDigits[d - 1].shift;
+            const uint32_t mask = (1u << digit.width) - 1;
+            scratch.assign(size_t(workers) * kBuckets, 0);
+            parallel_for(nblocks, workers, 16, [&](uint64_t b, int w) {
+                const float* blk = coefs.data() + b * kBlockVoxels;
+                uint64_t* h = scratch.data() + size_t(w) * kBuckets;
+                for (int c = 0; c < kCellsPerBlock; ++c)
+                    for (int i = 1; i < kCoefsPerCell; ++i) {
+                        const uint32_t bits = float_bits(weighted(blk + c * kCoefsPerCell, i));
+                        if (bits != 0 && (bits >> prefix_shift) == prefix) ++h[(bits >> digit.shift) & mask];
+                    }
+            });
+            sum_histograms(scratch);
+        }
+        const uint64_t* h = scratch.data();
+        int64_t bucket = (int64_t(1) << digit.width) - 1;
+        for (; bucket >= 0; --bucket) {
+            if (above + h[bucket] >= n_keep) break;
+            above += h[bucket];
+        }
+        if (bucket < 0) {
+            // Only possible on the first digit: fewer nonzero details than requested.
+            t.bits = 0;  // keep them all
+            return t;
+        }
+        prefix = (prefix << digit.width) | uint32_t(bucket);
     }
-    if (bucket < 0) {
-        t.bits = 0;  // fewer nonzero details than requested: keep them all
-        return t;
-    }
-    std::vector<uint64_t> lo;
-    uint32_t b16 = uint32_t(bucket);
-    histogram([b16](uint32_t bits) { return (bits >> 16) == b16 ? int64_t(bits & 0xFFFF) : -1; }, lo);
-    int64_t low = 65535;
-    for (; low >= 0; --low) {
-        if (above + lo[size_t(low)] >= n_keep) break;
-        above += lo[size_t(low)];
-    }
-    t.bits = (b16 << 16) | uint32_t(low);
+    t.bits = prefix;
     t.ties_needed = n_keep - above;
     return t;
 }
@@ -323,8 +338,10 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     HugeBuffer<float> coefs(nblocks * kBlockVoxels);
     std::vector<float> maxabs(nblocks * 3, 0.0f);  // per block: average, level 2, level 1
 
-    const int workers = resolve_threads(threads);
-    std::vector<std::vector<uint64_t>> hist(workers, std::vector<uint64_t>(65536, 0));
+    const int workers = parallel_workers(nblocks, threads, 4);
+    std::vector<uint64_t> hist(size_t(workers) * kBuckets, 0);  // per worker, then summed
+    // Per worker: the smallest nonzero weighted magnitude's bits (see the step below).
+    std::vector<uint32_t> smallest(size_t(workers), UINT32_MAX);
     std::vector<uint8_t> exact(nblocks, 0);
     parallel_for(nblocks, workers, 4, [&](uint64_t b, int worker) {
         uint32_t x0, y0, z0;
@@ -338,7 +355,8 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
             return;
         }
         float* ma = maxabs.data() + b * 3;
-        uint64_t* h = hist[worker].data();
+        uint64_t* h = hist.data() + size_t(worker) * kBuckets;
+        uint32_t& least = smallest[size_t(worker)];
         float v[64];
         for (int c = 0; c < kCellsPerBlock; ++c) {
             float* cc = blk + c * kCoefsPerCell;
@@ -353,20 +371,21 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
             for (int k = 1; k < 8; ++k) ma[1] = std::max(ma[1], std::fabs(cc[k]));
             for (int i = 8; i < 64; ++i) ma[2] = std::max(ma[2], std::fabs(cc[i]));
             for (int i = 1; i < kCoefsPerCell; ++i) {
-                uint32_t bits = float_bits(weighted(cc, i));
-                h[bits >> 16] += bits != 0;
+                const uint32_t bits = float_bits(weighted(cc, i));
+                if (bits == 0) continue;
+                ++h[bits >> kDigits[0].shift];
+                least = std::min(least, bits);
             }
         }
     });
-    std::vector<uint64_t> hi(65536, 0);
-    for (auto& hw : hist)
-        for (size_t i = 0; i < 65536; ++i) hi[i] += hw[i];
+    sum_histograms(hist);
+    const uint32_t smallest_bits = *std::min_element(smallest.begin(), smallest.end());
     if (opt.progress) opt.progress(0.3);
 
     stats.detail_slots = nblocks * kCellsPerBlock * (kCoefsPerCell - 1);
     double want = std::clamp(opt.keep_percent, 0.0, 100.0) / 100.0 * double(stats.detail_slots);
     uint64_t n_keep = uint64_t(std::llround(want));
-    Threshold th = select_threshold(coefs, nblocks, n_keep, hi, threads);
+    Threshold th = select_threshold(coefs, nblocks, n_keep, hist, threads);
     if (opt.progress) opt.progress(0.5);
     float tmag;
     std::memcpy(&tmag, &th.bits, 4);
@@ -379,16 +398,15 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     double delta = opt.step_ratio * double(stats.threshold);
     if (th.bits == 0 && std::is_same_v<T, float>) {
         // Every detail is kept, so no threshold sets the scale: take the smallest nonzero
-        // magnitude (its histogram bucket's floor), else tiny data (subnormals) would be
-        // quantized with a step far above its whole range.
-        for (uint32_t bucket = 0; bucket < 65536; ++bucket)
-            if (hi[bucket]) {
-                uint32_t bits = bucket ? bucket << 16 : 1;  // bucket 0: subnormals below 2^-133
-                float m;
-                std::memcpy(&m, &bits, 4);
-                delta = opt.step_ratio * double(m);
-                break;
-            }
+        // magnitude, its low 16 bits cleared (wvol.md, "Steps"), else tiny data
+        // (subnormals) would be quantized with a step far above its whole range.
+        if (smallest_bits != UINT32_MAX) {
+            const uint32_t top = smallest_bits & 0xFFFF0000u;
+            const uint32_t bits = top ? top : 1;
+            float m;
+            std::memcpy(&m, &bits, 4);
+            delta = opt.step_ratio * double(m);
+        }
     }
     if (!(delta > 0) || !std::isfinite(delta)) delta = 1.0;
     // Quantized indices must fit in 31 bits.

@@ -16,10 +16,17 @@ inline int resolve_threads(int requested) {
     return hw ? int(hw) : 1;
 }
 
+// How many workers parallel_for(n, threads, grain, ...) runs: never more than there are
+// grains of work, so per-worker scratch can be sized by it.
+inline int parallel_workers(uint64_t n, int threads, uint64_t grain) {
+    const uint64_t grains = (n + grain - 1) / std::max<uint64_t>(grain, 1);
+    return int(std::max<uint64_t>(1, std::min<uint64_t>(uint64_t(resolve_threads(threads)), grains)));
+}
+
 // Calls fn(i, worker) for i in [0, n), with `grain` consecutive indices per grab.
 template <class Fn>
 void parallel_for(uint64_t n, int threads, uint64_t grain, Fn&& fn) {
-    threads = int(std::min<uint64_t>(uint64_t(resolve_threads(threads)), (n + grain - 1) / std::max<uint64_t>(grain, 1)));
+    threads = parallel_workers(n, threads, grain);
     if (threads <= 1) {
         for (uint64_t i = 0; i < n; ++i) fn(i, 0);
         return;
