@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "wvol/image_io.h"
+#include "common.h"  // the tools' signal handlers
 #include "temp_dir.h"
 #include "wvol/volume_io.h"
 
@@ -692,6 +693,62 @@ TEST_CASE("atomic writes") {
         CHECK(WIFEXITED(status));
         CHECK(WEXITSTATUS(status) == 0);
         CHECK(dir.names().empty());
+    }
+    SUBCASE("a writer killed midway (SIGKILL) leaves the old file; the next open removes its temporary") {
+        put(path, "old contents");
+        const pid_t pid = ::fork();
+        REQUIRE(pid >= 0);
+        if (pid == 0) {
+            AtomicFile f;
+            WriteOptions force;
+            force.overwrite = true;
+            if (!f.open(path, force).ok() || !f.write("half of the new", 15).ok()) ::_exit(1);
+            ::raise(SIGKILL);  // no destructor, no handler: as a crash or `kill -9` would
+            ::_exit(2);
+        }
+        int status = 0;
+        REQUIRE(::waitpid(pid, &status, 0) == pid);
+        REQUIRE(WIFSIGNALED(status));
+        CHECK(WTERMSIG(status) == SIGKILL);
+        CHECK(get(path) == "old contents");
+        auto names = dir.names();
+        std::sort(names.begin(), names.end());
+        CAPTURE(names.size());
+        REQUIRE(names.size() == 2);
+        CHECK(names[0].rfind(".out.bin.tmp." + std::to_string(pid) + ".", 0) == 0);  // the stray
+        CHECK(names[1] == "out.bin");
+        // A temporary of a live process and one of another output are left alone.
+        const std::string live = ".out.bin.tmp." + std::to_string(::getppid()) + ".7";
+        put(dir.file(live), "busy");
+        put(dir.file(".other.bin.tmp." + std::to_string(pid) + ".0"), "not ours");
+        WriteOptions force;
+        force.overwrite = true;
+        REQUIRE(write_file_atomic(path, "new contents", 12, force).ok());
+        CHECK(get(path) == "new contents");
+        names = dir.names();
+        std::sort(names.begin(), names.end());
+        CHECK(names == std::vector<std::string>{".other.bin.tmp." + std::to_string(pid) + ".0", live, "out.bin"});
+    }
+    SUBCASE("SIGINT while writing removes the temporary (the tools' handler)") {
+        put(path, "old contents");
+        const pid_t pid = ::fork();
+        REQUIRE(pid >= 0);
+        if (pid == 0) {
+            wvol::cli::install_signal_handlers();
+            AtomicFile f;
+            WriteOptions force;
+            force.overwrite = true;
+            if (!f.open(path, force).ok() || !f.write("half of the new", 15).ok()) ::_exit(1);
+            wvol::cli::register_temp_file(f.temp_path());
+            ::raise(SIGINT);
+            ::_exit(2);
+        }
+        int status = 0;
+        REQUIRE(::waitpid(pid, &status, 0) == pid);
+        REQUIRE(WIFSIGNALED(status));
+        CHECK(WTERMSIG(status) == SIGINT);  // re-raised: the shell sees an interrupted tool
+        CHECK(get(path) == "old contents");
+        CHECK(dir.names() == std::vector<std::string>{"out.bin"});
     }
 }
 

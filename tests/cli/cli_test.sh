@@ -147,6 +147,40 @@ rc=$?
 [[ $rc -eq 1 && ! -e big.wvol ]] && grep -q "big.wvol: .*file size limit\|big.wvol: .*no space" err.txt && ok "file-size limit: clean error, nothing written" || bad "file-size limit" "exit $rc: $(cat err.txt)"
 no_temp_files "no temp file after a full disk"
 
+# ---- killed midway: the output is the old file or the whole new one, never a part, and
+# no temporary outlives the next run ----
+"$bin/wvol" phantom -o big.nrrd --size 160 -q
+"$bin/wvol-encode" big.nrrd -o whole.wvol --lossless -q -T 1
+old_or_whole() { cmp -s k7.wvol victim.wvol || cmp -s whole.wvol victim.wvol; }
+intact=yes finished=0 strays=0
+for delay in 0.02 0.05 0.1 0.15 0.2 0.3; do
+  cp k7.wvol victim.wvol
+  "$bin/wvol-encode" big.nrrd -o victim.wvol --lossless -f -q -T 1 & pid=$!
+  sleep $delay
+  kill -KILL $pid 2> /dev/null
+  wait $pid 2> /dev/null && finished=$((finished + 1))
+  old_or_whole || intact=no
+  ls -a | grep -q '^\.victim\.wvol\.tmp\.' && strays=$((strays + 1))
+done
+[[ $intact == yes ]] && ok "SIGKILL at 6 moments: old or whole output ($finished finished first, $strays left a temporary)" || bad "SIGKILL leaves the old output intact"
+expect_ok "the next run after SIGKILL" "$bin/wvol-encode" head.nrrd -o victim.wvol --keep 7 -f -q
+no_temp_files "no temporary outlives the next run after SIGKILL"
+intact=yes interrupted=0
+for delay in 0.05 0.15 0.25; do
+  cp k7.wvol victim.wvol
+  "$bin/wvol-encode" big.nrrd -o victim.wvol --lossless -f -q -T 1 & pid=$!
+  sleep $delay
+  kill -INT $pid 2> /dev/null
+  wait $pid 2> /dev/null
+  rc=$?
+  [[ $rc -eq 0 ]] && continue
+  interrupted=$((interrupted + 1))
+  [[ $rc -eq 130 ]] || intact="exit $rc"
+  old_or_whole || intact="output neither old nor whole"
+  ls -a | grep -q '\.tmp\.' && intact="temporary left"
+done
+[[ $intact == yes ]] && ok "SIGINT ($interrupted of 3 before the end): exit 130, old or whole output, no temporary" || bad "SIGINT removes the temporary" "$intact"
+
 # ---- wvol report ----
 json_ok() { if command -v python3 > /dev/null; then python3 -c 'import json, sys; json.load(open(sys.argv[1]))' "$1"; else grep -q '^{' "$1"; fi; }
 expect_ok "report" "$bin/wvol" report head.nrrd k7.wvol

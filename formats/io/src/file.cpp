@@ -1,5 +1,7 @@
 // Whole-file reads and crash-safe writes (temporary file, fsync, rename).
+#include <dirent.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -171,6 +173,28 @@ void sync_directory_of(const std::string& path) {
     ::close(fd);
 }
 
+// Removes the temporaries that earlier processes, since killed (SIGKILL, power loss),
+// left for this same output: names `stem` + PID + "." + N whose PID no longer runs.
+// Another output's temporaries, and live writers', are never touched.
+void remove_stale_temporaries(const std::string& dir, const std::string& stem_name) {
+    DIR* d = ::opendir(dir.empty() ? "." : dir.c_str());
+    if (!d) return;
+    while (const dirent* e = ::readdir(d)) {
+        const char* name = e->d_name;
+        if (std::strncmp(name, stem_name.c_str(), stem_name.size()) != 0) continue;
+        const char* p = name + stem_name.size();
+        char* end = nullptr;
+        errno = 0;
+        const long pid = std::strtol(p, &end, 10);
+        if (errno || end == p || *end != '.' || pid <= 0 || pid == long(::getpid())) continue;
+        const char* counter = end + 1;
+        if (!*counter || std::strspn(counter, "0123456789") != std::strlen(counter)) continue;
+        if (::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // alive, or not ours to judge
+        ::unlink((dir + name).c_str());
+    }
+    ::closedir(d);
+}
+
 }  // namespace
 
 AtomicFile::~AtomicFile() { abandon(); }
@@ -189,6 +213,7 @@ Status AtomicFile::open(const std::string& path, const WriteOptions& options) {
     if (base.size() > 200) base.resize(200);
 
     static std::atomic<unsigned> counter{0};
+    remove_stale_temporaries(prefix, "." + base + ".tmp.");
     const std::string stem = prefix + "." + base + ".tmp." + std::to_string(::getpid()) + ".";
     for (int attempt = 0; attempt < 1000; ++attempt) {
         std::string temp = stem + std::to_string(counter.fetch_add(1));

@@ -69,7 +69,9 @@ Status write_volume(const std::string& path, const VolumeView& volume,
 Status write_file_atomic(const std::string& path, const void* bytes, size_t size,
                          const WriteOptions& options = {});
 
-// Streaming form of write_file_atomic for large outputs.
+// Streaming form of write_file_atomic for large outputs. The temporary is
+// `.NAME.tmp.PID.N` beside `path`; open() first removes such temporaries of the same
+// NAME whose PID is no longer running (left by a writer killed with SIGKILL).
 class AtomicFile {
 public:
     AtomicFile() = default;
