@@ -5,6 +5,7 @@ set(WVOL_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Real volume
 add_executable(wvol_tests
   test_main.cpp
   test_codec.cpp
+  test_corruption.cpp
   test_volume_io.cpp
   test_image_io.cpp
   test_data.cpp
@@ -25,7 +26,9 @@ target_compile_definitions(wvol_tests PRIVATE
 
 # Unit tests run without data; the "data" suite reads ../shared/data and skips with a
 # message (ctest "skipped", never "passed") when a file is missing.
-add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data)
+add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data,corruption)
+# Single-byte damage and truncation of a reference .wvol (tests/test_corruption.cpp).
+add_test(NAME corruption COMMAND wvol_tests --test-suite=corruption)
 add_test(NAME data COMMAND wvol_tests --test-suite=data --test-case-exclude=*vhm_head*)
 add_test(NAME data_vhm_head COMMAND wvol_tests --test-suite=data --test-case=*vhm_head*)
 set_tests_properties(data data_vhm_head PROPERTIES SKIP_RETURN_CODE 77)
