@@ -176,3 +176,158 @@ TEST_SUITE("corruption") {
         CHECK(validate(b.data(), b.size()).ok());
     }
 }
+
+// ---------------------------------------------------------------------------------
+// Decompression bombs: small files that claim huge sizes are refused before any large
+// allocation. Each is opened in a child whose address space may grow by a fixed budget
+// only (RLIMIT_DATA), so an allocation beyond it shows as kOutOfMemory instead of passing.
+// ---------------------------------------------------------------------------------
+
+#include <malloc.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <xxhash.h>
+#include <zstd.h>
+
+#include <fstream>
+
+namespace {
+
+void put_u32(std::vector<uint8_t>& b, size_t at, uint32_t v) { std::memcpy(&b[at], &v, 4); }
+void put_u64(std::vector<uint8_t>& b, size_t at, uint64_t v) { std::memcpy(&b[at], &v, 8); }
+uint32_t get_u32(const std::vector<uint8_t>& b, size_t at) {
+    uint32_t v;
+    std::memcpy(&v, &b[at], 4);
+    return v;
+}
+
+// Recomputes the index checksum at T = H + 16 B + 32 C, for a file whose tables are all
+// present; a bomb must fail on what it claims, not on a stale checksum.
+void reseal(std::vector<uint8_t>& b, uint64_t blocks, uint64_t chunks) {
+    const size_t t = 128 + 16 * blocks + 32 * chunks;
+    put_u64(b, t, XXH64(b.data(), t, 0));
+}
+
+// Private writable memory (heap, anonymous mappings): what RLIMIT_DATA bounds. Unlike
+// the address space it also counts a malloc arena growing inside its reservation.
+uint64_t data_bytes() {
+    std::ifstream in("/proc/self/status");
+    std::string line;
+    while (std::getline(in, line))
+        if (line.rfind("VmData:", 0) == 0) return std::stoull(line.substr(7)) * 1024;
+    return 0;
+}
+
+// Opens `bytes` in a child allowed `budget` more bytes of address space; the child's
+// ErrorCode as an int (kOk: it opened), or -1 if it crashed.
+int open_code_within(const std::vector<uint8_t>& bytes, uint64_t budget) {
+    const pid_t pid = ::fork();
+    if (pid < 0) return -2;
+    if (pid == 0) {
+        // Large allocations as fresh mappings, so that they count against the limit
+        // rather than reuse free heap the parent left behind.
+        ::mallopt(M_MMAP_THRESHOLD, 128 * 1024);
+        ::malloc_trim(0);
+        const uint64_t now = data_bytes();
+        struct rlimit lim {rlim_t(now + budget), rlim_t(now + budget)};
+        if (now == 0 || ::setrlimit(RLIMIT_DATA, &lim) != 0) ::_exit(100);
+        OpenOptions o;
+        o.threads = 1;
+        auto cv = CompressedVolume::from_bytes(bytes.data(), bytes.size(), o);
+        ::_exit(cv.ok() ? 0 : int(cv.status().code()));
+    }
+    int status = 0;
+    if (::waitpid(pid, &status, 0) != pid || !WIFEXITED(status)) return -1;
+    return WEXITSTATUS(status);
+}
+
+// 16 x 16 x 16384 u8, all zero: 1024 blocks in one chunk (the format's largest chunk).
+std::vector<uint8_t> one_big_chunk_file() {
+    std::vector<uint8_t> v(size_t(16) * 16 * 16384, 0);
+    EncodeOptions o = test::lossy(7);
+    o.blocks_per_chunk = 1024;
+    auto e = encode(test::view_of(v, VoxelType::kU8, {16, 16, 16384}), o);
+    REQUIRE(e.ok());
+    return e->bytes;
+}
+
+constexpr uint64_t kMiB = uint64_t(1) << 20;
+
+}  // namespace
+
+TEST_SUITE("bad input") {
+    TEST_CASE("decompression bombs are refused before any large allocation") {
+        // Skipped under sanitizers: their shadow memory and allocator defeat RLIMIT_DATA.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+        MESSAGE("skipped: RLIMIT_DATA cannot bound a sanitizer build");
+        return;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+        MESSAGE("skipped: RLIMIT_DATA cannot bound a sanitizer build");
+        return;
+#endif
+#endif
+        const std::vector<uint8_t> good = one_big_chunk_file();
+        const uint32_t blocks = 1024, chunks = 1;
+        const size_t t = 128 + 16 * blocks + 32 * chunks;
+        REQUIRE(good.size() < 64 * 1024);
+        // The control: the real file opens within a 16 MiB budget.
+        CHECK(open_code_within(good, 16 * kMiB) == 0);
+
+        SUBCASE("dimensions of 2^32 - 1 cubed") {
+            std::vector<uint8_t> b = good;
+            for (size_t i = 16; i < 28; ++i) b[i] = 0xFF;
+            CHECK(open_code_within(b, 16 * kMiB) == int(ErrorCode::kTooLarge));
+        }
+        SUBCASE("2^33 voxels (under the voxel limit), 2^21 blocks, in a few KB") {
+            std::vector<uint8_t> b = good;
+            put_u32(b, 16, 2048);
+            put_u32(b, 20, 2048);
+            put_u32(b, 24, 2048);
+            put_u32(b, 84, (uint32_t(1) << 21) / 1024);  // chunk_count consistent with B
+            // The index would need 32 MiB: the file cannot hold it.
+            CHECK(open_code_within(b, 16 * kMiB) == int(ErrorCode::kTruncated));
+        }
+        SUBCASE("a chunk whose zstd frame claims more than the format allows") {
+            std::vector<uint8_t> b = good;
+            put_u32(b, t - 32 + 12, 1024 * 41609 + 1);  // raw_size
+            reseal(b, blocks, chunks);
+            const int code = open_code_within(b, 16 * kMiB);
+            CHECK(code != 0);
+            CHECK(code != int(ErrorCode::kOutOfMemory));
+            CHECK(code != -1);
+        }
+        SUBCASE("a 2 KB zstd frame that expands to the largest legal chunk, 42 MB") {
+            // 1024 records of 41609 zero bytes: each declares itself a constant block
+            // and then has bytes left over, so the file is corrupt, but only after the
+            // reader has inflated the chunk, which the format allows to be this large.
+            const size_t raw = size_t(1024) * 41609;
+            std::vector<uint8_t> zeros(raw, 0);
+            std::vector<uint8_t> frame(ZSTD_compressBound(raw));
+            const size_t n = ZSTD_compress(frame.data(), frame.size(), zeros.data(), raw, 19);
+            REQUIRE_FALSE(ZSTD_isError(n));
+            frame.resize(n);
+            std::vector<uint8_t> b(good.begin(), good.begin() + long(t + 8));
+            for (uint32_t i = 0; i < blocks; ++i) {
+                put_u32(b, 128 + 16 * i, i * 41609);
+                put_u32(b, 128 + 16 * i + 4, 41609);
+            }
+            put_u64(b, 72, 0);                   // kept_details
+            put_u64(b, 88, raw);                 // payload_bytes
+            put_u64(b, 96, t + 8 + n);           // file_bytes
+            put_u32(b, t - 32 + 8, uint32_t(n));  // stored_size
+            put_u32(b, t - 32 + 12, uint32_t(raw));
+            put_u64(b, t - 32 + 16, XXH64(frame.data(), n, 0));
+            b.insert(b.end(), frame.begin(), frame.end());
+            reseal(b, blocks, chunks);
+            MESSAGE("chunk bomb: " << b.size() << " bytes claiming a " << raw << "-byte chunk of " << blocks
+                                   << " u8 blocks (" << blocks * 4096 << " bytes decoded)");
+            // Refused cleanly within the chunk's size plus 16 MiB...
+            CHECK(open_code_within(b, raw + 16 * kMiB) == int(ErrorCode::kCorrupt));
+            // ...and, when memory is shorter than the chunk, with kOutOfMemory, not a crash.
+            CHECK(open_code_within(b, 24 * kMiB) == int(ErrorCode::kOutOfMemory));
+        }
+        (void)get_u32;
+    }
+}

@@ -147,6 +147,30 @@ rc=$?
 [[ $rc -eq 1 && ! -e big.wvol ]] && grep -q "big.wvol: .*file size limit\|big.wvol: .*no space" err.txt && ok "file-size limit: clean error, nothing written" || bad "file-size limit" "exit $rc: $(cat err.txt)"
 no_temp_files "no temp file after a full disk"
 
+# ---- a memory limit (ulimit -v): a decode that cannot fit fails cleanly ----
+"$bin/wvol" phantom -o p256.nrrd --size 256 -q
+"$bin/wvol-encode" p256.nrrd -o p256.wvol -q
+"$bin/wvol-decode" p256.wvol -o p256.raw -q
+if (ulimit -v 400000; "$bin/wvol-decode" --help > /dev/null 2>&1); then
+  refused=0 fitted=0 wrong=""
+  for kb in 40000 50000 60000 80000 120000 400000; do
+    rm -f lim.raw
+    (ulimit -v $kb; "$bin/wvol-decode" p256.wvol -o lim.raw -q) 2> err.txt
+    rc=$?
+    if [[ $rc -eq 0 ]]; then
+      cmp -s lim.raw p256.raw && fitted=$((fitted + 1)) || wrong="$wrong $kb:output-differs"
+    elif [[ $rc -eq 1 && $(wc -l < err.txt) -eq 1 ]] && grep -q "^wvol-decode: p256.wvol: .*memory" err.txt && [[ ! -e lim.raw ]]; then
+      refused=$((refused + 1))
+    else
+      wrong="$wrong $kb:exit-$rc:$(head -c 200 err.txt)"
+    fi
+  done
+  [[ -z $wrong && $refused -ge 1 && $fitted -ge 1 ]] && ok "ulimit -v: $refused limits refused with one line and no output, $fitted decoded" || bad "ulimit -v decode" "refused $refused fitted $fitted:$wrong"
+  no_temp_files "no temporary after out-of-memory"
+else
+  echo "skip - ulimit -v: the tools cannot start under a 400 MB address-space limit here (a sanitizer build?)"
+fi
+
 # ---- killed midway: the output is the old file or the whole new one, never a part, and
 # no temporary outlives the next run ----
 "$bin/wvol" phantom -o big.nrrd --size 160 -q
