@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Source coverage that a fuzz corpus reaches: builds the replay mains with clang's
+# source-based coverage (no sanitizers) in BUILD, replays CORPUS_ROOT/TARGET (default: the
+# scratch corpora `make fuzz` grows, BUILD_FUZZ/corpus) plus the committed seeds, and
+# prints llvm-cov's line and region coverage of the files each target exists to test.
+# Usage: fuzz/coverage.sh [BUILD] [CORPUS_ROOT]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build-fuzzcov}
+corpus_root=${2:-build-fuzz/corpus}
+llvm_cov=$(command -v llvm-cov-14 || command -v llvm-cov)
+llvm_profdata=$(command -v llvm-profdata-14 || command -v llvm-profdata)
+flags="-fprofile-instr-generate -fcoverage-mapping"
+CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_BUILD_TESTS=OFF \
+  -DWVOL_BUILD_FUZZERS=OFF -DWVOL_WITH_MPI=OFF "-DCMAKE_C_FLAGS=$flags" "-DCMAKE_CXX_FLAGS=$flags" \
+  "-DCMAKE_EXE_LINKER_FLAGS=-fprofile-instr-generate" > "$build.configure.log" 2>&1 \
+  || { cat "$build.configure.log"; exit 1; }
+declare -A sources=(
+  [decode_fuzzer]="codec/src/decode.cpp"
+  [access_fuzzer]="codec/src/decode.cpp"
+  [roundtrip_fuzzer]="codec/src/encode.cpp codec/src/decode.cpp"
+  [nrrd_fuzzer]="formats/io/src/nrrd.cpp"
+  [tf_fuzzer]="render/src/transfer_function.cpp"
+)
+for t in decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer; do
+  cmake --build "$build" -j"$(nproc)" --target "${t}_replay" -- --no-print-directory > /dev/null
+  dirs=(fuzz/corpus/$t)
+  [[ -d $corpus_root/$t ]] && dirs+=("$corpus_root/$t")
+  [[ $t == decode_fuzzer ]] && dirs+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/must-fail)
+  rm -f "$build/$t.profraw"
+  LLVM_PROFILE_FILE="$build/$t.profraw" "$build/fuzz/${t}_replay" "${dirs[@]}" > /dev/null
+  "$llvm_profdata" merge -sparse "$build/$t.profraw" -o "$build/$t.profdata"
+  files=()
+  for f in ${sources[$t]}; do [[ -f $f ]] && files+=("$f"); done
+  echo "== $t ($(find "${dirs[@]}" -type f | wc -l) inputs)"
+  "$llvm_cov" report "$build/fuzz/${t}_replay" -instr-profile="$build/$t.profdata" "${files[@]}" \
+    | grep -E "^(codec|formats|render)|^TOTAL" | awk '{printf "  %-40s regions %s  lines %s\n", $1, $4, $10}'
+done
