@@ -391,14 +391,24 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     // One status per chunk, so the error reported is the first chunk's whatever the timing.
     std::vector<Status> chunk_status(nchunks);
     int workers = resolve_threads(opt.threads);
+    // Every chunk checksum before any chunk is inflated: hashing is cheap next to zstd
+    // and record expansion, so a damaged file is refused at once, naming its first bad chunk.
+    {
+        std::vector<uint8_t> damaged(nchunks, 0);
+        parallel_for(nchunks, workers, 8, [&](uint64_t ci, int) {
+            const ChunkEntry& c = chunks[ci];
+            damaged[ci] = XXH64(data + c.offset, c.stored, 0) != c.hash;
+        });
+        for (uint32_t ci = 0; ci < nchunks; ++ci)
+            if (damaged[ci])
+                return Status(ErrorCode::kChecksumMismatch, "chunk " + std::to_string(ci) + " checksum mismatch");
+    }
     std::vector<ZSTD_DCtx*> dctx(workers, nullptr);
     parallel_for(nchunks, workers, 1, [&](uint64_t ci, int w) {
         auto fail = [&](Status s) { chunk_status[ci] = std::move(s); };
         try {
             const ChunkEntry& c = chunks[ci];
             const uint8_t* stored = data + c.offset;
-            if (XXH64(stored, c.stored, 0) != c.hash)
-                return fail({ErrorCode::kChecksumMismatch, "chunk " + std::to_string(ci) + " checksum mismatch"});
             std::vector<uint8_t> raw;
             const uint8_t* payload = stored;
             if (c.codec == uint8_t(ChunkCodec::kZstd)) {
