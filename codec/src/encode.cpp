@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <new>
 
@@ -323,6 +324,31 @@ Threshold select_threshold(const HugeBuffer<float>& coefs, uint64_t nblocks, uin
             return t;
         }
         prefix = (prefix << digit.width) | uint32_t(bucket);
+        if (d == 0 && h[bucket] <= std::max<uint64_t>(uint64_t(1) << 20, nblocks * kBlockVoxels / 8)) {
+            // Few enough magnitudes share the first digit with the threshold: gather them
+            // in one pass and select among them, instead of two more passes over all.
+            const uint32_t first = prefix;
+            std::vector<std::vector<uint32_t>> found(static_cast<size_t>(workers));
+            parallel_for(nblocks, workers, 16, [&](uint64_t b, int w) {
+                const float* blk = coefs.data() + b * kBlockVoxels;
+                auto& out = found[size_t(w)];
+                for (int c = 0; c < kCellsPerBlock; ++c)
+                    for (int i = 1; i < kCoefsPerCell; ++i) {
+                        const uint32_t bits = float_bits(weighted(blk + c * kCoefsPerCell, i));
+                        if (bits != 0 && (bits >> digit.shift) == first) out.push_back(bits);
+                    }
+            });
+            std::vector<uint32_t> cand = std::move(found[0]);
+            for (size_t w = 1; w < found.size(); ++w) cand.insert(cand.end(), found[w].begin(), found[w].end());
+            // The threshold is the rank-th largest candidate; the value, unlike the order
+            // of the candidates, does not depend on the thread count.
+            const uint64_t rank = n_keep - above;  // 1 .. cand.size()
+            std::nth_element(cand.begin(), cand.begin() + long(rank - 1), cand.end(), std::greater<uint32_t>());
+            t.bits = cand[rank - 1];
+            above += uint64_t(std::count_if(cand.begin(), cand.end(), [&](uint32_t v) { return v > t.bits; }));
+            t.ties_needed = n_keep - above;
+            return t;
+        }
     }
     t.bits = prefix;
     t.ties_needed = n_keep - above;
