@@ -398,9 +398,8 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
             for (int i = 8; i < 64; ++i) ma[2] = std::max(ma[2], std::fabs(cc[i]));
             for (int i = 1; i < kCoefsPerCell; ++i) {
                 const uint32_t bits = float_bits(weighted(cc, i));
-                if (bits == 0) continue;
-                ++h[bits >> kDigits[0].shift];
-                least = std::min(least, bits);
+                h[bits >> kDigits[0].shift] += bits != 0;  // branch-free: zeros are common
+                least = std::min(least, bits ? bits : UINT32_MAX);
             }
         }
     });
