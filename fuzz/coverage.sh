@@ -25,7 +25,12 @@ declare -A sources=(
 for t in decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer; do
   cmake --build "$build" -j"$(nproc)" --target "${t}_replay" -- --no-print-directory > /dev/null
   dirs=(fuzz/corpus/$t)
-  [[ -d $corpus_root/$t ]] && dirs+=("$corpus_root/$t")
+  if [[ -d $corpus_root/$t ]]; then
+    # A snapshot: a fuzzer still running there replaces files as it reduces them.
+    rm -rf "$build/snapshot-$t" && mkdir -p "$build/snapshot-$t"
+    cp "$corpus_root/$t"/* "$build/snapshot-$t/" 2> /dev/null || true
+    dirs+=("$build/snapshot-$t")
+  fi
   [[ $t == decode_fuzzer ]] && dirs+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/must-fail)
   rm -f "$build/$t.profraw"
   LLVM_PROFILE_FILE="$build/$t.profraw" "$build/fuzz/${t}_replay" "${dirs[@]}" > /dev/null
@@ -34,5 +39,5 @@ for t in decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer; do
   for f in ${sources[$t]}; do [[ -f $f ]] && files+=("$f"); done
   echo "== $t ($(find "${dirs[@]}" -type f | wc -l) inputs)"
   "$llvm_cov" report "$build/fuzz/${t}_replay" -instr-profile="$build/$t.profdata" "${files[@]}" \
-    | grep -E "^(codec|formats|render)|^TOTAL" | awk '{printf "  %-40s regions %s  lines %s\n", $1, $4, $10}'
+    | grep -E "\.cpp |^TOTAL" | awk "{n = split(\$1, p, \"/\"); printf \"  %-24s regions %s  lines %s\\n\", p[n], \$4, \$10}"
 done

@@ -635,8 +635,6 @@ inline auto with_arith(const VolumeImpl& vol, uint8_t code, Fn&& fn) {
     return by_width(LossyArith{vol.step_l2, vol.step_l1});
 }
 
-inline int level_shift(int level) { return 4 - level; }  // log2 of a block's edge at level
-
 // Calls fn(std::integral_constant<int, level>) for a runtime level in 0..2.
 template <class Fn>
 inline void with_level(int level, Fn&& fn) {
