@@ -89,9 +89,25 @@ struct Tally {
     std::string str() const {
         std::string s = std::to_string(total) + " damaged files:";
         for (const auto& [code, n] : by_code) s += " " + code + " " + std::to_string(n);
-        return s + ", opened " + std::to_string(opened);
+        return s + ", opened " + std::to_string(opened) + " (" + std::to_string(opened_differently) +
+               " decoding differently)";
     }
 };
+
+// Opens `b` with byte i XORed with x, then restores the byte.
+Outcome open_flipped(std::vector<uint8_t>& b, size_t i, uint8_t x, const Reference& ref) {
+    b[i] ^= x;
+    Outcome o = try_open(b.data(), b.size(), ref);
+    b[i] ^= x;
+    return o;
+}
+
+// Every damaged file refused, each with a message.
+void check_all_refused(const Tally& tally) {
+    MESSAGE(tally.str());
+    CHECK(tally.opened == 0);
+    CHECK(tally.without_message == 0);
+}
 
 }  // namespace
 
@@ -109,14 +125,8 @@ TEST_SUITE("corruption") {
         std::vector<uint8_t> b = ref.bytes;
         Tally tally;
         for (size_t i = 0; i < ref.payload_start; ++i)
-            for (uint8_t x : {uint8_t(0x01), uint8_t(0x80), uint8_t(0xFF)}) {
-                b[i] ^= x;
-                tally.add(try_open(b.data(), b.size(), ref));
-                b[i] ^= x;
-            }
-        MESSAGE(tally.str());
-        CHECK(tally.opened == 0);
-        CHECK(tally.without_message == 0);
+            for (uint8_t x : {uint8_t(0x01), uint8_t(0x80), uint8_t(0xFF)}) tally.add(open_flipped(b, i, x, ref));
+        check_all_refused(tally);
         CHECK(tally.total == 3 * ref.payload_start);
     }
 
@@ -129,14 +139,9 @@ TEST_SUITE("corruption") {
         Tally tally;
         for (int n = 0; n < 10000; ++n) {
             const size_t i = where(rng);
-            const uint8_t x = uint8_t(how(rng));
-            b[i] ^= x;
-            tally.add(try_open(b.data(), b.size(), ref));
-            b[i] ^= x;
+            tally.add(open_flipped(b, i, uint8_t(how(rng)), ref));
         }
-        MESSAGE(tally.str());
-        CHECK(tally.opened == 0);
-        CHECK(tally.without_message == 0);
+        check_all_refused(tally);
         CHECK(tally.by_code["checksum-mismatch"] == 10000);  // caught before zstd sees it
     }
 
@@ -153,9 +158,7 @@ TEST_SUITE("corruption") {
                 tally.add(try_open(ref.bytes.data(), n, ref));
             }
         }
-        MESSAGE(tally.str());
-        CHECK(tally.opened == 0);
-        CHECK(tally.without_message == 0);
+        check_all_refused(tally);
         CHECK(tally.by_code["truncated"] + tally.by_code["bad-magic"] == ref.bytes.size());
     }
 
@@ -196,11 +199,6 @@ namespace {
 
 void put_u32(std::vector<uint8_t>& b, size_t at, uint32_t v) { std::memcpy(&b[at], &v, 4); }
 void put_u64(std::vector<uint8_t>& b, size_t at, uint64_t v) { std::memcpy(&b[at], &v, 8); }
-uint32_t get_u32(const std::vector<uint8_t>& b, size_t at) {
-    uint32_t v;
-    std::memcpy(&v, &b[at], 4);
-    return v;
-}
 
 // Recomputes the index checksum at T = H + 16 B + 32 C, for a file whose tables are all
 // present; a bomb must fail on what it claims, not on a stale checksum.
@@ -328,6 +326,5 @@ TEST_SUITE("bad input") {
             // ...and, when memory is shorter than the chunk, with kOutOfMemory, not a crash.
             CHECK(open_code_within(b, 24 * kMiB) == int(ErrorCode::kOutOfMemory));
         }
-        (void)get_u32;
     }
 }
