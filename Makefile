@@ -34,9 +34,11 @@ test-sanitize: deps
 # The concurrent-reader and multi-threaded codec tests under ThreadSanitizer.
 TSAN_TESTS = *eight threads*,*thread count*,*any thread count*,*1 and 2 threads*
 test-tsan: deps
-	@cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_TSAN=ON > build-tsan.configure.log 2>&1 || { cat build-tsan.configure.log; exit 1; }
-	@cmake --build build-tsan -j$(JOBS) --target wvol_tests -- --no-print-directory
-	@TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/wvol_tests --test-case='$(TSAN_TESTS)'
+	@cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_TSAN=ON \
+	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(SANITIZE_FLAGS)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(SANITIZE_FLAGS)" \
+	  > build-tsan.configure.log 2>&1 || { cat build-tsan.configure.log; exit 1; }
+	@cmake --build build-tsan -j$(JOBS) --target wvol_tsan_tests -- --no-print-directory
+	@TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/wvol_tsan_tests --test-case='$(TSAN_TESTS)'
 
 # libFuzzer targets (clang, ASan+UBSan, every library instrumented), SECONDS each.
 SECONDS ?= 60

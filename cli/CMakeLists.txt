@@ -8,6 +8,8 @@ target_include_directories(wvol_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(wvol_cli PUBLIC wvol_codec wvol_formats wvol_render CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
 target_link_libraries(wvol_cli PRIVATE zstd::libzstd_shared)
 target_compile_options(wvol_cli PRIVATE ${WVOL_WARNINGS})
+# Every command parses CLI11 and nlohmann/json, about 5 s of each file's compile: parse once.
+target_precompile_headers(wvol_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
 if(WVOL_WITH_MPI)
   target_link_libraries(wvol_cli PRIVATE MPI::MPI_CXX)
   target_compile_definitions(wvol_cli PRIVATE WVOL_WITH_MPI=1)

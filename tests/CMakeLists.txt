@@ -24,6 +24,17 @@ target_compile_definitions(wvol_tests PRIVATE
   WVOL_DATA_DIR="${WVOL_DATA_DIR}"
   WVOL_TESTVECTORS_DIR="${PROJECT_SOURCE_DIR}/formats/testvectors")
 
+# The concurrent-reader and multi-threaded tests alone, for `make test-tsan`: they need
+# neither the tools nor the other suites, so the ThreadSanitizer build stays small.
+if(WVOL_TSAN)
+  add_executable(wvol_tsan_tests test_main.cpp test_access.cpp test_codec.cpp test_render.cpp)
+  target_link_libraries(wvol_tsan_tests PRIVATE wvol_codec wvol_render doctest::doctest Threads::Threads)
+  target_include_directories(wvol_tsan_tests PRIVATE ${PROJECT_SOURCE_DIR}/render/src)
+  target_compile_definitions(wvol_tsan_tests PRIVATE
+    WVOL_DATA_DIR="${WVOL_DATA_DIR}"
+    WVOL_TESTVECTORS_DIR="${PROJECT_SOURCE_DIR}/formats/testvectors")
+endif()
+
 # Unit tests run without data; the "data" suite reads ../shared/data and skips with a
 # message (ctest "skipped", never "passed") when a file is missing.
 add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data,corruption)
