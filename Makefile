@@ -40,12 +40,14 @@ test-tsan: deps
 	@cmake --build build-tsan -j$(JOBS) --target wvol_tsan_tests -- --no-print-directory
 	@TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/wvol_tsan_tests --test-case='$(TSAN_TESTS)'
 
-# libFuzzer targets (clang, ASan+UBSan, every library instrumented), SECONDS each.
+# libFuzzer targets (clang, ASan+UBSan, every library instrumented), SECONDS each, as many
+# at once as there are cores.
 SECONDS ?= 60
 FUZZ_TARGETS = decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer
 fuzz: deps
 	@scripts/install-deps.sh fuzz
 	@CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_FUZZ_INSTRUMENT=ON \
+	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(SANITIZE_FLAGS)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(SANITIZE_FLAGS)" \
 	  -DWVOL_BUILD_FUZZERS=ON -DWVOL_WITH_MPI=OFF -DWVOL_BUILD_TESTS=OFF > build-fuzz.configure.log 2>&1 \
 	  || { cat build-fuzz.configure.log; exit 1; }
 	@cmake --build build-fuzz -j$(JOBS) --target $(FUZZ_TARGETS) -- --no-print-directory

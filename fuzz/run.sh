@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every fuzz target for SECONDS each (libFuzzer, ASan+UBSan), from the seeds in
+# Runs every fuzz target for SECONDS each (libFuzzer, ASan+UBSan; as many at once as there
+# are cores, FUZZ_JOBS to choose), from the seeds in
 # fuzz/corpus/TARGET (and the golden vectors for decode_fuzzer). New inputs go to a
 # scratch corpus in BUILD/corpus/TARGET; crashes to fuzz/crashes/TARGET/ (then: minimize,
 # fix, commit the file: ctest replays it from then on). Limits make a decompression bomb
@@ -12,24 +13,40 @@ seconds=${2:-60}
 targets="decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer"
 summary=$build/fuzz-summary.txt
 : > "$summary"
-failed=0
-for t in $targets; do
+rm -f "$build"/fuzz-*.result
+parallel=${FUZZ_JOBS:-$(nproc)}  # targets fuzzed at once, each on one core
+
+run_one() {  # TARGET: fuzz it, then write its summary line to BUILD/fuzz-TARGET.result
+  local t=$1
   mkdir -p "$build/corpus/$t" "fuzz/crashes/$t"
-  seeds=(fuzz/corpus/$t)
+  local seeds=(fuzz/corpus/$t)
   [[ $t == decode_fuzzer ]] && seeds+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/must-fail)
-  log=$build/fuzz-$t.log
+  local log=$build/fuzz-$t.log
   "$build/fuzz/$t" "$build/corpus/$t" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -malloc_limit_mb=1024 -artifact_prefix="fuzz/crashes/$t/" -print_final_stats=1 \
     > "$log" 2>&1
-  rc=$?
+  local rc=$?
+  local runs cov ft
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$')
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
   ft=$(grep -o 'ft: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
-  line="$t: ${runs:-?} executions in ${seconds} s, coverage ${cov:-?} edges, ${ft:-?} features, exit $rc"
+  echo "$t: ${runs:-?} executions in ${seconds} s, coverage ${cov:-?} edges, ${ft:-?} features, exit $rc" \
+    > "$build/fuzz-$t.result"
+  return $rc
+}
+
+for t in $targets; do
+  while (( $(jobs -rp | wc -l) >= parallel )); do wait -n || true; done
+  run_one "$t" &
+done
+wait
+failed=0
+for t in $targets; do
+  line=$(cat "$build/fuzz-$t.result" 2> /dev/null || echo "$t: no result, exit 1")
   echo "$line" | tee -a "$summary"
-  if [[ $rc -ne 0 ]]; then
+  if [[ $line != *"exit 0" ]]; then
     failed=1
-    grep -E "ERROR|invariant|SUMMARY|Test unit written" "$log" | head -5
+    grep -E "ERROR|invariant|SUMMARY|Test unit written" "$build/fuzz-$t.log" | head -5
   fi
 done
 exit $failed
