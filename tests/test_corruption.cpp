@@ -3,10 +3,18 @@
 // covered by the index checksum and every chunk by its own, so no byte is unused: every
 // flip must be refused with a clean error (the checksums see 100% of them), and every
 // truncation too. A flip that opened would have to decode identically; none may.
+// Below it, in the unit suite: decompression bombs under a memory budget.
 #include <doctest/doctest.h>
+#include <malloc.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <xxhash.h>
+#include <zstd.h>
 
 #include <cstdint>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <random>
 #include <string>
@@ -185,15 +193,6 @@ TEST_SUITE("corruption") {
 // allocation. Each is opened in a child whose address space may grow by a fixed budget
 // only (RLIMIT_DATA), so an allocation beyond it shows as kOutOfMemory instead of passing.
 // ---------------------------------------------------------------------------------
-
-#include <malloc.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
-#include <xxhash.h>
-#include <zstd.h>
-
-#include <fstream>
 
 namespace {
 
