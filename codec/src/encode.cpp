@@ -266,10 +266,11 @@ inline float weighted(const float* cell, int i) {
 }
 
 // The threshold is the n_keep-th largest weighted magnitude, as float bits (nonnegative,
-// so they order as the values do and bit 31 is 0). It is found by a radix select over
-// three digits of bits 30..20, 19..10 and 9..0: small tables (16 KB a worker) rather
-// than two 16-bit ones (512 KB), which dominated small encodes; the first digit's
-// histogram comes free with the transform pass.
+// so they order as the values do and bit 31 is 0). It is found by a radix select whose
+// first digit (bits 30..20) is histogrammed during the transform pass; then, when few
+// magnitudes share the threshold's first digit (the usual case), by selecting among
+// them, else by two more digits (bits 19..10 and 9..0). The tables are 16 KB a worker:
+// the 512 KB ones of a 16-bit digit dominated small encodes.
 struct RadixDigit {
     int shift, width;
 };
