@@ -10,7 +10,7 @@ all: build
 
 # Open MPI is part of the core set: `wvol render` runs under mpirun, and ctest checks it.
 deps:
-	@scripts/install-deps.sh core mpi
+	@scripts/install-deps.sh core mpi interop
 
 $(BUILD)/CMakeCache.txt: | deps
 	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) > $(BUILD).configure.log 2>&1 || { cat $(BUILD).configure.log; exit 1; }

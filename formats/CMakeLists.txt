@@ -1,12 +1,42 @@
 # Volume-file readers and writers. Uses only the codec's public headers.
+
+# NIfTI through niftiio (libnifti2-dev). Debian 12's NIFTIConfig.cmake names files under
+# /usr/lib instead of the multiarch directory, so find_package(NIFTI) fails there: find the
+# library and header directly.
+find_path(WVOL_NIFTI_INCLUDE_DIR nifti2_io.h PATH_SUFFIXES nifti)
+find_library(WVOL_NIFTI2_LIBRARY nifti2)
+find_library(WVOL_ZNZ_LIBRARY znz)
+if(NOT WVOL_NIFTI_INCLUDE_DIR OR NOT WVOL_NIFTI2_LIBRARY OR NOT WVOL_ZNZ_LIBRARY)
+  message(FATAL_ERROR "niftiio not found: install libnifti2-dev (scripts/install-deps.sh core)")
+endif()
+add_library(wvol_niftiio INTERFACE IMPORTED)
+target_include_directories(wvol_niftiio INTERFACE ${WVOL_NIFTI_INCLUDE_DIR})
+target_link_libraries(wvol_niftiio INTERFACE ${WVOL_NIFTI2_LIBRARY} ${WVOL_ZNZ_LIBRARY} ZLIB::ZLIB m)
+target_compile_definitions(wvol_niftiio INTERFACE HAVE_ZLIB)
+
+# DICOM series through GDCM (libgdcm-dev): optional, on when found.
+find_package(GDCM CONFIG QUIET)
+option(WVOL_WITH_GDCM "Read DICOM series through GDCM" ${GDCM_FOUND})
+if(WVOL_WITH_GDCM AND NOT GDCM_FOUND)
+  message(FATAL_ERROR "WVOL_WITH_GDCM: GDCM not found (install libgdcm-dev)")
+endif()
+
 add_library(wvol_formats
   io/src/file.cpp
   io/src/nrrd.cpp
+  io/src/metaimage.cpp
+  io/src/nifti.cpp
+  io/src/dicom.cpp
   io/src/raw.cpp
   io/src/png.cpp
   io/src/image.cpp
 )
 target_include_directories(wvol_formats PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/io/include>)
-target_link_libraries(wvol_formats PUBLIC wvol_codec PRIVATE ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR)
+target_link_libraries(wvol_formats PUBLIC wvol_codec PRIVATE ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR wvol_niftiio)
+if(WVOL_WITH_GDCM)
+  target_compile_definitions(wvol_formats PRIVATE WVOL_WITH_GDCM=1)
+  target_include_directories(wvol_formats PRIVATE ${GDCM_INCLUDE_DIRS})
+  target_link_libraries(wvol_formats PRIVATE gdcmMSFF)
+endif()
 target_compile_options(wvol_formats PRIVATE ${WVOL_WARNINGS})

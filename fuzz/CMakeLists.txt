@@ -3,12 +3,19 @@
 #   fuzz/crashes/TARGET; ctest runs these on every build;
 # - TARGET (clang with libFuzzer, WVOL_BUILD_FUZZERS): the fuzzer itself, with ASan and
 #   UBSan. `make fuzz` configures build-fuzz with clang and instruments the libraries too.
-set(WVOL_FUZZ_TARGETS decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer)
+set(WVOL_FUZZ_TARGETS decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer
+  metaimage_fuzzer nifti_fuzzer)
+if(WVOL_WITH_GDCM)
+  list(APPEND WVOL_FUZZ_TARGETS dicom_fuzzer)
+endif()
 set(WVOL_FUZZ_LIBS_decode_fuzzer wvol_codec)
 set(WVOL_FUZZ_LIBS_access_fuzzer wvol_codec)
 set(WVOL_FUZZ_LIBS_roundtrip_fuzzer wvol_codec)
 set(WVOL_FUZZ_LIBS_nrrd_fuzzer wvol_formats)
 set(WVOL_FUZZ_LIBS_tf_fuzzer wvol_render)
+set(WVOL_FUZZ_LIBS_metaimage_fuzzer wvol_formats)
+set(WVOL_FUZZ_LIBS_nifti_fuzzer wvol_formats)
+set(WVOL_FUZZ_LIBS_dicom_fuzzer wvol_formats)
 # Seeds read from elsewhere in the tree (not copied into fuzz/corpus).
 set(WVOL_FUZZ_SEEDS_decode_fuzzer ${PROJECT_SOURCE_DIR}/formats/testvectors/v1.0
   ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.0 ${PROJECT_SOURCE_DIR}/formats/testvectors/must-fail)

@@ -7,6 +7,9 @@ add_executable(wvol_tests
   test_codec.cpp
   test_corruption.cpp
   test_volume_io.cpp
+  test_metaimage.cpp
+  test_nifti.cpp
+  test_dicom.cpp
   test_image_io.cpp
   test_data.cpp
   test_testvectors.cpp
@@ -46,6 +49,15 @@ set_tests_properties(data data_vhm_head PROPERTIES SKIP_RETURN_CODE 77)
 
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE_DIR:wvol>
   ${PROJECT_SOURCE_DIR}/formats/testvectors)
+
+# Interoperability: files written by wvol read by the ecosystem's own readers (VTK,
+# nibabel, pydicom), and theirs read by wvol. Debian's /usr/bin/python3; each script exits
+# 77 (skipped), saying why, when a module or ../shared/data is missing.
+foreach(name vtk nifti dicom)
+  add_test(NAME interop_${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/${name}.py
+    $<TARGET_FILE_DIR:wvol> ${WVOL_DATA_DIR})
+  set_tests_properties(interop_${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endforeach()
 
 # Distributed rendering: 1, 2 and 4 ranks through mpiexec, images against the threaded render.
 if(WVOL_WITH_MPI)

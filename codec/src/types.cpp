@@ -30,4 +30,12 @@ std::optional<VoxelType> parse_voxel_type(std::string_view name) {
     return std::nullopt;
 }
 
+bool is_default_placement(const double origin[3], const double direction[9]) {
+    for (int i = 0; i < 3; ++i)
+        if (origin[i] != 0) return false;
+    for (int i = 0; i < 9; ++i)
+        if (direction[i] != (i % 4 == 0 ? 1.0 : 0.0)) return false;
+    return true;
+}
+
 }  // namespace wvol

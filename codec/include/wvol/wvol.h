@@ -105,7 +105,11 @@ struct VolumeInfo {
     int version_major = 0, version_minor = 0;
     Dims dims;
     VoxelType type = VoxelType::kI16;
+    // Geometry as in VolumeView (LPS). Origin and direction come from a minor-1 header;
+    // files of minor 0 have origin zero and the identity direction.
     double spacing[3] = {1, 1, 1};
+    double origin[3] = {0, 0, 0};
+    double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     bool lossless = false;
     double keep_percent = 0;      // as requested at encode; 0 when lossless
     uint64_t kept_details = 0;

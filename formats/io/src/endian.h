@@ -119,4 +119,12 @@ private:
 // (nrrd.cpp).
 std::string nrrd_header(const VolumeView& volume, const std::string& data_file);
 
+// Writers chosen by write_volume (raw.cpp) after it has checked dims and data: .mha/.mhd
+// (metaimage.cpp) and .nii/.nii.gz (nifti.cpp). `path` keeps its extension.
+Status write_metaimage(const std::string& path, const VolumeView& volume, const WriteOptions& options);
+Status write_nifti(const std::string& path, const VolumeView& volume, const WriteOptions& options);
+
+// Geometry every writer checks first: spacing finite and > 0, origin and direction finite.
+Status check_geometry(const VolumeView& volume);
+
 }  // namespace wvol::io::detail

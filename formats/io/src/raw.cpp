@@ -1,4 +1,5 @@
 // Headerless raw volumes, and choosing a reader or writer by file extension.
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -13,6 +14,7 @@ namespace wvol::io {
 namespace {
 
 // Lower-case extension with its dot ("" if none), from the last path component only.
+// ".nii.gz" counts as one extension.
 std::string extension(const std::string& path) {
     const size_t slash = path.rfind('/');
     const size_t base = slash == std::string::npos ? 0 : slash + 1;
@@ -20,7 +22,17 @@ std::string extension(const std::string& path) {
     if (dot == std::string::npos || dot < base || dot == base) return "";
     std::string ext = path.substr(dot);
     for (char& c : ext) c = (c >= 'A' && c <= 'Z') ? char(c - 'A' + 'a') : c;
+    if (ext == ".gz" && dot >= base + 5) {
+        std::string inner = path.substr(dot - 4, 4);
+        for (char& c : inner) c = (c >= 'A' && c <= 'Z') ? char(c - 'A' + 'a') : c;
+        if (inner == ".nii") return ".nii.gz";
+    }
     return ext;
+}
+
+bool is_directory(const std::string& path) {
+    struct stat st;
+    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
 }
 
 std::string dims_text(const Dims& d) {
@@ -63,6 +75,19 @@ Result<size_t> checked_view_bytes(const VolumeView& v) {
 }
 
 }  // namespace
+
+namespace detail {
+Status check_geometry(const VolumeView& v) {
+    for (double s : v.spacing)
+        if (!std::isfinite(s) || s <= 0)
+            return Status(ErrorCode::kInvalidArgument, "spacings must be finite and positive");
+    for (double o : v.origin)
+        if (!std::isfinite(o)) return Status(ErrorCode::kInvalidArgument, "origin must be finite");
+    for (double d : v.direction)
+        if (!std::isfinite(d)) return Status(ErrorCode::kInvalidArgument, "direction must be finite");
+    return Status::Ok();
+}
+}  // namespace detail
 
 Result<Volume> read_raw(const std::string& path, const RawLayout& layout,
                         const ReadLimits& limits) {
@@ -112,6 +137,9 @@ Result<Volume> read_volume(const std::string& path, const std::optional<RawLayou
                            const ReadLimits& limits) {
     const std::string ext = extension(path);
     if (ext == ".nrrd" || ext == ".nhdr") return read_nrrd(path, limits);
+    if (ext == ".mha" || ext == ".mhd") return read_metaimage(path, limits);
+    if (ext == ".nii" || ext == ".nii.gz") return read_nifti(path, limits);
+    if (is_directory(path)) return read_dicom_series(path, {}, limits);
     if (!raw) return Status(ErrorCode::kInvalidArgument, "raw input needs --dims and --type");
     return read_raw(path, *raw, limits);
 }
@@ -119,12 +147,17 @@ Result<Volume> read_volume(const std::string& path, const std::optional<RawLayou
 Status write_volume(const std::string& path, const VolumeView& volume,
                     const WriteOptions& options) {
     const std::string ext = extension(path);
-    if (ext != ".raw" && ext != ".nrrd" && ext != ".nhdr") {
+    if (ext != ".raw" && ext != ".nrrd" && ext != ".nhdr" && ext != ".mha" && ext != ".mhd" &&
+        ext != ".nii" && ext != ".nii.gz") {
         return Status(ErrorCode::kInvalidArgument,
-                      "unknown output extension \"" + ext + "\" (use .nrrd, .nhdr or .raw)");
+                      "unknown output extension \"" + ext +
+                          "\" (use .nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz or .raw)");
     }
     auto bytes = checked_view_bytes(volume);
     if (!bytes.ok()) return bytes.status();
+    if (ext != ".raw") WVOL_RETURN_IF_ERROR(detail::check_geometry(volume));
+    if (ext == ".mha" || ext == ".mhd") return detail::write_metaimage(path, volume, options);
+    if (ext == ".nii" || ext == ".nii.gz") return detail::write_nifti(path, volume, options);
 
     if (ext == ".raw") {
         AtomicFile file;
@@ -133,11 +166,6 @@ Status write_volume(const std::string& path, const VolumeView& volume,
         return file.commit();
     }
 
-    for (double s : volume.spacing) {
-        if (!std::isfinite(s) || s <= 0) {
-            return Status(ErrorCode::kInvalidArgument, "NRRD spacings must be finite and positive");
-        }
-    }
     if (ext == ".nrrd") {
         const std::string header = detail::nrrd_header(volume, "");
         AtomicFile file;

@@ -1,5 +1,9 @@
-// wvol formats: reading and writing uncompressed volume files (NRRD, raw), and
-// crash-safe file output.
+// wvol formats: reading and writing uncompressed volume files (NRRD, MetaImage, NIfTI,
+// DICOM series, raw), and crash-safe file output.
+//
+// Geometry (spacing, origin, direction) is carried in the LPS patient frame of
+// VolumeView (wvol/types.h) whatever the file's own convention: NIfTI's RAS is converted
+// on the way in and out.
 //
 // Errors are values: messages name the problem, not the file; the caller adds the
 // path it passed in. When a detached header names a data file, the message names
@@ -21,6 +25,8 @@ struct Volume {
     VoxelType type = VoxelType::kI16;
     Dims dims;
     double spacing[3] = {1, 1, 1};
+    double origin[3] = {0, 0, 0};
+    double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major, columns are axes
     std::vector<uint8_t> data;  // dims.count() * voxel_size(type) bytes
 
     VolumeView view() const {
@@ -29,6 +35,8 @@ struct Volume {
         v.type = type;
         v.dims = dims;
         for (int i = 0; i < 3; ++i) v.spacing[i] = spacing[i];
+        for (int i = 0; i < 3; ++i) v.origin[i] = origin[i];
+        for (int i = 0; i < 9; ++i) v.direction[i] = direction[i];
         return v;
     }
 };
@@ -47,10 +55,43 @@ struct RawLayout {
 // NRRD (attached .nrrd or detached .nhdr): dimension 3, types uchar/short/ushort/float
 // (and their NRRD synonyms), encodings raw and gzip, endian little or big, "spacings".
 Result<Volume> read_nrrd(const std::string& path, const ReadLimits& limits = {});
+// MetaImage (.mha with the data inline, .mhd with ElementDataFile LOCAL or a data file):
+// ObjectType Image, NDims 3, ElementType MET_UCHAR/MET_SHORT/MET_USHORT/MET_FLOAT,
+// ElementSpacing, Offset (Position/Origin), TransformMatrix (Rotation/Orientation),
+// BinaryDataByteOrderMSB (ElementByteOrderMSB), CompressedData (zlib). Lists, file
+// patterns and other element types are refused by name.
+Result<Volume> read_metaimage(const std::string& path, const ReadLimits& limits = {});
+
+// NIfTI-1 and NIfTI-2 (.nii, .nii.gz) through niftiio. 3D (or 4D with one volume)
+// scalar data of any integer or float type. Stored values are converted to the volume's
+// type: u8, i16 and u16 stay as they are when scl_slope is unset (0 or 1 with inter 0) or
+// integral and the result fits; everything else becomes f32. The sform is used when set,
+// else the qform, else spacing alone; geometry is converted from RAS to LPS.
+Result<Volume> read_nifti(const std::string& path, const ReadLimits& limits = {});
+
+// A DICOM series: a directory of single-frame slices (any transfer syntax GDCM decodes,
+// JPEG lossless included). Slices are sorted by position along the slice normal. Values
+// are rescaled to modality units (Hounsfield for CT): i16 when slope and intercept are
+// integral and every value fits, else f32.
+struct DicomOptions {
+    std::string series_uid;  // which series, when the directory holds several
+};
+struct DicomReport {
+    std::string series_uid;
+    size_t slices = 0;
+    double min_gap = 0, max_gap = 0;  // between neighbouring slice positions, mm
+    std::vector<std::string> warnings;  // gaps, uneven spacing, skipped files
+};
+// Without GDCM (WVOL_WITH_GDCM off) this returns kUnsupported.
+Result<Volume> read_dicom_series(const std::string& directory, const DicomOptions& options = {},
+                                 const ReadLimits& limits = {}, DicomReport* report = nullptr);
+bool dicom_supported();
+
 // Headerless raw voxels; the file size must equal dims * voxel size exactly.
 Result<Volume> read_raw(const std::string& path, const RawLayout& layout,
                         const ReadLimits& limits = {});
-// By extension: .nrrd/.nhdr through read_nrrd; anything else needs `raw`.
+// By extension: .nrrd/.nhdr, .mha/.mhd, .nii/.nii.gz; a directory is a DICOM series;
+// anything else needs `raw`.
 Result<Volume> read_volume(const std::string& path, const std::optional<RawLayout>& raw,
                            const ReadLimits& limits = {});
 
@@ -59,7 +100,9 @@ struct WriteOptions {
 };
 
 // .nrrd writes an attached header; .nhdr writes a detached header plus a .raw data file
-// beside it; .raw writes bare voxels (little-endian). Chosen by extension.
+// beside it; .mha writes MetaImage with the data inline, .mhd a header plus a .raw data
+// file; .nii and .nii.gz write NIfTI-1; .raw writes bare voxels (little-endian). Chosen
+// by extension. Geometry goes into every format but raw.
 Status write_volume(const std::string& path, const VolumeView& volume,
                     const WriteOptions& options = {});
 

@@ -1,0 +1,5 @@
+#!/usr/bin/env python3
+"""PLACEHOLDER (issue 8): being written."""
+import sys
+print("interop nifti: not yet written", file=sys.stderr)
+sys.exit(77)

@@ -1,0 +1,2 @@
+// PLACEHOLDER (issue 8): being written.
+#include <doctest/doctest.h>
