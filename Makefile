@@ -43,7 +43,7 @@ test-tsan: deps
 # libFuzzer targets (clang, ASan+UBSan, every library instrumented), SECONDS each, as many
 # at once as there are cores.
 SECONDS ?= 60
-FUZZ_TARGETS = decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer
+FUZZ_TARGETS = decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer metaimage_fuzzer nifti_fuzzer dicom_fuzzer
 fuzz: deps
 	@scripts/install-deps.sh fuzz
 	@CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_FUZZ_INSTRUMENT=ON \

@@ -11,7 +11,7 @@ namespace wvol::cli {
 
 int cmd_decode(int argc, char** argv) {
     const std::string tool = argv[0];
-    CLI::App app{"Decompress a .wvol file into a volume (.nrrd, .nhdr or .raw by extension).", tool};
+    CLI::App app{"Decompress a .wvol file into a volume (.nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz or .raw by extension).", tool};
     std::string input, output;
     bool force = false, quiet = false;
     int threads = 0;
@@ -22,7 +22,7 @@ int cmd_decode(int argc, char** argv) {
     app.add_option("--region", region_text, "decode only x0:x1,y0:y1,z0:z1 (half-open, in level coordinates)");
     app.add_option("--level", level, "level of detail: 0 voxels, 1 group averages (1/2 size), 2 cell averages (1/4)")
         ->check(CLI::Range(0, 2));
-    app.add_option("-o,--output", output, "output volume: .nrrd, .nhdr (+ .raw) or .raw")->required();
+    app.add_option("-o,--output", output, "output volume: .nrrd, .nhdr (+ .raw), .mha, .mhd (+ .raw), .nii, .nii.gz or .raw")->required();
     app.add_option("-T,--threads", threads, "worker threads, 0 = all cores")->check(CLI::Range(0, 1024));
     app.add_flag("-f,--force", force, "overwrite an existing output");
     app.add_flag("-q,--quiet", quiet, "no summary line");
@@ -59,7 +59,17 @@ int cmd_decode(int argc, char** argv) {
     io::Volume out;
     out.type = info.type;
     out.dims = {box.x1 - box.x0, box.y1 - box.y0, box.z1 - box.z0};
-    for (int i = 0; i < 3; ++i) out.spacing[i] = info.spacing[i] * double(1 << level);
+    // A level-l value stands for 2^l voxels per axis, centred between them; the region
+    // starts box-many of those in. The world position of output voxel (0,0,0) moves to match.
+    const double scale = double(1 << level);
+    const double first[3] = {box.x0 * scale + (scale - 1) / 2, box.y0 * scale + (scale - 1) / 2,
+                             box.z0 * scale + (scale - 1) / 2};
+    for (int i = 0; i < 3; ++i) out.spacing[i] = info.spacing[i] * scale;
+    for (int i = 0; i < 9; ++i) out.direction[i] = info.direction[i];
+    for (int r = 0; r < 3; ++r) {
+        out.origin[r] = info.origin[r];
+        for (int c = 0; c < 3; ++c) out.origin[r] += info.direction[3 * r + c] * info.spacing[c] * first[c];
+    }
     const uint64_t out_bytes = out.dims.count() * voxel_size(info.type);
     try {
         out.data.resize(out_bytes);

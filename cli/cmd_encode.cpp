@@ -14,14 +14,18 @@ namespace wvol::cli {
 
 int cmd_encode(int argc, char** argv) {
     const std::string tool = argv[0];
-    CLI::App app{"Compress a volume (NRRD or raw) into a .wvol file.", tool};
-    std::string input, output;
+    CLI::App app{"Compress a volume (NRRD, MetaImage, NIfTI, a DICOM series directory, or raw) into a .wvol file.",
+                 tool};
+    std::string input, output, series;
     double keep = 7.0;
     bool lossless = false, force = false, quiet = false, verbose = false, json = false, no_progress = false;
     int threads = 0, level = 1;
     RawInputOptions raw_opts;
     uint64_t max_voxels = kDefaultMaxVoxels;
-    app.add_option("INPUT", input, "input volume: .nrrd, .nhdr, or raw with --dims and --type")->required();
+    app.add_option("INPUT", input,
+                   "input volume: .nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz, a directory of DICOM slices, "
+                   "or raw with --dims and --type")
+        ->required();
     app.add_option("-o,--output", output, "output .wvol file")->required();
     auto* keep_opt = app.add_option("--keep", keep, "percent of wavelet detail coefficients kept (default 7)")
                          ->check(CLI::Range(0.0, 100.0));
@@ -34,6 +38,7 @@ int cmd_encode(int argc, char** argv) {
     app.add_flag("--no-progress", no_progress, "never draw a progress bar");
     raw_opts.add(app, "input");
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
+    app.add_option("--series", series, "DICOM: the SeriesInstanceUID to read when the directory holds several");
     app.add_option("--zstd-level", level, "zstd level of the storage stage (default 1; 19 saves ~2%)")->check(CLI::Range(1, 19));
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
     if (keep <= 0 && !lossless) return report_error(tool, "", "--keep must be above 0"), kExitUsage;
@@ -45,19 +50,35 @@ int cmd_encode(int argc, char** argv) {
             report_error(tool, "", RawInputOptions::kIncomplete);
             return kExitUsage;
         }
-        std::string ext = input.size() >= 5 ? input.substr(input.size() - 5) : "";
-        for (auto& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
-        if (ext == ".nrrd" || ext == ".nhdr") {
-            report_error(tool, input, "--dims and --type apply to raw input only; NRRD headers carry their own");
-            return kExitUsage;
+        std::string lower = input;
+        for (auto& ch : lower) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+        for (const char* ext : {".nrrd", ".nhdr", ".mha", ".mhd", ".nii", ".nii.gz"}) {
+            const std::string e = ext;
+            if (lower.size() >= e.size() && lower.compare(lower.size() - e.size(), e.size(), e) == 0) {
+                report_error(tool, input, "--dims and --type apply to raw input only; " + e + " headers carry their own");
+                return kExitUsage;
+            }
         }
     }
     if (!force && path_exists(output)) return report_error(tool, output, "already exists (use -f to overwrite)");
     install_signal_handlers();
 
     auto t_read = std::chrono::steady_clock::now();
-    auto vol = io::read_volume(input, raw, io::ReadLimits{max_voxels});
+    const bool dicom = is_directory(input);
+    if (!series.empty() && !dicom) {
+        report_error(tool, input, "--series applies to a directory of DICOM slices only");
+        return kExitUsage;
+    }
+    io::DicomReport dicom_report;
+    auto vol = dicom ? io::read_dicom_series(input, io::DicomOptions{series}, io::ReadLimits{max_voxels}, &dicom_report)
+                     : io::read_volume(input, raw, io::ReadLimits{max_voxels});
     if (!vol.ok()) return report_error(tool, input, vol.status());
+    // Gaps and uneven slice spacing do not stop the encode, but the user must see them.
+    for (const std::string& w : dicom_report.warnings)
+        std::fprintf(stderr, "%s: %s: warning: %s\n", tool.c_str(), input.c_str(), w.c_str());
+    if (dicom && verbose)
+        std::fprintf(stderr, "%s: %s: DICOM series %s, %zu slices, gaps %g to %g mm\n", tool.c_str(), input.c_str(),
+                     dicom_report.series_uid.c_str(), dicom_report.slices, dicom_report.min_gap, dicom_report.max_gap);
     double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_read).count();
 
     EncodeOptions opt;
@@ -103,6 +124,13 @@ int cmd_encode(int argc, char** argv) {
         j["dims"] = {vol->dims.x, vol->dims.y, vol->dims.z};
         j["type"] = voxel_type_name(vol->type);
         j["spacing"] = {vol->spacing[0], vol->spacing[1], vol->spacing[2]};
+        j["origin"] = {vol->origin[0], vol->origin[1], vol->origin[2]};
+        j["direction"] = std::vector<double>(vol->direction, vol->direction + 9);
+        if (dicom) {
+            j["dicom"] = {{"series_uid", dicom_report.series_uid}, {"slices", dicom_report.slices},
+                          {"min_gap", dicom_report.min_gap}, {"max_gap", dicom_report.max_gap},
+                          {"warnings", dicom_report.warnings}};
+        }
         j["lossless"] = lossless;
         j["keep_percent"] = lossless ? nlohmann::json(nullptr) : nlohmann::json(keep);
         j["original_bytes"] = st.original_bytes;

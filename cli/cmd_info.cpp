@@ -31,6 +31,8 @@ int cmd_info(int argc, char** argv) {
         j["dims"] = {i.dims.x, i.dims.y, i.dims.z};
         j["type"] = voxel_type_name(i.type);
         j["spacing"] = {i.spacing[0], i.spacing[1], i.spacing[2]};
+        j["origin"] = {i.origin[0], i.origin[1], i.origin[2]};
+        j["direction"] = std::vector<double>(i.direction, i.direction + 9);
         j["lossless"] = i.lossless;
         j["keep_percent"] = i.lossless ? nlohmann::json(nullptr) : nlohmann::json(i.keep_percent);
         j["kept_details"] = i.kept_details;
@@ -59,6 +61,12 @@ int cmd_info(int argc, char** argv) {
     std::printf("dims:        %u x %u x %u\n", i.dims.x, i.dims.y, i.dims.z);
     std::printf("type:        %s\n", voxel_type_name(i.type));
     std::printf("spacing:     %g %g %g\n", i.spacing[0], i.spacing[1], i.spacing[2]);
+    if (!is_default_placement(i.origin, i.direction)) {
+        const double* d = i.direction;
+        std::printf("origin:      %g %g %g (LPS)\n", i.origin[0], i.origin[1], i.origin[2]);
+        std::printf("direction:   (%g %g %g) (%g %g %g) (%g %g %g), axes x, y, z\n", d[0], d[3], d[6], d[1], d[4],
+                    d[7], d[2], d[5], d[8]);
+    }
     if (i.lossless)
         std::printf("mode:        lossless\n");
     else

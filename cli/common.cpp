@@ -73,6 +73,11 @@ bool path_exists(const std::string& path) {
     return ::stat(path.c_str(), &st) == 0;
 }
 
+bool is_directory(const std::string& path) {
+    struct stat st;
+    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
 bool stderr_is_tty() { return isatty(STDERR_FILENO) == 1; }
 
 }  // namespace wvol::cli

@@ -29,6 +29,7 @@ void install_signal_handlers();
 void register_temp_file(const std::string& path);  // "" to clear
 
 bool path_exists(const std::string& path);
+bool is_directory(const std::string& path);
 
 // Whether stderr is a terminal (for progress bars).
 bool stderr_is_tty();

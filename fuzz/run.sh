@@ -10,7 +10,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 build=$1
 seconds=${2:-60}
-targets="decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer"
+targets="${FUZZ_TARGETS:-decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer metaimage_fuzzer nifti_fuzzer dicom_fuzzer}"
 summary=$build/fuzz-summary.txt
 : > "$summary"
 rm -f "$build"/fuzz-*.result
@@ -20,7 +20,7 @@ run_one() {  # TARGET: fuzz it, then write its summary line to BUILD/fuzz-TARGET
   local t=$1
   mkdir -p "$build/corpus/$t" "fuzz/crashes/$t"
   local seeds=(fuzz/corpus/$t)
-  [[ $t == decode_fuzzer ]] && seeds+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/must-fail)
+  [[ $t == decode_fuzzer ]] && seeds+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/v1.1 formats/testvectors/v2.1 formats/testvectors/must-fail)
   local log=$build/fuzz-$t.log
   "$build/fuzz/$t" "$build/corpus/$t" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -malloc_limit_mb=1024 -artifact_prefix="fuzz/crashes/$t/" -print_final_stats=1 \

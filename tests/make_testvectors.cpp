@@ -367,7 +367,7 @@ void merge_list(const fs::path& path, const std::string& header, const std::map<
 struct Layout {
     uint64_t nblocks = 0;
     uint32_t nchunks = 0;
-    uint64_t index = L::kHeaderBytes;  // first block-index entry
+    uint64_t index = 0;                // first block-index entry: header_size
     uint64_t chunk_table = 0;          // first chunk-table entry
     uint64_t table_end = 0;            // where the header+index checksum is stored
     uint64_t chunk_entry(uint32_t ci) const { return chunk_table + uint64_t(ci) * L::kChunkEntryBytes; }
@@ -381,6 +381,7 @@ Layout layout_of(const Bytes& f) {
     l.nblocks = blocks(L::get_u32(h + L::hdr::kDimX)) * blocks(L::get_u32(h + L::hdr::kDimY)) *
                 blocks(L::get_u32(h + L::hdr::kDimZ));
     l.nchunks = L::get_u32(h + L::hdr::kChunkCount);
+    l.index = L::get_u32(h + L::hdr::kHeaderSize);
     l.chunk_table = l.index + l.nblocks * L::kIndexEntryBytes;
     l.table_end = l.chunk_table + uint64_t(l.nchunks) * L::kChunkEntryBytes;
     return l;
@@ -558,7 +559,23 @@ struct Golden {
     // Released under this version ("v1.0") and no longer reproduced by the encoder: the
     // released file stays as it is and is checked against the new encoding instead.
     const char* frozen = nullptr;
+    // Non-default placement (origin, direction) makes the encoder write minor 1.
+    bool placed = false;
+    double spacing[3] = {1, 1, 1}, origin[3] = {0, 0, 0}, direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    VolumeView view() const {
+        VolumeView v = volume.view();
+        for (int i = 0; i < 3; ++i) v.spacing[i] = spacing[i];
+        for (int i = 0; i < 3; ++i) v.origin[i] = origin[i];
+        for (int i = 0; i < 9; ++i) v.direction[i] = direction[i];
+        return v;
+    }
 };
+
+// The placement of the minor-1 goldens: an oblique CT-like frame (a rotation of 30 degrees
+// about z, then the z axis flipped), origin and spacing as a scanner would give them.
+constexpr double kPlacedSpacing[3] = {0.48828125, 0.48828125, 2.5};
+constexpr double kPlacedOrigin[3] = {-125.5, -98.25, 1012.75};
+constexpr double kPlacedDirection[9] = {0.8660254037844387, -0.5, 0, 0.5, 0.8660254037844387, 0, 0, 0, -1};
 
 std::string version_string(unsigned major, unsigned minor) {
     char buf[32];
@@ -585,6 +602,13 @@ std::vector<Golden> goldens() {
                    const char* frozen = nullptr) {
         g.push_back({std::move(tag), std::move(v), lossless, keep, bpc, major, frozen});
     };
+    auto place = [&] {
+        Golden& last = g.back();
+        last.placed = true;
+        std::copy(kPlacedSpacing, kPlacedSpacing + 3, last.spacing);
+        std::copy(kPlacedOrigin, kPlacedOrigin + 3, last.origin);
+        std::copy(kPlacedDirection, kPlacedDirection + 9, last.direction);
+    };
     // Released as 1.0. The encoder of 2.0 still writes these four byte for byte.
     add(1, "", patterned(VoxelType::kU16, {16, 16, 16}, 4, 200), false, 3);
     add(1, "", patterned(VoxelType::kF32, {20, 9, 7}, 5, 100), false, 10);
@@ -610,6 +634,11 @@ std::vector<Golden> goldens() {
     // averages, outgrow their voxels.
     add(2, "edge", patterned(VoxelType::kU16, {33, 17, 4}, 15, 300), false, 7);
     add(2, "bpc4", float_exact_chunks({40, 32, 3}), false, 20, 4);
+    // Minor 1: geometry in the header, without exact blocks (1.1) and with them (2.1).
+    add(1, "placed", patterned(VoxelType::kI16, {20, 18, 9}, 16, 300), false, 7);
+    place();
+    add(2, "placed", noise_block(VoxelType::kU8, {20, 16, 3}, 17), true, 0);
+    place();
     return g;
 }
 
@@ -764,6 +793,12 @@ KindCount check_encoding(const std::string& name, const Golden& g, const Bytes& 
         info.version_major != L::get_u16(file.data() + L::hdr::kMajor) ||
         info.version_minor != L::get_u16(file.data() + L::hdr::kMinor))
         die(name + ": header does not describe the input");
+    const VolumeView placed = g.view();
+    const int minor = L::get_u16(file.data() + L::hdr::kMinor);
+    if (minor != (g.placed ? 1 : 0) || !std::equal(info.spacing, info.spacing + 3, placed.spacing) ||
+        !std::equal(info.origin, info.origin + 3, placed.origin) ||
+        !std::equal(info.direction, info.direction + 9, placed.direction))
+        die(name + ": minor version or geometry does not describe the input");
     Bytes decoded = decode_bytes(*cv, 1);
     if (decode_bytes(*cv, 4) != decoded) die(name + ": decoding depends on the thread count");
     if (g.lossless && decoded != g.volume.bytes) die(name + ": lossless round trip is not bit-exact");
@@ -806,13 +841,13 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
          lifting_beside_lossy = false, small_stored_lossy = false, general_beside_stored_lossless = false,
          chunks_mixing_kinds = false;
     for (const Golden& g : goldens()) {
-        auto enc = encode(g.volume.view(), encode_options(g, 1));
+        auto enc = encode(g.view(), encode_options(g, 1));
         if (!enc.ok()) die(golden_name(g, "v?") + ": encode failed: " + enc.status().message());
         const Bytes& file = enc->bytes;
         const std::string version = version_of(file);
         const std::string name = golden_name(g, version);
         // The golden must not depend on the thread count of the encoder that made it.
-        auto enc3 = encode(g.volume.view(), encode_options(g, 3));
+        auto enc3 = encode(g.view(), encode_options(g, 3));
         if (!enc3.ok() || enc3->bytes != file) die(name + ": encoder output depends on the thread count");
         if (L::get_u16(file.data() + L::hdr::kMajor) != g.major)
             die(name + ": the encoder wrote major " + std::to_string(L::get_u16(file.data() + L::hdr::kMajor)) +
@@ -1216,6 +1251,34 @@ std::vector<MustFail> make_must_fail(const Bytes& base) {
     return out;
 }
 
+// Must-fail files of the minor-1 geometry, derived from the 1.1 golden.
+const char* const kPlacedBase = "v1.1-i16-lossy-keep7-placed-20x18x9.wvol";
+
+std::vector<MustFail> make_must_fail_minor1(const std::map<std::string, Bytes>& files) {
+    auto it = files.find(kPlacedBase);
+    if (it == files.end()) die(std::string("the must-fail base ") + kPlacedBase + " is not among the goldens");
+    const Bytes& base = it->second;
+    const Layout l = layout_of(base);
+    std::vector<MustFail> out;
+    using EC = ErrorCode;
+    namespace H = L::hdr;
+    auto add = [&](std::string name, ErrorCode code, std::string hint, const std::function<void(uint8_t*)>& edit) {
+        Bytes b = base;
+        edit(b.data());
+        fix_header_checksum(b, l);
+        out.push_back({version_of(base) + "-" + name, code, std::move(hint), std::move(b)});
+    };
+    add("header-size-128", EC::kCorrupt, "header size", [](uint8_t* p) { L::put_u32(p + H::kHeaderSize, 128); });
+    add("header-size-232", EC::kCorrupt, "header size", [](uint8_t* p) { L::put_u32(p + H::kHeaderSize, 232); });
+    add("header-flags-set", EC::kCorrupt, "reserved", [](uint8_t* p) { L::put_u32(p + H::kFlags, 1); });
+    add("origin-inf", EC::kCorrupt, "origin", [](uint8_t* p) { L::put_f64(p + H::kOrigin + 8, INFINITY); });
+    add("direction-nan", EC::kCorrupt, "direction", [](uint8_t* p) { L::put_f64(p + H::kDirection + 32, NAN); });
+    add("direction-singular", EC::kCorrupt, "direction", [](uint8_t* p) {
+        for (int c = 0; c < 3; ++c) L::put_f64(p + H::kDirection + 8 * (6 + c), 0);  // third row zero
+    });
+    return out;
+}
+
 // The 1.0 must-fail files are derived from this golden (after the version prefix).
 const char* const kMustFailBase = "-i16-lossy-keep100-17x17x1.wvol";
 
@@ -1356,6 +1419,7 @@ int main(int argc, char** argv) {
                 kStoredLossyBase, kStoredLosslessBase);
     std::vector<MustFail> cases = make_must_fail(base->second);
     for (MustFail& m : make_must_fail_v2(files)) cases.push_back(std::move(m));
+    for (MustFail& m : make_must_fail_minor1(files)) cases.push_back(std::move(m));
     check_and_write_must_fail(fdir, cases);
     for (const Retired& r : kRetired)
         if (fs::exists(fdir / r.file)) {

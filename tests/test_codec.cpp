@@ -20,11 +20,12 @@ namespace {
 
 const VoxelType kTypes[] = {VoxelType::kU8, VoxelType::kI16, VoxelType::kU16, VoxelType::kF32};
 
-Encoded must_encode(const TestVolume& v, EncodeOptions opt) {
-    auto e = encode(v.view(), opt);
+Encoded must_encode(const VolumeView& v, EncodeOptions opt) {
+    auto e = encode(v, opt);
     REQUIRE_MESSAGE(e.ok(), e.status().message());
     return std::move(e).value();
 }
+Encoded must_encode(const TestVolume& v, EncodeOptions opt) { return must_encode(v.view(), opt); }
 
 CompressedVolume must_open(const Encoded& e) {
     auto cv = CompressedVolume::from_bytes(e.bytes.data(), e.bytes.size());
@@ -152,6 +153,47 @@ TEST_CASE("files without exact blocks are written as format 1.0, for 1.0 readers
     for (uint64_t i = 0; i < v.dims.count(); ++i) v.set<int16_t>(i, int16_t(i % 32 + 3 * (i / 32 % 32) + i / 1024));
     CHECK(must_open(must_encode(v, lossy(7))).info().version_major == 1);
     CHECK(must_open(must_encode(v, lossless())).info().version_major == 1);
+}
+
+TEST_CASE("geometry: a placed volume makes a minor-1 file, the default a minor-0 one") {
+    TestVolume v = wvol::test::make_volume(VoxelType::kI16, {20, 17, 9}, 5);
+    VolumeView view = v.view();
+    view.spacing[2] = 2.5;
+    const Encoded plain = must_encode(view, lossy(7));
+    CHECK(must_open(plain).info().version_minor == 0);
+    CHECK(plain.bytes[12] == 128);
+    const double origin[3] = {-10.25, 3, 1e5};
+    const double direction[9] = {0, 1, 0, -1, 0, 0, 0, 0, 1};
+    std::copy(origin, origin + 3, view.origin);
+    std::copy(direction, direction + 9, view.direction);
+    for (bool ll : {false, true}) {
+        const Encoded placed = must_encode(view, ll ? lossless() : lossy(7));
+        const CompressedVolume cv = must_open(placed);
+        const VolumeInfo& i = cv.info();
+        CHECK(i.version_minor == 1);
+        CHECK(placed.bytes[12] == 224);
+        CHECK(i.spacing[2] == 2.5);
+        CHECK(std::equal(i.origin, i.origin + 3, origin));
+        CHECK(std::equal(i.direction, i.direction + 9, direction));
+        CHECK(validate(placed.bytes.data(), placed.bytes.size()).ok());
+        if (!ll) {
+            // Only the header differs: the same records, 96 bytes later.
+            CHECK(placed.bytes.size() == plain.bytes.size() + 96);
+            CHECK(wvol::test::decode_all(cv).bytes == wvol::test::decode_all(must_open(plain)).bytes);
+        }
+    }
+    SUBCASE("bad placements are refused") {
+        VolumeView bad = view;
+        bad.origin[1] = NAN;
+        auto e = encode(bad, lossy(7));
+        REQUIRE(!e.ok());
+        CHECK(e.status().code() == ErrorCode::kInvalidArgument);
+        bad = view;
+        bad.direction[8] = 0;  // third column zero: singular
+        e = encode(bad, lossy(7));
+        REQUIRE(!e.ok());
+        CHECK(e.status().message().find("direction") != std::string::npos);
+    }
 }
 
 TEST_CASE("incompressible blocks are stored verbatim: noise never grows the file") {
@@ -394,8 +436,10 @@ TEST_SUITE("bad input") {
         b[120] = 1;
         reseal(b);
         CHECK(open_code(b) == ErrorCode::kCorrupt);
-        b[10] = 1;  // minor 1: a later writer may use the field
+        // Minor 1 is known too (and needs its 224-byte header). A later minor may use the
+        // field: "testvectors: a file of a later minor version opens".
+        b[10] = 1;
         reseal(b);
-        CHECK(open_code(b) == ErrorCode::kOk);
+        CHECK(open_code(b) == ErrorCode::kCorrupt);
     }
 }

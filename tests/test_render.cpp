@@ -153,6 +153,46 @@ Image must_render(const VolumeView& v, const Camera& c, const TransferFunction& 
     return std::move(im).value();
 }
 
+// Width over height of the image's opaque (alpha > 0.5) bounding box.
+double opaque_aspect(const Image& im) {
+    uint32_t x0 = im.width, x1 = 0, y0 = im.height, y1 = 0;
+    for (uint32_t y = 0; y < im.height; ++y)
+        for (uint32_t x = 0; x < im.width; ++x)
+            if (pixel(im, x, y)[3] > 0.5f) {
+                x0 = std::min(x0, x), x1 = std::max(x1, x);
+                y0 = std::min(y0, y), y1 = std::max(y1, y);
+            }
+    REQUIRE(x1 >= x0);
+    REQUIRE(y1 >= y0);
+    return double(x1 - x0 + 1) / double(y1 - y0 + 1);
+}
+
+TEST_CASE("render: spacing gives the aspect: a ball sampled 1:1:2 looks round, not squashed") {
+    // A 16 mm ball on a 1 x 1 x 2 mm grid (as CThead's), so 8 voxels of radius along z.
+    const Dims d{48, 48, 24};
+    TestVolume v = blank(VoxelType::kI16, d);
+    uint64_t i = 0;
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x, ++i) {
+                const double dx = x - 23.5, dy = y - 23.5, dz = 2 * (z - 11.5);
+                v.set<int16_t>(i, dx * dx + dy * dy + dz * dz < 16 * 16 ? 1000 : 0);
+            }
+    RenderOptions o;
+    o.width = o.height = 96;
+    o.tile = 16;
+    VolumeView view = v.view();
+    view.spacing[2] = 2;
+    auto cam = render::camera_view(d, view.spacing, "front", 30, true);
+    REQUIRE(cam.ok());
+    CHECK(opaque_aspect(must_render(view, *cam, ramp_tf(500, 0.9), o)) == doctest::Approx(1).epsilon(0.08));
+    // The same voxels taken as 1:1:1 are twice as wide as tall: the check can fail.
+    view.spacing[2] = 1;
+    cam = render::camera_view(d, view.spacing, "front", 30, true);
+    REQUIRE(cam.ok());
+    CHECK(opaque_aspect(must_render(view, *cam, ramp_tf(500, 0.9), o)) == doctest::Approx(2).epsilon(0.1));
+}
+
 TEST_CASE("render: tiles 16 and 32, 1 and 2 threads give identical images") {
     const Dims d{50, 37, 45};
     TestVolume v = phantom_like(d);

@@ -262,3 +262,67 @@ TEST_CASE("testvectors: must-fail files are refused with the listed error") {
     for (const std::string& f : files_in(dir))
         if (f != "expected.txt") CHECK_MESSAGE(listed.count(f) == 1, f, " in must-fail/ is not listed in expected.txt");
 }
+
+// The minor-1 goldens carry the placement formats/testvectors/README.md gives for them.
+TEST_CASE("testvectors: minor-1 golden files carry their geometry") {
+    const double spacing[3] = {0.48828125, 0.48828125, 2.5};
+    const double origin[3] = {-125.5, -98.25, 1012.75};
+    const double direction[9] = {0.8660254037844387, -0.5, 0, 0.5, 0.8660254037844387, 0, 0, 0, -1};
+    for (const char* name : {"v1.1/v1.1-i16-lossy-keep7-placed-20x18x9.wvol", "v2.1/v2.1-u8-lossless-placed-20x16x3.wvol"}) {
+        INFO(name);
+        auto cv = CompressedVolume::open((kVectors / name).string());
+        REQUIRE_MESSAGE(cv.ok(), cv.status().message());
+        const VolumeInfo& i = cv->info();
+        CHECK(i.version_minor == 1);
+        CHECK(std::equal(i.spacing, i.spacing + 3, spacing));
+        CHECK(std::equal(i.origin, i.origin + 3, origin));
+        CHECK(std::equal(i.direction, i.direction + 9, direction));
+    }
+    auto plain = CompressedVolume::open((kVectors / "v1.0/v1.0-u16-lossy-keep3-16x16x16.wvol").string());
+    REQUIRE(plain.ok());
+    CHECK(is_default_placement(plain->info().origin, plain->info().direction));
+}
+
+// A later minor may lengthen the header and use reserved fields: this reader must then
+// skip them and still decode the same voxels (formats/wvol.md, "Versioning").
+TEST_CASE("testvectors: a file of a later minor version opens, its additions ignored") {
+    const Bytes base = read_file(kVectors / "v1.1/v1.1-i16-lossy-keep7-placed-20x18x9.wvol");
+    auto u32 = [&](const Bytes& f, size_t at) { uint32_t v; std::memcpy(&v, f.data() + at, 4); return v; };
+    auto put32 = [](Bytes& f, size_t at, uint32_t v) { std::memcpy(f.data() + at, &v, 4); };
+    auto put64 = [](Bytes& f, size_t at, uint64_t v) { std::memcpy(f.data() + at, &v, 8); };
+    REQUIRE(std::endian::native == std::endian::little);
+    const uint32_t old_header = u32(base, 12), nchunks = u32(base, 84);
+    REQUIRE(old_header == 224);
+    const uint64_t nblocks = 2 * 2 * 1;
+    const uint64_t old_table_end = old_header + 16 * nblocks + 32 * uint64_t(nchunks);
+    // Minor 2 with 16 more header bytes (nonzero), flags and reserved bytes set.
+    Bytes f(base.begin(), base.begin() + old_header);
+    f.insert(f.end(), 16, 0xA5);
+    f.insert(f.end(), base.begin() + old_header, base.end());
+    f[10] = 2;
+    put32(f, 12, old_header + 16);
+    put32(f, 104, 0x80000001u);
+    f[108] = 7;
+    put64(f, 96, f.size());
+    for (uint32_t c = 0; c < nchunks; ++c) {
+        const size_t e = old_header + 16 + 16 * nblocks + 32 * c;
+        uint64_t off;
+        std::memcpy(&off, f.data() + e, 8);
+        put64(f, e, off + 16);
+        f[e + 25] = 3;  // chunk-table reserved byte
+    }
+    const uint64_t table_end = old_table_end + 16;
+    put64(f, table_end, XXH64(f.data(), table_end, 0));
+
+    auto later = CompressedVolume::from_bytes(f.data(), f.size());
+    REQUIRE_MESSAGE(later.ok(), later.status().message());
+    auto now = CompressedVolume::from_bytes(base.data(), base.size());
+    REQUIRE(now.ok());
+    CHECK(later->info().version_minor == 2);
+    CHECK(std::equal(later->info().origin, later->info().origin + 3, now->info().origin));
+    CHECK(std::equal(later->info().direction, later->info().direction + 9, now->info().direction));
+    Bytes a(size_t(now->info().original_bytes)), b(a.size());
+    REQUIRE(now->decode(a.data(), a.size()).ok());
+    REQUIRE(later->decode(b.data(), b.size()).ok());
+    CHECK(a == b);
+}

@@ -194,6 +194,42 @@ TEST_CASE("written NRRD headers") {
     }
 }
 
+TEST_CASE("NRRD keeps an oblique placement through a write and a read") {
+    TempDir dir;
+    Volume v;
+    v.type = VoxelType::kI16;
+    v.dims = {3, 2, 2};
+    v.data.assign(12 * 2, 7);
+    const double spacing[3] = {0.48828125, 0.48828125, 2.5};
+    const double origin[3] = {-125.5, -98.25, 1012.75};
+    const double direction[9] = {0.8660254037844387, -0.5, 0, 0.5, 0.8660254037844387, 0, 0, 0, -1};
+    std::copy(spacing, spacing + 3, v.spacing);
+    std::copy(origin, origin + 3, v.origin);
+    std::copy(direction, direction + 9, v.direction);
+    for (const char* name : {"p.nrrd", "p.nhdr"}) {
+        INFO(name);
+        REQUIRE(write_volume(dir.file(name), v.view()).ok());
+        auto r = read_volume(dir.file(name), std::nullopt);
+        REQUIRE_MESSAGE(r.ok(), r.status().message());
+        for (int i = 0; i < 3; ++i) CHECK(r->spacing[i] == doctest::Approx(spacing[i]).epsilon(1e-15));
+        for (int i = 0; i < 3; ++i) CHECK(r->origin[i] == origin[i]);
+        for (int i = 0; i < 9; ++i) CHECK(r->direction[i] == doctest::Approx(direction[i]).epsilon(1e-15));
+        CHECK(r->data == v.data);
+    }
+    // The default placement still writes "spacings", as before geometry existed.
+    Volume plain = v;
+    std::fill(plain.origin, plain.origin + 3, 0.0);
+    const double identity[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    std::copy(identity, identity + 9, plain.direction);
+    REQUIRE(write_volume(dir.file("q.nrrd"), plain.view()).ok());
+    auto text = read_file(dir.file("q.nrrd"));
+    REQUIRE(text.ok());
+    const std::string head(text->begin(), text->begin() + 200);
+    CHECK(head.find("spacings: 0.48828125 0.48828125 2.5") != std::string::npos);
+    CHECK(head.find("space:") == std::string::npos);
+    CHECK(head.find("space directions") == std::string::npos);
+}
+
 TEST_CASE("NRRD type synonyms") {
     TempDir dir;
     const std::pair<const char*, VoxelType> names[] = {
@@ -398,6 +434,43 @@ TEST_CASE("NRRD header features") {
         CHECK(r->spacing[0] == doctest::Approx(5));
         CHECK(r->spacing[1] == doctest::Approx(0.5));
         CHECK(r->spacing[2] == doctest::Approx(2));
+        // RAS to LPS: x and y rows change sign. Columns are the unit axis directions.
+        const double want[9] = {0, -1, 0, -0.6, 0, 0, 0.8, 0, -1};
+        for (int i = 0; i < 9; ++i) CHECK(r->direction[i] == doctest::Approx(want[i]));
+        CHECK(r->origin[0] == 0);
+    }
+    SUBCASE("space origin, in the named space, becomes LPS") {
+        for (const char* space : {"right-anterior-superior", "RAS", "left-posterior-superior", "LPS", "scanner-xyz"}) {
+            INFO(space);
+            put(dir.file("g.nrrd"), header("short", "3 2 2", "raw", "little",
+                                           std::string("space: ") + space +
+                                               "\nspace directions: (2,0,0) (0,2,0) (0,0,3)\nspace origin: (10,-20.5,30)\n") +
+                                        "\n" + data);
+            auto r = read_nrrd(dir.file("g.nrrd"));
+            REQUIRE_MESSAGE(r.ok(), r.status().message());
+            const bool ras = std::string(space) == "RAS" || std::string(space) == "right-anterior-superior";
+            CHECK(r->origin[0] == (ras ? -10 : 10));
+            CHECK(r->origin[1] == (ras ? 20.5 : -20.5));
+            CHECK(r->origin[2] == 30);
+            CHECK(r->direction[0] == (ras ? -1 : 1));
+            CHECK(r->direction[4] == (ras ? -1 : 1));
+            CHECK(r->direction[8] == 1);
+            CHECK(r->spacing[2] == 3);
+        }
+    }
+    SUBCASE("geometry that must fail") {
+        auto fails = [&](const std::string& fields, const char* hint) {
+            put(dir.file("b.nrrd"), header("short", "3 2 2", "raw", "little", fields) + "\n" + data);
+            auto r = read_nrrd(dir.file("b.nrrd"));
+            REQUIRE(!r.ok());
+            CHECK(r.status().code() != ErrorCode::kOk);
+            CHECK_MESSAGE(r.status().message().find(hint) != std::string::npos, r.status().message());
+        };
+        fails("space: RAS\nspace directions: (1,0,0) (2,0,0) (0,0,1)\n", "linearly dependent");
+        fails("space: RAS\nspace directions: (1,0,0) (0,1,0) (0,0,1)\nspace origin: (1,2)x\n", "space origin");
+        fails("space: RAS\nspace directions: (1,0,0) (0,1,0) (0,0,1)\nspace origin: (1,inf,3)\n", "space origin");
+        fails("space: RAS\nspace directions: (1,0,0,0) (0,1,0) (0,0,1)\n", "1 to 3 components");
+        fails("space: right-anterior-superior-time\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n", "not supported");
     }
     SUBCASE("no spacing information means 1") {
         put(dir.file("o.nrrd"), header("short", "3 2 2", "raw", "little") + "\n" + data);

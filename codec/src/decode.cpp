@@ -246,11 +246,13 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
                       "format version " + std::to_string(major) + "." + std::to_string(minor) +
                           " is not supported (this build reads major versions " +
                           std::to_string(kOldestMajorVersion) + " to " + std::to_string(kMajorVersion) + ")");
-    // Fields reserved in 1.0 must be zero; a later minor version may give them meaning.
-    bool check_reserved = minor <= kMinorVersion;  // every known major is at minor 0
-    // A later minor version may append header fields; the index follows header_size.
-    uint64_t header_size = get_u32(h + hdr::kHeaderSize);
-    if (header_size != kHeaderBytes && (check_reserved || header_size < kHeaderBytes || header_size % 8))
+    // Fields reserved at this reader's minor must be zero; a later minor may give them meaning.
+    bool check_reserved = minor <= kMinorVersion;
+    // Minor 1 appends the geometry; a later minor may append more, and the index follows
+    // header_size.
+    const uint64_t header_size = get_u32(h + hdr::kHeaderSize);
+    const uint64_t known_size = minor == 0 ? kHeaderBytes : kHeaderBytesMinor1;
+    if (header_size != known_size && (check_reserved || header_size < known_size || header_size % 8))
         return corrupt("header size " + std::to_string(header_size) + " is invalid");
     if (header_size > size) return Status(ErrorCode::kTruncated, "file is truncated inside the header");
 
@@ -281,6 +283,14 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     for (int i = 0; i < 3; ++i) {
         info.spacing[i] = get_f64(h + hdr::kSpacing + 8 * i);
         if (!(info.spacing[i] > 0) || !std::isfinite(info.spacing[i])) return corrupt("spacing is not finite and positive");
+    }
+    if (minor >= 1) {
+        for (int i = 0; i < 3; ++i) {
+            info.origin[i] = get_f64(h + hdr::kOrigin + 8 * i);
+            if (!std::isfinite(info.origin[i])) return corrupt("origin is not finite");
+        }
+        for (int i = 0; i < 9; ++i) info.direction[i] = get_f64(h + hdr::kDirection + 8 * i);
+        if (!valid_direction(info.direction)) return corrupt("direction is not finite and non-singular");
     }
     impl->step_avg = get_f32(h + hdr::kStepAverage);
     impl->step_l2 = get_f32(h + hdr::kStepLevel2);

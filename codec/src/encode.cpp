@@ -242,6 +242,8 @@ struct Plan {
     Transform transform;
     float step_avg = 1, step_l2 = 1, step_l1 = 1;
     float keep = 0;
+    uint16_t minor = 0;
+    uint32_t header_bytes = kHeaderBytes;
 };
 
 // Threshold selection over weighted magnitudes, exact to the coefficient: a histogram
@@ -605,7 +607,7 @@ Result<std::vector<uint8_t>> assemble(const Plan& plan, const EncodeOptions& opt
     for (auto* c : ctx) ZSTD_freeCCtx(c);
     if (failed) return Status(ErrorCode::kOutOfMemory, "zstd compression failed");
 
-    const uint64_t table_end = kHeaderBytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
+    const uint64_t table_end = plan.header_bytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
     uint64_t file_bytes = table_end + kChecksumBytes;
     uint64_t payload_bytes = 0;
     for (auto& ch : chunks) {
@@ -623,8 +625,8 @@ Result<std::vector<uint8_t>> assemble(const Plan& plan, const EncodeOptions& opt
     bool any_exact = false;
     for (auto& b : blocks) any_exact |= b.exact;
     put_u16(h + hdr::kMajor, any_exact ? kMajorVersion : kOldestMajorVersion);
-    put_u16(h + hdr::kMinor, kMinorVersion);
-    put_u32(h + hdr::kHeaderSize, kHeaderBytes);
+    put_u16(h + hdr::kMinor, plan.minor);
+    put_u32(h + hdr::kHeaderSize, plan.header_bytes);
     put_u32(h + hdr::kDimX, plan.grid.dims.x);
     put_u32(h + hdr::kDimY, plan.grid.dims.y);
     put_u32(h + hdr::kDimZ, plan.grid.dims.z);
@@ -645,7 +647,7 @@ Result<std::vector<uint8_t>> assemble(const Plan& plan, const EncodeOptions& opt
     put_u64(h + hdr::kPayloadBytes, payload_bytes);
     put_u64(h + hdr::kFileBytes, file_bytes);
 
-    uint8_t* idx = h + kHeaderBytes;
+    uint8_t* idx = h + plan.header_bytes;
     for (uint64_t b = 0; b < nblocks; ++b) {
         uint8_t* e = idx + b * kIndexEntryBytes;
         put_u32(e, rec_offset[b]);
@@ -675,6 +677,10 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
     Plan plan{Grid(vol.dims), vol.type,
               opt.lossless ? Transform::kHaarLifting : Transform::kHaarAverage};
     plan.keep = opt.lossless ? 0.0f : float(opt.keep_percent);
+    if (!is_default_placement(vol.origin, vol.direction)) {
+        plan.minor = 1;
+        plan.header_bytes = kHeaderBytesMinor1;
+    }
     Encoded enc;
     EncodeStats& stats = enc.stats;
     std::vector<BlockOut> blocks;
@@ -687,8 +693,12 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
     if (!bytes.ok()) return bytes.status();
     enc.bytes = std::move(bytes).value();
     for (int i = 0; i < 3; ++i) put_f64(enc.bytes.data() + hdr::kSpacing + 8 * i, vol.spacing[i]);
-    // The header checksum covers the spacing too, so it is computed last.
-    uint64_t table_end = kHeaderBytes + plan.grid.blocks() * kIndexEntryBytes +
+    if (plan.minor >= 1) {
+        for (int i = 0; i < 3; ++i) put_f64(enc.bytes.data() + hdr::kOrigin + 8 * i, vol.origin[i]);
+        for (int i = 0; i < 9; ++i) put_f64(enc.bytes.data() + hdr::kDirection + 8 * i, vol.direction[i]);
+    }
+    // The header checksum covers the geometry too, so it is computed last.
+    uint64_t table_end = plan.header_bytes + plan.grid.blocks() * kIndexEntryBytes +
                          uint64_t(get_u32(enc.bytes.data() + hdr::kChunkCount)) * kChunkEntryBytes;
     put_u64(enc.bytes.data() + table_end, XXH64(enc.bytes.data(), table_end, 0));
 
@@ -728,6 +738,10 @@ Result<Encoded> encode(const VolumeView& vol, const EncodeOptions& opt) {
     for (double s : vol.spacing)
         if (!(s > 0) || !std::isfinite(s))
             return Status(ErrorCode::kInvalidArgument, "spacing must be finite and positive");
+    for (double o : vol.origin)
+        if (!std::isfinite(o)) return Status(ErrorCode::kInvalidArgument, "origin must be finite");
+    if (!valid_direction(vol.direction))
+        return Status(ErrorCode::kInvalidArgument, "direction must be finite and non-singular");
     switch (vol.type) {
         case VoxelType::kU8: return encode_typed<uint8_t>(vol, opt);
         case VoxelType::kI16: return encode_typed<int16_t>(vol, opt);

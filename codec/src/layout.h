@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cmath>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -19,8 +20,11 @@ inline constexpr uint8_t kMagic[8] = {0x89, 'W', 'V', 'O', 'L', 0x0D, 0x0A, 0x1A
 // write major 1 whenever no block needs them, so such files stay readable by 1.0 readers.
 inline constexpr uint16_t kMajorVersion = 2;
 inline constexpr uint16_t kOldestMajorVersion = 1;
-inline constexpr uint16_t kMinorVersion = 0;
-inline constexpr uint32_t kHeaderBytes = 128;
+// Minor 1 appends origin and direction to the header. Writers write minor 0 (and its
+// 128-byte header) whenever the geometry is the default, so those files are unchanged.
+inline constexpr uint16_t kMinorVersion = 1;
+inline constexpr uint32_t kHeaderBytes = 128;        // minor 0
+inline constexpr uint32_t kHeaderBytesMinor1 = 224;  // minor 1 and later: at least this
 inline constexpr uint32_t kIndexEntryBytes = 16;
 inline constexpr uint32_t kChunkEntryBytes = 32;
 inline constexpr uint32_t kChecksumBytes = 8;
@@ -61,6 +65,8 @@ inline constexpr size_t kPayloadBytes = 88;    // 8B, sum of uncompressed chunk 
 inline constexpr size_t kFileBytes = 96;       // 8B, total file size
 inline constexpr size_t kFlags = 104;          // 4B, zero
 inline constexpr size_t kReservedTail = 108;   // 20B, zero
+inline constexpr size_t kOrigin = 128;         // minor 1: 3 x 8B float64
+inline constexpr size_t kDirection = 152;      // minor 1: 9 x 8B float64, row-major
 }  // namespace hdr
 
 enum class Transform : uint8_t {
@@ -79,6 +85,15 @@ enum class RecordKind : uint8_t {
 // Major 2, lossy files: kind bit 7 marks a constant or general record of the integer
 // lifting transform, i.e. an exact block.
 inline constexpr uint8_t kLiftingRecordFlag = 0x80;
+
+// A direction matrix a file may hold: finite, with a nonzero determinant.
+inline bool valid_direction(const double d[9]) {
+    for (int i = 0; i < 9; ++i)
+        if (!std::isfinite(d[i])) return false;
+    const double det = d[0] * (d[4] * d[8] - d[5] * d[7]) - d[1] * (d[3] * d[8] - d[5] * d[6]) +
+                       d[2] * (d[3] * d[7] - d[4] * d[6]);
+    return std::isfinite(det) && det != 0;
+}
 
 // ---- little-endian field I/O ----
 inline void put_u8(std::vector<uint8_t>& out, uint8_t v) { out.push_back(v); }

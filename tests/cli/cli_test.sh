@@ -50,7 +50,22 @@ if [[ -f back2.nhdr && -f back2.raw ]] && cmp -s head.raw back2.raw; then ok "de
 expect_ok "region decode" "$bin/wvol-decode" ll.wvol -o slab.raw --region 0:40,0:40,10:12 -q
 [[ $(stat -c %s slab.raw) -eq 6400 ]] && cmp -s -n 6400 -i 32000:0 head.raw slab.raw && ok "region equals the slab of the original" || bad "region equals the slab of the original"
 expect_ok "level 2 decode" "$bin/wvol-decode" ll.wvol -o lod2.nrrd --level 2 -q
-grep -aq "sizes: 10 10 10" lod2.nrrd && grep -aq "spacings: 4 4 4" lod2.nrrd && ok "level 2 has a quarter of the size and 4x the spacing" || bad "level 2 geometry" "$(head -c 300 lod2.nrrd)"
+# Each level-2 value is the mean of a 4^3 cell, so the first sits at (1.5, 1.5, 1.5).
+grep -aq "sizes: 10 10 10" lod2.nrrd && grep -aq "space directions: (4,0,0) (0,4,0) (0,0,4)" lod2.nrrd &&
+  grep -aq "space origin: (1.5,1.5,1.5)" lod2.nrrd && ok "level 2 has a quarter of the size, 4x the spacing, the cell centre as origin" || bad "level 2 geometry" "$(head -c 300 lod2.nrrd)"
+# A placed volume (NRRD space directions and origin) keeps its placement through encode,
+# info and decode; a level-1 region's origin moves to the centre of its first 2x2x2 group.
+{ printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 40 40 40\nspace: left-posterior-superior\n'
+  printf 'space directions: (0,2,0) (-1,0,0) (0,0,3)\nspace origin: (10,20,30)\nendian: little\nencoding: raw\n\n'
+  cat head.raw; } > placed.nrrd
+expect_ok "encode a placed NRRD" "$bin/wvol-encode" placed.nrrd -o placed.wvol --lossless -q
+expect_ok "info of a placed file" "$bin/wvol" info placed.wvol
+grep -q "format:      wvol 1.1" out.txt && grep -q "origin:      10 20 30 (LPS)" out.txt && ok "info shows format 1.1 and the origin" || bad "info shows format 1.1 and the origin" "$(cat out.txt)"
+expect_ok "decode a placed file" "$bin/wvol-decode" placed.wvol -o placed-back.nrrd -q
+grep -aq "space directions: (0,2,0) (-1,0,0) (0,0,3)" placed-back.nrrd && grep -aq "space origin: (10,20,30)" placed-back.nrrd && ok "decoded NRRD keeps directions and origin" || bad "decoded NRRD keeps directions and origin" "$(head -c 400 placed-back.nrrd)"
+expect_ok "level-1 region of a placed file" "$bin/wvol-decode" placed.wvol -o placed-l1.nrrd --level 1 --region 2:10,0:20,1:20 -q
+# first voxel at index (2*2+0.5, 0.5, 2*1+0.5): x axis (0,2,0), y (-1,0,0), z (0,0,3)
+grep -aq "space directions: (0,4,0) (-2,0,0) (0,0,6)" placed-l1.nrrd && grep -aq "space origin: (9.5,29,37.5)" placed-l1.nrrd && ok "level-1 region origin and directions" || bad "level-1 region origin and directions" "$(head -c 400 placed-l1.nrrd)"
 expect_fail "region outside the volume" 2 "outside the volume \(20x20x20 at level 1\)" "$bin/wvol-decode" ll.wvol -o x.raw --level 1 --region 0:21,0:1,0:1
 expect_fail "malformed region" 2 "--region takes" "$bin/wvol-decode" ll.wvol -o x.raw --region 1:2
 expect_ok "lossy encode with json" "$bin/wvol-encode" head.nrrd -o k7.wvol --keep 7 --json -q

@@ -76,7 +76,8 @@ struct Encoded {
 
 // Lossy float32 input may hold NaN and Inf: the blocks that do are coded exactly, so
 // every non-finite voxel comes back bit for bit. No file exceeds the voxels' raw size
-// by more than 17 bytes per block plus 32 per chunk plus 136 (formats/wvol.md).
+// by more than 17 bytes per block plus 32 per chunk plus 136 (232 when the volume has an
+// origin or direction other than the default, which makes a minor-1 file; formats/wvol.md).
 Result<Encoded> encode(const VolumeView& volume, const EncodeOptions& options);
 
 // Computes ErrorStats of `decoded` against `original` (same dims and type), over the

@@ -3,6 +3,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -116,7 +117,7 @@ const char* nrrd_type_name(VoxelType t) {
 // The fields we act on, as written; everything else in a header is ignored.
 struct RawHeader {
     std::optional<std::string> dimension, type, sizes, encoding, endian, spacings, directions,
-        data_file, line_skip, byte_skip;
+        space, space_origin, data_file, line_skip, byte_skip;
     uint64_t header_end = 0;  // offset of attached data
 };
 
@@ -128,6 +129,8 @@ std::optional<std::string>* field_slot(RawHeader& h, const std::string& name) {
     if (name == "endian") return &h.endian;
     if (name == "spacings") return &h.spacings;
     if (name == "space directions") return &h.directions;
+    if (name == "space") return &h.space;
+    if (name == "space origin") return &h.space_origin;
     if (name == "data file" || name == "datafile") return &h.data_file;
     if (name == "line skip" || name == "lineskip") return &h.line_skip;
     if (name == "byte skip" || name == "byteskip") return &h.byte_skip;
@@ -218,6 +221,8 @@ struct Header {
     uint64_t sizes[3] = {0, 0, 0};
     size_t bytes = 0;
     double spacing[3] = {1, 1, 1};
+    double origin[3] = {0, 0, 0};
+    double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     bool gzip = false;
     bool big_endian = false;
     std::optional<std::string> data_file;
@@ -235,48 +240,60 @@ Result<double> parse_spacing(std::string_view token) {
     return std::fabs(*v);  // a negative spacing only says which way the axis runs
 }
 
-// "space directions: (1,0,0) (0,1,0) (0,0,2.5)": the spacings are the vector lengths.
-Status parse_directions(std::string_view s, double spacing[3]) {
+// "(1,0,0)" at s[i]: up to 3 components (missing ones are 0), "nan" allowed.
+// Returns the index after ')'.
+Result<size_t> parse_vector(std::string_view s, size_t i, const char* field, double out[3], bool& any_nan) {
+    const size_t close = s.find(')', i);
+    if (close == std::string_view::npos) return corrupt(std::string(field) + " misses a ')'");
+    std::string_view inner = s.substr(i + 1, close - i - 1);
+    size_t start = 0;
+    int components = 0;
+    out[0] = out[1] = out[2] = 0;
+    while (start <= inner.size()) {
+        size_t comma = inner.find(',', start);
+        if (comma == std::string_view::npos) comma = inner.size();
+        std::string_view part = trim(inner.substr(start, comma - start));
+        auto v = normalize(part) == "nan" ? std::optional<double>(NAN) : parse_double(part);
+        if (!v) return corrupt(std::string("bad ") + field + " component " + quote(part));
+        if (components == 3) return corrupt(std::string(field) + " vectors need 1 to 3 components");
+        if (std::isnan(*v)) any_nan = true;
+        out[components++] = *v;
+        start = comma + 1;
+    }
+    return close + 1;
+}
+
+// "space directions: (1,0,0) (0,1,0) (0,0,2.5)": the spacings are the vector lengths and
+// the directions the unit vectors. An axis given as "none" or with NaN has a spacing of 1,
+// and then no direction is known for the volume (identity).
+Status parse_directions(std::string_view s, double spacing[3], double direction[9], bool& have_direction) {
     int axis = 0;
     size_t i = 0;
+    double columns[3][3] = {};
+    have_direction = true;
     while (true) {
         while (i < s.size() && is_space(s[i])) ++i;
         if (i == s.size()) break;
         if (axis == 3) return corrupt("space directions has more than 3 vectors");
         if (s[i] == '(') {
-            const size_t close = s.find(')', i);
-            if (close == std::string_view::npos) return corrupt("space directions misses a ')'");
-            std::string_view inner = s.substr(i + 1, close - i - 1);
-            double sum = 0;
             bool any_nan = false;
-            size_t start = 0;
-            int components = 0;
-            while (start <= inner.size()) {
-                size_t comma = inner.find(',', start);
-                if (comma == std::string_view::npos) comma = inner.size();
-                std::string_view part = trim(inner.substr(start, comma - start));
-                auto v = normalize(part) == "nan" ? std::optional<double>(NAN) : parse_double(part);
-                if (!v) return corrupt("bad space direction component " + quote(part));
-                if (std::isnan(*v)) any_nan = true;
-                sum += *v * *v;
-                ++components;
-                start = comma + 1;
-            }
-            if (components < 1 || components > 3) {
-                return corrupt("space direction vectors need 1 to 3 components");
-            }
-            const double len = std::sqrt(sum);
+            auto next = parse_vector(s, i, "space direction", columns[axis], any_nan);
+            if (!next.ok()) return next.status();
+            const double* v = columns[axis];
+            const double len = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
             if (any_nan) {
                 spacing[axis] = 1;
+                have_direction = false;
             } else if (!std::isfinite(len) || len == 0) {
-                return corrupt("space direction " + quote(s.substr(i, close - i + 1)) +
-                               " has no usable length");
+                return corrupt("space direction " + quote(s.substr(i, *next - i)) + " has no usable length");
             } else {
                 spacing[axis] = len;
+                for (int r = 0; r < 3; ++r) columns[axis][r] = v[r] / len;
             }
-            i = close + 1;
+            i = *next;
         } else if (s.substr(i, 4) == "none") {
             spacing[axis] = 1;
+            have_direction = false;
             i += 4;
         } else {
             return corrupt("bad space directions " + quote(s));
@@ -284,7 +301,21 @@ Status parse_directions(std::string_view s, double spacing[3]) {
         ++axis;
     }
     if (axis != 3) return corrupt("space directions has " + std::to_string(axis) + " vectors, dimension is 3");
+    if (have_direction)
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) direction[3 * r + c] = columns[c][r];
     return Status::Ok();
+}
+
+// Signs that take a named NRRD space to LPS (x, y, z); 1 for spaces not tied to a patient.
+Result<std::array<double, 3>> space_to_lps(const std::optional<std::string>& space) {
+    if (!space) return std::array<double, 3>{1, 1, 1};
+    const std::string n = normalize(*space);
+    if (n == "left-posterior-superior" || n == "lps") return std::array<double, 3>{1, 1, 1};
+    if (n == "right-anterior-superior" || n == "ras") return std::array<double, 3>{-1, -1, 1};
+    if (n == "left-anterior-superior" || n == "las") return std::array<double, 3>{1, -1, 1};
+    if (n == "scanner-xyz" || n == "3d-right-handed" || n == "3d-left-handed") return std::array<double, 3>{1, 1, 1};
+    return unsupported("space " + quote(*space) + " is not supported (a 3D space without time)");
 }
 
 Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
@@ -364,8 +395,38 @@ Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
             if (!v.ok()) return v.status();
             h.spacing[i] = *v;
         }
-    } else if (raw.directions) {
-        WVOL_RETURN_IF_ERROR(parse_directions(*raw.directions, h.spacing));
+    }
+    // space directions carry spacing and direction; NRRD forbids both fields on one axis,
+    // and when a file has both anyway the directions win.
+    if (raw.directions) {
+        auto signs = space_to_lps(raw.space);
+        if (!signs.ok()) return signs.status();
+        bool have_direction = false;
+        WVOL_RETURN_IF_ERROR(parse_directions(*raw.directions, h.spacing, h.direction, have_direction));
+        if (have_direction) {
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c) h.direction[3 * r + c] *= (*signs)[r];
+            const double* d = h.direction;
+            const double det = d[0] * (d[4] * d[8] - d[5] * d[7]) - d[1] * (d[3] * d[8] - d[5] * d[6]) +
+                               d[2] * (d[3] * d[7] - d[4] * d[6]);
+            if (!(std::fabs(det) > 1e-9)) return corrupt("space directions are linearly dependent");
+        }
+        if (raw.space_origin) {
+            const std::string_view o = trim(*raw.space_origin);
+            bool any_nan = false;
+            if (o.empty() || o[0] != '(') return corrupt("bad space origin " + quote(*raw.space_origin));
+            auto end = parse_vector(o, 0, "space origin", h.origin, any_nan);
+            if (!end.ok()) return end.status();
+            if (*end != o.size()) return corrupt("bad space origin " + quote(*raw.space_origin));
+            if (any_nan) {
+                h.origin[0] = h.origin[1] = h.origin[2] = 0;
+            } else {
+                for (int i = 0; i < 3; ++i) {
+                    if (!std::isfinite(h.origin[i])) return corrupt("space origin " + quote(*raw.space_origin) + " is not finite");
+                    h.origin[i] *= (*signs)[i];
+                }
+            }
+        }
     }
 
     if (raw.line_skip) {
@@ -559,6 +620,8 @@ Result<Volume> read_nrrd(const std::string& path, const ReadLimits& limits) {
     v.type = h.type;
     v.dims = Dims{uint32_t(h.sizes[0]), uint32_t(h.sizes[1]), uint32_t(h.sizes[2])};
     for (int i = 0; i < 3; ++i) v.spacing[i] = h.spacing[i];
+    for (int i = 0; i < 3; ++i) v.origin[i] = h.origin[i];
+    for (int i = 0; i < 9; ++i) v.direction[i] = h.direction[i];
 
     if (h.gzip) {
         WVOL_RETURN_IF_ERROR(detail::allocate(v.data, h.bytes));
@@ -612,8 +675,24 @@ std::string nrrd_header(const VolumeView& volume, const std::string& data_file) 
     h += "dimension: 3\n";
     h += "sizes: " + std::to_string(volume.dims.x) + " " + std::to_string(volume.dims.y) + " " +
          std::to_string(volume.dims.z) + "\n";
-    h += "spacings: " + number(volume.spacing[0]) + " " + number(volume.spacing[1]) + " " +
-         number(volume.spacing[2]) + "\n";
+    if (is_default_placement(volume.origin, volume.direction)) {
+        h += "spacings: " + number(volume.spacing[0]) + " " + number(volume.spacing[1]) + " " +
+             number(volume.spacing[2]) + "\n";
+    } else {
+        // A placed volume: each axis's vector is its direction times its spacing.
+        h += "space: left-posterior-superior\n";
+        h += "space directions:";
+        for (int c = 0; c < 3; ++c) {
+            h += " (";
+            for (int r = 0; r < 3; ++r) {
+                if (r) h += ",";
+                h += number(volume.direction[3 * r + c] * volume.spacing[c]);
+            }
+            h += ")";
+        }
+        h += "\nspace origin: (" + number(volume.origin[0]) + "," + number(volume.origin[1]) + "," +
+             number(volume.origin[2]) + ")\n";
+    }
     h += "endian: little\n";
     h += "encoding: raw\n";
     if (data_file.empty()) {

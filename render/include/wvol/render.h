@@ -8,6 +8,8 @@
 // Coordinates. World space is millimetres: voxel (i, j, k) has its centre at
 // (i * sx, j * sy, k * sz) for spacing (sx, sy, sz), so the volume spans
 // [0, (dims - 1) * spacing] between voxel centres. Images are stored top row first.
+// A volume's origin and direction (wvol/types.h) are not applied: the named views take the
+// index axes as the patient's LPS axes, which holds for axial CT without gantry tilt.
 #pragma once
 
 #include <cstdint>
