@@ -414,6 +414,9 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
                 return Status(ErrorCode::kChecksumMismatch, "chunk " + std::to_string(ci) + " checksum mismatch");
     }
     std::vector<ZSTD_DCtx*> dctx(workers, nullptr);
+    // Out of memory in a worker is only flagged there: under an address-space limit a new
+    // thread may get no malloc arena at all, so building the message there would throw again.
+    std::vector<uint8_t> out_of_memory(nchunks, 0);
     parallel_for(nchunks, workers, 1, [&](uint64_t ci, int w) {
         auto fail = [&](Status s) { chunk_status[ci] = std::move(s); };
         try {
@@ -451,12 +454,15 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
             // Readers load 8 bytes at a time past a cell's last value: keep that in bounds.
             arena.resize(arena.size() + kArenaPadWords, 0);
         } catch (const std::bad_alloc&) {
-            fail({ErrorCode::kOutOfMemory, "out of memory while expanding chunk " + std::to_string(ci)});
+            out_of_memory[ci] = 1;
         }
     });
     for (auto* d : dctx) ZSTD_freeDCtx(d);
-    for (Status& st : chunk_status)
-        if (!st.ok()) return st;
+    for (uint32_t ci = 0; ci < nchunks; ++ci) {
+        if (out_of_memory[ci])
+            return Status(ErrorCode::kOutOfMemory, "out of memory while expanding chunk " + std::to_string(ci));
+        if (!chunk_status[ci].ok()) return chunk_status[ci];
+    }
 
     // Gather the chunks' payloads into one huge-page buffer and point the blocks at it.
     uint64_t values = 0, words = 0;

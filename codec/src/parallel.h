@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
+#include <new>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -40,9 +42,18 @@ void parallel_for(uint64_t n, int threads, uint64_t grain, Fn&& fn) {
             for (uint64_t i = begin; i < end; ++i) fn(i, worker);
         }
     };
+    // Workers pull their work, so when the system refuses a thread (an address-space limit
+    // leaves no room for its stack) the ones already running do the rest.
     std::vector<std::thread> pool;
-    pool.reserve(threads - 1);
-    for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    for (int t = 1; t < threads; ++t) {
+        try {
+            pool.emplace_back(work, t);
+        } catch (const std::system_error&) {
+            break;
+        } catch (const std::bad_alloc&) {
+            break;
+        }
+    }
     work(0);
     for (auto& t : pool) t.join();
 }

@@ -19,6 +19,7 @@
 #include <memory>
 #include <numbers>
 #include <optional>
+#include <system_error>
 #include <thread>
 
 #include <cstdlib>
@@ -1297,8 +1298,17 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
         st.tile_times = std::move(times);
         if (w) per[size_t(t)] = w->stats;
     };
+    // Tiles are pulled from the pool, so if the system refuses a thread the others take its share.
     std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    for (int t = 1; t < threads; ++t) {
+        try {
+            pool.emplace_back(work, t);
+        } catch (const std::system_error&) {
+            break;
+        } catch (const std::bad_alloc&) {
+            break;
+        }
+    }
     work(0);
     for (auto& th : pool) th.join();
     stats.seconds_render = since(t1);
