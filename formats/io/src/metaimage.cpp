@@ -1,12 +1,637 @@
-// PLACEHOLDER: being written (issue 8).
+// MetaImage reading (hand-written header parser; raw and zlib data, inline or in a data
+// file) and writing (.mha inline, .mhd with a .raw beside it).
+// Format: https://itk.org/Wiki/ITK/MetaIO/Documentation
+//
+// Geometry follows ITK's MetaImageIO: Offset is the LPS position of voxel (0,0,0) and
+// TransformMatrix lists the direction of index axis 0, then axis 1, then axis 2, i.e.
+// TransformMatrix[3 * axis + component] = direction[3 * component + axis].
+#include <unistd.h>
+#include <zlib.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "endian.h"
 #include "wvol/volume_io.h"
+
 namespace wvol::io {
-Result<Volume> read_metaimage(const std::string&, const ReadLimits&) {
-    return Status(ErrorCode::kUnsupported, "metaimage reader not yet written");
+namespace {
+
+// Real headers are a few hundred bytes; the bounds only stop hostile or binary input
+// from being scanned (and buffered) without end.
+constexpr size_t kMaxHeaderBytes = size_t(1) << 20;
+constexpr size_t kMaxLineBytes = size_t(1) << 16;
+
+Status corrupt(std::string message) { return Status(ErrorCode::kCorrupt, std::move(message)); }
+Status unsupported(std::string message) {
+    return Status(ErrorCode::kUnsupported, std::move(message));
 }
+
+bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
+
+std::string_view trim(std::string_view s) {
+    while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
+    while (!s.empty() && is_space(s.back())) s.remove_suffix(1);
+    return s;
+}
+
+std::vector<std::string_view> split_ws(std::string_view s) {
+    std::vector<std::string_view> out;
+    size_t i = 0;
+    while (i < s.size()) {
+        while (i < s.size() && is_space(s[i])) ++i;
+        size_t j = i;
+        while (j < s.size() && !is_space(s[j])) ++j;
+        if (j > i) out.push_back(s.substr(i, j - i));
+        i = j;
+    }
+    return out;
+}
+
+std::string lower(std::string_view s) {
+    std::string out(s);
+    for (char& c : out) c = (c >= 'A' && c <= 'Z') ? char(c - 'A' + 'a') : c;
+    return out;
+}
+
+// For messages: a header value quoted and cut short.
+std::string quote(std::string_view s) {
+    std::string out = "\"";
+    out.append(s.substr(0, 60));
+    if (s.size() > 60) out += "...";
+    out += '"';
+    return out;
+}
+
+template <class T>
+std::optional<T> parse_int(std::string_view s) {
+    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+    T v{};
+    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || p != s.data() + s.size()) return std::nullopt;
+    return v;
+}
+
+std::optional<double> parse_double(std::string_view s) {
+    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+    double v = 0;
+    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || p != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
+    return v;
+}
+
+// Exactly `count` finite numbers.
+Status parse_numbers(const std::string& key, std::string_view value, size_t count, double* out) {
+    const auto tokens = split_ws(value);
+    if (tokens.size() != count) {
+        return corrupt(key + " has " + std::to_string(tokens.size()) + " values, needs " +
+                       std::to_string(count));
+    }
+    for (size_t i = 0; i < count; ++i) {
+        auto v = parse_double(tokens[i]);
+        if (!v) return corrupt(key + " value " + quote(tokens[i]) + " is not a finite number");
+        out[i] = *v;
+    }
+    return Status::Ok();
+}
+
+// MetaIO reads a boolean by its first character.
+Result<bool> parse_bool(const std::string& key, std::string_view value) {
+    const std::string v = lower(value);
+    if (v == "true" || v == "t" || v == "1") return true;
+    if (v == "false" || v == "f" || v == "0") return false;
+    return corrupt(key + " " + quote(value) + " is not True or False");
+}
+
+Result<VoxelType> element_type(std::string_view name) {
+    if (name == "MET_UCHAR") return VoxelType::kU8;
+    if (name == "MET_SHORT") return VoxelType::kI16;
+    if (name == "MET_USHORT") return VoxelType::kU16;
+    if (name == "MET_FLOAT") return VoxelType::kF32;
+    if (name.substr(0, 4) == "MET_") {
+        return unsupported("ElementType " + std::string(name.substr(0, 60)) +
+                           " is not supported (use MET_UCHAR, MET_SHORT, MET_USHORT or MET_FLOAT)");
+    }
+    return corrupt("unknown ElementType " + quote(name));
+}
+
+const char* element_type_name(VoxelType t) {
+    switch (t) {
+        case VoxelType::kU8: return "MET_UCHAR";
+        case VoxelType::kI16: return "MET_SHORT";
+        case VoxelType::kU16: return "MET_USHORT";
+        case VoxelType::kF32: return "MET_FLOAT";
+    }
+    return "MET_OTHER";
+}
+
+// The fields we act on, as written; everything else in a header is ignored. Synonyms
+// share a slot; `*_key` keeps the spelling used, for messages.
+struct RawHeader {
+    std::optional<std::string> object_type, ndims, dim_size, element_type, spacing, size,
+        offset, matrix, binary, msb, compressed, compressed_size, channels, header_size,
+        data_file;
+    std::string offset_key = "Offset", matrix_key = "TransformMatrix",
+                msb_key = "BinaryDataByteOrderMSB";
+    uint64_t header_end = 0;  // where LOCAL data begin
+};
+
+struct Slot {
+    std::optional<std::string>* value = nullptr;
+    std::string* spelling = nullptr;  // for fields with synonyms
+};
+
+Slot field_slot(RawHeader& h, std::string_view key) {
+    if (key == "ObjectType") return {&h.object_type};
+    if (key == "NDims") return {&h.ndims};
+    if (key == "DimSize") return {&h.dim_size};
+    if (key == "ElementType") return {&h.element_type};
+    if (key == "ElementSpacing") return {&h.spacing};
+    if (key == "ElementSize") return {&h.size};
+    if (key == "Offset" || key == "Position" || key == "Origin") return {&h.offset, &h.offset_key};
+    if (key == "TransformMatrix" || key == "Rotation" || key == "Orientation") {
+        return {&h.matrix, &h.matrix_key};
+    }
+    if (key == "BinaryData") return {&h.binary};
+    if (key == "BinaryDataByteOrderMSB" || key == "ElementByteOrderMSB") return {&h.msb, &h.msb_key};
+    if (key == "CompressedData") return {&h.compressed};
+    if (key == "CompressedDataSize") return {&h.compressed_size};
+    if (key == "ElementNumberOfChannels") return {&h.channels};
+    if (key == "HeaderSize") return {&h.header_size};
+    if (key == "ElementDataFile") return {&h.data_file};
+    return {};
+}
+
+Result<RawHeader> read_header(detail::InputFile& file) {
+    std::string buf;
+    try {
+        buf.resize(size_t(std::min<uint64_t>(file.size(), kMaxHeaderBytes)));
+    } catch (const std::bad_alloc&) {
+        return Status(ErrorCode::kOutOfMemory, "cannot allocate memory for the MetaImage header");
+    }
+    auto got = file.read_at(0, buf.data(), buf.size());
+    if (!got.ok()) return got.status();
+    buf.resize(*got);
+    const bool whole_file = buf.size() == file.size();
+    if (buf.empty()) return Status(ErrorCode::kTruncated, "file is empty");
+
+    RawHeader h;
+    size_t pos = 0;
+    for (int lineno = 1;; ++lineno) {
+        if (pos == buf.size()) {
+            if (!whole_file) {
+                return Status(ErrorCode::kTooLarge, "MetaImage header is longer than " +
+                                                        std::to_string(kMaxHeaderBytes) + " bytes");
+            }
+            return corrupt("MetaImage header has no ElementDataFile line (it must end the header)");
+        }
+        const size_t nl = buf.find('\n', pos);
+        const size_t end = nl == std::string::npos ? buf.size() : nl;
+        if (end - pos > kMaxLineBytes) {
+            return corrupt("MetaImage header line " + std::to_string(lineno) + " is longer than " +
+                           std::to_string(kMaxLineBytes) + " bytes");
+        }
+        if (nl == std::string::npos && !whole_file) {
+            return Status(ErrorCode::kTooLarge, "MetaImage header is longer than " +
+                                                    std::to_string(kMaxHeaderBytes) + " bytes");
+        }
+        const std::string_view line = trim(std::string_view(buf.data() + pos, end - pos));
+        pos = nl == std::string::npos ? buf.size() : nl + 1;
+        if (line.empty()) continue;
+
+        const size_t eq = line.find('=');
+        if (eq == std::string_view::npos) {
+            if (lineno == 1) {
+                return Status(ErrorCode::kBadMagic, "not a MetaImage file (no \"Key = Value\" header)");
+            }
+            return corrupt("MetaImage header line " + std::to_string(lineno) +
+                           " is not \"Key = Value\": " + quote(line));
+        }
+        const std::string_view key = trim(line.substr(0, eq));
+        const std::string_view value = trim(line.substr(eq + 1));
+        const Slot slot = field_slot(h, key);
+        if (slot.value) {
+            if (*slot.value) {
+                const std::string first = slot.spelling ? *slot.spelling : std::string(key);
+                return corrupt("MetaImage field " + std::string(key) + " is given twice" +
+                               (first != key ? " (also as " + first + ")" : ""));
+            }
+            *slot.value = std::string(value);
+            if (slot.spelling) *slot.spelling = std::string(key);
+        }
+        // MetaIO stops at ElementDataFile: LOCAL data follow its line directly.
+        if (key == "ElementDataFile") break;
+    }
+    h.header_end = pos;
+    return h;
+}
+
+struct Header {
+    VoxelType type = VoxelType::kU8;
+    uint64_t sizes[3] = {0, 0, 0};
+    size_t bytes = 0;
+    double spacing[3] = {1, 1, 1};
+    double origin[3] = {0, 0, 0};
+    double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    bool big_endian = false;
+    bool compressed = false;
+    std::optional<uint64_t> compressed_size;
+    int64_t header_size = 0;  // -1: the data are the last bytes of the file
+    std::optional<std::string> data_file;  // none: LOCAL
+};
+
+Status parse_direction(const RawHeader& raw, double direction[9]) {
+    double m[9];
+    WVOL_RETURN_IF_ERROR(parse_numbers(raw.matrix_key, *raw.matrix, 9, m));
+    for (int axis = 0; axis < 3; ++axis) {
+        const double* column = m + 3 * axis;
+        const double norm = std::sqrt(column[0] * column[0] + column[1] * column[1] + column[2] * column[2]);
+        // Files written in single precision are a few ulps off unit length.
+        if (!(std::fabs(norm - 1) <= 1e-3)) {
+            return corrupt(raw.matrix_key + " direction of axis " + std::to_string(axis) +
+                           " is not a unit vector (length " + std::to_string(norm) + ")");
+        }
+        for (int c = 0; c < 3; ++c) direction[3 * c + axis] = column[c];
+    }
+    const double* d = direction;
+    const double det = d[0] * (d[4] * d[8] - d[5] * d[7]) - d[1] * (d[3] * d[8] - d[5] * d[6]) +
+                       d[2] * (d[3] * d[7] - d[4] * d[6]);
+    if (std::fabs(det) < 1e-6) return corrupt(raw.matrix_key + " is degenerate (axes are parallel)");
+    return Status::Ok();
+}
+
+Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
+    Header h;
+    auto missing = [](const char* name) {
+        return corrupt(std::string("missing MetaImage field ") + name);
+    };
+
+    if (raw.object_type && *raw.object_type != "Image") {
+        return unsupported("ObjectType " + quote(*raw.object_type) + " is not supported (only Image)");
+    }
+
+    if (!raw.ndims) return missing("NDims");
+    auto ndims = parse_int<int64_t>(*raw.ndims);
+    if (!ndims || *ndims < 1) return corrupt("bad NDims " + quote(*raw.ndims));
+    if (*ndims != 3) return unsupported("NDims " + std::to_string(*ndims) + " is not supported (only 3)");
+
+    if (!raw.element_type) return missing("ElementType");
+    auto type = element_type(*raw.element_type);
+    if (!type.ok()) return type.status();
+    h.type = *type;
+
+    if (raw.channels) {
+        auto n = parse_int<int64_t>(*raw.channels);
+        if (!n || *n < 1) return corrupt("bad ElementNumberOfChannels " + quote(*raw.channels));
+        if (*n != 1) {
+            return unsupported("ElementNumberOfChannels " + std::to_string(*n) +
+                               " is not supported (only 1)");
+        }
+    }
+
+    if (!raw.dim_size) return missing("DimSize");
+    const auto size_tokens = split_ws(*raw.dim_size);
+    if (size_tokens.size() != 3) {
+        return corrupt("DimSize has " + std::to_string(size_tokens.size()) + " values, NDims is 3");
+    }
+    for (int i = 0; i < 3; ++i) {
+        const std::string_view t = size_tokens[i];
+        uint64_t v = 0;
+        auto [p, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+        if (ec == std::errc::result_out_of_range) {
+            return Status(ErrorCode::kTooLarge, "DimSize " + std::string(t) + " on axis " +
+                                                    std::to_string(i) + " is too large");
+        }
+        if (ec != std::errc() || p != t.data() + t.size()) return corrupt("bad DimSize value " + quote(t));
+        if (v == 0) return corrupt("DimSize 0 on axis " + std::to_string(i));
+        h.sizes[i] = v;
+    }
+    // Before anything is allocated or read.
+    auto bytes = detail::checked_volume_bytes(h.sizes, h.type, limits);
+    if (!bytes.ok()) return bytes.status();
+    h.bytes = *bytes;
+
+    if (raw.binary) {
+        auto binary = parse_bool("BinaryData", *raw.binary);
+        if (!binary.ok()) return binary.status();
+        if (!*binary) return unsupported("BinaryData False (voxels as text) is not supported");
+    }
+    if (raw.msb) {
+        auto msb = parse_bool(raw.msb_key, *raw.msb);
+        if (!msb.ok()) return msb.status();
+        h.big_endian = *msb;
+    }
+    if (raw.compressed) {
+        auto compressed = parse_bool("CompressedData", *raw.compressed);
+        if (!compressed.ok()) return compressed.status();
+        h.compressed = *compressed;
+    }
+    if (raw.compressed_size && h.compressed) {
+        auto n = parse_int<uint64_t>(*raw.compressed_size);
+        if (!n) return corrupt("bad CompressedDataSize " + quote(*raw.compressed_size));
+        // 0 is what MetaIO writes for "unknown": the data run to the end of the file.
+        if (*n > 0) h.compressed_size = *n;
+    }
+
+    // ElementSize is the voxel's physical extent; MetaIO uses it only for the spacing
+    // when no ElementSpacing is given.
+    const std::optional<std::string>& spacing = raw.spacing ? raw.spacing : raw.size;
+    if (spacing) {
+        const std::string key = raw.spacing ? "ElementSpacing" : "ElementSize";
+        WVOL_RETURN_IF_ERROR(parse_numbers(key, *spacing, 3, h.spacing));
+        for (double s : h.spacing) {
+            if (s == 0) return corrupt(key + " must be nonzero");
+        }
+    }
+    if (raw.offset) WVOL_RETURN_IF_ERROR(parse_numbers(raw.offset_key, *raw.offset, 3, h.origin));
+    if (raw.matrix) WVOL_RETURN_IF_ERROR(parse_direction(raw, h.direction));
+    // A negative spacing is the same geometry as a positive one along the reversed axis.
+    for (int axis = 0; axis < 3; ++axis) {
+        if (h.spacing[axis] < 0) {
+            h.spacing[axis] = -h.spacing[axis];
+            for (int c = 0; c < 3; ++c) h.direction[3 * c + axis] = -h.direction[3 * c + axis];
+        }
+    }
+
+    if (raw.header_size) {
+        auto v = parse_int<int64_t>(*raw.header_size);
+        if (!v || *v < -1) return corrupt("bad HeaderSize " + quote(*raw.header_size));
+        h.header_size = *v;
+        if (h.compressed && h.header_size < 0) {
+            return unsupported("HeaderSize -1 (data at end of file) cannot be used with CompressedData");
+        }
+    }
+
+    if (!raw.data_file) return missing("ElementDataFile");
+    const std::string& name = *raw.data_file;
+    if (name.empty()) return corrupt("empty ElementDataFile");
+    if (lower(name) != "local") {
+        if (name.substr(0, 4) == "LIST") {
+            return unsupported("ElementDataFile LIST (one data file per slice) is not supported");
+        }
+        if (name.find('%') != std::string::npos) {
+            return unsupported("ElementDataFile pattern " + quote(name) +
+                               " (one data file per slice) is not supported");
+        }
+        h.data_file = name;
+    }
+    return h;
+}
+
+std::string need_message(const std::string& what, uint64_t have, size_t need) {
+    return what + " has " + std::to_string(have) + " bytes, DimSize and ElementType need " +
+           std::to_string(need);
+}
+
+// Inflates `length` bytes at `offset` (zlib or gzip) into exactly `size` bytes of `out`.
+Status inflate_data(detail::InputFile& file, uint64_t offset, uint64_t length, uint8_t* out,
+                    size_t size, const std::string& what) {
+    z_stream zs{};
+    // 15 + 32: zlib and gzip headers alike, as MetaIO accepts.
+    if (inflateInit2(&zs, 15 + 32) != Z_OK) {
+        return Status(ErrorCode::kOutOfMemory, "cannot start zlib decompression");
+    }
+    struct End {
+        z_stream* zs;
+        ~End() { inflateEnd(zs); }
+    } end{&zs};
+
+    std::vector<uint8_t> in;
+    try {
+        in.resize(size_t(std::min<uint64_t>(length, uint64_t(1) << 20)));
+    } catch (const std::bad_alloc&) {
+        return Status(ErrorCode::kOutOfMemory, "cannot allocate a zlib buffer");
+    }
+    uint64_t consumed = 0;  // compressed bytes handed to zlib
+    size_t produced = 0;
+    uint8_t extra = 0;  // one byte past `size` reveals data the header does not account for
+    for (;;) {
+        if (zs.avail_in == 0 && consumed < length) {
+            const size_t n = size_t(std::min<uint64_t>(in.size(), length - consumed));
+            auto got = file.read_at(offset + consumed, in.data(), n);
+            if (!got.ok()) return got.status();
+            if (*got < n) {  // the file shrank under us
+                return Status(ErrorCode::kTruncated, what + " ends within its compressed data");
+            }
+            consumed += n;
+            zs.next_in = in.data();
+            zs.avail_in = uInt(n);
+        }
+        const bool full = produced == size;
+        zs.next_out = full ? &extra : out + produced;
+        const uInt avail = full ? 1 : uInt(std::min<size_t>(size - produced, size_t(1) << 30));
+        zs.avail_out = avail;
+        const int rc = inflate(&zs, Z_NO_FLUSH);
+        const size_t made = avail - zs.avail_out;
+        if (full && made > 0) {
+            return corrupt(what + " decompresses to more than the " + std::to_string(size) +
+                           " bytes DimSize and ElementType need");
+        }
+        produced += made;
+        if (rc == Z_STREAM_END) {
+            if (produced < size) {
+                return Status(ErrorCode::kTruncated, what + " decompresses to " + std::to_string(produced) +
+                                                         " bytes, DimSize and ElementType need " +
+                                                         std::to_string(size));
+            }
+            return Status::Ok();
+        }
+        if (rc == Z_MEM_ERROR) return Status(ErrorCode::kOutOfMemory, "out of memory in zlib decompression");
+        if (rc == Z_OK || rc == Z_BUF_ERROR) {
+            if (zs.avail_in == 0 && consumed == length) {
+                if (produced < size) {
+                    return Status(ErrorCode::kTruncated,
+                                  what + " ends after " + std::to_string(produced) +
+                                      " decompressed bytes, DimSize and ElementType need " +
+                                      std::to_string(size));
+                }
+                return Status(ErrorCode::kTruncated, what + " ends before its zlib trailer");
+            }
+            continue;
+        }
+        return corrupt(what + " is not valid zlib data" +
+                       (zs.msg ? std::string(" (") + zs.msg + ")" : std::string()));
+    }
+}
+
+}  // namespace
+
+Result<Volume> read_metaimage(const std::string& path, const ReadLimits& limits) {
+    detail::InputFile file;
+    WVOL_RETURN_IF_ERROR(file.open(path));
+    if (!file.regular()) return unsupported("MetaImage input must be a regular file");
+    auto raw = read_header(file);
+    if (!raw.ok()) return raw.status();
+    auto header = interpret(*raw, limits);
+    if (!header.ok()) return header.status();
+    const Header& h = *header;
+
+    // The voxels follow the ElementDataFile line or live in the named data file, which
+    // is relative to the header's directory.
+    detail::InputFile data_file;
+    detail::InputFile* src = &file;
+    uint64_t start = raw->header_end;
+    std::string what = "data after the header";
+    if (h.data_file) {
+        std::string data_path = *h.data_file;
+        const size_t slash = path.rfind('/');
+        if (data_path.front() != '/' && slash != std::string::npos) {
+            data_path = path.substr(0, slash + 1) + data_path;
+        }
+        what = "data file " + *h.data_file;
+        WVOL_RETURN_IF_ERROR(data_file.open(data_path, what));
+        if (!data_file.regular()) return unsupported(what + " is not a regular file");
+        src = &data_file;
+        start = 0;
+    }
+    if (h.compressed) what = "compressed " + what;
+    const uint64_t file_size = src->size();
+    if (h.header_size > 0) {
+        // MetaIO counts HeaderSize from the start of the file, the header's own file too.
+        if (!h.data_file && uint64_t(h.header_size) < start) {
+            return corrupt("HeaderSize " + std::to_string(h.header_size) +
+                           " points inside the header, which ends at byte " + std::to_string(start));
+        }
+        start = uint64_t(h.header_size);
+    }
+
+    Volume v;
+    v.type = h.type;
+    v.dims = Dims{uint32_t(h.sizes[0]), uint32_t(h.sizes[1]), uint32_t(h.sizes[2])};
+    std::copy(h.spacing, h.spacing + 3, v.spacing);
+    std::copy(h.origin, h.origin + 3, v.origin);
+    std::copy(h.direction, h.direction + 9, v.direction);
+
+    const uint64_t available = file_size - std::min(file_size, start);
+    if (h.compressed) {
+        uint64_t length = available;
+        if (h.compressed_size) {
+            if (*h.compressed_size > available) {
+                return Status(ErrorCode::kTruncated, what + " has " + std::to_string(available) +
+                                                         " bytes, CompressedDataSize is " +
+                                                         std::to_string(*h.compressed_size));
+            }
+            length = *h.compressed_size;
+        }
+        WVOL_RETURN_IF_ERROR(detail::allocate(v.data, h.bytes));
+        WVOL_RETURN_IF_ERROR(inflate_data(*src, start, length, v.data.data(), h.bytes, what));
+    } else {
+        if (available < h.bytes) {
+            return Status(ErrorCode::kTruncated,
+                          need_message(what, available, h.bytes) + (h.header_size > 0 ? " (after HeaderSize)" : ""));
+        }
+        const uint64_t offset = h.header_size < 0 ? file_size - h.bytes : start;
+        WVOL_RETURN_IF_ERROR(detail::allocate(v.data, h.bytes));
+        auto got = src->read_at(offset, v.data.data(), h.bytes);
+        if (!got.ok()) return got.status();
+        if (*got < h.bytes) {  // the file shrank under us
+            return Status(ErrorCode::kTruncated, need_message(what, *got, h.bytes));
+        }
+    }
+    if (h.big_endian != detail::kHostBigEndian) {
+        detail::swap_bytes(v.data.data(), h.bytes / voxel_size(h.type), voxel_size(h.type));
+    }
+    return v;
+}
+
 namespace detail {
-Status write_metaimage(const std::string&, const VolumeView&, const WriteOptions&) {
-    return Status(ErrorCode::kUnsupported, "metaimage writer not yet written");
+namespace {
+
+// Shortest text that reads back as the same double: 1 -> "1", 0.1 -> "0.1".
+std::string number(double d) {
+    char buf[64];
+    auto [p, ec] = std::to_chars(buf, buf + sizeof buf, d);
+    return ec == std::errc() ? std::string(buf, p) : std::string("nan");
 }
+
+// ITK's three letters: for each index axis, the patient side it starts from (LPS world:
+// an axis running toward +x starts at the Right). Each axis takes the world axis its
+// direction is most aligned with, the strongest pairing first, so the letters always
+// name three different world axes.
+std::string anatomical_orientation(const double direction[9]) {
+    static const char kFrom[3][2] = {{'R', 'L'}, {'A', 'P'}, {'I', 'S'}};
+    std::string letters(3, '?');
+    bool axis_done[3] = {false, false, false}, world_done[3] = {false, false, false};
+    for (int round = 0; round < 3; ++round) {
+        int best_axis = -1, best_world = -1;
+        double best = -1;
+        for (int axis = 0; axis < 3; ++axis)
+            for (int world = 0; world < 3; ++world)
+                if (!axis_done[axis] && !world_done[world] &&
+                    std::fabs(direction[3 * world + axis]) > best) {
+                    best = std::fabs(direction[3 * world + axis]);
+                    best_axis = axis;
+                    best_world = world;
+                }
+        axis_done[best_axis] = world_done[best_world] = true;
+        letters[best_axis] = kFrom[best_world][direction[3 * best_world + best_axis] < 0 ? 1 : 0];
+    }
+    return letters;
+}
+
+std::string metaimage_header(const VolumeView& v, const std::string& data_file) {
+    std::string matrix;
+    for (int axis = 0; axis < 3; ++axis)
+        for (int c = 0; c < 3; ++c) {
+            if (!matrix.empty()) matrix += ' ';
+            matrix += number(v.direction[3 * c + axis]);
+        }
+    std::string h = "ObjectType = Image\nNDims = 3\nBinaryData = True\n";
+    // Native order, declared: no byte swapping on either side for the common case.
+    h += std::string("BinaryDataByteOrderMSB = ") + (kHostBigEndian ? "True" : "False") + "\n";
+    h += "CompressedData = False\n";
+    h += "TransformMatrix = " + matrix + "\n";
+    h += "Offset = " + number(v.origin[0]) + " " + number(v.origin[1]) + " " + number(v.origin[2]) + "\n";
+    h += "CenterOfRotation = 0 0 0\n";
+    h += "AnatomicalOrientation = " + anatomical_orientation(v.direction) + "\n";
+    h += "ElementSpacing = " + number(v.spacing[0]) + " " + number(v.spacing[1]) + " " +
+         number(v.spacing[2]) + "\n";
+    h += "DimSize = " + std::to_string(v.dims.x) + " " + std::to_string(v.dims.y) + " " +
+         std::to_string(v.dims.z) + "\n";
+    h += std::string("ElementType = ") + element_type_name(v.type) + "\n";
+    h += "ElementDataFile = " + (data_file.empty() ? std::string("LOCAL") : data_file) + "\n";
+    return h;
+}
+
+}  // namespace
+
+Status write_metaimage(const std::string& path, const VolumeView& volume, const WriteOptions& options) {
+    const size_t bytes = volume.bytes();
+    const bool inline_data = path.size() >= 4 && lower(path.substr(path.size() - 4)) == ".mha";
+    if (inline_data) {
+        const std::string header = metaimage_header(volume, "");
+        AtomicFile file;
+        WVOL_RETURN_IF_ERROR(file.open(path, options));
+        WVOL_RETURN_IF_ERROR(file.write(header.data(), header.size()));
+        WVOL_RETURN_IF_ERROR(file.write(volume.data, bytes));
+        return file.commit();
+    }
+
+    // .mhd: the data go to <stem>.raw beside the header.
+    const std::string data_path = path.substr(0, path.size() - 4) + ".raw";
+    const size_t slash = data_path.rfind('/');
+    const std::string data_name = slash == std::string::npos ? data_path : data_path.substr(slash + 1);
+    const std::string header = metaimage_header(volume, data_name);
+    // Open both first so that an existing header is refused before any data is written.
+    AtomicFile data, head;
+    Status st = data.open(data_path, options);
+    if (!st.ok()) return Status(st.code(), "data file " + data_name + ": " + st.message());
+    WVOL_RETURN_IF_ERROR(head.open(path, options));
+    st = data.write(volume.data, bytes);
+    if (st.ok()) st = data.commit();
+    if (!st.ok()) return Status(st.code(), "data file " + data_name + ": " + st.message());
+    st = head.write(header.data(), header.size());
+    if (st.ok()) st = head.commit();
+    // Without overwrite the data file is ours alone, so do not leave it orphaned. With
+    // overwrite the old pair is already gone; nothing better can be done.
+    if (!st.ok() && !options.overwrite) ::unlink(data_path.c_str());
+    return st;
+}
+
 }  // namespace detail
 }  // namespace wvol::io
