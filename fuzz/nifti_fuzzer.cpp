@@ -1,8 +1,24 @@
-// PLACEHOLDER (issue 8): being written.
+// The NIfTI reader on arbitrary bytes (NIfTI-1 or NIfTI-2, plain or gzip): a clean error
+// or a volume whose size matches its header, under a voxel limit, with usable geometry.
+#include <cmath>
+
 #include "fuzz_util.h"
 #include "wvol/volume_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-    (void)data; (void)size;
+    // The reader goes by content; the name only mirrors what a user would have.
+    const bool gzip = size >= 2 && data[0] == 0x1f && data[1] == 0x8b;
+    const std::string path = wvol::fuzz::scratch_file(data, size, gzip ? ".nii.gz" : ".nii");
+    wvol::io::ReadLimits lim;
+    lim.max_voxels = uint64_t(1) << 22;
+    auto v = wvol::io::read_nifti(path, lim);
+    if (v.ok()) {
+        WVOL_FUZZ_CHECK(v->dims.count() <= lim.max_voxels);
+        WVOL_FUZZ_CHECK(v->data.size() == size_t(v->dims.count()) * wvol::voxel_size(v->type));
+        // What the writers and the codec require of geometry.
+        for (double s : v->spacing) WVOL_FUZZ_CHECK(std::isfinite(s) && s > 0);
+        for (double o : v->origin) WVOL_FUZZ_CHECK(std::isfinite(o));
+        for (double d : v->direction) WVOL_FUZZ_CHECK(std::isfinite(d));
+    }
     return 0;
 }

@@ -62,11 +62,17 @@ Result<Volume> read_nrrd(const std::string& path, const ReadLimits& limits = {})
 // patterns and other element types are refused by name.
 Result<Volume> read_metaimage(const std::string& path, const ReadLimits& limits = {});
 
-// NIfTI-1 and NIfTI-2 (.nii, .nii.gz) through niftiio. 3D (or 4D with one volume)
-// scalar data of any integer or float type. Stored values are converted to the volume's
-// type: u8, i16 and u16 stay as they are when scl_slope is unset (0 or 1 with inter 0) or
-// integral and the result fits; everything else becomes f32. The sform is used when set,
-// else the qform, else spacing alone; geometry is converted from RAS to LPS.
+// NIfTI-1 and NIfTI-2 in one file (.nii), plain or gzip (told by content, not by name).
+// Scalar data of 1 to 3 dimensions, or more where every axis past the third has size 1
+// (a 4D file with one volume). uint8, int16, uint16 and float32 are read as they are;
+// int8, int32, uint32, int64 and uint64 become i16 (else u16) when every value fits,
+// else f32; float64 becomes f32, rounding values that float32 cannot hold exactly.
+// A set scl_slope (nonzero, finite, and not slope 1 with inter 0) gives the values
+// stored * slope + inter; when all are integral they take the first of the stored type
+// (if u8, i16 or u16), i16 and u16 that holds them, else f32 (NaN passes through).
+// Geometry: the sform when sform_code > 0, else the qform, else pixdim alone (origin 0,
+// identity direction); RAS becomes LPS, metres and microns millimetres. Header
+// extensions are skipped; two-file .hdr/.img is refused.
 Result<Volume> read_nifti(const std::string& path, const ReadLimits& limits = {});
 
 // A DICOM series: a directory of single-frame slices (any transfer syntax GDCM decodes,
