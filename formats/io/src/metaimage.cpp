@@ -17,71 +17,30 @@
 #include <vector>
 
 #include "endian.h"
+#include "text.h"
 #include "wvol/volume_io.h"
 
 namespace wvol::io {
 namespace {
+
+using detail::corrupt;
+using detail::is_space;
+using detail::lower;
+using detail::parse_int;
+using detail::quote;
+using detail::split_ws;
+using detail::trim;
+using detail::unsupported;
 
 // Real headers are a few hundred bytes; the bounds only stop hostile or binary input
 // from being scanned (and buffered) without end.
 constexpr size_t kMaxHeaderBytes = size_t(1) << 20;
 constexpr size_t kMaxLineBytes = size_t(1) << 16;
 
-Status corrupt(std::string message) { return Status(ErrorCode::kCorrupt, std::move(message)); }
-Status unsupported(std::string message) {
-    return Status(ErrorCode::kUnsupported, std::move(message));
-}
-
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
-
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
-    while (!s.empty() && is_space(s.back())) s.remove_suffix(1);
-    return s;
-}
-
-std::vector<std::string_view> split_ws(std::string_view s) {
-    std::vector<std::string_view> out;
-    size_t i = 0;
-    while (i < s.size()) {
-        while (i < s.size() && is_space(s[i])) ++i;
-        size_t j = i;
-        while (j < s.size() && !is_space(s[j])) ++j;
-        if (j > i) out.push_back(s.substr(i, j - i));
-        i = j;
-    }
-    return out;
-}
-
-std::string lower(std::string_view s) {
-    std::string out(s);
-    for (char& c : out) c = (c >= 'A' && c <= 'Z') ? char(c - 'A' + 'a') : c;
-    return out;
-}
-
-// For messages: a header value quoted and cut short.
-std::string quote(std::string_view s) {
-    std::string out = "\"";
-    out.append(s.substr(0, 60));
-    if (s.size() > 60) out += "...";
-    out += '"';
-    return out;
-}
-
-template <class T>
-std::optional<T> parse_int(std::string_view s) {
-    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-    T v{};
-    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec != std::errc() || p != s.data() + s.size()) return std::nullopt;
-    return v;
-}
-
+// Finite numbers only: MetaIO fields have no use for inf or nan.
 std::optional<double> parse_double(std::string_view s) {
-    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-    double v = 0;
-    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec != std::errc() || p != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
+    auto v = detail::parse_double(s);
+    if (!v || !std::isfinite(*v)) return std::nullopt;
     return v;
 }
 
