@@ -42,6 +42,9 @@ foreach(t ${WVOL_FUZZ_TARGETS})
     add_test(NAME fuzz_replay_${t}
       COMMAND ${t}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${CMAKE_CURRENT_SOURCE_DIR}/crashes/${t}
               ${WVOL_FUZZ_SEEDS_${t}})
+    # GDCM's codecs leak on damaged streams; LeakSanitizer (sanitizer builds) must not fail on them.
+    set_tests_properties(fuzz_replay_${t} PROPERTIES
+      ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan-gdcm.supp")
   endif()
   if(WVOL_BUILD_FUZZERS)
     add_executable(${t} ${t}.cpp)

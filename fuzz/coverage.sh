@@ -3,7 +3,7 @@
 # source-based coverage (no sanitizers) in BUILD, replays CORPUS_ROOT/TARGET (default: the
 # scratch corpora `make fuzz` grows, BUILD_FUZZ/corpus) plus the committed seeds, and
 # prints llvm-cov's line and region coverage of the files each target exists to test.
-# Usage: fuzz/coverage.sh [BUILD] [CORPUS_ROOT]
+# Usage: [TARGETS="t1 t2"] fuzz/coverage.sh [BUILD] [CORPUS_ROOT]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build-fuzzcov}
@@ -21,8 +21,11 @@ declare -A sources=(
   [roundtrip_fuzzer]="codec/src/encode.cpp codec/src/decode.cpp"
   [nrrd_fuzzer]="formats/io/src/nrrd.cpp"
   [tf_fuzzer]="render/src/transfer_function.cpp"
+  [metaimage_fuzzer]="formats/io/src/metaimage.cpp"
+  [nifti_fuzzer]="formats/io/src/nifti.cpp"
+  [dicom_fuzzer]="formats/io/src/dicom.cpp"
 )
-for t in decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer; do
+for t in ${TARGETS:-decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer metaimage_fuzzer nifti_fuzzer dicom_fuzzer}; do
   cmake --build "$build" -j"$(nproc)" --target "${t}_replay" -- --no-print-directory > /dev/null
   dirs=(fuzz/corpus/$t)
   if [[ -d $corpus_root/$t ]]; then
@@ -31,7 +34,8 @@ for t in decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer; do
     cp "$corpus_root/$t"/* "$build/snapshot-$t/" 2> /dev/null || true
     dirs+=("$build/snapshot-$t")
   fi
-  [[ $t == decode_fuzzer ]] && dirs+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/must-fail)
+  [[ $t == decode_fuzzer ]] && dirs+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/v1.1
+    formats/testvectors/v2.1 formats/testvectors/must-fail)
   rm -f "$build/$t.profraw"
   LLVM_PROFILE_FILE="$build/$t.profraw" "$build/fuzz/${t}_replay" "${dirs[@]}" > /dev/null
   "$llvm_profdata" merge -sparse "$build/$t.profraw" -o "$build/$t.profdata"

@@ -22,6 +22,8 @@ run_one() {  # TARGET: fuzz it, then write its summary line to BUILD/fuzz-TARGET
   local seeds=(fuzz/corpus/$t)
   [[ $t == decode_fuzzer ]] && seeds+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/v1.1 formats/testvectors/v2.1 formats/testvectors/must-fail)
   local log=$build/fuzz-$t.log
+  # GDCM's own codecs leak on damaged streams (fuzz/lsan-gdcm.supp).
+  [[ $t == dicom_fuzzer ]] && export LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan-gdcm.supp
   "$build/fuzz/$t" "$build/corpus/$t" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -malloc_limit_mb=1024 -artifact_prefix="fuzz/crashes/$t/" -print_final_stats=1 \
     > "$log" 2>&1

@@ -41,6 +41,9 @@ endif()
 # Unit tests run without data; the "data" suite reads ../shared/data and skips with a
 # message (ctest "skipped", never "passed") when a file is missing.
 add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data,corruption)
+# The DICOM tests feed GDCM damaged streams, on which its codecs leak (fuzz/lsan-gdcm.supp).
+set_tests_properties(unit PROPERTIES
+  ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/fuzz/lsan-gdcm.supp")
 # Single-byte damage and truncation of a reference .wvol (tests/test_corruption.cpp).
 add_test(NAME corruption COMMAND wvol_tests --test-suite=corruption)
 add_test(NAME data COMMAND wvol_tests --test-suite=data --test-case-exclude=*vhm_head*)
