@@ -20,6 +20,10 @@
 
 #ifdef WVOL_WITH_GDCM
 
+#include <sys/mman.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <gdcmDataSet.h>
 #include <gdcmDicts.h>
 #include <gdcmFileMetaInformation.h>
@@ -34,9 +38,11 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cfloat>
 #include <charconv>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -1080,6 +1086,52 @@ Status decode_with_gdcm(const Slice& s, std::vector<char>& buffer) {
     return Status::Ok();
 }
 
+// GDCM's JPEG, JPEG-LS and JPEG 2000 codecs still crash on some damaged streams that pass
+// check_compressed_header (a JPEG 2000 header, found by dicom_fuzzer), so compressed
+// slices are decoded in a child process: a crash, abort or hang there becomes an error
+// naming the slice, and the caller's process never runs GDCM's codecs. The pixels come
+// back through a shared mapping; the cost is one fork per compressed slice.
+Status decode_with_gdcm_isolated(const Slice& s, std::vector<char>& buffer) {
+    struct Reply {
+        int code;
+        char message[1000];
+    };
+    const size_t size = sizeof(Reply) + buffer.size();
+    void* shared = ::mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+    if (shared == MAP_FAILED) return Status(ErrorCode::kOutOfMemory, "cannot map memory to decode slice file " + s.file);
+    struct Unmap {
+        void* p;
+        size_t n;
+        ~Unmap() { ::munmap(p, n); }
+    } unmap{shared, size};
+    auto* reply = static_cast<Reply*>(shared);
+    reply->code = -1;
+    const pid_t pid = ::fork();
+    if (pid < 0) return Status(ErrorCode::kOutOfMemory, "cannot fork to decode slice file " + s.file);
+    if (pid == 0) {
+        // The child dies by the signal itself: no sanitizer or fuzzer handler may report
+        // GDCM's crash as ours, and a hang ends after a minute.
+        for (int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL, SIGALRM}) ::signal(sig, SIG_DFL);
+        ::alarm(60);
+        std::vector<char> pixels(buffer.size());
+        Status st = guarded(s.file, [&] { return decode_with_gdcm(s, pixels); });
+        if (st.ok()) std::memcpy(reply + 1, pixels.data(), pixels.size());
+        std::snprintf(reply->message, sizeof reply->message, "%s", st.message().c_str());
+        reply->code = int(st.code());
+        ::_exit(0);
+    }
+    int wstatus = 0;
+    while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
+    }
+    if (WIFSIGNALED(wstatus) || !WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0 || reply->code < 0) {
+        const std::string how = WIFSIGNALED(wstatus) ? "signal " + std::to_string(WTERMSIG(wstatus)) : "an exit";
+        return corrupt("GDCM failed (" + how + ") decoding the compressed pixel data of slice file " + s.file);
+    }
+    if (reply->code != 0) return Status(ErrorCode(reply->code), reply->message);
+    std::memcpy(buffer.data(), reply + 1, buffer.size());
+    return Status::Ok();
+}
+
 // Decodes one slice's pixels into `stage` (16-bit words, sign-extended where signed)
 // and returns the stored values' range.
 Result<std::pair<int32_t, int32_t>> decode_slice(const Slice& s, std::vector<char>& buffer,
@@ -1087,8 +1139,12 @@ Result<std::pair<int32_t, int32_t>> decode_slice(const Slice& s, std::vector<cha
     if (s.rle) {
         WVOL_RETURN_IF_ERROR(decode_rle(s, buffer));
     } else {
-        if (!s.fragments.empty()) WVOL_RETURN_IF_ERROR(check_compressed_header(s));
-        WVOL_RETURN_IF_ERROR(decode_with_gdcm(s, buffer));
+        if (s.fragments.empty()) {
+            WVOL_RETURN_IF_ERROR(decode_with_gdcm(s, buffer));
+        } else {
+            WVOL_RETURN_IF_ERROR(check_compressed_header(s));
+            WVOL_RETURN_IF_ERROR(decode_with_gdcm_isolated(s, buffer));
+        }
     }
     const size_t pixels = size_t(s.rows) * s.columns;
     const size_t width = s.pixels.bits_allocated / 8;
