@@ -3,7 +3,7 @@ add_library(wvol_cli STATIC
   common.cpp progress.cpp phantom.cpp stability.cpp quality.cpp
   cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_phantom.cpp cmd_bench.cpp bench_access.cpp
   cmd_report.cpp peers.cpp report_stability.cpp cmd_render.cpp bench_render.cpp distributed.cpp
-  gnuplot.cpp bench_mpi_model.cpp)
+  gnuplot.cpp bench_mpi_model.cpp bench_lod.cpp scene.cpp)
 target_include_directories(wvol_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(wvol_cli PUBLIC wvol_codec wvol_formats wvol_render CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
 target_link_libraries(wvol_cli PRIVATE zstd::libzstd_shared)

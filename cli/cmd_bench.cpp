@@ -18,6 +18,8 @@ namespace wvol::cli {
 int bench_access(int argc, char** argv);
 int bench_render(int argc, char** argv);
 int bench_mpi_model(int argc, char** argv);
+int bench_lod(int argc, char** argv);
+int bench_scene(int argc, char** argv);
 
 namespace {
 
@@ -162,7 +164,7 @@ int bench_codec(int argc, char** argv) {
 
 int cmd_bench(int argc, char** argv) {
     if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
-        std::fprintf(argc < 2 ? stderr : stdout, "usage: %s codec|access|render|mpi-model INPUT [options]   (%s codec --help)\n", argv[0], argv[0]);
+        std::fprintf(argc < 2 ? stderr : stdout, "usage: %s codec|access|render|mpi-model|lod|scene INPUT [options]   (%s codec --help)\n", argv[0], argv[0]);
         return argc < 2 ? kExitUsage : kExitOk;
     }
     std::string sub = argv[1];
@@ -172,7 +174,9 @@ int cmd_bench(int argc, char** argv) {
     if (sub == "access") return bench_access(argc - 1, argv + 1);
     if (sub == "render") return bench_render(argc - 1, argv + 1);
     if (sub == "mpi-model") return bench_mpi_model(argc - 1, argv + 1);
-    std::fprintf(stderr, "%s: unknown benchmark '%s' (have: codec, access, render, mpi-model)\n", argv[0], sub.c_str());
+    if (sub == "lod") return bench_lod(argc - 1, argv + 1);
+    if (sub == "scene") return bench_scene(argc - 1, argv + 1);
+    std::fprintf(stderr, "%s: unknown benchmark '%s' (have: codec, access, render, mpi-model, lod, scene)\n", argv[0], sub.c_str());
     return kExitUsage;
 }
 

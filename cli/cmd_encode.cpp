@@ -7,6 +7,7 @@
 #include "app.h"
 #include "commands.h"
 #include "progress.h"
+#include "scene.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -40,8 +41,29 @@ int cmd_encode(int argc, char** argv) {
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
     app.add_option("--series", series, "DICOM: the SeriesInstanceUID to read when the directory holds several");
     app.add_option("--zstd-level", level, "zstd level of the storage stage (default 1; 19 saves ~2%)")->check(CLI::Range(1, 19));
+    std::vector<std::string> scene_args;
+    std::string scene_name;
+    bool scene_spend = false;
+    app.add_option("--scene", scene_args,
+                   "transfer function the file is for (preset skin|bone|muscle, or a ParaView JSON / Slicer XML "
+                   "file), repeatable: blocks none of them can show keep only their averages");
+    app.add_option("--scene-name", scene_name, "--scene files: the preset to pick in a file holding several");
+    app.add_flag("--scene-spend", scene_spend, "spend the details hidden blocks give up on the visible ones");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
     if (keep <= 0 && !lossless) return report_error(tool, "", "--keep must be above 0"), kExitUsage;
+    if (!scene_args.empty() && lossless)
+        return report_error(tool, "", "a scene drops details, so it needs a lossy encode (--scene with --lossless)"),
+               kExitUsage;
+    if (scene_args.empty() && (scene_spend || !scene_name.empty()))
+        return report_error(tool, "", "--scene-spend and --scene-name need --scene"), kExitUsage;
+    std::vector<render::TransferFunction> scene_tfs;
+    for (const std::string& a : scene_args) {
+        auto tf = resolve_transfer_function(a, scene_name);
+        if (!tf.ok()) return report_error(tool, a, tf.status());
+        scene_tfs.push_back(std::move(tf).value());
+    }
+    std::string scene_label;  // "skin, bone"
+    for (const auto& tf : scene_tfs) scene_label += (scene_label.empty() ? "" : ", ") + tf.name;
 
     std::optional<io::RawLayout> raw;
     if (raw_opts.given()) {
@@ -87,6 +109,10 @@ int cmd_encode(int argc, char** argv) {
     opt.threads = threads;
     opt.zstd_level = level;
     opt.max_voxels = max_voxels;
+    if (!scene_tfs.empty()) {
+        opt.scene = make_scene(scene_tfs);
+        opt.spend_on_visible = scene_spend;
+    }
     ProgressBar bar("encoding", !quiet && !no_progress && stderr_is_tty());
     opt.progress = [&](double f) { bar.update(f); };
     if (verbose)
@@ -94,6 +120,16 @@ int cmd_encode(int argc, char** argv) {
                      tool.c_str(), input.c_str(), vol->dims.x, vol->dims.y, vol->dims.z, voxel_type_name(vol->type),
                      vol->spacing[0], vol->spacing[1], vol->spacing[2], lossless ? "lossless" : "lossy",
                      lossless ? 100.0 : keep, threads, level);
+    if (verbose && !scene_tfs.empty()) {
+        std::string iv;
+        for (const ValueInterval& v : opt.scene.visible) {
+            char b[80];
+            std::snprintf(b, sizeof b, "%s[%g, %g]", iv.empty() ? "" : " ", v.lo, v.hi);
+            iv += b;
+        }
+        std::fprintf(stderr, "%s: scene %s: visible values %s%s\n", tool.c_str(), scene_label.c_str(), iv.c_str(),
+                     scene_spend ? ", details spent on visible blocks" : "");
+    }
     auto enc = encode(vol->view(), opt);
     bar.finish();
     if (!enc.ok()) return report_error(tool, input, enc.status());
@@ -113,9 +149,13 @@ int cmd_encode(int argc, char** argv) {
     if (!quiet) {
         char quality[64] = "lossless";
         if (!lossless) std::snprintf(quality, sizeof quality, "PSNR %.2f dB", st.error.psnr_db);
-        std::fprintf(stderr, "%s: %s -> %s: %s -> %s (%.2f:1, %.3f bits/voxel), %s, %.2f s\n", tool.c_str(),
+        std::string scene_part;
+        if (!scene_tfs.empty())
+            scene_part = ", scene " + scene_label + ": " + std::to_string(st.hidden_blocks) + " hidden blocks, " +
+                         std::to_string(st.dropped_details) + " details dropped" + (scene_spend ? " and spent" : "");
+        std::fprintf(stderr, "%s: %s -> %s: %s -> %s (%.2f:1, %.3f bits/voxel), %s%s, %.2f s\n", tool.c_str(),
                      input.c_str(), output.c_str(), human_bytes(double(st.original_bytes)).c_str(),
-                     human_bytes(double(st.file_bytes)).c_str(), ratio, bpv, quality, st.seconds);
+                     human_bytes(double(st.file_bytes)).c_str(), ratio, bpv, quality, scene_part.c_str(), st.seconds);
     }
     if (json) {
         nlohmann::json j;
@@ -149,6 +189,16 @@ int cmd_encode(int argc, char** argv) {
         j["stored_blocks"] = st.stored_blocks;
         j["detail_slots"] = st.detail_slots;
         j["threshold"] = st.threshold;
+        j["hidden_blocks"] = st.hidden_blocks;
+        j["dropped_details"] = st.dropped_details;
+        if (scene_tfs.empty()) {
+            j["scene"] = nullptr;
+        } else {
+            nlohmann::json names = nlohmann::json::array(), visible = nlohmann::json::array();
+            for (const auto& tf : scene_tfs) names.push_back(tf.name);
+            for (const ValueInterval& v : opt.scene.visible) visible.push_back({json_number(v.lo), json_number(v.hi)});
+            j["scene"] = {{"transfer_functions", names}, {"visible", visible}, {"spend_on_visible", scene_spend}};
+        }
         std::cout << j.dump() << std::endl;
     }
     return kExitOk;

@@ -3,6 +3,7 @@
 
 #include "app.h"
 #include "commands.h"
+#include "scene.h"
 #include "wvol/wvol.h"
 
 namespace wvol::cli {
@@ -53,6 +54,18 @@ int cmd_info(int argc, char** argv) {
         j["original_bytes"] = i.original_bytes;
         j["ratio"] = i.ratio();
         j["bits_per_voxel"] = i.bits_per_voxel();
+        if (i.scene_visible.empty()) {
+            j["scene"] = nullptr;
+        } else {
+            nlohmann::json visible = nlohmann::json::array();
+            for (const ValueInterval& v : i.scene_visible) visible.push_back({json_number(v.lo), json_number(v.hi)});
+            uint64_t hidden = 0;
+            for (uint8_t h : hidden_blocks(*vol)) hidden += h;
+            j["scene"] = {{"transfer_functions", scene_names(i.scene_description)},
+                          {"visible", visible},
+                          {"hidden_blocks", hidden},
+                          {"description", i.scene_description}};
+        }
         std::cout << j.dump(2) << std::endl;
         return kExitOk;
     }
@@ -77,6 +90,19 @@ int cmd_info(int argc, char** argv) {
     if (i.exact_blocks)
         std::printf("exact:       %llu blocks coded exactly (NaN/Inf, or cheaper verbatim than lossy)\n",
                     (unsigned long long)i.exact_blocks);
+    if (!i.scene_visible.empty()) {
+        std::string names, iv;
+        for (const std::string& n : scene_names(i.scene_description)) names += (names.empty() ? "" : ", ") + n;
+        for (const ValueInterval& v : i.scene_visible) {
+            char b[80];
+            std::snprintf(b, sizeof b, "%s[%g, %g]", iv.empty() ? "" : " ", v.lo, v.hi);
+            iv += b;
+        }
+        uint64_t hidden = 0;
+        for (uint8_t h : hidden_blocks(*vol)) hidden += h;
+        std::printf("scene:       %s; visible values %s; %llu blocks hidden (recomputed from the block ranges)\n",
+                    names.empty() ? "(unnamed)" : names.c_str(), iv.c_str(), (unsigned long long)hidden);
+    }
     std::printf("kept:        %llu of %llu detail coefficients (%.3f%%)\n", (unsigned long long)i.kept_details,
                 (unsigned long long)i.detail_slots, kept_pct);
     {

@@ -14,6 +14,7 @@
 #include "app.h"
 #include "commands.h"
 #include "distributed.h"
+#include "scene.h"
 #include "wvol/image_io.h"
 #include "wvol/render.h"
 #include "wvol/volume_io.h"
@@ -80,8 +81,8 @@ int cmd_render(int argc, char** argv) {
                  "min-max octree listed front to back, and an image-space quadtree for early ray termination.",
                  tool};
     std::string input, output, tf_arg = "skin", tf_name, size = "512x1024", view = "front", eye_s, at_s, up_s,
-                                 shading = "on", method = "object", replicate = "broadcast";
-    double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99;
+                                 shading = "on", method = "object", replicate = "broadcast", lod = "0";
+    double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99, lod_error = 1;
     bool ortho = false, stats = false, json = false, verbose = false, force = false, exr_float = false;
     uint32_t tile = 32;
     int threads = 0, frames = 0;
@@ -107,6 +108,12 @@ int cmd_render(int argc, char** argv) {
     app.add_option("-T,--threads", threads, "render threads, 0 = all cores")->check(CLI::Range(0, 1024));
     app.add_option("--method", method, "object (the paper's) or ray (the reference)")
         ->check(CLI::IsMember({"object", "ray"}));
+    app.add_option("--lod", lod,
+                   "level of detail: 0 (voxels), 1 (2^3 averages), 2 (4^3 cell averages), or auto: per block the\n"
+                   "level 2 where its 4-voxel averages stay within --lod-error pixels on screen, else 0 (default 0)")
+        ->check(CLI::IsMember({"0", "1", "2", "auto"}));
+    app.add_option("--lod-error", lod_error, "--lod auto: largest on-screen size of an averaged voxel, pixels (default 1)")
+        ->check(CLI::Range(1e-6, 1e6));
     app.add_option("--frames", frames, "render N more frames with the same renderer and report their median time")
         ->check(CLI::Range(0, 1000));
     app.add_flag("--stats", stats, "print timings and counters");
@@ -132,6 +139,10 @@ int cmd_render(int argc, char** argv) {
     ro.step = step;
     ro.ert_threshold = ert;
     ro.method = method == "ray" ? render::Method::kRayOrder : render::Method::kObjectOrder;
+    ro.lod = lod == "auto" ? render::kLodAuto : std::stoi(lod);
+    ro.lod_error = lod_error;
+    if (ro.lod != 0 && ro.method == render::Method::kRayOrder)
+        return report_error(tool, "", "--lod needs --method object (the ray-order reference renders voxels only)"), kExitUsage;
     if (!ends_with(output, ".png") && !ends_with(output, ".exr"))
         return report_error(tool, output, "output must end in .png or .exr");
     // Rank 0 writes the image, so its view of the output decides, for every rank.
@@ -139,19 +150,9 @@ int cmd_render(int argc, char** argv) {
         return kExitData;
 
     // Transfer function: a preset name, else a file.
-    render::TransferFunction tf;
-    {
-        auto preset = render::transfer_function_preset(tf_arg);
-        if (preset.ok()) {
-            tf = std::move(preset).value();
-        } else if (path_exists(tf_arg)) {
-            auto loaded = render::load_transfer_function(tf_arg, tf_name);
-            if (!loaded.ok()) return report_error(tool, tf_arg, loaded.status());
-            tf = std::move(loaded).value();
-        } else {
-            return report_error(tool, tf_arg, "is neither a preset (skin, bone, muscle) nor a readable file");
-        }
-    }
+    auto resolved = resolve_transfer_function(tf_arg, tf_name);
+    if (!resolved.ok()) return report_error(tool, tf_arg, resolved.status());
+    render::TransferFunction tf = std::move(resolved).value();
     if (shading == "off") tf.shade = false;
 
     const auto t_open = std::chrono::steady_clock::now();
@@ -181,6 +182,8 @@ int cmd_render(int argc, char** argv) {
         quiet.restore();
         if (!dist.agree(v.ok(), v.ok() ? "" : tool + ": " + input + ": " + v.status().message())) return kExitData;
         cv.emplace(std::move(v).value());
+        if (dist.rank() == 0)
+            if (auto warning = scene_warning(*cv, tf)) std::fprintf(stderr, "%s: %s: warning: %s\n", tool.c_str(), input.c_str(), warning->c_str());
         d = cv->info().dims;
         for (int i = 0; i < 3; ++i) spacing[i] = cv->info().spacing[i];
     } else {
@@ -227,6 +230,7 @@ int cmd_render(int argc, char** argv) {
                      ro.height, ro.tile, ro.threads, method.c_str(), tool.c_str(), vec3_text(cam.eye).c_str(),
                      vec3_text(cam.at).c_str(), vec3_text(cam.up).c_str(), cam.orthographic ? "ortho half height" : "fov",
                      cam.orthographic ? cam.ortho_half_height : cam.fov_deg, ro.step, ro.ert_threshold);
+        std::fprintf(stderr, "%s: lod %s, lod error %g px\n", tool.c_str(), lod.c_str(), lod_error);
     }
 
     install_signal_handlers();
@@ -284,6 +288,16 @@ int cmd_render(int argc, char** argv) {
     st.blocks_skipped_opaque = total(st.blocks_skipped_opaque);
     st.blocks_decoded = total(st.blocks_decoded);
     st.cells_decoded = total(st.cells_decoded);
+    st.coefficients_decoded = total(st.coefficients_decoded);
+    for (int l = 0; l < 3; ++l) {
+        st.cells_at_level[l] = total(st.cells_at_level[l]);
+        st.blocks_at_level[l] = total(st.blocks_at_level[l]);
+    }
+    {
+        double fp = 0;
+        for (double x : dist.gather(st.lod_footprint_px)) fp = std::max(fp, x);
+        st.lod_footprint_px = fp;
+    }
     st.samples = total(st.samples);
     st.rays_terminated = total(st.rays_terminated);
     st.tiles_stopped_opaque = total(st.tiles_stopped_opaque);
@@ -312,6 +326,12 @@ int cmd_render(int argc, char** argv) {
         j["blocks_skipped_opaque"] = st.blocks_skipped_opaque;
         j["blocks_decoded"] = st.blocks_decoded;
         j["cells_decoded"] = st.cells_decoded;
+        j["lod"] = lod;
+        j["lod_error_px"] = lod_error;
+        j["cells_at_level"] = {st.cells_at_level[0], st.cells_at_level[1], st.cells_at_level[2]};
+        j["blocks_at_level"] = {st.blocks_at_level[0], st.blocks_at_level[1], st.blocks_at_level[2]};
+        j["lod_footprint_px"] = st.lod_footprint_px;
+        j["coefficients_decoded"] = st.coefficients_decoded;
         j["samples"] = st.samples;
         j["rays_terminated"] = st.rays_terminated;
         j["tiles_stopped_opaque"] = st.tiles_stopped_opaque;
@@ -354,7 +374,15 @@ int cmd_render(int argc, char** argv) {
         std::printf("blocks:       %llu listed, %llu skipped by the TF, %llu skipped as opaque, %llu decoded\n",
                     (unsigned long long)st.blocks_listed, (unsigned long long)st.blocks_skipped_tf,
                     (unsigned long long)st.blocks_skipped_opaque, (unsigned long long)st.blocks_decoded);
-        std::printf("cells:        %llu decoded\n", (unsigned long long)st.cells_decoded);
+        std::printf("cells:        %llu decoded (%llu coefficients)\n", (unsigned long long)st.cells_decoded,
+                    (unsigned long long)st.coefficients_decoded);
+        if (ro.lod != 0)
+            std::printf("lod:          %s: blocks at levels 0/1/2: %llu/%llu/%llu, cells %llu/%llu/%llu; "
+                        "largest averaged voxel %.2f px\n",
+                        lod.c_str(), (unsigned long long)st.blocks_at_level[0], (unsigned long long)st.blocks_at_level[1],
+                        (unsigned long long)st.blocks_at_level[2], (unsigned long long)st.cells_at_level[0],
+                        (unsigned long long)st.cells_at_level[1], (unsigned long long)st.cells_at_level[2],
+                        st.lod_footprint_px);
         std::printf("samples:      %llu, %llu rays terminated early, %llu tiles stopped opaque\n",
                     (unsigned long long)st.samples, (unsigned long long)st.rays_terminated,
                     (unsigned long long)st.tiles_stopped_opaque);

@@ -19,6 +19,8 @@ add_executable(wvol_tests
   test_peers.cpp
   test_transfer_function.cpp
   test_render.cpp
+  test_lod.cpp
+  test_scene.cpp
 )
 target_link_libraries(wvol_tests PRIVATE wvol_cli wvol_codec wvol_formats wvol_render doctest::doctest ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 # The renderer's internal headers (tf_table.h), for its unit tests.
@@ -52,6 +54,8 @@ set_tests_properties(data data_vhm_head PROPERTIES SKIP_RETURN_CODE 77)
 
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE_DIR:wvol>
   ${PROJECT_SOURCE_DIR}/formats/testvectors)
+# Scene-aware encoding: wvol-encode --scene, then wvol info showing the scene.
+add_test(NAME cli_scene COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_test.sh $<TARGET_FILE_DIR:wvol>)
 
 # Interoperability: files written by wvol read by the ecosystem's own readers (VTK,
 # nibabel, pydicom), and theirs read by wvol. Debian's /usr/bin/python3; each script exits

@@ -244,6 +244,19 @@ Volume noise_block(VoxelType type, Dims d, uint64_t seed, bool with_noise = true
     return vol;
 }
 
+// Lossy f32 for a scene (minor 2): a ramp along x (10 per voxel, plus 0..6), so that the
+// scene [640, +inf) hides the blocks whose neighbourhood stays below 640; a NaN in block 0
+// makes it exact (a lifting record), so the file is major 2 and the exact block next to
+// hidden ones stays exact.
+Volume scene_ramp(Dims d) {
+    Volume vol = wvol::test::blank(VoxelType::kF32, d);
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x) put(vol, x, y, z, float(x * 10 + hash4(18, x, y, z) % 7));
+    put(vol, 3, 2, 1, float_from_bits(0x7FC00000u));
+    return vol;
+}
+
 // ---------------------------------------------------------------------------------
 // Files
 // ---------------------------------------------------------------------------------
@@ -561,6 +574,8 @@ struct Golden {
     const char* frozen = nullptr;
     // Non-default placement (origin, direction) makes the encoder write minor 1.
     bool placed = false;
+    // A scene (EncodeOptions::scene) makes it write minor 2.
+    Scene scene = {};
     double spacing[3] = {1, 1, 1}, origin[3] = {0, 0, 0}, direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     VolumeView view() const {
         VolumeView v = volume.view();
@@ -576,6 +591,13 @@ struct Golden {
 constexpr double kPlacedSpacing[3] = {0.48828125, 0.48828125, 2.5};
 constexpr double kPlacedOrigin[3] = {-125.5, -98.25, 1012.75};
 constexpr double kPlacedDirection[9] = {0.8660254037844387, -0.5, 0, 0.5, 0.8660254037844387, 0, 0, 0, -1};
+
+// The scene of the minor-2 golden: two intervals, one unbounded below, and a text whose
+// length (136 bytes) leaves 4 bytes of padding.
+const Scene kGoldenScene = {
+    {{-std::numeric_limits<double>::infinity(), -50}, {640, std::numeric_limits<double>::infinity()}},
+    "{\"transfer_functions\":[{\"name\":\"low\",\"opacity\":[[-60,0.5],[-50,0]]},"
+    "{\"name\":\"high\",\"opacity\":[[640,0],[700,0.8]]}],\"note\":\"golden v2.2\"}"};
 
 std::string version_string(unsigned major, unsigned minor) {
     char buf[32];
@@ -639,6 +661,9 @@ std::vector<Golden> goldens() {
     place();
     add(2, "placed", noise_block(VoxelType::kU8, {20, 16, 3}, 17), true, 0);
     place();
+    // Minor 2: a scene. Blocks 1 and 2 are hidden, block 0 is exact, 3 to 5 are seen.
+    add(2, "scene", scene_ramp({96, 16, 8}), false, 10);
+    g.back().scene = kGoldenScene;
     return g;
 }
 
@@ -655,6 +680,7 @@ EncodeOptions encode_options(const Golden& g, int threads) {
     o.blocks_per_chunk = g.blocks_per_chunk;
     o.max_voxels = uint64_t(1) << 34;
     o.step_ratio = 1.0;
+    o.scene = g.scene;
     return o;
 }
 
@@ -795,10 +821,16 @@ KindCount check_encoding(const std::string& name, const Golden& g, const Bytes& 
         die(name + ": header does not describe the input");
     const VolumeView placed = g.view();
     const int minor = L::get_u16(file.data() + L::hdr::kMinor);
-    if (minor != (g.placed ? 1 : 0) || !std::equal(info.spacing, info.spacing + 3, placed.spacing) ||
+    if (minor != (!g.scene.visible.empty() ? 2 : g.placed ? 1 : 0) ||
+        !std::equal(info.spacing, info.spacing + 3, placed.spacing) ||
         !std::equal(info.origin, info.origin + 3, placed.origin) ||
         !std::equal(info.direction, info.direction + 9, placed.direction))
         die(name + ": minor version or geometry does not describe the input");
+    if (info.scene_visible.size() != g.scene.visible.size() || info.scene_description != g.scene.description)
+        die(name + ": the scene does not come back");
+    for (size_t i = 0; i < g.scene.visible.size(); ++i)
+        if (info.scene_visible[i].lo != g.scene.visible[i].lo || info.scene_visible[i].hi != g.scene.visible[i].hi)
+            die(name + ": scene interval " + std::to_string(i) + " does not come back");
     Bytes decoded = decode_bytes(*cv, 1);
     if (decode_bytes(*cv, 4) != decoded) die(name + ": decoding depends on the thread count");
     if (g.lossless && decoded != g.volume.bytes) die(name + ": lossless round trip is not bit-exact");
@@ -828,6 +860,36 @@ KindCount check_encoding(const std::string& name, const Golden& g, const Bytes& 
     return k;
 }
 
+// A scene golden against the same input encoded without the scene: hidden blocks (as the
+// encoder counts them) lose their details and nothing else; every other record and min-max
+// is the same. The scene's text leaves padding, for the must-fail case that damages it.
+void check_scene(const std::string& name, const Golden& g, const Bytes& file, const EncodeStats& stats) {
+    EncodeOptions o = encode_options(g, 1);
+    o.scene = {};
+    auto plain = encode(g.view(), o);
+    if (!plain.ok()) die(name + ": encode without the scene failed");
+    const std::vector<Bytes> a = all_records(file), r = all_records(plain->bytes);
+    const Layout l = layout_of(file), lr = layout_of(plain->bytes);
+    uint64_t dropped_blocks = 0, dropped = 0;
+    for (uint64_t b = 0; b < a.size(); ++b) {
+        const bool same_range = std::equal(file.begin() + long(l.index_entry(b) + 8), file.begin() + long(l.index_entry(b) + 16),
+                                           plain->bytes.begin() + long(lr.index_entry(b) + 8));
+        if (a[b] == r[b] && same_range) continue;
+        if (coded_values(a[b]) != 0 || (a[b][0] & kLifting) || a[b][0] == kStoredKind)
+            die(name + ": block " + std::to_string(b) + " differs from the encode without the scene, yet keeps details");
+        ++dropped_blocks;
+        dropped += coded_values(r[b]);
+    }
+    if (dropped_blocks == 0 || dropped_blocks != stats.hidden_blocks || dropped != stats.dropped_details)
+        die(name + ": " + std::to_string(dropped_blocks) + " blocks dropped " + std::to_string(dropped) +
+            " details; EncodeStats says " + std::to_string(stats.hidden_blocks) + " hidden blocks, " +
+            std::to_string(stats.dropped_details) + " dropped details");
+    if (file.size() > plain->bytes.size() + L::kHeaderBytesMinor2 + 8 + L::scene_section_bytes(g.scene.visible.size(), g.scene.description.size()))
+        die(name + ": larger than the encode without the scene plus its header");
+    if (L::scene_content_bytes(g.scene.visible.size(), g.scene.description.size()) % 8 == 0)
+        die(name + ": the scene leaves no padding");
+}
+
 // Encodes and checks every golden and queues the files of those not frozen, each in the
 // folder of its version; returns every golden file by name (the released bytes for the
 // frozen ones).
@@ -854,6 +916,7 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
                 ", this golden expects " + std::to_string(g.major) + " (" + std::to_string(enc->stats.exact_blocks) +
                 " exact, " + std::to_string(enc->stats.stored_blocks) + " stored blocks)");
         const KindCount k = check_encoding(name, g, file, enc->stats);
+        if (!g.scene.visible.empty()) check_scene(name, g, file, enc->stats);
 
         if (g.frozen) {
             const std::string released_name = golden_name(g, g.frozen);
@@ -1279,6 +1342,57 @@ std::vector<MustFail> make_must_fail_minor1(const std::map<std::string, Bytes>& 
     return out;
 }
 
+// Must-fail files of the minor-2 scene section, derived from the 2.2 golden. Its scene
+// holds 2 intervals, so text_bytes lies at 232 + 40 and the text's padding at the end.
+const char* const kSceneBase = "v2.2-f32-lossy-keep10-scene-96x16x8.wvol";
+
+std::vector<MustFail> make_must_fail_minor2(const std::map<std::string, Bytes>& files) {
+    auto it = files.find(kSceneBase);
+    if (it == files.end()) die(std::string("the must-fail base ") + kSceneBase + " is not among the goldens");
+    const Bytes& base = it->second;
+    const Layout l = layout_of(base);
+    namespace H = L::hdr;
+    const uint32_t scene_size = L::get_u32(base.data() + H::kSceneSize);
+    const uint32_t n = L::get_u32(base.data() + H::kScene);
+    const size_t text_at = H::kScene + 8 + 16 * size_t(n);  // text_bytes
+    const uint32_t text_bytes = L::get_u32(base.data() + text_at);
+    if (n != 2 || L::scene_content_bytes(n, text_bytes) >= scene_size) die("the scene must-fail base has changed");
+    std::vector<MustFail> out;
+    using EC = ErrorCode;
+    auto add = [&](std::string name, ErrorCode code, std::string hint, const std::function<void(uint8_t*)>& edit) {
+        Bytes b = base;
+        edit(b.data());
+        fix_header_checksum(b, l);
+        out.push_back({version_of(base) + "-" + name, code, std::move(hint), std::move(b)});
+    };
+    add("scene-size-not-multiple-of-8", EC::kCorrupt, "scene size",
+        [&](uint8_t* p) { L::put_u32(p + H::kSceneSize, scene_size - 4); });
+    add("scene-size-beyond-header", EC::kCorrupt, "does not match header size",
+        [&](uint8_t* p) { L::put_u32(p + H::kSceneSize, scene_size + 8); });
+    add("scene-size-above-65536", EC::kCorrupt, "scene size", [&](uint8_t* p) { L::put_u32(p + H::kSceneSize, 65544); });
+    // header_size and scene_size agree, but the header would end past the file.
+    add("scene-beyond-file", EC::kTruncated, "truncated inside the header", [&](uint8_t* p) {
+        L::put_u32(p + H::kSceneSize, 65536);
+        L::put_u32(p + H::kHeaderSize, L::kHeaderBytesMinor2 + 65536);
+    });
+    add("header-size-224", EC::kCorrupt, "header size", [&](uint8_t* p) { L::put_u32(p + H::kHeaderSize, 224); });
+    add("scene-reserved-set", EC::kCorrupt, "reserved scene", [&](uint8_t* p) { p[H::kSceneReserved] = 1; });
+    add("scene-interval-reserved-set", EC::kCorrupt, "reserved scene", [&](uint8_t* p) { p[H::kScene + 4] = 1; });
+    add("scene-interval-count-0", EC::kCorrupt, "interval count", [&](uint8_t* p) { L::put_u32(p + H::kScene, 0); });
+    add("scene-interval-count-1025", EC::kCorrupt, "interval count", [&](uint8_t* p) { L::put_u32(p + H::kScene, 1025); });
+    // More intervals than scene_size holds (each takes 16 bytes).
+    add("scene-interval-count-beyond-scene-size", EC::kCorrupt, "does not fit",
+        [&](uint8_t* p) { L::put_u32(p + H::kScene, scene_size / 16); });
+    add("scene-interval-nan", EC::kCorrupt, "NaN or lo > hi", [&](uint8_t* p) { L::put_f64(p + H::kScene + 24, NAN); });  // lo of the second
+    // The second interval [640, +inf) becomes [640, 0].
+    add("scene-interval-lo-above-hi", EC::kCorrupt, "NaN or lo > hi", [&](uint8_t* p) { L::put_f64(p + H::kScene + 32, 0); });
+    add("scene-text-overruns", EC::kCorrupt, "overruns",
+        [&](uint8_t* p) { L::put_u32(p + text_at, scene_size - uint32_t(L::scene_content_bytes(n, 0)) + 1); });
+    add("scene-text-nul", EC::kCorrupt, "NUL", [&](uint8_t* p) { p[text_at + 4 + 3] = 0; });
+    add("scene-padding-set", EC::kCorrupt, "padding", [&](uint8_t* p) { p[H::kScene + scene_size - 1] = 0x20; });
+    return out;
+}
+
 // The 1.0 must-fail files are derived from this golden (after the version prefix).
 const char* const kMustFailBase = "-i16-lossy-keep100-17x17x1.wvol";
 
@@ -1420,6 +1534,7 @@ int main(int argc, char** argv) {
     std::vector<MustFail> cases = make_must_fail(base->second);
     for (MustFail& m : make_must_fail_v2(files)) cases.push_back(std::move(m));
     for (MustFail& m : make_must_fail_minor1(files)) cases.push_back(std::move(m));
+    for (MustFail& m : make_must_fail_minor2(files)) cases.push_back(std::move(m));
     check_and_write_must_fail(fdir, cases);
     for (const Retired& r : kRetired)
         if (fs::exists(fdir / r.file)) {

@@ -290,39 +290,76 @@ TEST_CASE("testvectors: a file of a later minor version opens, its additions ign
     auto u32 = [&](const Bytes& f, size_t at) { uint32_t v; std::memcpy(&v, f.data() + at, 4); return v; };
     auto put32 = [](Bytes& f, size_t at, uint32_t v) { std::memcpy(f.data() + at, &v, 4); };
     auto put64 = [](Bytes& f, size_t at, uint64_t v) { std::memcpy(f.data() + at, &v, 8); };
+    auto putf64 = [](Bytes& f, size_t at, double v) { std::memcpy(f.data() + at, &v, 8); };
     REQUIRE(std::endian::native == std::endian::little);
     const uint32_t old_header = u32(base, 12), nchunks = u32(base, 84);
     REQUIRE(old_header == 224);
     const uint64_t nblocks = 2 * 2 * 1;
     const uint64_t old_table_end = old_header + 16 * nblocks + 32 * uint64_t(nchunks);
-    // Minor 2 with 16 more header bytes (nonzero), flags and reserved bytes set.
+    // Minor 3: the minor-2 scene section (scene_size 40: one interval, 3 bytes of text,
+    // padding 5 bytes, here nonzero), then 16 more header bytes (nonzero); flags, reserved
+    // bytes and the scene's reserved words set.
+    const uint32_t scene_size = 40, added = 8 + scene_size + 16;
     Bytes f(base.begin(), base.begin() + old_header);
-    f.insert(f.end(), 16, 0xA5);
+    f.insert(f.end(), added, 0xA5);
     f.insert(f.end(), base.begin() + old_header, base.end());
-    f[10] = 2;
-    put32(f, 12, old_header + 16);
+    f[10] = 3;
+    put32(f, 12, old_header + added);
     put32(f, 104, 0x80000001u);
     f[108] = 7;
+    put32(f, 224, scene_size);
+    put32(f, 228, 0x11);         // reserved at minor 2
+    put32(f, 232, 1);            // interval_count
+    put32(f, 236, 0x22);         // reserved at minor 2
+    putf64(f, 240, -800);
+    putf64(f, 248, std::numeric_limits<double>::infinity());
+    put32(f, 256, 3);            // text_bytes
+    std::memcpy(f.data() + 260, "abc", 3);
     put64(f, 96, f.size());
     for (uint32_t c = 0; c < nchunks; ++c) {
-        const size_t e = old_header + 16 + 16 * nblocks + 32 * c;
+        const size_t e = old_header + added + 16 * nblocks + 32 * c;
         uint64_t off;
         std::memcpy(&off, f.data() + e, 8);
-        put64(f, e, off + 16);
+        put64(f, e, off + added);
         f[e + 25] = 3;  // chunk-table reserved byte
     }
-    const uint64_t table_end = old_table_end + 16;
+    const uint64_t table_end = old_table_end + added;
     put64(f, table_end, XXH64(f.data(), table_end, 0));
 
     auto later = CompressedVolume::from_bytes(f.data(), f.size());
     REQUIRE_MESSAGE(later.ok(), later.status().message());
     auto now = CompressedVolume::from_bytes(base.data(), base.size());
     REQUIRE(now.ok());
-    CHECK(later->info().version_minor == 2);
+    CHECK(later->info().version_minor == 3);
     CHECK(std::equal(later->info().origin, later->info().origin + 3, now->info().origin));
     CHECK(std::equal(later->info().direction, later->info().direction + 9, now->info().direction));
+    REQUIRE(later->info().scene_visible.size() == 1);
+    CHECK(later->info().scene_visible[0].lo == -800);
+    CHECK(later->info().scene_visible[0].hi == std::numeric_limits<double>::infinity());
+    CHECK(later->info().scene_description == "abc");
     Bytes a(size_t(now->info().original_bytes)), b(a.size());
     REQUIRE(now->decode(a.data(), a.size()).ok());
     REQUIRE(later->decode(b.data(), b.size()).ok());
     CHECK(a == b);
+
+    // Labelled minor 2, the same bytes are corrupt: there the header ends at the scene.
+    Bytes m2 = f;
+    m2[10] = 2;
+    put64(m2, table_end, XXH64(m2.data(), table_end, 0));
+    auto refused = CompressedVolume::from_bytes(m2.data(), m2.size());
+    CHECK(!refused.ok());
+}
+
+// The minor-2 golden carries the scene formats/testvectors/README.md gives for it.
+TEST_CASE("testvectors: the minor-2 golden file carries its scene") {
+    auto cv = CompressedVolume::open((kVectors / "v2.2/v2.2-f32-lossy-keep10-scene-96x16x8.wvol").string());
+    REQUIRE_MESSAGE(cv.ok(), cv.status().message());
+    const VolumeInfo& i = cv->info();
+    CHECK(i.version_minor == 2);
+    REQUIRE(i.scene_visible.size() == 2);
+    CHECK(i.scene_visible[0].lo == -std::numeric_limits<double>::infinity());
+    CHECK(i.scene_visible[0].hi == -50);
+    CHECK(i.scene_visible[1].lo == 640);
+    CHECK(i.scene_visible[1].hi == std::numeric_limits<double>::infinity());
+    CHECK(i.scene_description.find("\"transfer_functions\"") != std::string::npos);
 }

@@ -231,6 +231,37 @@ bool reserved_zero(const uint8_t* p, size_t n) {
     return true;
 }
 
+// The scene section (formats/wvol.md, "Scene"): scene_size is already checked against
+// header_size and the file. Reserved words and padding are checked at minor 2 only.
+Status parse_scene(const uint8_t* h, uint64_t scene_size, bool check_reserved, VolumeInfo& info) {
+    const uint8_t* p = h + hdr::kScene;
+    if (check_reserved && get_u32(h + hdr::kSceneReserved)) return corrupt("reserved scene bytes are not zero");
+    if (scene_size < scene_content_bytes(1, 0)) return corrupt("scene size " + std::to_string(scene_size) + " is too small");
+    const uint64_t n = get_u32(p);
+    if (n < 1 || n > kMaxSceneIntervals)
+        return corrupt("scene interval count " + std::to_string(n) + " is not in 1.." + std::to_string(kMaxSceneIntervals));
+    if (scene_content_bytes(n, 0) > scene_size)
+        return corrupt("scene interval count " + std::to_string(n) + " does not fit the scene size");
+    if (check_reserved && get_u32(p + 4)) return corrupt("reserved scene bytes are not zero");
+    std::vector<ValueInterval> visible(n);
+    for (uint64_t i = 0; i < n; ++i) {
+        visible[i] = {get_f64(p + 8 + 16 * i), get_f64(p + 16 + 16 * i)};
+        if (!(visible[i].lo <= visible[i].hi))
+            return corrupt("scene interval " + std::to_string(i) + " has NaN or lo > hi");
+    }
+    const uint8_t* t = p + 8 + 16 * n;
+    const uint64_t text_bytes = get_u32(t);
+    if (text_bytes > scene_size - scene_content_bytes(n, 0))
+        return corrupt("scene text of " + std::to_string(text_bytes) + " bytes overruns the scene");
+    const char* text = reinterpret_cast<const char*>(t + 4);
+    if (std::memchr(text, 0, text_bytes)) return corrupt("scene text holds a NUL byte");
+    const uint64_t used = scene_content_bytes(n, text_bytes);
+    if (check_reserved && !reserved_zero(p + used, scene_size - used)) return corrupt("scene padding is not zero");
+    info.scene_visible = std::move(visible);
+    info.scene_description.assign(text, text_bytes);
+    return Status::Ok();
+}
+
 Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, const OpenOptions& opt) {
     if (size < 8 || std::memcmp(data, kMagic, 8) != 0) {
         if (size < 8 && (size == 0 || std::memcmp(data, kMagic, size) == 0))
@@ -248,13 +279,27 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
                           std::to_string(kOldestMajorVersion) + " to " + std::to_string(kMajorVersion) + ")");
     // Fields reserved at this reader's minor must be zero; a later minor may give them meaning.
     bool check_reserved = minor <= kMinorVersion;
-    // Minor 1 appends the geometry; a later minor may append more, and the index follows
-    // header_size.
+    // Minor 1 appends the geometry, minor 2 the scene section; a later minor may append
+    // more, and the index follows header_size.
     const uint64_t header_size = get_u32(h + hdr::kHeaderSize);
-    const uint64_t known_size = minor == 0 ? kHeaderBytes : kHeaderBytesMinor1;
-    if (header_size != known_size && (check_reserved || header_size < known_size || header_size % 8))
+    if (minor <= 1) {
+        const uint64_t known_size = minor == 0 ? kHeaderBytes : kHeaderBytesMinor1;
+        if (header_size != known_size && (check_reserved || header_size < known_size || header_size % 8))
+            return corrupt("header size " + std::to_string(header_size) + " is invalid");
+    } else if (header_size < kHeaderBytesMinor2 || header_size % 8) {
         return corrupt("header size " + std::to_string(header_size) + " is invalid");
+    }
     if (header_size > size) return Status(ErrorCode::kTruncated, "file is truncated inside the header");
+    uint64_t scene_size = 0;
+    if (minor >= 2) {
+        scene_size = get_u32(h + hdr::kSceneSize);
+        if (scene_size % 8 || scene_size > kMaxSceneBytes)
+            return corrupt("scene size " + std::to_string(scene_size) + " is invalid");
+        const uint64_t known_size = kHeaderBytesMinor2 + scene_size;
+        if (minor == 2 ? header_size != known_size : header_size < known_size)
+            return corrupt("scene size " + std::to_string(scene_size) + " does not match header size " +
+                           std::to_string(header_size));
+    }
 
     auto impl = std::make_shared<VolumeImpl>();
     VolumeInfo& info = impl->info;
@@ -291,6 +336,10 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
         }
         for (int i = 0; i < 9; ++i) info.direction[i] = get_f64(h + hdr::kDirection + 8 * i);
         if (!valid_direction(info.direction)) return corrupt("direction is not finite and non-singular");
+    }
+    if (minor >= 2) {
+        Status s = parse_scene(h, scene_size, minor == 2, info);
+        if (!s.ok()) return s;
     }
     impl->step_avg = get_f32(h + hdr::kStepAverage);
     impl->step_l2 = get_f32(h + hdr::kStepLevel2);

@@ -31,6 +31,8 @@ struct BlockOut {
     bool stored = false;
     float min = 0, max = 0;
     uint64_t kept = 0;
+    bool hidden = false;   // hidden from the scene: details dropped
+    uint64_t dropped = 0;  // details the threshold chose here and the scene dropped
     double sum_sq_err = 0;
     double max_err = 0;
 };
@@ -236,6 +238,55 @@ void finish_error_stats(ErrorStats& e, double sum_sq, double max_err, uint64_t n
     }
 }
 
+// Whether [mn, mx] meets one of the closed intervals. An empty range (mn > mx: all NaN)
+// meets none.
+bool meets(float mn, float mx, const std::vector<ValueInterval>& visible) {
+    for (const ValueInterval& v : visible)
+        if (double(mn) <= v.hi && v.lo <= double(mx)) return true;
+    return false;
+}
+
+// Per block, 1 when the scene hides it (EncodeOptions::scene): the range of the original
+// voxels of its 27-neighbourhood, NaN left out, meets no visible interval.
+template <class T>
+std::vector<uint8_t> scene_hidden(const T* src, const Grid& grid, const std::vector<ValueInterval>& visible,
+                                  int threads) {
+    const uint64_t nblocks = grid.blocks();
+    std::vector<float> lo(nblocks), hi(nblocks);
+    parallel_for(nblocks, threads, 4, [&](uint64_t b, int) {
+        uint32_t x0, y0, z0;
+        grid.origin(b, x0, y0, z0);
+        const BlockExtent ext = block_extent(grid.dims, x0, y0, z0);
+        float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+        for (uint32_t z = 0; z < ext.nz; ++z)
+            for (uint32_t y = 0; y < ext.ny; ++y) {
+                const T* row = src + ((uint64_t(z0) + z) * grid.dims.y + y0 + y) * grid.dims.x + x0;
+                for (uint32_t x = 0; x < ext.nx; ++x) {
+                    const float f = float(row[x]);  // NaN compares false: left out
+                    if (f < mn) mn = f;
+                    if (f > mx) mx = f;
+                }
+            }
+        lo[b] = mn;
+        hi[b] = mx;
+    });
+    const uint32_t nbx = grid.nx, nby = grid.ny, nbz = grid.nz;
+    std::vector<uint8_t> hidden(nblocks);
+    parallel_for(nblocks, threads, 16, [&](uint64_t b, int) {
+        const uint32_t bx = uint32_t(b % nbx), by = uint32_t(b / nbx % nby), bz = uint32_t(b / (uint64_t(nbx) * nby));
+        float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+        for (uint32_t z = bz ? bz - 1 : 0; z <= std::min(bz + 1, nbz - 1); ++z)
+            for (uint32_t y = by ? by - 1 : 0; y <= std::min(by + 1, nby - 1); ++y)
+                for (uint32_t x = bx ? bx - 1 : 0; x <= std::min(bx + 1, nbx - 1); ++x) {
+                    const uint64_t n = (uint64_t(z) * nby + y) * nbx + x;
+                    mn = std::min(mn, lo[n]);
+                    mx = std::max(mx, hi[n]);
+                }
+        hidden[b] = !meets(mn, mx, visible);
+    });
+    return hidden;
+}
+
 struct Plan {
     Grid grid;
     VoxelType type;
@@ -358,6 +409,32 @@ Threshold select_threshold(const HugeBuffer<float>& coefs, uint64_t nblocks, uin
     return t;
 }
 
+// Details the threshold keeps in each block, ties handed out in block order as the
+// quantizer hands them out.
+std::vector<uint64_t> kept_per_block(const HugeBuffer<float>& coefs, uint64_t nblocks, const Threshold& th,
+                                     int threads) {
+    std::vector<uint64_t> above(nblocks), ties(nblocks);
+    parallel_for(nblocks, threads, 16, [&](uint64_t b, int) {
+        const float* blk = coefs.data() + b * kBlockVoxels;
+        uint64_t a = 0, t = 0;
+        for (int c = 0; c < kCellsPerBlock; ++c)
+            for (int i = 1; i < kCoefsPerCell; ++i) {
+                const uint32_t bits = float_bits(weighted(blk + c * kCoefsPerCell, i));
+                a += bits > th.bits && bits != 0;
+                t += bits == th.bits;
+            }
+        above[b] = a;
+        ties[b] = th.ties_needed ? t : 0;
+    });
+    uint64_t ties_left = th.ties_needed;
+    for (uint64_t b = 0; b < nblocks; ++b) {
+        const uint64_t t = std::min(ties_left, ties[b]);
+        ties_left -= t;
+        above[b] += t;
+    }
+    return above;
+}
+
 template <class T>
 std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt,
                                    EncodeStats& stats) {
@@ -372,6 +449,13 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     // Per worker: the smallest nonzero weighted magnitude's bits (see the step below).
     std::vector<uint32_t> smallest(size_t(workers), UINT32_MAX);
     std::vector<uint8_t> exact(nblocks, 0);
+    // With a scene, hidden blocks; spending on the visible ones needs a second histogram
+    // that leaves the hidden blocks out, since the normal threshold is still wanted for
+    // dropped_details.
+    std::vector<uint8_t> hidden;
+    if (!opt.scene.visible.empty()) hidden = scene_hidden(src, grid, opt.scene.visible, threads);
+    const bool spend = !hidden.empty() && opt.spend_on_visible;
+    std::vector<uint64_t> hist_visible(spend ? hist.size() : 0, 0);
     parallel_for(nblocks, workers, 4, [&](uint64_t b, int worker) {
         uint32_t x0, y0, z0;
         grid.origin(b, x0, y0, z0);
@@ -385,6 +469,7 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
         }
         float* ma = maxabs.data() + b * 3;
         uint64_t* h = hist.data() + size_t(worker) * kBuckets;
+        uint64_t* hv = spend && !hidden[b] ? hist_visible.data() + size_t(worker) * kBuckets : nullptr;
         uint32_t& least = smallest[size_t(worker)];
         float v[64];
         for (int c = 0; c < kCellsPerBlock; ++c) {
@@ -402,6 +487,7 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
             for (int i = 1; i < kCoefsPerCell; ++i) {
                 const uint32_t bits = float_bits(weighted(cc, i));
                 h[bits >> kDigits[0].shift] += bits != 0;  // branch-free: zeros are common
+                if (hv) hv[bits >> kDigits[0].shift] += bits != 0;
                 least = std::min(least, bits ? bits : UINT32_MAX);
             }
         }
@@ -414,6 +500,21 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     double want = std::clamp(opt.keep_percent, 0.0, 100.0) / 100.0 * double(stats.detail_slots);
     uint64_t n_keep = uint64_t(std::llround(want));
     Threshold th = select_threshold(coefs, nblocks, n_keep, hist, threads);
+    for (uint64_t b = 0; b < hidden.size(); ++b) hidden[b] &= !exact[b];  // exact blocks stay
+    if (spend) {
+        // What the normal threshold keeps in hidden blocks is what they give up; then
+        // the same number of details is chosen among the other blocks alone.
+        const std::vector<uint64_t> kept = kept_per_block(coefs, nblocks, th, threads);
+        for (uint64_t b = 0; b < nblocks; ++b)
+            if (hidden[b]) stats.dropped_details += kept[b];
+        parallel_for(nblocks, threads, 16, [&](uint64_t b, int) {
+            if (!hidden[b]) return;
+            float* blk = coefs.data() + b * kBlockVoxels;
+            for (int c = 0; c < kCellsPerBlock; ++c) std::fill(blk + c * kCoefsPerCell + 1, blk + (c + 1) * kCoefsPerCell, 0.0f);
+        });
+        sum_histograms(hist_visible);
+        th = select_threshold(coefs, nblocks, n_keep, hist_visible, threads);
+    }
     if (opt.progress) opt.progress(0.5);
     float tmag;
     std::memcpy(&tmag, &th.bits, 4);
@@ -476,6 +577,7 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
         int64_t avg_q[kCellsPerBlock];
         static thread_local std::vector<int64_t> q(kBlockVoxels);
         uint64_t tie_index = tie_base[b];
+        const bool drop = !hidden.empty() && hidden[b];
         float mn = std::numeric_limits<float>::infinity(), mx = -mn;
         for (int c = 0; c < kCellsPerBlock; ++c) {
             const float* cc = blk + c * kCoefsPerCell;
@@ -490,6 +592,12 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
                 uint32_t bits = float_bits(weighted(cc, i));
                 bool keep = bits > th.bits && bits != 0;
                 if (bits == th.bits && th.ties_needed) keep = tie_index++ < th.ties_needed;
+                // A hidden block gives up what it would keep, ties included, so that every
+                // other block keeps exactly what a normal encode keeps there.
+                if (keep && drop) {
+                    ++bo.dropped;
+                    keep = false;
+                }
                 if (!keep) {
                     cq[i] = 0;
                     deq[i] = 0;
@@ -533,8 +641,13 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
         bo.max = mx;
         write_record(avg_q, q.data(), bo.record, bo.kept);
         // Noise at a high keep can cost more than the voxels: then exact is also smaller.
-        if (bo.record.size() > 1 + block_extent(grid.dims, x0, y0, z0).voxels() * sizeof(T))
+        // (A hidden block's record is never longer than its normal one, so it only turns
+        // exact where the normal encode does too.)
+        if (bo.record.size() > 1 + block_extent(grid.dims, x0, y0, z0).voxels() * sizeof(T)) {
             encode_exact(src, grid, b, true, bo);
+            bo.dropped = 0;
+        }
+        bo.hidden = drop && !bo.exact;
         uint64_t d = ++done;
         if (worker == 0 && opt.progress && (d & 255) == 0) opt.progress(0.5 + 0.4 * double(d) / double(nblocks));
     });
@@ -677,7 +790,11 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
     Plan plan{Grid(vol.dims), vol.type,
               opt.lossless ? Transform::kHaarLifting : Transform::kHaarAverage};
     plan.keep = opt.lossless ? 0.0f : float(opt.keep_percent);
-    if (!is_default_placement(vol.origin, vol.direction)) {
+    const Scene& scene = opt.scene;
+    if (!scene.visible.empty()) {
+        plan.minor = 2;
+        plan.header_bytes = kHeaderBytesMinor2 + uint32_t(scene_section_bytes(scene.visible.size(), scene.description.size()));
+    } else if (!is_default_placement(vol.origin, vol.direction)) {
         plan.minor = 1;
         plan.header_bytes = kHeaderBytesMinor1;
     }
@@ -697,6 +814,21 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
         for (int i = 0; i < 3; ++i) put_f64(enc.bytes.data() + hdr::kOrigin + 8 * i, vol.origin[i]);
         for (int i = 0; i < 9; ++i) put_f64(enc.bytes.data() + hdr::kDirection + 8 * i, vol.direction[i]);
     }
+    if (plan.minor >= 2) {
+        // Reserved words and padding stay zero from assemble().
+        uint8_t* h = enc.bytes.data();
+        put_u32(h + hdr::kSceneSize, plan.header_bytes - kHeaderBytesMinor2);
+        uint8_t* p = h + hdr::kScene;
+        put_u32(p, uint32_t(scene.visible.size()));
+        p += 8;
+        for (const ValueInterval& v : scene.visible) {
+            put_f64(p, v.lo);
+            put_f64(p + 8, v.hi);
+            p += 16;
+        }
+        put_u32(p, uint32_t(scene.description.size()));
+        if (!scene.description.empty()) std::memcpy(p + 4, scene.description.data(), scene.description.size());
+    }
     // The header checksum covers the geometry too, so it is computed last.
     uint64_t table_end = plan.header_bytes + plan.grid.blocks() * kIndexEntryBytes +
                          uint64_t(get_u32(enc.bytes.data() + hdr::kChunkCount)) * kChunkEntryBytes;
@@ -709,6 +841,8 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
         max_err = std::max(max_err, b.max_err);
         stats.exact_blocks += b.exact;
         stats.stored_blocks += b.stored;
+        stats.hidden_blocks += b.hidden;
+        stats.dropped_details += b.dropped;
     }
     finish_error_stats(stats.error, sum_sq, max_err, n);
     stats.original_bytes = vol.bytes();
@@ -735,6 +869,22 @@ Result<Encoded> encode(const VolumeView& vol, const EncodeOptions& opt) {
         return Status(ErrorCode::kInvalidArgument, "blocks per chunk must be in 1.." + std::to_string(kMaxBlocksPerChunk));
     if (!(opt.step_ratio > 0 && opt.step_ratio <= 16))
         return Status(ErrorCode::kInvalidArgument, "step ratio must be in (0, 16]");
+    if (!opt.scene.visible.empty()) {
+        const Scene& sc = opt.scene;
+        if (opt.lossless) return Status(ErrorCode::kInvalidArgument, "a scene drops details, so it needs a lossy encode");
+        if (sc.visible.size() > kMaxSceneIntervals)
+            return Status(ErrorCode::kInvalidArgument, "a scene has at most " + std::to_string(kMaxSceneIntervals) + " intervals");
+        for (const ValueInterval& v : sc.visible)
+            if (!(v.lo <= v.hi))  // NaN fails too
+                return Status(ErrorCode::kInvalidArgument, "scene intervals must have lo <= hi and no NaN");
+        if (sc.description.find('\0') != std::string::npos)
+            return Status(ErrorCode::kInvalidArgument, "scene description must not contain NUL");
+        if (scene_content_bytes(sc.visible.size(), sc.description.size()) > kMaxSceneBytes)
+            return Status(ErrorCode::kInvalidArgument, "scene intervals and description exceed " +
+                                                           std::to_string(kMaxSceneBytes) + " bytes");
+    } else if (opt.spend_on_visible) {
+        return Status(ErrorCode::kInvalidArgument, "spend_on_visible needs a scene");
+    }
     for (double s : vol.spacing)
         if (!(s > 0) || !std::isfinite(s))
             return Status(ErrorCode::kInvalidArgument, "spacing must be finite and positive");

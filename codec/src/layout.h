@@ -1,7 +1,7 @@
-// On-disk layout of .wvol version 1 (formats/wvol.md is normative; keep them in step).
+// On-disk layout of .wvol (formats/wvol.md is normative; keep them in step).
 //
-//   file := header(128) block_index(16 * n_blocks) chunk_table(32 * n_chunks)
-//           index_checksum(8) chunk_payloads...
+//   file := header(128 | 224 | 232 + scene_size) block_index(16 * n_blocks)
+//           chunk_table(32 * n_chunks) index_checksum(8) chunk_payloads...
 //
 // Every multi-byte field is little-endian and read field by field; no struct is ever
 // memcpy'd from the file.
@@ -22,9 +22,13 @@ inline constexpr uint16_t kMajorVersion = 2;
 inline constexpr uint16_t kOldestMajorVersion = 1;
 // Minor 1 appends origin and direction to the header. Writers write minor 0 (and its
 // 128-byte header) whenever the geometry is the default, so those files are unchanged.
-inline constexpr uint16_t kMinorVersion = 1;
+// Minor 2 appends the scene section; writers write it only for a scene.
+inline constexpr uint16_t kMinorVersion = 2;
 inline constexpr uint32_t kHeaderBytes = 128;        // minor 0
 inline constexpr uint32_t kHeaderBytesMinor1 = 224;  // minor 1 and later: at least this
+inline constexpr uint32_t kHeaderBytesMinor2 = 232;  // minor 2 and later: plus scene_size
+inline constexpr uint32_t kMaxSceneBytes = 65536;    // scene_size
+inline constexpr uint32_t kMaxSceneIntervals = 1024;
 inline constexpr uint32_t kIndexEntryBytes = 16;
 inline constexpr uint32_t kChunkEntryBytes = 32;
 inline constexpr uint32_t kChecksumBytes = 8;
@@ -67,7 +71,21 @@ inline constexpr size_t kFlags = 104;          // 4B, zero
 inline constexpr size_t kReservedTail = 108;   // 20B, zero
 inline constexpr size_t kOrigin = 128;         // minor 1: 3 x 8B float64
 inline constexpr size_t kDirection = 152;      // minor 1: 9 x 8B float64, row-major
+inline constexpr size_t kSceneSize = 224;      // minor 2: 4B, bytes from kScene to header end
+inline constexpr size_t kSceneReserved = 228;  // minor 2: 4B, zero
+inline constexpr size_t kScene = 232;          // minor 2: the scene section
 }  // namespace hdr
+
+// Scene section, at hdr::kScene (offsets relative to it):
+//   0  u32 interval_count N (1..1024)   4  u32 reserved, zero
+//   8  N x (f64 lo, f64 hi)             8 + 16N  u32 text_bytes, then the text (UTF-8, no NUL)
+// then zero padding to a multiple of 8: scene_size.
+inline constexpr uint64_t scene_content_bytes(uint64_t intervals, uint64_t text_bytes) {
+    return 8 + 16 * intervals + 4 + text_bytes;
+}
+inline constexpr uint64_t scene_section_bytes(uint64_t intervals, uint64_t text_bytes) {
+    return (scene_content_bytes(intervals, text_bytes) + 7) / 8 * 8;
+}
 
 enum class Transform : uint8_t {
     kHaarAverage = 1,   // lossy: averaging Haar, quantized details

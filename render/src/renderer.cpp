@@ -10,6 +10,7 @@
 // plus an apron (1 below, 2 above), so interpolation and gradients cross block faces
 // without seams.
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <bit>
 #include <chrono>
@@ -84,6 +85,10 @@ public:
     std::vector<float> cmin, cmax;
     // Cell c of block b as floats, written into `block_out`, the block's 16^3 layout.
     virtual void cell(uint64_t b, int c, float* block_out) const = 0;
+    // Block b at level 1 (8^3 averages of 2^3 voxels) or 2 (4^3 cell averages), x fastest.
+    virtual void coarse_block(uint64_t b, int level, float* coarse_out) const = 0;
+    // Cell c's eight level-1 averages into their places in the block's 8^3 layout.
+    virtual void level1_cell(uint64_t b, int c, float* coarse_out) const = 0;
     // One voxel (the ray-order reference).
     virtual float voxel(uint32_t x, uint32_t y, uint32_t z) const = 0;
     uint64_t blocks() const { return uint64_t(nbx) * nby * nbz; }
@@ -137,7 +142,44 @@ public:
         }
     }
 
+    void coarse_block(uint64_t b, int level, float* coarse_out) const override {
+        switch (cv_.info().type) {
+            case VoxelType::kU8: convert_coarse<uint8_t>(b, level, coarse_out); break;
+            case VoxelType::kI16: convert_coarse<int16_t>(b, level, coarse_out); break;
+            case VoxelType::kU16: convert_coarse<uint16_t>(b, level, coarse_out); break;
+            case VoxelType::kF32: convert_coarse<float>(b, level, coarse_out); break;
+        }
+    }
+
+    void level1_cell(uint64_t b, int c, float* coarse_out) const override {
+        switch (cv_.info().type) {
+            case VoxelType::kU8: convert_level1<uint8_t>(b, c, coarse_out); break;
+            case VoxelType::kI16: convert_level1<int16_t>(b, c, coarse_out); break;
+            case VoxelType::kU16: convert_level1<uint16_t>(b, c, coarse_out); break;
+            case VoxelType::kF32: convert_level1<float>(b, c, coarse_out); break;
+        }
+    }
+
 private:
+    template <class T>
+    void convert_level1(uint64_t b, int c, float* coarse_out) const {
+        uint32_t bx, by, bz;
+        block_xyz(b, bx, by, bz);
+        const int cx = c & 3, cy = (c >> 2) & 3, cz = c >> 4;
+        T buf[8];
+        cv_.cell(4 * bx + uint32_t(cx), 4 * by + uint32_t(cy), 4 * bz + uint32_t(cz), buf, 1);
+        for (int k = 0; k < 8; ++k)
+            coarse_out[((2 * cz + (k >> 2)) * 8 + 2 * cy + ((k >> 1) & 1)) * 8 + 2 * cx + (k & 1)] = float(buf[k]);
+    }
+    template <class T>
+    void convert_coarse(uint64_t b, int level, float* coarse_out) const {
+        uint32_t bx, by, bz;
+        block_xyz(b, bx, by, bz);
+        T buf[512];
+        cv_.block(bx, by, bz, buf, level);
+        const int n = kBlock >> level;
+        for (int i = 0; i < n * n * n; ++i) coarse_out[i] = float(buf[i]);
+    }
     template <class T>
     void convert_cell(uint64_t b, int c, float* block_out) const {
         uint32_t bx, by, bz;
@@ -179,6 +221,31 @@ public:
             case VoxelType::kU16: copy_cell<uint16_t>(b, c, block_out); break;
             case VoxelType::kF32: copy_cell<float>(b, c, block_out); break;
         }
+    }
+    void level1_cell(uint64_t b, int c, float* coarse_out) const override {
+        float all[512];
+        coarse_block(b, 1, all);
+        const int cx = c & 3, cy = (c >> 2) & 3, cz = c >> 4;
+        for (int k = 0; k < 8; ++k) {
+            const size_t i = size_t(((2 * cz + (k >> 2)) * 8 + 2 * cy + ((k >> 1) & 1)) * 8 + 2 * cx + (k & 1));
+            coarse_out[i] = all[i];
+        }
+    }
+    // The groups' means over the same edge-repeating voxels copy_cell gives.
+    void coarse_block(uint64_t b, int level, float* coarse_out) const override {
+        std::vector<float> v(4096);
+        for (int c = 0; c < 64; ++c) cell(b, c, v.data());
+        const int g = 1 << level, n = kBlock >> level;
+        for (int z = 0; z < n; ++z)
+            for (int y = 0; y < n; ++y)
+                for (int x = 0; x < n; ++x) {
+                    double sum = 0;
+                    for (int k = 0; k < g; ++k)
+                        for (int j = 0; j < g; ++j)
+                            for (int i = 0; i < g; ++i)
+                                sum += v[size_t((z * g + k) * kBlock + y * g + j) * kBlock + size_t(x * g + i)];
+                    coarse_out[(z * n + y) * n + x] = float(sum / (g * g * g));
+                }
     }
     float voxel(uint32_t x, uint32_t y, uint32_t z) const override {
         const uint64_t i = (uint64_t(z) * dims.y + y) * dims.x + x;
@@ -255,18 +322,22 @@ struct Octree {
     std::vector<Node> nodes;
     std::vector<float> smin, smax;  // per block: the sample range
 
-    void build(const Source& s) {
+    // `below` 1 joins the lower neighbours too: under levels of detail a voxel blends the
+    // averages of the cells around it, in the blocks on every side.
+    void build(const Source& s, uint32_t below = 0) {
         smin.resize(s.blocks());
         smax.resize(s.blocks());
         for (uint32_t z = 0; z < s.nbz; ++z)
             for (uint32_t y = 0; y < s.nby; ++y)
                 for (uint32_t x = 0; x < s.nbx; ++x) {
                     float mn = INFINITY, mx = -INFINITY;
-                    for (uint32_t dz = 0; dz < 2; ++dz)
-                        for (uint32_t dy = 0; dy < 2; ++dy)
-                            for (uint32_t dx = 0; dx < 2; ++dx) {
-                                if (x + dx >= s.nbx || y + dy >= s.nby || z + dz >= s.nbz) continue;
-                                const uint64_t b = s.id(x + dx, y + dy, z + dz);
+                    for (uint32_t dz = 0; dz < 2 + below; ++dz)
+                        for (uint32_t dy = 0; dy < 2 + below; ++dy)
+                            for (uint32_t dx = 0; dx < 2 + below; ++dx) {
+                                // Unsigned wrap-around sends x - 1 at x = 0 beyond nbx.
+                                const uint32_t xx = x + dx - below, yy = y + dy - below, zz = z + dz - below;
+                                if (xx >= s.nbx || yy >= s.nby || zz >= s.nbz) continue;
+                                const uint64_t b = s.id(xx, yy, zz);
                                 if (s.bmin[b] < mn) mn = s.bmin[b];
                                 if (s.bmax[b] > mx) mx = s.bmax[b];
                             }
@@ -624,6 +695,13 @@ struct Worker {
     std::vector<int64_t> block_in;    // per slot: the block it holds, or -1
     std::vector<uint64_t> cells_in;   // per slot: bit c: cell c is decoded
     PageBuffer decoded;               // 4096 floats per slot
+    // Blocks' averages at level 1 or 2 (512 floats per slot), by key 2 b + level - 1: a
+    // coarse block blends its neighbours' averages at its faces.
+    std::vector<int32_t> coarse_slot_of;
+    std::vector<int64_t> coarse_key;
+    std::vector<uint64_t> coarse_cells;  // per slot: bit c: cell c's averages are in
+    PageBuffer coarse;
+    uint32_t next_coarse = 0;
     uint32_t next_slot = 0;
     std::vector<int32_t> brick_slot_of;  // per block: its slot in `bricks`, or -1
     std::vector<int64_t> brick_in;       // per brick slot: the block, or -1
@@ -652,6 +730,10 @@ struct Worker {
           block_in(std::min<uint64_t>(kCacheBlocks, blocks), -1),
           cells_in(block_in.size(), 0),
           decoded(block_in.size() * 4096),
+          coarse_slot_of(2 * blocks, -1),
+          coarse_key(block_in.size(), -1),
+          coarse_cells(block_in.size(), 0),
+          coarse(block_in.size() * 512),
           brick_slot_of(blocks, -1),
           brick_in(std::min<uint64_t>(kCacheBricks, blocks), -1),
           bricks(brick_in.size() * kBrickFloats),
@@ -669,7 +751,9 @@ struct Worker {
             if (b >= 0) slot_of[size_t(b)] = -1, b = -1;
         for (int64_t& b : brick_in)
             if (b >= 0) brick_slot_of[size_t(b)] = -1, b = -1;
-        next_slot = next_brick = 0;
+        for (size_t i = 0; i < coarse_key.size(); ++i)
+            if (coarse_key[i] >= 0) coarse_slot_of[size_t(coarse_key[i])] = -1, coarse_key[i] = -1, coarse_cells[i] = 0;
+        next_slot = next_brick = next_coarse = 0;
         if (++frame == 0) {  // wrapped: no stale entry may read as current
             std::fill(cells_frame.begin(), cells_frame.end(), 0u);
             frame = 1;
@@ -679,9 +763,68 @@ struct Worker {
     }
 };
 
+// Level-of-detail expansion, per axis: voxel i of a block at level l lies at (i + 0.5) / 2^l
+// - 0.5 in the grid of its level's averages (their centres), between -0.375 and n - 0.625
+// for n = 16 >> l. In a grid padded by one average on each side (the neighbours' or, at the
+// volume's edge, the edge's own) it blends entries i0 and i0 + 1 with weight f on the second.
+struct LodAxis {
+    uint8_t i0[kBlock];
+    float f[kBlock];
+};
+const LodAxis& lod_axis(int level) {
+    static const std::array<LodAxis, 2> axes = [] {
+        std::array<LodAxis, 2> a{};
+        for (int l = 1; l <= 2; ++l)
+            for (int i = 0; i < kBlock; ++i) {
+                const float u = (float(i) + 0.5f) / float(1 << l) + 0.5f;  // padded coordinate
+                a[size_t(l - 1)].i0[i] = uint8_t(u);
+                a[size_t(l - 1)].f[i] = u - float(int(u));
+            }
+        return a;
+    }();
+    return axes[size_t(level - 1)];
+}
+
+// A level-l block's 16^3 voxels from its padded (n + 2)^3 averages: the trilinear blend, one
+// axis at a time (x, then y, then z: lerp3's order).
+void expand_block(const float* padded, int level, float* block_out) {
+    const LodAxis& ax = lod_axis(level);
+    const int m = (kBlock >> level) + 2;
+    float along_x[10 * 10 * kBlock], along_xy[10 * kBlock * kBlock];
+    for (int r = 0; r < m * m; ++r) {
+        const float* row = padded + r * m;
+        for (int x = 0; x < kBlock; ++x) {
+            const int i = ax.i0[x];
+            along_x[r * kBlock + x] = row[i] + ax.f[x] * (row[i + 1] - row[i]);
+        }
+    }
+    for (int z = 0; z < m; ++z)
+        for (int y = 0; y < kBlock; ++y) {
+            const float* a = along_x + (z * m + ax.i0[y]) * kBlock;
+            const float* b = a + kBlock;
+            float* o = along_xy + (z * kBlock + y) * kBlock;
+            for (int x = 0; x < kBlock; ++x) o[x] = a[x] + ax.f[y] * (b[x] - a[x]);
+        }
+    for (int z = 0; z < kBlock; ++z) {
+        const float* a = along_xy + ax.i0[z] * kBlock * kBlock;
+        const float* b = a + kBlock * kBlock;
+        float* o = block_out + z * kBlock * kBlock;
+        for (int k = 0; k < kBlock * kBlock; ++k) o[k] = a[k] + ax.f[z] * (b[k] - a[k]);
+    }
+}
+
+// What a frame's level of detail gives the tiles: each block's level, its voxel footprint in
+// pixels, and the cell ranges to cull with.
+struct LodPlan {
+    const uint8_t* level = nullptr;  // null: every block at level 0
+    const float* voxel_px = nullptr;
+    const float* cmin = nullptr;
+    const float* cmax = nullptr;
+};
+
 class ObjectOrder {
 public:
-    ObjectOrder(const Renderer& r, const Octree& tree) : r_(r), tree_(tree) {}
+    ObjectOrder(const Renderer& r, const Octree& tree, const LodPlan& lod) : r_(r), tree_(tree), lod_(lod) {}
 
     WVOL_HOT_CLONES void render_tile(Worker& w, uint32_t tx0, uint32_t ty0, Image& img) const {
         const uint32_t T = r_.opt_.tile;
@@ -971,8 +1114,8 @@ private:
                 for (uint32_t y = cy; y < std::min(cy + 2, ncy); ++y)
                     for (uint32_t x = cx; x < std::min(cx + 2, ncx); ++x) {
                         const size_t i = size_t(s.id(x / 4, y / 4, z / 4)) * 64 + (x & 3) + (y & 3) * 4 + (z & 3) * 16;
-                        mn = std::min(mn, s.cmin[i]);
-                        mx = std::max(mx, s.cmax[i]);
+                        mn = std::min(mn, lod_.cmin[i]);
+                        mx = std::max(mx, lod_.cmax[i]);
                     }
             if (mn <= mx && r_.lut_.visible(mn, mx)) visible |= uint64_t(1) << c;
         }
@@ -1001,15 +1144,97 @@ private:
         const uint32_t slot = uint32_t(w.slot_of[b]);
         float* dst = w.decoded.get() + size_t(slot) * 4096;
         uint64_t missing = need & ~w.cells_in[slot];
-        if (missing) {
-            if (w.cells_in[slot] == 0) ++w.stats.blocks_decoded;
-            w.cells_in[slot] |= missing;
-            for (; missing; missing &= missing - 1) {
-                s.cell(b, std::countr_zero(missing), dst);
-                ++w.stats.cells_decoded;
-            }
+        if (!missing) return dst;
+        const int level = lod_.level ? lod_.level[b] : 0;
+        if (w.cells_in[slot] == 0) {
+            ++w.stats.blocks_decoded;
+            ++w.stats.blocks_at_level[level];
+            if (level > 0)
+                w.stats.lod_footprint_px = std::max(w.stats.lod_footprint_px, double(lod_.voxel_px[b]) * (1 << level));
+        }
+        w.cells_in[slot] |= missing;
+        if (level == 0) {
+            w.stats.cells_decoded += uint64_t(std::popcount(missing));
+            w.stats.cells_at_level[0] += uint64_t(std::popcount(missing));
+            w.stats.coefficients_decoded += 64 * uint64_t(std::popcount(missing));
+            for (; missing; missing &= missing - 1) s.cell(b, std::countr_zero(missing), dst);
+        } else {
+            // The block's averages padded with its neighbours' (at the same level), so the
+            // blend runs on across faces as over one grid of averages: no flat rim at faces.
+            const int n = kBlock >> level, m = n + 2;
+            uint32_t bc[3];
+            s.block_xyz(b, bc[0], bc[1], bc[2]);
+            const uint32_t nbk[3] = {s.nbx, s.nby, s.nbz};
+            // Per axis and padded index: the neighbour offset (-1, 0, 1) and the average in
+            // it, clamped to the volume's blocks (beyond them the edge averages repeat).
+            int8_t nb[3][10], at[3][10];
+            for (int a = 0; a < 3; ++a)
+                for (int i = 0; i < m; ++i) {
+                    const int g = std::clamp(int(bc[a]) * n + i - 1, 0, int(nbk[a]) * n - 1);
+                    nb[a][i] = int8_t(g / n - int(bc[a]));
+                    at[a][i] = int8_t(g % n);
+                }
+            const float* around[3][3][3] = {};
+            for (int oz = -1; oz <= 1; ++oz)
+                for (int oy = -1; oy <= 1; ++oy)
+                    for (int ox = -1; ox <= 1; ++ox) {
+                        const int64_t x = int64_t(bc[0]) + ox, y = int64_t(bc[1]) + oy, z = int64_t(bc[2]) + oz;
+                        if (x < 0 || y < 0 || z < 0 || x >= s.nbx || y >= s.nby || z >= s.nbz) continue;
+                        // The neighbour's cells at the shared face, edge or corner.
+                        uint64_t cells = 0;
+                        for (int c = 0; c < 64; ++c) {
+                            const int q[3] = {c & 3, (c >> 2) & 3, c >> 4}, o[3] = {ox, oy, oz};
+                            bool near = true;
+                            for (int a = 0; a < 3; ++a) near = near && (o[a] == 0 || q[a] == (o[a] < 0 ? 3 : 0));
+                            if (near) cells |= uint64_t(1) << c;
+                        }
+                        around[oz + 1][oy + 1][ox + 1] =
+                            averages(w, s.id(uint32_t(x), uint32_t(y), uint32_t(z)), level, cells);
+                    }
+            float padded[10 * 10 * 10];
+            for (int k = 0; k < m; ++k)
+                for (int j = 0; j < m; ++j)
+                    for (int i = 0; i < m; ++i)
+                        padded[(k * m + j) * m + i] =
+                            around[nb[2][k] + 1][nb[1][j] + 1][nb[0][i] + 1][(at[2][k] * n + at[1][j]) * n + at[0][i]];
+            expand_block(padded, level, dst);
+            w.cells_in[slot] = ~uint64_t(0);
         }
         return dst;
+    }
+
+    // Block b's averages at `level` (1 or 2), at least those of the cells in `need`, decoded
+    // once per frame and thread while cached. Level 2 decodes the whole block (64
+    // coefficients); level 1 the cells asked for (8 each), as a neighbour lends only a face.
+    const float* averages(Worker& w, uint64_t b, int level, uint64_t need) const {
+        const size_t key = 2 * size_t(b) + size_t(level - 1);
+        if (w.coarse_slot_of[key] < 0) {
+            const uint32_t slot = w.next_coarse;
+            w.next_coarse = (w.next_coarse + 1) % uint32_t(w.coarse_key.size());
+            if (w.coarse_key[slot] >= 0) w.coarse_slot_of[size_t(w.coarse_key[slot])] = -1;
+            w.coarse_key[slot] = int64_t(key);
+            w.coarse_slot_of[key] = int32_t(slot);
+            w.coarse_cells[slot] = 0;
+        }
+        const uint32_t slot = uint32_t(w.coarse_slot_of[key]);
+        float* out = w.coarse.get() + size_t(slot) * 512;
+        uint64_t missing = need & ~w.coarse_cells[slot];
+        if (!missing) return out;
+        if (level == 2) {
+            r_.src_.coarse_block(b, 2, out);
+            w.coarse_cells[slot] = ~uint64_t(0);
+            w.stats.cells_decoded += 64;
+            w.stats.cells_at_level[2] += 64;
+            w.stats.coefficients_decoded += 64;
+            return out;
+        }
+        w.coarse_cells[slot] |= missing;
+        const uint64_t n = uint64_t(std::popcount(missing));
+        w.stats.cells_decoded += n;
+        w.stats.cells_at_level[1] += n;
+        w.stats.coefficients_decoded += 8 * n;
+        for (; missing; missing &= missing - 1) r_.src_.level1_cell(b, std::countr_zero(missing), out);
+        return out;
     }
 
     // The block's voxels plus apron (1 below, 2 above), assembled from decoded cells: the
@@ -1117,6 +1342,7 @@ private:
 
     const Renderer& r_;
     const Octree& tree_;
+    const LodPlan& lod_;
 };
 
 // The reference: each ray on its own, every sample through the source's voxel access.
@@ -1170,6 +1396,11 @@ Status check(const RenderOptions& o, const Camera& c, const TransferFunction& tf
     if (!(dot(f, f) > 0)) return {ErrorCode::kInvalidArgument, "camera eye and target coincide"};
     const V3 side = cross(f, to_v3(c.up));
     if (!(dot(side, side) > 0)) return {ErrorCode::kInvalidArgument, "camera up is parallel to the view direction"};
+    if (o.lod != kLodAuto && (o.lod < 0 || o.lod > 2)) return {ErrorCode::kInvalidArgument, "level of detail must be 0, 1, 2 or auto"};
+    if (o.lod != 0 && o.method == Method::kRayOrder)
+        return {ErrorCode::kInvalidArgument, "levels of detail need the object-order renderer (the ray-order reference has none)"};
+    if (o.lod == kLodAuto && !(o.lod_error > 0 && o.lod_error <= 1e6))
+        return {ErrorCode::kInvalidArgument, "level-of-detail error must be in (0, 1e6] pixels"};
     if (tf.color.empty() || tf.opacity.empty()) return {ErrorCode::kInvalidArgument, "transfer function has no points"};
     if (d.x < 2 || d.y < 2 || d.z < 2) return {ErrorCode::kInvalidArgument, "volume must be at least 2 voxels on each axis"};
     return Status::Ok();
@@ -1187,7 +1418,76 @@ struct State {
     std::optional<TfTable> table;
     TransferFunction table_tf;
     double table_dt = 0;
+    // Level of detail: per block the frame's level and voxel footprint; per cell the range
+    // of the cells +-1 around it (a coarse voxel blends those cells' averages), and an
+    // octree from those ranges, built at the first frame that uses levels.
+    std::vector<uint8_t> lod_level;
+    std::vector<float> lod_px;
+    std::vector<float> lod_cmin, lod_cmax;
+    Octree lod_tree;
 };
+
+void build_lod_ranges(State& state) {
+    const Source& s = *state.src;
+    if (!state.lod_cmin.empty() || s.blocks() == 0) return;
+    state.lod_cmin.resize(s.cmin.size());
+    state.lod_cmax.resize(s.cmax.size());
+    const int64_t ncx = int64_t(s.nbx) * 4, ncy = int64_t(s.nby) * 4, ncz = int64_t(s.nbz) * 4;
+    for (uint64_t b = 0; b < s.blocks(); ++b) {
+        uint32_t bx, by, bz;
+        s.block_xyz(b, bx, by, bz);
+        for (int c = 0; c < 64; ++c) {
+            const int64_t cx = 4 * int64_t(bx) + (c & 3), cy = 4 * int64_t(by) + ((c >> 2) & 3),
+                          cz = 4 * int64_t(bz) + (c >> 4);
+            float mn = INFINITY, mx = -INFINITY;
+            for (int64_t z = std::max<int64_t>(cz - 1, 0); z <= std::min(cz + 1, ncz - 1); ++z)
+                for (int64_t y = std::max<int64_t>(cy - 1, 0); y <= std::min(cy + 1, ncy - 1); ++y)
+                    for (int64_t x = std::max<int64_t>(cx - 1, 0); x <= std::min(cx + 1, ncx - 1); ++x) {
+                        const size_t i = size_t(s.id(uint32_t(x / 4), uint32_t(y / 4), uint32_t(z / 4))) * 64 +
+                                         size_t((x & 3) + 4 * (y & 3) + 16 * (z & 3));
+                        mn = std::min(mn, s.cmin[i]);
+                        mx = std::max(mx, s.cmax[i]);
+                    }
+            state.lod_cmin[b * 64 + size_t(c)] = mn;
+            state.lod_cmax[b * 64 + size_t(c)] = mx;
+        }
+    }
+    state.lod_tree.build(s, 1);
+}
+
+// Per block: the footprint in pixels of one voxel (its largest side) at the block's nearest
+// depth, and the level: forced, or under kLodAuto the coarsest whose 2^l-voxel average stays
+// within the budget. Blocks reaching to or behind the eye stay at level 0.
+void plan_lod(State& state, const Renderer& r, const RenderOptions& opt) {
+    const Source& s = *state.src;
+    state.lod_level.assign(s.blocks(), uint8_t(opt.lod > 0 ? opt.lod : 0));
+    state.lod_px.assign(s.blocks(), 0.0f);
+    const double voxel_mm = std::max({s.spacing[0], s.spacing[1], s.spacing[2]});
+    // Pixels per mm at unit depth (perspective) or everywhere (orthographic).
+    const double px_per_mm = double(opt.height) / (2 * double(r.half_h_));
+    for (uint64_t b = 0; b < s.blocks(); ++b) {
+        uint32_t bx, by, bz;
+        s.block_xyz(b, bx, by, bz);
+        V3 lo, hi;
+        r.block_box(bx, by, bz, lo, hi);
+        double depth = INFINITY;
+        for (int c = 0; c < 8; ++c) {
+            const V3 p{float((c & 1 ? hi.x : lo.x) * s.spacing[0]), float((c & 2 ? hi.y : lo.y) * s.spacing[1]),
+                       float((c & 4 ? hi.z : lo.z) * s.spacing[2])};
+            depth = std::min(depth, double(dot(p - r.eye_, r.fwd_)));
+        }
+        double px = INFINITY;
+        if (r.ortho_) {
+            px = voxel_mm * px_per_mm;
+        } else if (depth > 1e-3) {
+            px = voxel_mm * px_per_mm / depth;
+        }
+        state.lod_px[b] = float(std::min(px, 1e30));
+        // Level 1 is skipped: its averages cost more to decode and expand than the voxels
+        // they replace (bench/RESULTS.md, "Levels of detail": 1.1-1.4x level 0's frame time).
+        if (opt.lod == kLodAuto) state.lod_level[b] = px * 4 <= opt.lod_error ? 2 : 0;
+    }
+}
 
 bool same_tf(const TransferFunction& a, const TransferFunction& b) {
     auto color_eq = [](const TransferFunction::ColorPoint& p, const TransferFunction::ColorPoint& q) {
@@ -1233,6 +1533,14 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
         if (std::isfinite(src.bmax[b]) && src.bmax[b] > hi) hi = src.bmax[b];
     }
     if (!(lo <= hi)) lo = hi = 0;
+    // Snapped outwards to a grid of a sixteenth of the span (a power of two), so files of the
+    // same volume whose decoded extremes differ a little (another keep, a scene) get the same
+    // table, and the same image where their voxels agree.
+    if (hi > lo) {
+        const double grid = std::exp2(std::ceil(std::log2((hi - lo) / 16)));
+        lo = std::floor(lo / grid) * grid;
+        hi = std::ceil(hi / grid) * grid;
+    }
     const double dt_mm = opt.step * std::min({src.spacing[0], src.spacing[1], src.spacing[2]});
     if (!state.table || state.table_dt != dt_mm || !same_tf(state.table_tf, tf)) {
         state.table.reset();
@@ -1249,7 +1557,17 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
         state.tree.build(src);
         state.tree_built = true;
     }
-    const Octree& tree = state.tree;
+    const Octree* tree = &state.tree;
+    LodPlan lod{nullptr, nullptr, src.cmin.data(), src.cmax.data()};
+    if (opt.method == Method::kObjectOrder && opt.lod != 0) {
+        plan_lod(state, r, opt);
+        // All at level 0 (a large image): the plain render, with its tighter culling.
+        if (std::any_of(state.lod_level.begin(), state.lod_level.end(), [](uint8_t l) { return l > 0; })) {
+            build_lod_ranges(state);
+            lod = {state.lod_level.data(), state.lod_px.data(), state.lod_cmin.data(), state.lod_cmax.data()};
+            tree = &state.lod_tree;
+        }
+    }
     RenderStats stats;
     stats.seconds_octree = since(t0);
 
@@ -1266,7 +1584,7 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     TilePool& tiles = shared_pool ? *shared_pool : local_pool;
     std::vector<RenderStats> per(static_cast<size_t>(threads));
     const auto t1 = Clock::now();
-    ObjectOrder oo(r, tree);
+    ObjectOrder oo(r, *tree, lod);
     if (opt.method == Method::kObjectOrder && state.workers.size() < size_t(threads))
         state.workers.resize(size_t(threads));
     auto work = [&](int t) {
@@ -1320,6 +1638,12 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
         stats.blocks_skipped_opaque += s.blocks_skipped_opaque;
         stats.blocks_decoded += s.blocks_decoded;
         stats.cells_decoded += s.cells_decoded;
+        for (int l = 0; l < 3; ++l) {
+            stats.cells_at_level[l] += s.cells_at_level[l];
+            stats.blocks_at_level[l] += s.blocks_at_level[l];
+        }
+        stats.lod_footprint_px = std::max(stats.lod_footprint_px, s.lod_footprint_px);
+        stats.coefficients_decoded += s.coefficients_decoded;
         stats.samples += s.samples;
         stats.rays_terminated += s.rays_terminated;
         stats.tiles_stopped_opaque += s.tiles_stopped_opaque;

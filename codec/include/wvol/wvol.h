@@ -21,13 +21,30 @@
 namespace wvol {
 
 // The newest format version this library reads and writes. Files without exact blocks
-// (formats/wvol.md) are written as 1.0, which 1.0 readers understand.
+// (formats/wvol.md) are written as major 1, which 1.0 readers understand; minor 1 only
+// for a placement other than the default, minor 2 only for a scene.
 inline constexpr int kFormatMajor = 2;
-inline constexpr int kFormatMinor = 0;
+inline constexpr int kFormatMinor = 2;
 
 // ---------------------------------------------------------------------------------
 // Encoding
 // ---------------------------------------------------------------------------------
+
+// A closed interval [lo, hi] of voxel values; lo may be -inf, hi +inf, never NaN.
+struct ValueInterval {
+    double lo = 0, hi = 0;
+};
+
+// What a file will be shown with ("scene-aware encoding", formats/wvol.md, "Scene"):
+// the voxel values that some transfer function of the scene can make visible. The codec
+// knows nothing of transfer functions; it only compares block ranges with `visible`.
+struct Scene {
+    // Closed intervals, lo <= hi, no NaN (at most 1024). Empty: no scene.
+    std::vector<ValueInterval> visible;
+    // UTF-8 without NUL, carried through unread (the CLI writes JSON naming the transfer
+    // functions). 16 bytes per interval plus the text: at most 65524 bytes.
+    std::string description;
+};
 
 struct EncodeOptions {
     // Percentage of detail coefficients kept (0 < keep <= 100), chosen by one global
@@ -41,6 +58,17 @@ struct EncodeOptions {
     uint64_t max_voxels = uint64_t(1) << 34;
     // Quantization step of kept details as a fraction of the threshold (lossy only).
     double step_ratio = 1.0;
+    // Lossy only. A block is hidden when the value range of its original voxels joined
+    // with those of its (up to 26) neighbouring blocks meets no `scene.visible` interval:
+    // a renderer's trilinear samples and central-difference gradients that read the block
+    // read only that neighbourhood, so nothing its details change can show. Hidden blocks
+    // keep their cell averages and min-max header, and drop their details; every other
+    // block is coded exactly as without a scene (same threshold, same record). Exact
+    // blocks stay exact. The file (minor 2) records the scene.
+    Scene scene;
+    // With a scene: choose the threshold over the blocks that are not hidden, so the
+    // details a normal encode at keep_percent keeps buy more detail where it shows.
+    bool spend_on_visible = false;
     // Called with the fraction done, from the calling thread only.
     std::function<void(double)> progress;
 };
@@ -65,6 +93,11 @@ struct EncodeStats {
     uint64_t exact_blocks = 0;
     uint64_t stored_blocks = 0;
     double threshold = 0;          // weighted-magnitude threshold (lossy)
+    // With a scene: blocks hidden from it whose details were dropped (exact blocks keep
+    // theirs and are not counted), and the details a normal encode at the same keep would
+    // have kept in them (with spend_on_visible, spent on the other blocks instead).
+    uint64_t hidden_blocks = 0;
+    uint64_t dropped_details = 0;
     double seconds = 0;
     ErrorStats error;
 };
@@ -77,7 +110,10 @@ struct Encoded {
 // Lossy float32 input may hold NaN and Inf: the blocks that do are coded exactly, so
 // every non-finite voxel comes back bit for bit. No file exceeds the voxels' raw size
 // by more than 17 bytes per block plus 32 per chunk plus 136 (232 when the volume has an
-// origin or direction other than the default, which makes a minor-1 file; formats/wvol.md).
+// origin or direction other than the default, which makes a minor-1 file; 240 plus the
+// scene section's size, 16 bytes per interval plus the text plus 12, rounded up to 8,
+// with a scene, which makes minor 2;
+// formats/wvol.md). A scene with `lossless` is kInvalidArgument.
 Result<Encoded> encode(const VolumeView& volume, const EncodeOptions& options);
 
 // Computes ErrorStats of `decoded` against `original` (same dims and type), over the
@@ -111,6 +147,11 @@ struct VolumeInfo {
     double spacing[3] = {1, 1, 1};
     double origin[3] = {0, 0, 0};
     double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    // The scene a minor-2 file was encoded for (EncodeOptions::scene); empty otherwise.
+    // Hidden blocks are not marked in the file: recompute them with the same rule from
+    // block_min()/block_max() (formats/wvol.md, "Scene").
+    std::vector<ValueInterval> scene_visible;
+    std::string scene_description;
     bool lossless = false;
     double keep_percent = 0;      // as requested at encode; 0 when lossless
     uint64_t kept_details = 0;

@@ -93,6 +93,18 @@ enum class Method : uint8_t {
     kRayOrder,     // the reference: every ray on its own through the volume's voxel access
 };
 
+// Level of detail per unit block: 0 renders the voxels, 1 the 8^3 level-1 averages, 2 the
+// 4^3 cell averages (CompressedVolume's levels), each decoding only the coefficients of
+// its level. kLodAuto picks, per block and frame, level 2 where its averaged voxel (4 voxels
+// wide) projects to at most `lod_error` pixels at the block's nearest depth, else level 0
+// (level 1 is left out: decoding and expanding its averages costs more than the voxels do).
+// A coarse block is expanded back to 16^3 voxels by trilinear interpolation of its
+// averages (at the groups' centres, clamped at the block's faces), so each voxel's value
+// depends on its own block alone: every tile, thread and rank sees one voxel grid, and
+// samples interpolate across faces between blocks of different levels without cracks or
+// seams (the field is continuous; only its detail changes).
+inline constexpr int kLodAuto = -1;
+
 struct RenderOptions {
     uint32_t width = 512, height = 1024;  // the paper's image size
     uint32_t tile = 32;                   // 16 or 32
@@ -100,6 +112,8 @@ struct RenderOptions {
     double step = 1;                      // sample distance along a ray, in voxels (min spacing)
     double ert_threshold = 0.99;          // early ray termination opacity; >= 1 disables it
     Method method = Method::kObjectOrder;
+    int lod = 0;                          // 0, 1, 2 or kLodAuto (object order only)
+    double lod_error = 1;                 // kLodAuto: pixel budget of an averaged voxel's footprint
 };
 
 struct RenderStats {
@@ -110,7 +124,15 @@ struct RenderStats {
     uint64_t blocks_skipped_tf = 0;      // listed blocks (or octree subtrees' blocks) invisible under the TF
     uint64_t blocks_skipped_opaque = 0;  // footprint already opaque in the quadtree
     uint64_t blocks_decoded = 0;         // block decodes (each voxel at most once per tile)
-    uint64_t cells_decoded = 0;          // 64 per decoded block
+    uint64_t cells_decoded = 0;          // cell decodes, at any level (at most 64 per decoded block)
+    uint64_t cells_at_level[3] = {0, 0, 0};  // cells_decoded by level: 64, 8 and 1 coefficients each
+    uint64_t blocks_at_level[3] = {0, 0, 0}; // blocks_decoded by the level they were rendered at
+    // Decode work in coefficients: 64 per cell at level 0, 8 at level 1, 1 at level 2 (a
+    // coarse block also decodes its neighbours' averages, for the blend across its faces).
+    uint64_t coefficients_decoded = 0;
+    // The largest on-screen footprint (pixels) of an averaged voxel among the decoded blocks
+    // rendered at level 1 or 2; 0 when none was. Under kLodAuto it is <= lod_error.
+    double lod_footprint_px = 0;
     uint64_t samples = 0;                // trilinear samples taken
     uint64_t rays_terminated = 0;        // rays stopped by early ray termination
     uint64_t tiles_stopped_opaque = 0;   // tiles whose block list stopped at an opaque root

@@ -1,0 +1,257 @@
+// `wvol bench lod` and `wvol bench scene`: the third principle, model no more than a scene
+// needs, measured side by side in one run.
+//  - lod: per image size, render time and image PSNR of levels 0, 1, 2 and auto from one
+//    .wvol, against the full-resolution reference (level 0 of the original volume), with the
+//    decode work; the CSV feeds bench/lod.gp.
+//  - scene: a normal and a scene-aware encode at the same keep, their sizes, and the image
+//    PSNR of each against the reference for every transfer function asked for.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+
+#include "app.h"
+#include "bench_util.h"
+#include "commands.h"
+#include "common.h"
+#include "gnuplot.h"
+#include "scene.h"
+#include "wvol/image_io.h"
+#include "wvol/render.h"
+#include "wvol/volume_io.h"
+#include "wvol/wvol.h"
+
+namespace wvol::cli {
+namespace {
+
+std::string num(double v, const char* f = "%.2f") {
+    if (std::isnan(v)) return "-";
+    if (std::isinf(v)) return "inf";
+    char b[48];
+    std::snprintf(b, sizeof b, f, v);
+    return b;
+}
+
+std::string with_commas(uint64_t v) {
+    std::string s = std::to_string(v), o;
+    for (size_t i = 0; i < s.size(); ++i) {
+        if (i && (s.size() - i) % 3 == 0) o += ',';
+        o += s[i];
+    }
+    return o;
+}
+
+std::vector<std::string> split(const std::string& s, char sep = ',') {
+    std::vector<std::string> out;
+    std::string item;
+    for (char c : s + sep) {
+        if (c == sep) {
+            if (!item.empty()) out.push_back(item);
+            item.clear();
+        } else {
+            item += c;
+        }
+    }
+    return out;
+}
+
+bool parse_size(const std::string& s, uint32_t& w, uint32_t& h) {
+    char x, tail;
+    return std::sscanf(s.c_str(), "%u%c%u%c", &w, &x, &h, &tail) == 3 && (x == 'x' || x == 'X') && w > 0 && h > 0;
+}
+
+// Renders `frames` frames after a first one with one renderer; the median frame time.
+Result<render::Image> timed(render::VolumeRenderer& r, const render::Camera& cam, const render::TransferFunction& tf,
+                            const render::RenderOptions& o, int frames, double& median_s, render::RenderStats& st) {
+    auto first = r.render(cam, tf, o, &st);
+    if (!first.ok()) return first;
+    std::vector<double> t;
+    for (int i = 0; i < frames; ++i) {
+        render::RenderStats s;
+        const auto t0 = now();
+        auto im = r.render(cam, tf, o, &s);
+        if (!im.ok()) return im;
+        t.push_back(seconds_since(t0));
+    }
+    median_s = median(t);
+    return first;
+}
+
+Result<Encoded> encode_volume(const io::Volume& v, double keep, const Scene* scene) {
+    EncodeOptions eo;
+    eo.keep_percent = keep;
+    if (scene) eo.scene = *scene;
+    return encode(v.view(), eo);
+}
+
+}  // namespace
+
+int bench_lod(int argc, char** argv) {
+    const std::string tool = argv[0];
+    CLI::App app{"Level-of-detail benchmark: render time against image PSNR of --lod 0, 1, 2 and auto per image size.",
+                 tool};
+    std::string input, tfs = "skin,bone", sizes = "128x128,256x256,512x1024,2048x2048", csv_path = "bench/results/lod-vhm_head.csv",
+                       charts_dir = "bench/charts", script = "bench/lod.gp", title = "vhm_head";
+    double keep = 7, lod_error = 1;
+    int frames = 5, threads = 2;
+    bool force = false;
+    app.add_option("INPUT", input, "original volume (.nrrd/.nhdr, any format wvol-encode reads)")->required();
+    app.add_option("--keep", keep, "keep of the .wvol rendered (default 7)");
+    app.add_option("--tf", tfs, "transfer functions, comma-separated (default skin,bone)");
+    app.add_option("--sizes", sizes, "image sizes WxH, comma-separated (default 128x128,256x256,512x1024,2048x2048)");
+    app.add_option("--lod-error", lod_error, "budget of --lod auto in pixels (default 1)");
+    app.add_option("--frames", frames, "frames per contender after the first; medians (default 5)")->check(CLI::Range(1, 100));
+    app.add_option("-T,--threads", threads, "render threads (default 2)")->check(CLI::Range(1, 1024));
+    app.add_option("--csv", csv_path, "CSV for the charts (default bench/results/lod-vhm_head.csv)");
+    app.add_option("--charts", charts_dir, "folder for the charts (default bench/charts; '' for none)");
+    app.add_option("--script", script, "gnuplot script (default bench/lod.gp)");
+    app.add_option("--title", title, "data set name in the charts (default vhm_head)");
+    app.add_flag("-f,--force", force, "overwrite the CSV");
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    if (!force && path_exists(csv_path)) return report_error(tool, csv_path, "already exists (use -f to overwrite)");
+
+    auto vol = io::read_volume(input, std::nullopt);
+    if (!vol.ok()) return report_error(tool, input, vol.status());
+    auto enc = encode_volume(*vol, keep, nullptr);
+    if (!enc.ok()) return report_error(tool, input, enc.status());
+    auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
+    if (!cv.ok()) return report_error(tool, input, cv.status());
+    auto cam = render::camera_view(vol->dims, vol->spacing, "front");
+    if (!cam.ok()) return report_error(tool, input, cam.status());
+
+    std::string csv = "tf,width,height,lod,frame_s,psnr_db,psnr_vs_level0_db,cells0,cells1,cells2,coefficients,"
+                      "blocks0,blocks1,blocks2,footprint_px\n";
+    std::printf("| tf | size | lod | frame s | vs level 0 | image PSNR dB | PSNR against level 0 dB | blocks at 0/1/2 | "
+                "cells decoded at 0/1/2 | coefficients |\n|---|---|---|---:|---:|---:|---:|---|---|---:|\n");
+    render::VolumeRenderer raw_renderer(vol->view());
+    render::VolumeRenderer wvol_renderer(*cv);
+    for (const std::string& tfn : split(tfs)) {
+        auto tf = resolve_transfer_function(tfn);
+        if (!tf.ok()) return report_error(tool, tfn, tf.status());
+        for (const std::string& sz : split(sizes)) {
+            render::RenderOptions o;
+            if (!parse_size(sz, o.width, o.height)) return report_error(tool, sz, "sizes are WIDTHxHEIGHT"), kExitUsage;
+            o.threads = threads;
+            std::fprintf(stderr, "%s: %s %s\n", tool.c_str(), tfn.c_str(), sz.c_str());
+            render::RenderStats rs;
+            auto ref = raw_renderer.render(*cam, *tf, o, &rs);
+            if (!ref.ok()) return report_error(tool, input, ref.status());
+            double level0_s = 0;
+            std::optional<render::Image> level0;
+            for (const char* lod : {"0", "1", "2", "auto"}) {
+                render::RenderOptions lo = o;
+                lo.lod = std::string(lod) == "auto" ? render::kLodAuto : std::stoi(lod);
+                lo.lod_error = lod_error;
+                double frame_s = 0;
+                render::RenderStats st;
+                auto im = timed(wvol_renderer, *cam, *tf, lo, frames, frame_s, st);
+                if (!im.ok()) return report_error(tool, input, im.status());
+                if (!level0) level0 = *im, level0_s = frame_s;
+                const double psnr = render::image_psnr(*ref, *im), vs0 = render::image_psnr(*level0, *im);
+                char line[512];
+                std::snprintf(line, sizeof line, "%s,%u,%u,%s,%.6f,%.4f,%.4f,%llu,%llu,%llu,%llu,%llu,%llu,%llu,%.4f\n",
+                              tfn.c_str(), o.width, o.height, lod, frame_s, std::isinf(psnr) ? 999.0 : psnr,
+                              std::isinf(vs0) ? 999.0 : vs0, (unsigned long long)st.cells_at_level[0],
+                              (unsigned long long)st.cells_at_level[1], (unsigned long long)st.cells_at_level[2],
+                              (unsigned long long)st.coefficients_decoded, (unsigned long long)st.blocks_at_level[0],
+                              (unsigned long long)st.blocks_at_level[1], (unsigned long long)st.blocks_at_level[2],
+                              st.lod_footprint_px);
+                csv += line;
+                std::printf("| %s | %s | %s | %.4f | %.2f× | %s | %s | %s/%s/%s | %s/%s/%s | %s |\n", tfn.c_str(),
+                            sz.c_str(), lod, frame_s, frame_s / level0_s, num(psnr).c_str(), num(vs0).c_str(),
+                            with_commas(st.blocks_at_level[0]).c_str(), with_commas(st.blocks_at_level[1]).c_str(),
+                            with_commas(st.blocks_at_level[2]).c_str(), with_commas(st.cells_at_level[0]).c_str(),
+                            with_commas(st.cells_at_level[1]).c_str(), with_commas(st.cells_at_level[2]).c_str(),
+                            with_commas(st.coefficients_decoded).c_str());
+                std::fflush(stdout);
+            }
+        }
+    }
+    std::error_code ec;
+    if (auto parent = std::filesystem::path(csv_path).parent_path(); !parent.empty())
+        std::filesystem::create_directories(parent, ec);
+    Status ws = io::write_file_atomic(csv_path, reinterpret_cast<const uint8_t*>(csv.data()), csv.size(),
+                                      io::WriteOptions{true});
+    if (!ws.ok()) return report_error(tool, csv_path, ws);
+    if (!charts_dir.empty()) {
+        const std::string gnuplot = find_in_path("gnuplot");
+        if (gnuplot.empty()) {
+            std::fprintf(stderr, "%s: gnuplot not found: no charts (scripts/install-deps.sh bench)\n", tool.c_str());
+        } else {
+            std::filesystem::create_directories(charts_dir, ec);
+            const int rc = run_gnuplot_script(gnuplot, script,
+                                              "csv=" + gnuplot_quote(csv_path) + "; outdir=" + gnuplot_quote(charts_dir) +
+                                                  "; dataset=" + gnuplot_quote(title) +
+                                                  "; keep=" + gnuplot_quote(format_number(keep)));
+            if (rc != 0) return report_error(tool, script, "gnuplot failed");
+        }
+    }
+    return kExitOk;
+}
+
+int bench_scene(int argc, char** argv) {
+    const std::string tool = argv[0];
+    CLI::App app{"Scene-aware encoding benchmark: a normal and a --scene encode at one keep, their sizes, and each\n"
+                 "file's image PSNR against the reference render of the original.",
+                 tool};
+    std::string input, scene_tfs = "skin,bone", render_tfs = "skin,bone", size = "512x1024";
+    double keep = 7;
+    int threads = 2;
+    app.add_option("INPUT", input, "original volume")->required();
+    app.add_option("--keep", keep, "keep of both files (default 7)");
+    app.add_option("--scene", scene_tfs, "the scene's transfer functions, comma-separated (default skin,bone)");
+    app.add_option("--tf", render_tfs, "transfer functions to render with (default skin,bone)");
+    app.add_option("--size", size, "image WIDTHxHEIGHT (default 512x1024)");
+    app.add_option("-T,--threads", threads, "threads (default 2)")->check(CLI::Range(1, 1024));
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    render::RenderOptions o;
+    if (!parse_size(size, o.width, o.height)) return report_error(tool, size, "--size takes WIDTHxHEIGHT"), kExitUsage;
+    o.threads = threads;
+
+    auto vol = io::read_volume(input, std::nullopt);
+    if (!vol.ok()) return report_error(tool, input, vol.status());
+    std::vector<render::TransferFunction> scene_list;
+    for (const std::string& n : split(scene_tfs)) {
+        auto tf = resolve_transfer_function(n);
+        if (!tf.ok()) return report_error(tool, n, tf.status());
+        scene_list.push_back(std::move(tf).value());
+    }
+    const Scene scene = make_scene(scene_list);
+    auto normal = encode_volume(*vol, keep, nullptr);
+    if (!normal.ok()) return report_error(tool, input, normal.status());
+    auto aware = encode_volume(*vol, keep, &scene);
+    if (!aware.ok()) return report_error(tool, input, aware.status());
+    auto cn = CompressedVolume::from_bytes(normal->bytes.data(), normal->bytes.size());
+    auto ca = CompressedVolume::from_bytes(aware->bytes.data(), aware->bytes.size());
+    if (!cn.ok() || !ca.ok()) return report_error(tool, input, cn.ok() ? ca.status() : cn.status());
+    auto cam = render::camera_view(vol->dims, vol->spacing, "front");
+    if (!cam.ok()) return report_error(tool, input, cam.status());
+
+    std::printf("keep %s, scene %s: normal %s bytes, scene-aware %s bytes (%.1f%% smaller); %s of %s blocks hidden, "
+                "%s details dropped\n\n",
+                format_number(keep).c_str(), scene_tfs.c_str(), with_commas(normal->bytes.size()).c_str(),
+                with_commas(aware->bytes.size()).c_str(),
+                100.0 * (1 - double(aware->bytes.size()) / double(normal->bytes.size())),
+                with_commas(aware->stats.hidden_blocks).c_str(), with_commas(cn->info().blocks).c_str(),
+                with_commas(aware->stats.dropped_details).c_str());
+    std::printf("| rendered with | in the scene | normal PSNR dB | scene-aware PSNR dB | warning |\n|---|---|---:|---:|---|\n");
+    render::VolumeRenderer rr(vol->view()), rn(*cn), ra(*ca);
+    for (const std::string& n : split(render_tfs)) {
+        auto tf = resolve_transfer_function(n);
+        if (!tf.ok()) return report_error(tool, n, tf.status());
+        auto ref = rr.render(*cam, *tf, o);
+        auto in = rn.render(*cam, *tf, o);
+        auto ia = ra.render(*cam, *tf, o);
+        if (!ref.ok() || !in.ok() || !ia.ok()) return report_error(tool, input, "render failed");
+        bool member = false;
+        for (const std::string& s : split(scene_tfs)) member = member || s == n;
+        const auto warning = scene_warning(*ca, *tf);
+        std::printf("| %s | %s | %s | %s | %s |\n", n.c_str(), member ? "yes" : "no",
+                    num(render::image_psnr(*ref, *in)).c_str(), num(render::image_psnr(*ref, *ia)).c_str(),
+                    warning ? "yes" : "no");
+        std::fflush(stdout);
+    }
+    return kExitOk;
+}
+
+}  // namespace wvol::cli
