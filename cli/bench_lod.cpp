@@ -77,6 +77,21 @@ Result<render::Image> timed(render::VolumeRenderer& r, const render::Camera& cam
     return first;
 }
 
+// The mean of each k x k block of pixels (premultiplied RGBA): an image rendered at k times
+// the size, filtered down to what a pixel covers.
+render::Image box_down(const render::Image& big, uint32_t k) {
+    render::Image out;
+    out.width = big.width / k;
+    out.height = big.height / k;
+    out.rgba.assign(size_t(out.width) * out.height * 4, 0.0f);
+    const float w = 1.0f / float(k * k);
+    for (uint32_t y = 0; y < big.height; ++y)
+        for (uint32_t x = 0; x < big.width; ++x)
+            for (int c = 0; c < 4; ++c)
+                out.rgba[(size_t(y / k) * out.width + x / k) * 4 + size_t(c)] += w * big.rgba[(size_t(y) * big.width + x) * 4 + size_t(c)];
+    return out;
+}
+
 Result<Encoded> encode_volume(const io::Volume& v, double keep, const Scene* scene) {
     EncodeOptions eo;
     eo.keep_percent = keep;
@@ -120,9 +135,10 @@ int bench_lod(int argc, char** argv) {
     if (!cam.ok()) return report_error(tool, input, cam.status());
 
     std::string csv = "tf,width,height,lod,frame_s,psnr_db,psnr_vs_level0_db,cells0,cells1,cells2,coefficients,"
-                      "blocks0,blocks1,blocks2,footprint_px\n";
-    std::printf("| tf | size | lod | frame s | vs level 0 | image PSNR dB | PSNR against level 0 dB | blocks at 0/1/2 | "
-                "cells decoded at 0/1/2 | coefficients |\n|---|---|---|---:|---:|---:|---:|---|---|---:|\n");
+                      "blocks0,blocks1,blocks2,footprint_px,psnr_supersampled_db,supersample\n";
+    std::printf("| tf | size | lod | frame s | vs level 0 | image PSNR dB | PSNR against level 0 dB | PSNR against "
+                "supersampled dB | blocks at 0/1/2 | cells decoded at 0/1/2 | coefficients |\n"
+                "|---|---|---|---:|---:|---:|---:|---:|---|---|---:|\n");
     render::VolumeRenderer raw_renderer(vol->view());
     render::VolumeRenderer wvol_renderer(*cv);
     for (const std::string& tfn : split(tfs)) {
@@ -136,6 +152,19 @@ int bench_lod(int argc, char** argv) {
             render::RenderStats rs;
             auto ref = raw_renderer.render(*cam, *tf, o, &rs);
             if (!ref.ok()) return report_error(tool, input, ref.status());
+            // What each pixel should show: the original rendered at k times the size (up to 16.8 M
+            // pixels) and box-filtered down; k = 1 leaves the column out.
+            uint32_t k = 4;
+            while (k > 1 && uint64_t(o.width) * k * o.height * k > (uint64_t(1) << 24)) k /= 2;
+            std::optional<render::Image> fine;
+            if (k > 1) {
+                render::RenderOptions so = o;
+                so.width *= k;
+                so.height *= k;
+                auto big = raw_renderer.render(*cam, *tf, so);
+                if (!big.ok()) return report_error(tool, input, big.status());
+                fine = box_down(*big, k);
+            }
             double level0_s = 0;
             std::optional<render::Image> level0;
             for (const char* lod : {"0", "1", "2", "auto"}) {
@@ -148,17 +177,19 @@ int bench_lod(int argc, char** argv) {
                 if (!im.ok()) return report_error(tool, input, im.status());
                 if (!level0) level0 = *im, level0_s = frame_s;
                 const double psnr = render::image_psnr(*ref, *im), vs0 = render::image_psnr(*level0, *im);
+                const double vss = fine ? render::image_psnr(*fine, *im) : NAN;
                 char line[512];
-                std::snprintf(line, sizeof line, "%s,%u,%u,%s,%.6f,%.4f,%.4f,%llu,%llu,%llu,%llu,%llu,%llu,%llu,%.4f\n",
+                std::snprintf(line, sizeof line, "%s,%u,%u,%s,%.6f,%.4f,%.4f,%llu,%llu,%llu,%llu,%llu,%llu,%llu,%.4f,%.4f,%u\n",
                               tfn.c_str(), o.width, o.height, lod, frame_s, std::isinf(psnr) ? 999.0 : psnr,
                               std::isinf(vs0) ? 999.0 : vs0, (unsigned long long)st.cells_at_level[0],
                               (unsigned long long)st.cells_at_level[1], (unsigned long long)st.cells_at_level[2],
                               (unsigned long long)st.coefficients_decoded, (unsigned long long)st.blocks_at_level[0],
                               (unsigned long long)st.blocks_at_level[1], (unsigned long long)st.blocks_at_level[2],
-                              st.lod_footprint_px);
+                              st.lod_footprint_px, vss, k);
                 csv += line;
-                std::printf("| %s | %s | %s | %.4f | %.2f× | %s | %s | %s/%s/%s | %s/%s/%s | %s |\n", tfn.c_str(),
+                std::printf("| %s | %s | %s | %.4f | %.2f× | %s | %s | %s | %s/%s/%s | %s/%s/%s | %s |\n", tfn.c_str(),
                             sz.c_str(), lod, frame_s, frame_s / level0_s, num(psnr).c_str(), num(vs0).c_str(),
+                            fine ? (num(vss) + " (" + std::to_string(k) + "×)").c_str() : "-",
                             with_commas(st.blocks_at_level[0]).c_str(), with_commas(st.blocks_at_level[1]).c_str(),
                             with_commas(st.blocks_at_level[2]).c_str(), with_commas(st.cells_at_level[0]).c_str(),
                             with_commas(st.cells_at_level[1]).c_str(), with_commas(st.cells_at_level[2]).c_str(),

@@ -70,6 +70,23 @@ check "scene from a file" "$bin/wvol-encode" head.nrrd -o file.wvol --keep 7 --s
 check "info of a file scene" "$bin/wvol" info file.wvol
 grep -qE "^scene:       dense; visible values \[500, inf\]" out.txt && ok "file scene named and bounded" || bad "file scene" "$(grep scene out.txt)"
 
+# Rendering: the scene's own function renders silently; one that shows what the scene
+# dropped prints one warning line. Bone shows -16 HU and up, so a bone scene hides only the
+# air, which an "air" function (lungs, -1000 HU) shows.
+cat > air.json <<'JSON'
+[{"Name": "air", "ColorSpace": "RGB", "RGBPoints": [-1100, 0.6, 0.8, 1, 0, 0.6, 0.8, 1],
+  "Points": [-1100, 0, 0.5, 0, -1000, 0.3, 0.5, 0, -900, 0, 0.5, 0]}]
+JSON
+check "bone-only scene encode" "$bin/wvol-encode" head.nrrd -o bone.wvol --keep 7 --scene bone -q
+check "render with the scene's function" "$bin/wvol" render bone.wvol -o bone.png --tf bone --size 64x64
+! grep -q "warning" err.txt && ok "no warning for the scene's own function" || bad "no warning for the scene's own function" "$(cat err.txt)"
+check "render with a foreign function" "$bin/wvol" render bone.wvol -o skin.png --tf air.json --size 64x64
+[[ $(grep -c "warning: transfer function 'air' shows values" err.txt) -eq 1 ]] && grep -q "encoded for the scene bone" err.txt &&
+  ok "warning for a foreign function" || bad "warning for a foreign function" "$(cat err.txt)"
+[[ -s skin.png ]] && ok "the image is still written" || bad "the image is still written"
+check "plain file renders silently with air" "$bin/wvol" render plain.wvol -o plain.png --tf air.json --size 64x64
+! grep -q "warning" err.txt && ok "no warning without a scene" || bad "no warning without a scene" "$(cat err.txt)"
+
 # Usage errors: exit 2, one line.
 "$bin/wvol-encode" head.nrrd -o x.wvol --lossless --scene skin > out.txt 2> err.txt
 rc=$?
