@@ -92,10 +92,11 @@ render::Image box_down(const render::Image& big, uint32_t k) {
     return out;
 }
 
-Result<Encoded> encode_volume(const io::Volume& v, double keep, const Scene* scene) {
+Result<Encoded> encode_volume(const io::Volume& v, double keep, const Scene* scene, bool spend = false) {
     EncodeOptions eo;
     eo.keep_percent = keep;
     if (scene) eo.scene = *scene;
+    eo.spend_on_visible = spend;
     return encode(v.view(), eo);
 }
 
@@ -252,9 +253,12 @@ int bench_scene(int argc, char** argv) {
     if (!normal.ok()) return report_error(tool, input, normal.status());
     auto aware = encode_volume(*vol, keep, &scene);
     if (!aware.ok()) return report_error(tool, input, aware.status());
+    auto spent = encode_volume(*vol, keep, &scene, true);
+    if (!spent.ok()) return report_error(tool, input, spent.status());
     auto cn = CompressedVolume::from_bytes(normal->bytes.data(), normal->bytes.size());
     auto ca = CompressedVolume::from_bytes(aware->bytes.data(), aware->bytes.size());
-    if (!cn.ok() || !ca.ok()) return report_error(tool, input, cn.ok() ? ca.status() : cn.status());
+    auto cs = CompressedVolume::from_bytes(spent->bytes.data(), spent->bytes.size());
+    if (!cn.ok() || !ca.ok() || !cs.ok()) return report_error(tool, input, "a file written here does not open");
     auto cam = render::camera_view(vol->dims, vol->spacing, "front");
     if (!cam.ok()) return report_error(tool, input, cam.status());
 
@@ -265,21 +269,25 @@ int bench_scene(int argc, char** argv) {
                 100.0 * (1 - double(aware->bytes.size()) / double(normal->bytes.size())),
                 with_commas(aware->stats.hidden_blocks).c_str(), with_commas(cn->info().blocks).c_str(),
                 with_commas(aware->stats.dropped_details).c_str());
-    std::printf("| rendered with | in the scene | normal PSNR dB | scene-aware PSNR dB | warning |\n|---|---|---:|---:|---|\n");
-    render::VolumeRenderer rr(vol->view()), rn(*cn), ra(*ca);
+    std::printf("with --scene-spend (as many details as the normal file, on the visible blocks): %s bytes\n\n",
+                with_commas(spent->bytes.size()).c_str());
+    std::printf("| rendered with | in the scene | normal PSNR dB | scene-aware PSNR dB | --scene-spend PSNR dB | warning |\n"
+                "|---|---|---:|---:|---:|---|\n");
+    render::VolumeRenderer rr(vol->view()), rn(*cn), ra(*ca), rs(*cs);
     for (const std::string& n : split(render_tfs)) {
         auto tf = resolve_transfer_function(n);
         if (!tf.ok()) return report_error(tool, n, tf.status());
         auto ref = rr.render(*cam, *tf, o);
         auto in = rn.render(*cam, *tf, o);
         auto ia = ra.render(*cam, *tf, o);
-        if (!ref.ok() || !in.ok() || !ia.ok()) return report_error(tool, input, "render failed");
+        auto is = rs.render(*cam, *tf, o);
+        if (!ref.ok() || !in.ok() || !ia.ok() || !is.ok()) return report_error(tool, input, "render failed");
         bool member = false;
         for (const std::string& s : split(scene_tfs)) member = member || s == n;
         const auto warning = scene_warning(*ca, *tf);
-        std::printf("| %s | %s | %s | %s | %s |\n", n.c_str(), member ? "yes" : "no",
+        std::printf("| %s | %s | %s | %s | %s | %s |\n", n.c_str(), member ? "yes" : "no",
                     num(render::image_psnr(*ref, *in)).c_str(), num(render::image_psnr(*ref, *ia)).c_str(),
-                    warning ? "yes" : "no");
+                    num(render::image_psnr(*ref, *is)).c_str(), warning ? "yes" : "no");
         std::fflush(stdout);
     }
     return kExitOk;
