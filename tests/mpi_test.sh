@@ -38,6 +38,18 @@ for tf in skin bone; do
   done
 done
 
+# Levels of detail: every rank plans the same levels, so mixed levels stay seamless across
+# ranks too (a close camera and a budget that put the far blocks at level 2, the near at 0).
+lodcam="--eye 31.5,-10,31.5 --at 31.5,31.5,31.5 --up 0,0,1 --fov 60"
+"$wvol" render "$work/head.wvol" --tf bone --size 96x96 --tile 16 -T 1 --lod auto --lod-error 6 $lodcam -o "$work/lod-ref.exr" \
+  --exr-float >/dev/null || fail "threaded render with --lod auto"
+if run_mpi 2 "$wvol" render "$work/head.wvol" --tf bone --size 96x96 --tile 16 -T 1 --lod auto --lod-error 6 $lodcam \
+     -o "$work/lod-mpi.exr" --exr-float >/dev/null 2>"$work/err" && cmp -s "$work/lod-ref.exr" "$work/lod-mpi.exr"; then
+  pass "--lod auto: 2 ranks give the threaded image bit for bit"
+else
+  fail "--lod auto on 2 ranks"; cat "$work/err"
+fi
+
 # Per-rank statistics: every rank is listed, with its tiles adding up to the image's.
 json=$(run_mpi 2 "$wvol" render "$work/head.wvol" --size 160x200 --tile 16 -T 1 -o "$work/j.png" --json 2>/dev/null)
 if /usr/bin/python3 -c '
