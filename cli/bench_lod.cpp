@@ -205,19 +205,11 @@ int bench_lod(int argc, char** argv) {
     Status ws = io::write_file_atomic(csv_path, reinterpret_cast<const uint8_t*>(csv.data()), csv.size(),
                                       io::WriteOptions{true});
     if (!ws.ok()) return report_error(tool, csv_path, ws);
-    if (!charts_dir.empty()) {
-        const std::string gnuplot = find_in_path("gnuplot");
-        if (gnuplot.empty()) {
-            std::fprintf(stderr, "%s: gnuplot not found: no charts (scripts/install-deps.sh bench)\n", tool.c_str());
-        } else {
-            std::filesystem::create_directories(charts_dir, ec);
-            const int rc = run_gnuplot_script(gnuplot, script,
-                                              "csv=" + gnuplot_quote(csv_path) + "; outdir=" + gnuplot_quote(charts_dir) +
-                                                  "; dataset=" + gnuplot_quote(title) +
-                                                  "; keep=" + gnuplot_quote(format_number(keep)));
-            if (rc != 0) return report_error(tool, script, "gnuplot failed");
-        }
-    }
+    if (!charts_dir.empty() &&
+        !draw_charts(tool, script, charts_dir,
+                     "csv=" + gnuplot_quote(csv_path) + "; outdir=" + gnuplot_quote(charts_dir) +
+                         "; dataset=" + gnuplot_quote(title) + "; keep=" + gnuplot_quote(format_number(keep))))
+        return kExitData;
     return kExitOk;
 }
 

@@ -234,19 +234,11 @@ int bench_mpi_model(int argc, char** argv) {
         std::printf("%s\n", out.dump(1).c_str());
     else
         std::fputs(csv.c_str(), stdout);
-    if (!charts_dir.empty()) {
-        const std::string gnuplot = find_in_path("gnuplot");
-        if (gnuplot.empty()) {
-            std::fprintf(stderr, "%s: gnuplot not found: no charts (scripts/install-deps.sh bench)\n", tool.c_str());
-        } else {
-            std::filesystem::create_directories(charts_dir, ec);
-            const int rc = run_gnuplot_script(gnuplot, script,
-                                              "csv=" + gnuplot_quote(csv_path) + "; tiles=" + gnuplot_quote(tiles_path) +
-                                                  "; outdir=" + gnuplot_quote(charts_dir) +
-                                                  "; tiles_at=" + std::to_string(tiles_at));
-            if (rc != 0) return report_error(tool, script, "gnuplot failed (exit " + std::to_string(rc) + ")");
-        }
-    }
+    if (!charts_dir.empty() &&
+        !draw_charts(tool, script, charts_dir,
+                     "csv=" + gnuplot_quote(csv_path) + "; tiles=" + gnuplot_quote(tiles_path) +
+                         "; outdir=" + gnuplot_quote(charts_dir) + "; tiles_at=" + std::to_string(tiles_at)))
+        return kExitData;
     return kExitOk;
 }
 

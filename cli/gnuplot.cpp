@@ -8,6 +8,8 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <string>
 #include <vector>
 
 extern char** environ;
@@ -60,6 +62,22 @@ int run_gnuplot_script(const std::string& gnuplot, const std::string& script, co
         if (errno != EINTR) return -1;
     if (WIFEXITED(status)) return WEXITSTATUS(status);
     return 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+}
+
+bool draw_charts(const std::string& tool, const std::string& script, const std::string& charts_dir,
+                 const std::string& vars) {
+    const std::string gnuplot = find_in_path("gnuplot");
+    if (gnuplot.empty()) {
+        std::fprintf(stderr, "%s: gnuplot not found: no charts (scripts/install-deps.sh bench)\n", tool.c_str());
+        return true;
+    }
+    std::error_code ec;
+    std::filesystem::create_directories(charts_dir, ec);
+    const int rc = run_gnuplot_script(gnuplot, script, vars);
+    if (rc == 0) return true;
+    std::fprintf(stderr, "%s: %s: gnuplot failed (%s)\n", tool.c_str(), script.c_str(),
+                 rc < 0 ? "cannot start it" : ("exit " + std::to_string(rc)).c_str());
+    return false;
 }
 
 }  // namespace wvol::cli
