@@ -18,7 +18,8 @@ sizes = system("tail -n +2 '" . csv . "' | cut -d, -f2,3 | awk '!seen[$0]++' | t
 # A row of image size WxH (given as "WxH") and level `l`.
 is(s, l) = (sprintf("%dx%d", $2, $3) eq s && strcol(4) eq l)
 pick(s, l, col) = is(s, l) ? column(col) : NaN
-size_of(s) = s
+# The rows of one transfer function and level, in file order (so linespoints join them).
+rows(t, l) = sprintf("< awk -F, '$1 == \"%s\" && $4 == \"%s\"' '%s'", t, l, csv)
 
 do for [fmt in "png svg"] {
     if (fmt eq "png") { set terminal pngcairo size 980,600 font ",10" noenhanced } else { set terminal svg size 980,600 font ",10" noenhanced }
@@ -39,13 +40,19 @@ do for [fmt in "png svg"] {
     }
 
     set output outdir . "/lod-cells-" . dataset . ext
-    set title sprintf("Decode work against image size (%s, keep %s): coefficients decoded per frame", dataset, keep)
+    set title sprintf("Cells decoded against image size (%s, keep %s): a level-2 cell is 1 coefficient, a level-0 cell 64", dataset, keep)
     set xlabel "image pixels"
-    set ylabel "coefficients decoded (64 per cell at level 0, 8 at 1, 1 at 2)"
+    set ylabel "cells decoded per frame (all levels)"
     set logscale x
     set logscale y
-    plot for [tf in tfs] for [l in "0 auto"] csv every ::1 using (strcol(1) eq tf && strcol(4) eq l ? $2 * $3 : NaN):(strcol(1) eq tf && strcol(4) eq l ? $11 : NaN) \
-             with linespoints title sprintf("%s, --lod %s", tf, l)
+    plot for [tf in tfs] for [l in "0 auto"] rows(tf, l) using ($2 * $3):($8 + $9 + $10) \
+             with linespoints lw 2 title sprintf("%s, --lod %s", tf, l)
+
+    set output outdir . "/lod-coefficients-" . dataset . ext
+    set title sprintf("Decode work against image size (%s, keep %s): coefficients decoded per frame", dataset, keep)
+    set ylabel "coefficients decoded (64 per cell at level 0, 8 at 1, 1 at 2)"
+    plot for [tf in tfs] for [l in "0 auto"] rows(tf, l) using ($2 * $3):11 \
+             with linespoints lw 2 title sprintf("%s, --lod %s", tf, l)
     unset logscale y
     unset logscale x
 }
