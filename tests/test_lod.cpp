@@ -144,6 +144,10 @@ TEST_CASE("lod: auto on a tiny image decodes less and stays within its budget") 
              ", blocks at levels 1/2: ", lod.blocks_at_level[1], "/", lod.blocks_at_level[2], ", PSNR ",
              render::image_psnr(ref, im));
         CHECK(lod.blocks_at_level[1] + lod.blocks_at_level[2] > 0);
+        // Fewer cells of voxels, and less decode work in all: a level-2 cell is one
+        // coefficient (auto decodes more of those than level 0 decodes cells of voxels,
+        // since a coarse block blends its neighbours' averages too).
+        CHECK(lod.cells_at_level[0] < full.cells_decoded);
         CHECK(lod.coefficients_decoded < full.coefficients_decoded);
         // Within the budget: no averaged voxel wider than a pixel, and an image that differs
         // from the full-resolution one by detail below a pixel only.
