@@ -1108,11 +1108,14 @@ Status decode_with_gdcm_isolated(const Slice& s, std::vector<char>& buffer) {
     reply->code = -1;
     const pid_t pid = ::fork();
     if (pid < 0) return Status(ErrorCode::kOutOfMemory, "cannot fork to decode slice file " + s.file);
+    // CharLS spent 19 s on a damaged 8 x 6 JPEG-LS slice of 572 bytes (dicom_fuzzer), so the
+    // child gets 2 s plus 1 s per million pixels, ample for a real slice's decode.
+    const unsigned limit_s = unsigned(2 + uint64_t(s.rows) * s.columns / 1000000);
     if (pid == 0) {
         // The child dies by the signal itself: no sanitizer or fuzzer handler may report
-        // GDCM's crash as ours, and a hang ends after a minute.
+        // GDCM's crash as ours, and a hang ends at the alarm.
         for (int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE, SIGILL, SIGALRM}) ::signal(sig, SIG_DFL);
-        ::alarm(60);
+        ::alarm(limit_s);
         std::vector<char> pixels(buffer.size());
         Status st = guarded(s.file, [&] { return decode_with_gdcm(s, pixels); });
         if (st.ok()) std::memcpy(reply + 1, pixels.data(), pixels.size());
@@ -1123,6 +1126,9 @@ Status decode_with_gdcm_isolated(const Slice& s, std::vector<char>& buffer) {
     int wstatus = 0;
     while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
     }
+    if (WIFSIGNALED(wstatus) && WTERMSIG(wstatus) == SIGALRM)
+        return corrupt("GDCM took over " + std::to_string(limit_s) + " s decoding the compressed pixel data of slice file " +
+                       s.file + " (a damaged stream?)");
     if (WIFSIGNALED(wstatus) || !WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0 || reply->code < 0) {
         const std::string how = WIFSIGNALED(wstatus) ? "signal " + std::to_string(WTERMSIG(wstatus)) : "an exit";
         return corrupt("GDCM failed (" + how + ") decoding the compressed pixel data of slice file " + s.file);
