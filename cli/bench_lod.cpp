@@ -24,13 +24,7 @@
 namespace wvol::cli {
 namespace {
 
-std::string num(double v, const char* f = "%.2f") {
-    if (std::isnan(v)) return "-";
-    if (std::isinf(v)) return "inf";
-    char b[48];
-    std::snprintf(b, sizeof b, f, v);
-    return b;
-}
+std::string num(double v) { return format_cell(v, "%.2f"); }
 
 std::string with_commas(uint64_t v) {
     std::string s = std::to_string(v), o;

@@ -32,13 +32,7 @@ struct Entry {
     std::string image;
 };
 
-std::string fmt(double v, const char* f = "%.3f") {
-    if (std::isnan(v)) return "-";
-    if (std::isinf(v)) return "inf";
-    char b[48];
-    std::snprintf(b, sizeof b, f, v);
-    return b;
-}
+std::string fmt(double v, const char* f = "%.3f") { return format_cell(v, f); }
 
 std::string shell_quote(const std::string& s) {
     std::string o = "'";

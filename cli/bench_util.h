@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <optional>
 #include <sstream>
@@ -43,6 +44,15 @@ inline std::optional<std::vector<double>> parse_number_list(const std::string& s
 }
 
 // 7 -> "7", 7.5 -> "7.5": for JSON keys such as wvol_7.
+// A table cell: `v` by the printf format `f`; "-" for NaN (not measured), "inf" for an infinity.
+inline std::string format_cell(double v, const char* f) {
+    if (std::isnan(v)) return "-";
+    if (std::isinf(v)) return "inf";
+    char b[48];
+    std::snprintf(b, sizeof b, f, v);
+    return b;
+}
+
 inline std::string format_number(double v) {
     char b[32];
     std::snprintf(b, sizeof b, "%g", v);
