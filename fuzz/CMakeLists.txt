@@ -52,5 +52,10 @@ foreach(t ${WVOL_FUZZ_TARGETS})
     target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
     target_link_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined)
+    if(t STREQUAL roundtrip_fuzzer)
+      # Its input is bytes taken modulo sizes: nothing for comparison tracing to solve,
+      # while tracing its per-voxel checks cost time (codec/CMakeLists.txt, encode.cpp).
+      target_compile_options(${t} PRIVATE -fno-sanitize-coverage=trace-cmp)
+    endif()
   endif()
 endforeach()

@@ -14,6 +14,15 @@
 #include <cstdint>
 #include <limits>
 
+// Fuzz builds (WVOL_FUZZ_INSTRUMENT) leave the transforms uninstrumented: their control
+// flow never depends on the data, so coverage there tells libFuzzer nothing, and tracing
+// their loop tests took half of a small round trip's time.
+#if defined(__clang__) && __clang_major__ >= 13
+#define WVOL_NO_COVERAGE __attribute__((no_sanitize("coverage")))
+#else
+#define WVOL_NO_COVERAGE
+#endif
+
 namespace wvol::detail {
 
 inline constexpr int coef_index_l1(int g, int k) { return 8 + 7 * g + (k - 1); }
@@ -43,7 +52,7 @@ inline constexpr int haar_sign(int k, int p) { return (__builtin_popcount(unsign
 // Unnormalized 8-point Walsh-Hadamard transform: v[p] = sum_k sign(k,p) c[k].
 // It is its own inverse up to a factor 8.
 template <class T>
-inline void wht8(T* v) {
+WVOL_NO_COVERAGE inline void wht8(T* v) {
     for (int bit = 1; bit < 8; bit <<= 1)
         for (int i = 0; i < 8; ++i)
             if (!(i & bit)) {
@@ -56,7 +65,7 @@ inline void wht8(T* v) {
 // ---- lossy: averaging Haar ----
 // Forward: c = WHT(v / 8). Scaling first keeps |c| <= max|v|, so float never overflows.
 template <class T>
-inline void forward_average_cell(const T* voxels, T* coef) {
+WVOL_NO_COVERAGE inline void forward_average_cell(const T* voxels, T* coef) {
     T avg[8];
     for (int g = 0; g < 8; ++g) {
         T t[8];
@@ -72,7 +81,7 @@ inline void forward_average_cell(const T* voxels, T* coef) {
 // (avg[g] holds the group mean pre-scaled by 1/8, so that wht8(avg) yields A and D2.)
 
 template <class T>
-inline void inverse_average_cell(const T* coef, T* voxels) {
+WVOL_NO_COVERAGE inline void inverse_average_cell(const T* coef, T* voxels) {
     T avg[8];
     avg[0] = coef[0];
     for (int k = 1; k < 8; ++k) avg[k] = coef[k];
@@ -89,7 +98,7 @@ inline void inverse_average_cell(const T* coef, T* voxels) {
 // ---- lossless: integer S-transform by lifting ----
 // Per axis pair (x0, x1): d = x0 - x1, s = x1 + floor(d/2) = floor((x0 + x1)/2).
 // Axes in order x, y, z forward; z, y, x inverse. Details grow by one bit per axis pass.
-inline void lift_forward8(int64_t* v) {
+WVOL_NO_COVERAGE inline void lift_forward8(int64_t* v) {
     for (int bit = 1; bit < 8; bit <<= 1)
         for (int i = 0; i < 8; ++i)
             if (!(i & bit)) {
@@ -98,7 +107,7 @@ inline void lift_forward8(int64_t* v) {
                 v[i | bit] = d;
             }
 }
-inline void lift_inverse8(int64_t* v) {
+WVOL_NO_COVERAGE inline void lift_inverse8(int64_t* v) {
     for (int bit = 4; bit >= 1; bit >>= 1)
         for (int i = 0; i < 8; ++i)
             if (!(i & bit)) {
@@ -108,7 +117,7 @@ inline void lift_inverse8(int64_t* v) {
             }
 }
 
-inline void forward_lifting_cell(const int64_t* voxels, int64_t* coef) {
+WVOL_NO_COVERAGE inline void forward_lifting_cell(const int64_t* voxels, int64_t* coef) {
     int64_t avg[8];
     for (int g = 0; g < 8; ++g) {
         int64_t t[8];
@@ -157,7 +166,7 @@ inline float dequantize(int64_t q, float step) { return float(q) * step; }
 
 // v[p] of wht8 for one position p, by the same butterflies as the full network (so the
 // float result is bit-identical to wht8's), touching 7 of its 12 additions.
-inline float wht8_at(const float* v, int p) {
+WVOL_NO_COVERAGE inline float wht8_at(const float* v, int p) {
     float w[4], u[2];
     for (int j = 0; j < 4; ++j) w[j] = (p & 1) ? v[2 * j] - v[2 * j + 1] : v[2 * j] + v[2 * j + 1];
     for (int j = 0; j < 2; ++j) u[j] = (p & 2) ? w[2 * j] - w[2 * j + 1] : w[2 * j] + w[2 * j + 1];
@@ -165,7 +174,7 @@ inline float wht8_at(const float* v, int p) {
 }
 
 // lift_inverse8 evaluated at one position p.
-inline int64_t lift_inverse8_at(const int64_t* v, int p) {
+WVOL_NO_COVERAGE inline int64_t lift_inverse8_at(const int64_t* v, int p) {
     // z pass: pairs (i, i|4) for i in 0..3 -> keep the half with z bit = p's.
     int64_t a[4], b[2];
     for (int i = 0; i < 4; ++i) {
