@@ -24,7 +24,11 @@ run_one() {  # TARGET: fuzz it, then write its summary line to BUILD/fuzz-TARGET
   local log=$build/fuzz-$t.log
   # GDCM's own codecs leak on damaged streams (fuzz/lsan-gdcm.supp).
   [[ $t == dicom_fuzzer ]] && export LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan-gdcm.supp
-  "$build/fuzz/$t" "$build/corpus/$t" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 \
+  # Round trips: edges only. Hit-count features reward ever larger volumes, each new loop
+  # count a "feature", and the corpus drifted to 27-block inputs at under half the speed.
+  local extra=()
+  [[ $t == roundtrip_fuzzer ]] && extra+=(-use_counters=0)
+  "$build/fuzz/$t" "$build/corpus/$t" "${seeds[@]}" "${extra[@]}" -max_total_time="$seconds" -timeout=10 \
     -rss_limit_mb=2048 -malloc_limit_mb=1024 -artifact_prefix="fuzz/crashes/$t/" -print_final_stats=1 \
     > "$log" 2>&1
   local rc=$?
