@@ -16,6 +16,6 @@ install(DIRECTORY include/wvol DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 if(WVOL_FUZZ_INSTRUMENT)
   # The encoder reads voxels, not syntax: there are no magic values or lengths for
   # libFuzzer's comparison tracing to solve, and tracing every loop test of its transforms
-  # cost two thirds of roundtrip_fuzzer's time. Edge coverage stays.
+  # cost about half of roundtrip_fuzzer's time. Edge coverage stays.
   set_source_files_properties(src/encode.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize-coverage=trace-cmp)
 endif()
