@@ -753,6 +753,34 @@ TEST_CASE("DICOM must-fail: bad series are refused with the code and a message t
         CHECK(e.code() == ErrorCode::kCorrupt);
         CHECK_MESSAGE(e.message().find("no data set after the file meta information") != std::string::npos, e.message());
     }
+    SUBCASE("a file meta element twice (GDCM reads the data set in the first syntax, a walk in the last)") {
+        TempDir dir;
+        std::string b = ct_slice(spec, 0, 0).bytes();
+        std::string first;
+        DicomFile::element(first, kTransferSyntax, "UI", kExplicitLittle);
+        std::string second;
+        DicomFile::element(second, kTransferSyntax, "UI", "1.2.840.10008.1.2.2");  // big endian
+        const size_t at = b.find(first);
+        REQUIRE(at != std::string::npos);
+        b.insert(at + first.size(), second);
+        uint32_t group_length;
+        std::memcpy(&group_length, &b[140], 4);
+        group_length += uint32_t(second.size());
+        std::memcpy(&b[140], &group_length, 4);
+        dir.write("IM1", b);
+        const auto e = read_error(dir);
+        CHECK(e.code() == ErrorCode::kCorrupt);
+        CHECK_MESSAGE(e.message().find("file meta element (0002,0010) appears twice") != std::string::npos, e.message());
+    }
+    SUBCASE("a second Pixel Data element (GDCM decodes the first)") {
+        TempDir dir;
+        std::string b = ct_slice(spec, 0, 0).bytes();
+        DicomFile::element(b, kPixelData, "OW", std::string(24, '\0'));
+        dir.write("IM1", b);
+        const auto e = read_error(dir);
+        CHECK(e.code() == ErrorCode::kCorrupt);
+        CHECK_MESSAGE(e.message().find("a second Pixel Data element") != std::string::npos, e.message());
+    }
     SUBCASE("more voxels than the limit") {
         TempDir dir;
         write_series(dir, ct_series(spec, 3));

@@ -50,6 +50,7 @@
 #include <map>
 #include <new>
 #include <optional>
+#include <set>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -300,6 +301,7 @@ private:
     static constexpr uint32_t kUndefined = 0xffffffffu;
     static constexpr int kMaxDepth = 32;
     static constexpr uint32_t kItem = 0xfffee000u, kItemEnd = 0xfffee00du, kSequenceEnd = 0xfffee0ddu;
+    static constexpr uint32_t kPixelDataTag = 0x7fe00010u;
 
     Status read(uint64_t offset, void* buf, size_t n) {
         auto got = in_.read_at(offset, buf, n);
@@ -353,10 +355,19 @@ private:
     Result<uint64_t> meta(uint64_t offset) {
         std::string syntax;
         bool any = false;
+        std::set<uint16_t> seen;
         while (offset + 8 <= in_.size()) {
             uint8_t h[12];
             WVOL_RETURN_IF_ERROR(read(offset, h, 8));
             if (u16(h) != 0x0002) break;
+            // GDCM keeps the first of repeated elements, this walk the last: with two
+            // TransferSyntaxUIDs each would read the data set in a different syntax, and
+            // this check would vouch for a structure GDCM never sees.
+            if (!seen.insert(u16(h + 2)).second) {
+                char name[16];
+                std::snprintf(name, sizeof name, "(0002,%04x)", u16(h + 2));
+                return malformed(offset, std::string("file meta element ") + name + " appears twice");
+            }
             const char* vr = reinterpret_cast<const char*>(h + 4);
             if (!known_vr(vr)) return malformed(offset, "unknown VR in the file meta information");
             WVOL_RETURN_IF_ERROR(check_vr(offset, uint32_t(u16(h)) << 16 | u16(h + 2), vr));
@@ -406,6 +417,9 @@ private:
             if (tag == kItemEnd && until_delimiter) return delimiter(offset, h);
             if (tag >> 16 == 0xfffe) return malformed(offset, "item tag outside a sequence");
             if (tag >> 16 == 0x0002) return malformed(offset, "file meta element in the data set");
+            // GDCM decodes the first; the fragments kept here must be its.
+            if (tag == kPixelDataTag && depth == 0 && std::exchange(pixel_data_seen_, true))
+                return malformed(offset, "a second Pixel Data element");
             uint64_t header = 8;
             uint32_t length = 0;
             bool sequence_vr = false, bytes_vr = false;
@@ -429,7 +443,7 @@ private:
             const uint64_t value = offset + header;
             if (length == kUndefined) {
                 Result<uint64_t> after = uint64_t(0);
-                if (tag == 0x7fe00010u && (implicit_ || bytes_vr)) {
+                if (tag == kPixelDataTag && (implicit_ || bytes_vr)) {
                     after = fragments(value, end, depth == 0);
                 } else if (implicit_ || sequence_vr) {
                     // A UN of undefined length holds Implicit VR items (CP-246).
@@ -518,6 +532,7 @@ private:
     detail::InputFile& in_;
     const std::string& file_;
     bool implicit_ = false, big_ = false;
+    bool pixel_data_seen_ = false;  // in the data set, not in nested items
 
 public:
     // Found by run(): RLE Lossless, and the encapsulated pixel data's items (offset and
