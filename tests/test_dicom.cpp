@@ -428,6 +428,34 @@ TEST_CASE("DICOM pixel formats: signed 16, BitsStored 12 with overlay bits, unsi
             CHECK(i16_at(*v, 3) == (is_signed ? -1 : 255));
         }
     }
+    SUBCASE("8 allocated, 6 stored, signed (GDCM's raw codec asserts on it: read without it)") {
+        for (const bool with_high_bit : {true, false}) {
+            CAPTURE(with_high_bit);
+            TempDir dir;
+            auto slices = ct_series(spec, 2);
+            for (auto& f : slices) {
+                f.us(kBitsAllocated, 8);
+                f.us(kBitsStored, 6);
+                if (with_high_bit) {
+                    f.us(kHighBit, 5);
+                } else {
+                    f.erase(kHighBit);  // as dicom_fuzzer's input: BitsStored - 1 is assumed
+                }
+                f.us(kPixelRepresentation, 1);
+                f.erase(kRescaleIntercept);
+                // 31, -32, -1, 5 in 6 bits, with junk in the top two bits.
+                f.pixels(std::vector<uint8_t>{31, 0x60, 0xff, 0xc5});
+            }
+            write_series(dir, slices);
+            auto v = read_dicom_series(dir.path.string());
+            REQUIRE_MESSAGE(v.ok(), v.status().message());
+            CHECK(v->type == VoxelType::kI16);
+            CHECK(i16_at(*v, 0) == 31);
+            CHECK(i16_at(*v, 1) == -32);
+            CHECK(i16_at(*v, 2) == -1);
+            CHECK(i16_at(*v, 3) == 5);
+        }
+    }
 }
 
 TEST_CASE("DICOM JPEG lossless slices decode through GDCM") {
@@ -771,6 +799,17 @@ TEST_CASE("DICOM must-fail: bad series are refused with the code and a message t
         const auto e = read_error(dir);
         CHECK(e.code() == ErrorCode::kCorrupt);
         CHECK_MESSAGE(e.message().find("file meta element (0002,0010) appears twice") != std::string::npos, e.message());
+    }
+    SUBCASE("a compressed transfer syntax with native pixel data") {
+        TempDir dir;
+        DicomFile f = ct_slice(spec, 0, 0);
+        f.transfer_syntax = kJpegLossless;
+        dir.write("IM1", f.bytes());
+        const auto e = read_error(dir);
+        CHECK(e.code() == ErrorCode::kCorrupt);
+        CHECK_MESSAGE(e.message().find("slice file IM1 has the compressed transfer syntax 1.2.840.10008.1.2.4.70 but "
+                                       "its pixel data is not encapsulated") != std::string::npos,
+                      e.message());
     }
     SUBCASE("a second Pixel Data element (GDCM decodes the first)") {
         TempDir dir;

@@ -8,7 +8,8 @@ InstanceNumber, file names shuffled (name order is neither position nor instance
 non-square pixels so that a swapped PixelSpacing shows. A second copy is transcoded to
 JPEG lossless with `gdcmconv --jpeg` (lossless unless --lossy).
 
-Cases: each copy through `wvol-encode DIR --lossless` and `wvol-decode -o x.nrrd`, voxel
+Cases: each copy, and 10 slices of a crop in Implicit VR Little Endian and in Explicit VR
+Big Endian, through `wvol-encode DIR --lossless` and `wvol-decode -o x.nrrd`, voxel
 for voxel and geometry against pydicom; a directory of two series (refused with a listing,
 then chosen with --series); a series with a slice removed (the gap warning).
 
@@ -29,7 +30,7 @@ try:
     import numpy as np
     import pydicom
     from pydicom.dataset import Dataset, FileMetaDataset
-    from pydicom.uid import ExplicitVRLittleEndian, generate_uid
+    from pydicom.uid import ExplicitVRBigEndian, ExplicitVRLittleEndian, ImplicitVRLittleEndian, generate_uid
 except ImportError as e:
     print(f"interop dicom: skipped: {e} (needs Debian's python3-numpy and python3-pydicom)")
     sys.exit(SKIP)
@@ -93,8 +94,10 @@ def vectors(text):
     return [[float(c) for c in part.strip("()").split(",")] for part in text.split()]
 
 
-def write_series(directory, volume, z_range, series_uid, study_uid, frame_uid, description, seed):
-    """Slices z_range of `volume` as CT files with shuffled names; returns the file names."""
+def write_series(directory, volume, z_range, series_uid, study_uid, frame_uid, description, seed,
+                 syntax=ExplicitVRLittleEndian):
+    """Slices z_range of `volume` as CT files with shuffled names, in one of the three native
+    transfer syntaxes; returns the file names."""
     os.makedirs(directory, exist_ok=True)
     ks = list(z_range)
     names = [f"{n:08X}" for n in random.Random(seed).sample(range(1, 1 << 31), len(ks))]
@@ -102,11 +105,11 @@ def write_series(directory, volume, z_range, series_uid, study_uid, frame_uid, d
         meta = FileMetaDataset()
         meta.MediaStorageSOPClassUID = CT_IMAGE_STORAGE
         meta.MediaStorageSOPInstanceUID = generate_uid()
-        meta.TransferSyntaxUID = ExplicitVRLittleEndian
+        meta.TransferSyntaxUID = syntax
         ds = Dataset()
         ds.file_meta = meta
-        ds.is_little_endian = True
-        ds.is_implicit_VR = False
+        ds.is_little_endian = syntax != ExplicitVRBigEndian
+        ds.is_implicit_VR = syntax == ImplicitVRLittleEndian
         ds.SOPClassUID = CT_IMAGE_STORAGE
         ds.SOPInstanceUID = meta.MediaStorageSOPInstanceUID
         ds.Modality = "CT"
@@ -135,7 +138,8 @@ def write_series(directory, volume, z_range, series_uid, study_uid, frame_uid, d
         ds.RescaleIntercept = -1024
         ds.RescaleSlope = 1
         ds.RescaleType = "HU"
-        stored = (np.clip(volume[k].astype(np.int32), -1024, 65535 - 1024) + 1024).astype("<u2")
+        order = "<" if ds.is_little_endian else ">"  # pydicom writes PixelData bytes as given
+        stored = (np.clip(volume[k].astype(np.int32), -1024, 65535 - 1024) + 1024).astype(order + "u2")
         ds.PixelData = stored.tobytes()
         ds.save_as(os.path.join(directory, name), write_like_original=False)
     return names
@@ -235,9 +239,18 @@ def main():
             fail(f"gdcmconv --jpeg wrote transfer syntax {syntax}, expected JPEG lossless {JPEG_LOSSLESS_SV1}")
         check_round_trip("jpeg-lossless", jpeg, tools, work)
 
+        # The other native syntaxes (wvol reads their pixels itself, not through GDCM).
+        crop = vhm[:, 192:320, 192:320]
+        for label, syntax in (("implicit-little", ImplicitVRLittleEndian), ("explicit-big", ExplicitVRBigEndian)):
+            d = os.path.join(work, label)
+            write_series(d, crop, range(100, 110), generate_uid(), study, frame, "HEAD " + label, seed=4,
+                         syntax=syntax)
+            if pydicom.dcmread(os.path.join(d, os.listdir(d)[0])).file_meta.TransferSyntaxUID != syntax:
+                fail(f"{label}: pydicom did not write transfer syntax {syntax}")
+            check_round_trip(label, d, tools, work)
+
         # Two series in one directory: refused with a listing, then chosen by UID.
         two = os.path.join(work, "two")
-        crop = vhm[:, 192:320, 192:320]
         uid_a, uid_b = generate_uid(), generate_uid()
         write_series(two, crop, range(110, 116), uid_a, study, frame, "HEAD A", seed=1)
         write_series(two, crop, range(120, 124), uid_b, study, frame, "HEAD B", seed=2)

@@ -244,6 +244,13 @@ struct PixelLayout {
     }
 };
 
+// A native Pixel Data value: where it lies in the file; OW (16-bit words) or not.
+struct NativePixels {
+    uint64_t offset = 0;
+    uint32_t length = 0;
+    bool words = false;
+};
+
 struct Slice {
     std::string file, path;
     std::string series_uid, series_description;
@@ -259,6 +266,8 @@ struct Slice {
     bool rle = false;  // RLE Lossless: decoded here, not by GDCM
     std::string transfer_syntax;
     std::vector<std::pair<uint64_t, uint32_t>> fragments;  // offset and length of each
+    bool native_syntax = false, big_endian = false;
+    std::optional<NativePixels> native;  // read here, not by GDCM
 };
 
 // Turns what GDCM throws into a status that names the file; GDCM is not built to
@@ -403,6 +412,8 @@ private:
         implicit_ = syntax == "1.2.840.10008.1.2";
         rle = syntax == "1.2.840.10008.1.2.5";
         big_ = syntax == "1.2.840.10008.1.2.2";
+        big_endian = big_;
+        native_syntax = implicit_ || big_ || syntax == "1.2.840.10008.1.2.1";
         return offset;
     }
 
@@ -459,6 +470,9 @@ private:
                 continue;
             }
             if (value + length > end) return truncated(offset);
+            if (tag == kPixelDataTag && depth == 0) {
+                native_pixels = NativePixels{value, length, !implicit_ && !std::memcmp(h + 4, "OW", 2)};
+            }
             // An SQ holds items; GDCM also reads an implicit or UN value that starts with
             // an item tag as a sequence.
             bool holds_items = !implicit_ && !std::memcmp(h + 4, "SQ", 2);
@@ -541,6 +555,10 @@ public:
     bool rle = false;
     std::string transfer_syntax;
     std::vector<std::pair<uint64_t, uint32_t>> pixel_fragments;
+    // Native (uncompressed) syntaxes: Implicit or Explicit VR Little Endian, Explicit VR Big
+    // Endian; and the data set's Pixel Data when it has a defined length.
+    bool native_syntax = false, big_endian = false;
+    std::optional<NativePixels> native_pixels;
 };
 
 // The slice in `path`, or nullopt with `skip_reason` set for a file that is not a
@@ -580,6 +598,9 @@ Result<std::optional<Slice>> scan_file(const std::string& path, const std::strin
     s.rle = structure.rle;
     s.transfer_syntax = structure.transfer_syntax;
     s.fragments = std::move(structure.pixel_fragments);
+    s.native_syntax = structure.native_syntax;
+    s.big_endian = structure.big_endian;
+    s.native = structure.native_pixels;
     auto frames = a.integer(kNumberOfFrames);
     if (!frames.ok()) return frames.status();
     if (*frames && **frames > 1) {
@@ -1065,7 +1086,35 @@ Status check_compressed_header(const Slice& s) {
     return Status::Ok();
 }
 
-// GDCM decodes every other transfer syntax, raw and compressed.
+// Native pixel data is read here, not through GDCM's raw codec, which asserts on legal
+// layouts it does not expect (8 bits allocated with fewer stored: dicom_fuzzer).
+Status read_native(const Slice& s, std::vector<char>& buffer) {
+    if (!s.native_syntax) {
+        return corrupt("slice file " + s.file + " has the compressed transfer syntax " + s.transfer_syntax +
+                       " but its pixel data is not encapsulated");
+    }
+    if (!s.native) return corrupt("slice file " + s.file + " has no pixel data");
+    if (s.big_endian && s.pixels.bits_allocated == 8 && s.native->words) {
+        // Two samples to a word, byte-swapped: a corner of a retired syntax, not worth a code path.
+        return unsupported("slice file " + s.file + " has 8-bit pixels in OW words in Explicit VR Big Endian");
+    }
+    const size_t bytes = size_t(s.rows) * s.columns * (s.pixels.bits_allocated / 8);
+    if (s.native->length < bytes) {
+        return Status(ErrorCode::kTruncated, "slice file " + s.file + " has " + std::to_string(s.native->length) +
+                                                 " bytes of pixel data, Rows x Columns need " + std::to_string(bytes));
+    }
+    detail::InputFile in;
+    WVOL_RETURN_IF_ERROR(in.open(s.path, "slice file " + s.file));
+    auto got = in.read_at(s.native->offset, buffer.data(), bytes);
+    if (!got.ok()) return got.status();
+    if (*got != bytes) return Status(ErrorCode::kTruncated, "slice file " + s.file + " ends within its pixel data");
+    if (s.big_endian && s.pixels.bits_allocated == 16) {
+        for (size_t i = 0; i + 1 < bytes; i += 2) std::swap(buffer[i], buffer[i + 1]);
+    }
+    return Status::Ok();
+}
+
+// GDCM decodes the compressed transfer syntaxes other than RLE.
 Status decode_with_gdcm(const Slice& s, std::vector<char>& buffer) {
     gdcm::ImageReader reader;
     reader.SetFileName(s.path.c_str());
@@ -1159,13 +1208,11 @@ Result<std::pair<int32_t, int32_t>> decode_slice(const Slice& s, std::vector<cha
                                                  uint16_t* stage) {
     if (s.rle) {
         WVOL_RETURN_IF_ERROR(decode_rle(s, buffer));
+    } else if (s.fragments.empty()) {
+        WVOL_RETURN_IF_ERROR(read_native(s, buffer));
     } else {
-        if (s.fragments.empty()) {
-            WVOL_RETURN_IF_ERROR(decode_with_gdcm(s, buffer));
-        } else {
-            WVOL_RETURN_IF_ERROR(check_compressed_header(s));
-            WVOL_RETURN_IF_ERROR(decode_with_gdcm_isolated(s, buffer));
-        }
+        WVOL_RETURN_IF_ERROR(check_compressed_header(s));
+        WVOL_RETURN_IF_ERROR(decode_with_gdcm_isolated(s, buffer));
     }
     const size_t pixels = size_t(s.rows) * s.columns;
     const size_t width = s.pixels.bits_allocated / 8;
