@@ -13,9 +13,9 @@
 //
 // Only Part 10 files (128-byte preamble, "DICM") are read; each file's element structure
 // is checked here before GDCM sees it (see StructureCheck). Slice attributes are parsed
-// here from the values GDCM reads (never its ImageHelper heuristics); GDCM's ImageReader
-// only decodes the pixels, which is where the transfer syntaxes (JPEG lossless and
-// others) are handled.
+// here from the values GDCM reads (never its ImageHelper heuristics). Native and RLE pixel
+// data are read here; GDCM's ImageReader decodes only the other compressed syntaxes (JPEG
+// lossless and others), in a child process (decode_with_gdcm_isolated).
 #include "wvol/volume_io.h"
 
 #ifdef WVOL_WITH_GDCM
