@@ -412,7 +412,6 @@ private:
         implicit_ = syntax == "1.2.840.10008.1.2";
         rle = syntax == "1.2.840.10008.1.2.5";
         big_ = syntax == "1.2.840.10008.1.2.2";
-        big_endian = big_;
         native_syntax = implicit_ || big_ || syntax == "1.2.840.10008.1.2.1";
         return offset;
     }
@@ -557,8 +556,9 @@ public:
     std::vector<std::pair<uint64_t, uint32_t>> pixel_fragments;
     // Native (uncompressed) syntaxes: Implicit or Explicit VR Little Endian, Explicit VR Big
     // Endian; and the data set's Pixel Data when it has a defined length.
-    bool native_syntax = false, big_endian = false;
+    bool native_syntax = false;
     std::optional<NativePixels> native_pixels;
+    bool big_endian() const { return big_; }
 };
 
 // The slice in `path`, or nullopt with `skip_reason` set for a file that is not a
@@ -599,7 +599,7 @@ Result<std::optional<Slice>> scan_file(const std::string& path, const std::strin
     s.transfer_syntax = structure.transfer_syntax;
     s.fragments = std::move(structure.pixel_fragments);
     s.native_syntax = structure.native_syntax;
-    s.big_endian = structure.big_endian;
+    s.big_endian = structure.big_endian();
     s.native = structure.native_pixels;
     auto frames = a.integer(kNumberOfFrames);
     if (!frames.ok()) return frames.status();
