@@ -48,13 +48,18 @@ foreach(t ${WVOL_FUZZ_TARGETS})
   endif()
   if(WVOL_BUILD_FUZZERS)
     add_executable(${t} ${t}.cpp)
-    target_link_libraries(${t} PRIVATE ${WVOL_FUZZ_LIBS_${t}})
+    if(t STREQUAL roundtrip_fuzzer AND TARGET wvol_codec_untraced)
+      target_link_libraries(${t} PRIVATE wvol_codec_untraced)
+    else()
+      target_link_libraries(${t} PRIVATE ${WVOL_FUZZ_LIBS_${t}})
+    endif()
     target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
     target_link_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined)
     if(t STREQUAL roundtrip_fuzzer)
       # Its input is bytes taken modulo sizes: nothing for comparison tracing to solve,
-      # while tracing its per-voxel checks cost time (codec/CMakeLists.txt, encode.cpp).
+      # while tracing its per-voxel checks cost time (codec/CMakeLists.txt: nor does the
+      # codec it links).
       target_compile_options(${t} PRIVATE -fno-sanitize-coverage=trace-cmp)
     endif()
   endif()
