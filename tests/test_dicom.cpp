@@ -800,6 +800,23 @@ TEST_CASE("DICOM must-fail: bad series are refused with the code and a message t
         CHECK(e.code() == ErrorCode::kCorrupt);
         CHECK_MESSAGE(e.message().find("file meta element (0002,0010) appears twice") != std::string::npos, e.message());
     }
+    SUBCASE("a sequence in the file meta information (GDCM asserts on it)") {
+        TempDir dir;
+        std::string b = ct_slice(spec, 0, 0).bytes();
+        std::string sequence;
+        DicomFile::element(sequence, 0x00020031u, "SQ", std::string(2, '\0'));
+        b.insert(144, sequence);  // right after the group length
+        uint32_t group_length;
+        std::memcpy(&group_length, &b[140], 4);
+        group_length += uint32_t(sequence.size());
+        std::memcpy(&b[140], &group_length, 4);
+        dir.write("IM1", b);
+        const auto e = read_error(dir);
+        CHECK(e.code() == ErrorCode::kCorrupt);
+        CHECK_MESSAGE(e.message().find("slice file IM1 is malformed at byte 144: a sequence in the file meta "
+                                       "information") != std::string::npos,
+                      e.message());
+    }
     SUBCASE("a compressed transfer syntax with native pixel data") {
         TempDir dir;
         DicomFile f = ct_slice(spec, 0, 0);

@@ -379,6 +379,8 @@ private:
             }
             const char* vr = reinterpret_cast<const char*>(h + 4);
             if (!known_vr(vr)) return malformed(offset, "unknown VR in the file meta information");
+            // No file meta element is a sequence, and GDCM's meta reader asserts on one.
+            if (std::memcmp(vr, "SQ", 2) == 0) return malformed(offset, "a sequence in the file meta information");
             WVOL_RETURN_IF_ERROR(check_vr(offset, uint32_t(u16(h)) << 16 | u16(h + 2), vr));
             uint64_t header = 8;
             uint32_t length = u16(h + 6);
