@@ -247,7 +247,9 @@ header="dataset,method,setting,tolerance,bytes,ratio,bits_per_voxel,rmse,psnr_db
 for row in "p32,wvol,keep=3," "p32,wvol,keep=7," "p32,wvol_lossless,lossless,,[0-9]+,[0-9.]+,[0-9.]+,0,inf,inf,0," "p32,zstd,level=3," "p32,zstd,level=19,"; do
   grep -qE "^$row" sweep/results-p32.csv || bad "sweep CSV has $row" "$(cat sweep/results-p32.csv)"
 done
-if grep -q '"zfp_version": null' sweep/results-p32.json; then
+have_zfp=1
+grep -q '"zfp_version": null' sweep/results-p32.json && have_zfp=0
+if ((!have_zfp)); then
   echo "# zfp not built in: no zfp rows to check"
 else
   grep -qE '^p32,zfp,tol=' sweep/results-p32.csv && grep -qE '^p32,zfp_matched,keep=7,[0-9.e+]+,' sweep/results-p32.csv \
@@ -263,8 +265,12 @@ PATH=/nonexistent "$bin/wvol" report p32.nrrd --sweep 3 --out nognuplot --repeat
 rc=$?
 [[ $rc -eq 0 && -f nognuplot/results-p32.csv ]] && grep -q "gnuplot is not on PATH" err.txt && ok "sweep without gnuplot: one line, exit 0" || bad "sweep without gnuplot" "exit $rc: $(cat err.txt)"
 expect_ok "report --stability" "$bin/wvol" report --stability --out stab
+# Only zfp's rows turn NaN/Inf into numbers (make test installs no zfp); wvol's own
+# failure, the overshoot on extreme floats at a low keep, shows either way.
+failure="NaN/Inf turned into numbers"
+((have_zfp)) || failure="extremes_f32 | wvol | keep=5 .*overshoots: max error > value range"
 [[ -f stab/stability.md && -f stab/stability.csv ]] && grep -q "nan_inf_f32 | wvol | keep=5 " stab/stability.md &&
-  grep -q "NaN/Inf turned into numbers" stab/stability.md && ok "stability table names each case and what went wrong" ||
+  grep -q "$failure" stab/stability.md && ok "stability table names each case and what went wrong" ||
   bad "stability table" "$(ls stab; head -5 stab/stability.md)"
 expect_fail "report --stability refuses existing tables" 1 "stab/stability.md: already exists" "$bin/wvol" report --stability --out stab
 expect_fail "report --stability takes no ORIGINAL" 2 "give no ORIGINAL" "$bin/wvol" report head.nrrd --stability
