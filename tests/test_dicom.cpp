@@ -657,6 +657,18 @@ TEST_CASE("DICOM without positions: InstanceNumber order and header spacing, wit
     }
 }
 
+// Inserts an encoded element into the file meta group of a Part 10 file and updates the
+// group length (at byte 140, the value of the first element, (0002,0000) UL).
+namespace {
+void insert_meta_element(std::string& file, size_t at, const std::string& element) {
+    file.insert(at, element);
+    uint32_t group_length;
+    std::memcpy(&group_length, &file[140], 4);
+    group_length += uint32_t(element.size());
+    std::memcpy(&file[140], &group_length, 4);
+}
+}  // namespace
+
 TEST_CASE("DICOM must-fail: bad series are refused with the code and a message that says why") {
     REQUIRE_DICOM();
     SeriesSpec spec;
@@ -790,11 +802,7 @@ TEST_CASE("DICOM must-fail: bad series are refused with the code and a message t
         DicomFile::element(second, kTransferSyntax, "UI", "1.2.840.10008.1.2.2");  // big endian
         const size_t at = b.find(first);
         REQUIRE(at != std::string::npos);
-        b.insert(at + first.size(), second);
-        uint32_t group_length;
-        std::memcpy(&group_length, &b[140], 4);
-        group_length += uint32_t(second.size());
-        std::memcpy(&b[140], &group_length, 4);
+        insert_meta_element(b, at + first.size(), second);
         dir.write("IM1", b);
         const auto e = read_error(dir);
         CHECK(e.code() == ErrorCode::kCorrupt);
@@ -805,11 +813,7 @@ TEST_CASE("DICOM must-fail: bad series are refused with the code and a message t
         std::string b = ct_slice(spec, 0, 0).bytes();
         std::string sequence;
         DicomFile::element(sequence, 0x00020031u, "SQ", std::string(2, '\0'));
-        b.insert(144, sequence);  // right after the group length
-        uint32_t group_length;
-        std::memcpy(&group_length, &b[140], 4);
-        group_length += uint32_t(sequence.size());
-        std::memcpy(&b[140], &group_length, 4);
+        insert_meta_element(b, 144, sequence);  // right after the group length
         dir.write("IM1", b);
         const auto e = read_error(dir);
         CHECK(e.code() == ErrorCode::kCorrupt);
