@@ -83,6 +83,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                     }
             std::vector<uint8_t> block(4096 * vs);
             v->block(cx / 4, cy / 4, cz / 4, block.data());
+            for (uint32_t k = 0; k < 16; ++k)
+                for (uint32_t j = 0; j < 16; ++j)
+                    for (uint32_t i = 0; i < 16; ++i) {
+                        const uint32_t x = cx / 4 * 16 + i, y = cy / 4 * 16 + j, z = cz / 4 * 16 + k;
+                        if (x < d.x && y < d.y && z < d.z)
+                            WVOL_FUZZ_CHECK(same(value(block, type, (k * 16 + j) * 16 + i), value(full, type, index(x, y, z))));
+                    }
             std::vector<uint32_t> xyz;
             for (int q = 0; q < 32; ++q) {
                 xyz.push_back(uint32_t(next(d.x)));

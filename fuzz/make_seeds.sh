@@ -29,12 +29,20 @@ for f in formats/testvectors/v2.0/*.wvol formats/testvectors/v1.0/*.wvol $c/deco
   { printf '\x2a\x00\x00\x00\x00\x00\x00\x00'; cat "$f"; } > "$c/access_fuzzer/$(basename "$f")"
 done
 
-# Round trip: type, 3 sizes, keep byte, then voxel bytes.
-printf '\x01\x10\x10\x10\x06\x00\x10\xff\x7f\x00\x80' > $c/roundtrip_fuzzer/i16-17cubed-keep7
-printf '\x03\x05\x03\x02\x63\x00\x00\xc0\x7f\x00\x00\x80\x7f\xff\xff\x7f\x7f\x01\x00\x00\x00' > $c/roundtrip_fuzzer/f32-nan-inf-max-keep100
-printf '\x00\x27\x27\x27\xc8\x01\x02\x03\x04\x05' > $c/roundtrip_fuzzer/u8-40cubed-lossless
-printf '\x02\x00\x00\x00\x00' > $c/roundtrip_fuzzer/u16-1x1x1
-printf '\x03\x20\x01\x11\x31\x00\x00\x80\x00\x01\x00\x00\x00' > $c/roundtrip_fuzzer/f32-subnormal-keep50
+# Round trip: type, 3 sizes, keep byte, scene byte (and its voxel picks), then voxel bytes.
+printf '\x01\x10\x10\x10\x06\x00\x00\x10\xff\x7f\x00\x80' > $c/roundtrip_fuzzer/i16-17cubed-keep7
+printf '\x03\x05\x03\x02\x63\x00\x00\x00\xc0\x7f\x00\x00\x80\x7f\xff\xff\x7f\x7f\x01\x00\x00\x00' > $c/roundtrip_fuzzer/f32-nan-inf-max-keep100
+printf '\x00\x27\x27\x27\xc8\x00\x01\x02\x03\x04\x05' > $c/roundtrip_fuzzer/u8-40cubed-lossless
+printf '\x02\x00\x00\x00\x00\x00' > $c/roundtrip_fuzzer/u16-1x1x1
+printf '\x03\x20\x01\x11\x31\x00\x00\x00\x80\x00\x01\x00\x00\x00' > $c/roundtrip_fuzzer/f32-subnormal-keep50
+# Scenes on 40 x 16 x 16, three blocks across: rows of a ramp, 128s, 255s; [255, 255] hides
+# the first (the rule looks at its neighbour too).
+{ printf '\x00\xc7\x0f\x0f\x06\x80\x27\x00\x27\x00'; for i in $(seq 0 15); do printf "\\x$(printf %02x $i)"; done
+  for i in $(seq 16); do printf '\x80'; done; for i in $(seq 8); do printf '\xff'; done; } > $c/roundtrip_fuzzer/u8-40x16x16-keep7-scene
+# Two intervals, [0, 3] and [0, 0], and spend_on_visible; rows of 0 and 3, 1000s, 2000s:
+# the third block is hidden.
+{ printf '\x03\xc7\x0f\x0f\x31\x83\x00\x00\x01\x00\x00\x00\x00\x00'; for i in $(seq 8); do printf '\x00\x00\x00\x00\x00\x00\x40\x40'; done
+  for i in $(seq 16); do printf '\x00\x00\x7a\x44'; done; for i in $(seq 8); do printf '\x00\x00\xfa\x44'; done; } > $c/roundtrip_fuzzer/f32-40x16x16-keep50-scene2-spend
 
 # NRRD: what the writer makes, and hand-made headers.
 "$wvol" phantom -o "$work/p.nrrd" --size 8 -q -f && cp "$work/p.nrrd" $c/nrrd_fuzzer/phantom-8.nrrd

@@ -2,7 +2,13 @@
 // encoded twice (on 1 and on 2 threads: the bytes must be identical) and decoded.
 // Lossless must be exact to the bit; lossy must be finite where the input is finite and
 // keep every non-finite voxel bit for bit; the min-max headers must bound the result.
+// Half the lossy inputs are encoded once more for a scene of one or two value intervals
+// taken from their own voxels (EncodeOptions::scene): the same invariants hold, and without
+// spend_on_visible a block the scene does not hide (recomputed here by the header's rule)
+// decodes exactly as without the scene, and a hidden one keeps its cell averages.
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "fuzz_util.h"
@@ -20,11 +26,63 @@ double get(const std::vector<uint8_t>& buf, wvol::VoxelType t, uint64_t i) {
     return 0;
 }
 
+// Lossy: finite where the input is finite, non-finite voxels bit for bit, and every finite
+// value inside its block's min-max header.
+void check_lossy(const std::vector<uint8_t>& voxels, const std::vector<uint8_t>& out, wvol::VoxelType t,
+                 const wvol::Dims& d, const wvol::CompressedVolume& v) {
+    const size_t vs = wvol::voxel_size(t);
+    for (uint64_t i = 0; i < d.count(); ++i) {
+        const double x = get(voxels, t, i), y = get(out, t, i);
+        if (std::isfinite(x)) {
+            WVOL_FUZZ_CHECK(std::isfinite(y));
+        } else {
+            WVOL_FUZZ_CHECK(std::memcmp(&voxels[i * vs], &out[i * vs], vs) == 0);
+        }
+        const uint32_t x0 = uint32_t(i % d.x), y0 = uint32_t(i / d.x % d.y), z0 = uint32_t(i / (uint64_t(d.x) * d.y));
+        if (std::isfinite(y)) {
+            WVOL_FUZZ_CHECK(y >= v.block_min(x0 / 16, y0 / 16, z0 / 16));
+            WVOL_FUZZ_CHECK(y <= v.block_max(x0 / 16, y0 / 16, z0 / 16));
+        }
+    }
+}
+
+// Per block of the 16^3 grid, whether `visible` hides it: the range of the original voxels
+// (as float, NaN left out) of the block and its up to 26 neighbours meets no interval.
+std::vector<bool> hidden_blocks(const std::vector<uint8_t>& voxels, wvol::VoxelType t, const wvol::Dims& d,
+                                const std::vector<wvol::ValueInterval>& visible) {
+    const uint32_t nx = (d.x + 15) / 16, ny = (d.y + 15) / 16, nz = (d.z + 15) / 16;
+    const size_t n = size_t(nx) * ny * nz;
+    std::vector<float> lo(n, std::numeric_limits<float>::infinity()), hi(n, -std::numeric_limits<float>::infinity());
+    for (uint64_t i = 0; i < d.count(); ++i) {
+        const float f = float(get(voxels, t, i));
+        const uint32_t x = uint32_t(i % d.x), y = uint32_t(i / d.x % d.y), z = uint32_t(i / (uint64_t(d.x) * d.y));
+        const size_t b = (size_t(z / 16) * ny + y / 16) * nx + x / 16;
+        if (f < lo[b]) lo[b] = f;
+        if (f > hi[b]) hi[b] = f;
+    }
+    std::vector<bool> hidden(n);
+    for (uint32_t bz = 0; bz < nz; ++bz)
+        for (uint32_t by = 0; by < ny; ++by)
+            for (uint32_t bx = 0; bx < nx; ++bx) {
+                float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+                for (uint32_t z = bz ? bz - 1 : 0; z <= std::min(bz + 1, nz - 1); ++z)
+                    for (uint32_t y = by ? by - 1 : 0; y <= std::min(by + 1, ny - 1); ++y)
+                        for (uint32_t x = bx ? bx - 1 : 0; x <= std::min(bx + 1, nx - 1); ++x) {
+                            mn = std::min(mn, lo[(size_t(z) * ny + y) * nx + x]);
+                            mx = std::max(mx, hi[(size_t(z) * ny + y) * nx + x]);
+                        }
+                bool meets = false;
+                for (const wvol::ValueInterval& v : visible) meets |= double(mn) <= v.hi && v.lo <= double(mx);
+                hidden[(size_t(bz) * ny + by) * nx + bx] = !meets;
+            }
+    return hidden;
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     wvol::fuzz::Input in(data, size);
-    const auto type = static_cast<wvol::VoxelType>(in.take<uint8_t>() % 4);
+    const auto type = static_cast<wvol::VoxelType>(1 + in.take<uint8_t>() % 4);  // kU8 .. kF32
     // Any size up to 40, but mostly up to 17 (one block, or one plus a sliver), where a run
     // costs a few blocks rather than 27: three quarters of the byte values map there.
     auto extent = [&in] {
@@ -34,6 +92,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const uint32_t dx = extent(), dy = extent(), dz = extent();
     const wvol::Dims d{dx, dy, dz};
     const uint8_t keep_byte = in.take<uint8_t>();
+    // A scene from bit 7: one interval, or two (bit 0), between voxels the next bytes pick;
+    // bit 1 spends the details on the visible blocks.
+    const uint8_t scene_byte = in.take<uint8_t>();
+    uint16_t picks[4] = {};
+    if (scene_byte & 0x80)
+        for (int k = 0; k < 2 + 2 * (scene_byte & 1); ++k) picks[k] = in.take<uint16_t>();
     const size_t vs = wvol::voxel_size(type);
     std::vector<uint8_t> voxels(size_t(d.count()) * vs);
     // The voxels: the rest of the input, repeated; zeros when there is none.
@@ -66,18 +130,41 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         WVOL_FUZZ_CHECK(out == voxels);
         return 0;
     }
-    for (uint64_t i = 0; i < d.count(); ++i) {
-        const double x = get(voxels, type, i), y = get(out, type, i);
-        if (std::isfinite(x)) {
-            WVOL_FUZZ_CHECK(std::isfinite(y));
-        } else {
-            WVOL_FUZZ_CHECK(std::memcmp(&voxels[i * vs], &out[i * vs], vs) == 0);
-        }
-        const uint32_t x0 = uint32_t(i % d.x), y0 = uint32_t(i / d.x % d.y), z0 = uint32_t(i / (uint64_t(d.x) * d.y));
-        if (std::isfinite(y)) {
-            WVOL_FUZZ_CHECK(y >= v->block_min(x0 / 16, y0 / 16, z0 / 16));
-            WVOL_FUZZ_CHECK(y <= v->block_max(x0 / 16, y0 / 16, z0 / 16));
-        }
+    check_lossy(voxels, out, type, d, *v);
+    if (!(scene_byte & 0x80)) return 0;
+
+    wvol::EncodeOptions so = eo;
+    for (int k = 0; k < 1 + (scene_byte & 1); ++k) {
+        const double p = get(voxels, type, picks[2 * k] % d.count()), q = get(voxels, type, picks[2 * k + 1] % d.count());
+        if (std::isnan(p) || std::isnan(q)) return 0;
+        so.scene.visible.push_back({std::min(p, q), std::max(p, q)});
     }
+    so.spend_on_visible = scene_byte & 2;
+    auto sa = wvol::encode(view, so);
+    WVOL_FUZZ_CHECK(sa.ok());
+    so.threads = 1;
+    auto sb = wvol::encode(view, so);
+    WVOL_FUZZ_CHECK(sb.ok() && sa->bytes == sb->bytes);
+    WVOL_FUZZ_CHECK(wvol::validate(sa->bytes.data(), sa->bytes.size(), o).ok());
+    auto sv = wvol::CompressedVolume::from_bytes(sa->bytes.data(), sa->bytes.size(), o);
+    WVOL_FUZZ_CHECK(sv.ok());
+    WVOL_FUZZ_CHECK(sv->info().scene_visible.size() == so.scene.visible.size());
+    std::vector<uint8_t> sout(voxels.size());
+    WVOL_FUZZ_CHECK(sv->decode(sout.data(), sout.size(), 1).ok());
+    check_lossy(voxels, sout, type, d, *sv);
+    const std::vector<bool> hidden = hidden_blocks(voxels, type, d, so.scene.visible);
+    WVOL_FUZZ_CHECK(sa->stats.hidden_blocks <= uint64_t(std::count(hidden.begin(), hidden.end(), true)));
+    if (so.spend_on_visible) return 0;
+    const uint32_t nbx = (d.x + 15) / 16, nby = (d.y + 15) / 16;
+    for (uint64_t i = 0; i < d.count(); ++i) {
+        const uint32_t x = uint32_t(i % d.x), y = uint32_t(i / d.x % d.y), z = uint32_t(i / (uint64_t(d.x) * d.y));
+        if (!hidden[(size_t(z / 16) * nby + y / 16) * nbx + x / 16])
+            WVOL_FUZZ_CHECK(std::memcmp(&out[i * vs], &sout[i * vs], vs) == 0);
+    }
+    // Cell averages (level 2) are kept everywhere, hidden blocks included.
+    const size_t avg_bytes = size_t(v->dims_at_level(2).count()) * vs;
+    std::vector<uint8_t> avg(avg_bytes), savg(avg_bytes);
+    WVOL_FUZZ_CHECK(v->decode(avg.data(), avg_bytes, 1, 2).ok() && sv->decode(savg.data(), avg_bytes, 1, 2).ok());
+    WVOL_FUZZ_CHECK(avg == savg);
     return 0;
 }

@@ -27,7 +27,7 @@ run_one() {  # TARGET: fuzz it, then write its summary line to BUILD/fuzz-TARGET
   # Round trips: edges only. Hit-count features reward ever larger volumes, each new loop
   # count a "feature", and the corpus drifted to 27-block inputs at under half the speed.
   # And schedule inputs by their run time too (cheap ones up to 30x as often): from the same
-  # corpus side by side, 1.73x the executions at the same edge coverage (fuzz/README.md).
+  # corpus side by side, 1.42x the executions at the same edge coverage (fuzz/README.md).
   local extra=()
   [[ $t == roundtrip_fuzzer ]] && extra+=(-use_counters=0 -entropic_scale_per_exec_time=1)
   "$build/fuzz/$t" "$build/corpus/$t" "${seeds[@]}" "${extra[@]}" -max_total_time="$seconds" -timeout=10 \
