@@ -37,8 +37,8 @@ printf '\x02\x00\x00\x00\x00\x00' > $c/roundtrip_fuzzer/u16-1x1x1
 printf '\x03\x20\x01\x11\x31\x00\x00\x00\x80\x00\x01\x00\x00\x00' > $c/roundtrip_fuzzer/f32-subnormal-keep50
 # Scenes on 40 x 16 x 16, three blocks across: rows of a ramp, 128s, 255s; [255, 255] hides
 # the first (the rule looks at its neighbour too).
-{ printf '\x00\xc7\x0f\x0f\x06\x80\x27\x00\x27\x00'; for i in $(seq 0 15); do printf "\\x$(printf %02x $i)"; done
-  for i in $(seq 16); do printf '\x80'; done; for i in $(seq 8); do printf '\xff'; done; } > $c/roundtrip_fuzzer/u8-40x16x16-keep7-scene
+{ printf '\x00\xc7\x0f\x0f\x00\x80\x27\x00\x27\x00'; for i in $(seq 0 15); do printf "\\x$(printf %02x $i)"; done
+  for i in $(seq 16); do printf '\x80'; done; for i in $(seq 8); do printf '\xff'; done; } > $c/roundtrip_fuzzer/u8-40x16x16-keep1-scene
 # Two intervals, [0, 3] and [0, 0], and spend_on_visible; rows of 0 and 3, 1000s, 2000s:
 # the third block is hidden.
 { printf '\x03\xc7\x0f\x0f\x31\x83\x00\x00\x01\x00\x00\x00\x00\x00'; for i in $(seq 8); do printf '\x00\x00\x00\x00\x00\x00\x40\x40'; done

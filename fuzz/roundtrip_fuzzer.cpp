@@ -3,9 +3,10 @@
 // Lossless must be exact to the bit; lossy must be finite where the input is finite and
 // keep every non-finite voxel bit for bit; the min-max headers must bound the result.
 // Half the lossy inputs are encoded once more for a scene of one or two value intervals
-// taken from their own voxels (EncodeOptions::scene): the same invariants hold, and without
-// spend_on_visible a block the scene does not hide (recomputed here by the header's rule)
-// decodes exactly as without the scene, and a hidden one keeps its cell averages.
+// taken from their own voxels (EncodeOptions::scene): the same invariants hold; a block the
+// scene hides (recomputed here by the header's rule) keeps only its cell averages, or is
+// exact; and without spend_on_visible every other block decodes exactly as without the
+// scene, and a hidden block that was lossy keeps the same averages.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -154,17 +155,38 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     check_lossy(voxels, sout, type, d, *sv);
     const std::vector<bool> hidden = hidden_blocks(voxels, type, d, so.scene.visible);
     WVOL_FUZZ_CHECK(sa->stats.hidden_blocks <= uint64_t(std::count(hidden.begin(), hidden.end(), true)));
-    if (so.spend_on_visible) return 0;
+    // Blocks not hidden decode as without the scene (unless the details were spent on them).
+    // A hidden block keeps only its cell averages, so each of its cells is one value, or it
+    // is exact (a block that needs to be, e.g. with NaN, stays so).
     const uint32_t nbx = (d.x + 15) / 16, nby = (d.y + 15) / 16;
+    std::vector<uint8_t> exact(hidden.size(), 1), flat(hidden.size(), 1), lossy_before(hidden.size(), 0);
     for (uint64_t i = 0; i < d.count(); ++i) {
         const uint32_t x = uint32_t(i % d.x), y = uint32_t(i / d.x % d.y), z = uint32_t(i / (uint64_t(d.x) * d.y));
-        if (!hidden[(size_t(z / 16) * nby + y / 16) * nbx + x / 16])
-            WVOL_FUZZ_CHECK(std::memcmp(&out[i * vs], &sout[i * vs], vs) == 0);
+        const size_t b = (size_t(z / 16) * nby + y / 16) * nbx + x / 16;
+        const uint8_t* got = &sout[i * vs];
+        if (!hidden[b]) {
+            if (!so.spend_on_visible) WVOL_FUZZ_CHECK(std::memcmp(&out[i * vs], got, vs) == 0);
+            continue;
+        }
+        const uint64_t corner = (uint64_t(z & ~3u) * d.y + (y & ~3u)) * d.x + (x & ~3u);  // of its cell
+        exact[b] &= std::memcmp(got, &voxels[i * vs], vs) == 0;
+        flat[b] &= std::memcmp(got, &sout[corner * vs], vs) == 0;
+        lossy_before[b] |= std::memcmp(&out[i * vs], &voxels[i * vs], vs) != 0;
     }
-    // Cell averages (level 2) are kept everywhere, hidden blocks included.
-    const size_t avg_bytes = size_t(v->dims_at_level(2).count()) * vs;
+    for (size_t b = 0; b < hidden.size(); ++b)
+        if (hidden[b]) WVOL_FUZZ_CHECK(exact[b] || flat[b]);
+    if (so.spend_on_visible) return 0;
+    // And the averages it keeps are those of its lossy record without the scene. (A block
+    // coded exactly without the scene, its record being longer than its voxels, has a
+    // short record once hidden: its level 2 then comes from other numbers.)
+    const wvol::Dims cells = v->dims_at_level(2);
+    const size_t avg_bytes = size_t(cells.count()) * vs;
     std::vector<uint8_t> avg(avg_bytes), savg(avg_bytes);
     WVOL_FUZZ_CHECK(v->decode(avg.data(), avg_bytes, 1, 2).ok() && sv->decode(savg.data(), avg_bytes, 1, 2).ok());
-    WVOL_FUZZ_CHECK(avg == savg);
+    for (uint64_t c = 0; c < cells.count(); ++c) {
+        const uint32_t x = uint32_t(c % cells.x), y = uint32_t(c / cells.x % cells.y), z = uint32_t(c / (uint64_t(cells.x) * cells.y));
+        const size_t b = (size_t(z / 4) * nby + y / 4) * nbx + x / 4;
+        if (!hidden[b] || lossy_before[b]) WVOL_FUZZ_CHECK(std::memcmp(&avg[c * vs], &savg[c * vs], vs) == 0);
+    }
     return 0;
 }

@@ -62,9 +62,10 @@ struct EncodeOptions {
     // with those of its (up to 26) neighbouring blocks meets no `scene.visible` interval:
     // a renderer's trilinear samples and central-difference gradients that read the block
     // read only that neighbourhood, so nothing its details change can show. Hidden blocks
-    // keep their cell averages and min-max header, and drop their details; every other
-    // block is coded exactly as without a scene (same threshold, same record). Exact
-    // blocks stay exact. The file (minor 2) records the scene.
+    // keep only their cell averages (and the min-max header of those); every other block
+    // is coded exactly as without a scene (same threshold, same record). Blocks that must
+    // be exact (NaN, Inf, |v| > 1e37) stay exact; one coded exactly only because its record
+    // would outgrow its voxels is hidden like the others. The file (minor 2) records the scene.
     Scene scene;
     // With a scene: choose the threshold over the blocks that are not hidden, so the
     // details a normal encode at keep_percent keeps buy more detail where it shows.
