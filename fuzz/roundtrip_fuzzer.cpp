@@ -27,6 +27,14 @@ double get(const std::vector<uint8_t>& buf, wvol::VoxelType t, uint64_t i) {
     return 0;
 }
 
+// Voxel i's coordinates in a grid of dims d (x fastest).
+struct Xyz {
+    uint32_t x, y, z;
+};
+Xyz coords(uint64_t i, const wvol::Dims& d) {
+    return {uint32_t(i % d.x), uint32_t(i / d.x % d.y), uint32_t(i / (uint64_t(d.x) * d.y))};
+}
+
 // Lossy: finite where the input is finite, non-finite voxels bit for bit, and every finite
 // value inside its block's min-max header.
 void check_lossy(const std::vector<uint8_t>& voxels, const std::vector<uint8_t>& out, wvol::VoxelType t,
@@ -39,7 +47,7 @@ void check_lossy(const std::vector<uint8_t>& voxels, const std::vector<uint8_t>&
         } else {
             WVOL_FUZZ_CHECK(std::memcmp(&voxels[i * vs], &out[i * vs], vs) == 0);
         }
-        const uint32_t x0 = uint32_t(i % d.x), y0 = uint32_t(i / d.x % d.y), z0 = uint32_t(i / (uint64_t(d.x) * d.y));
+        const auto [x0, y0, z0] = coords(i, d);
         if (std::isfinite(y)) {
             WVOL_FUZZ_CHECK(y >= v.block_min(x0 / 16, y0 / 16, z0 / 16));
             WVOL_FUZZ_CHECK(y <= v.block_max(x0 / 16, y0 / 16, z0 / 16));
@@ -56,7 +64,7 @@ std::vector<bool> hidden_blocks(const std::vector<uint8_t>& voxels, wvol::VoxelT
     std::vector<float> lo(n, std::numeric_limits<float>::infinity()), hi(n, -std::numeric_limits<float>::infinity());
     for (uint64_t i = 0; i < d.count(); ++i) {
         const float f = float(get(voxels, t, i));
-        const uint32_t x = uint32_t(i % d.x), y = uint32_t(i / d.x % d.y), z = uint32_t(i / (uint64_t(d.x) * d.y));
+        const auto [x, y, z] = coords(i, d);
         const size_t b = (size_t(z / 16) * ny + y / 16) * nx + x / 16;
         if (f < lo[b]) lo[b] = f;
         if (f > hi[b]) hi[b] = f;
@@ -161,7 +169,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const uint32_t nbx = (d.x + 15) / 16, nby = (d.y + 15) / 16;
     std::vector<uint8_t> exact(hidden.size(), 1), flat(hidden.size(), 1), lossy_before(hidden.size(), 0);
     for (uint64_t i = 0; i < d.count(); ++i) {
-        const uint32_t x = uint32_t(i % d.x), y = uint32_t(i / d.x % d.y), z = uint32_t(i / (uint64_t(d.x) * d.y));
+        const auto [x, y, z] = coords(i, d);
         const size_t b = (size_t(z / 16) * nby + y / 16) * nbx + x / 16;
         const uint8_t* got = &sout[i * vs];
         if (!hidden[b]) {
@@ -184,7 +192,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     std::vector<uint8_t> avg(avg_bytes), savg(avg_bytes);
     WVOL_FUZZ_CHECK(v->decode(avg.data(), avg_bytes, 1, 2).ok() && sv->decode(savg.data(), avg_bytes, 1, 2).ok());
     for (uint64_t c = 0; c < cells.count(); ++c) {
-        const uint32_t x = uint32_t(c % cells.x), y = uint32_t(c / cells.x % cells.y), z = uint32_t(c / (uint64_t(cells.x) * cells.y));
+        const auto [x, y, z] = coords(c, cells);
         const size_t b = (size_t(z / 4) * nby + y / 4) * nbx + x / 4;
         if (!hidden[b] || lossy_before[b]) WVOL_FUZZ_CHECK(std::memcmp(&avg[c * vs], &savg[c * vs], vs) == 0);
     }
