@@ -36,6 +36,9 @@ public:
     Status() = default;
     Status(ErrorCode code, std::string message) : code_(code), message_(std::move(message)) {}
     static Status Ok() { return {}; }
+    // kCorrupt: input whose fields are inconsistent or out of range. Every reader (the
+    // codec, the volume-file readers, the transfer-function parsers) says it this way.
+    static Status Corrupt(std::string message) { return {ErrorCode::kCorrupt, std::move(message)}; }
 
     bool ok() const { return code_ == ErrorCode::kOk; }
     ErrorCode code() const { return code_; }
