@@ -9,8 +9,9 @@ DATA ?=
 all: build
 
 # Open MPI is part of the core set: `wvol render` runs under mpirun, and ctest checks it.
+# zfp, zstd, gnuplot and VTK too: ctest runs the peers, the benchmarks and the charts.
 deps:
-	@scripts/install-deps.sh core mpi interop
+	@scripts/install-deps.sh core mpi interop bench
 
 $(BUILD)/CMakeCache.txt: | deps
 	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) > $(BUILD).configure.log 2>&1 || { cat $(BUILD).configure.log; exit 1; }

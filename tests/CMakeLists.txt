@@ -40,20 +40,30 @@ if(WVOL_TSAN)
     WVOL_TESTVECTORS_DIR="${PROJECT_SOURCE_DIR}/formats/testvectors")
 endif()
 
-# Unit tests run without data; the "data" suite reads ../shared/data and skips with a
-# message (ctest "skipped", never "passed") when a file is missing.
-add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data,corruption)
-# The DICOM tests feed GDCM damaged streams, on which its codecs leak (fuzz/lsan-gdcm.supp).
-set_tests_properties(unit PROPERTIES
-  ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/fuzz/lsan-gdcm.supp")
+# Unit tests need nothing but the build. What may be missing has a suite and an entry of
+# its own, which skips with a message (exit 77: ctest "skipped", never "passed"): "data"
+# reads ../shared/data, "peers" needs zfp, "dicom" GDCM, "memory-limits" a build without
+# sanitizers. A filter that matches no test case fails (tests/test_main.cpp).
+add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data,corruption,peers,dicom,memory-limits)
 # Single-byte damage and truncation of a reference .wvol (tests/test_corruption.cpp).
 add_test(NAME corruption COMMAND wvol_tests --test-suite=corruption)
 add_test(NAME data COMMAND wvol_tests --test-suite=data --test-case-exclude=*vhm_head*)
 add_test(NAME data_vhm_head COMMAND wvol_tests --test-suite=data --test-case=*vhm_head*)
-set_tests_properties(data data_vhm_head PROPERTIES SKIP_RETURN_CODE 77)
+add_test(NAME peers COMMAND wvol_tests --test-suite=peers)
+add_test(NAME dicom COMMAND wvol_tests --test-suite=dicom)
+add_test(NAME memory_limits COMMAND wvol_tests --test-suite=memory-limits)
+set_tests_properties(data data_vhm_head peers dicom memory_limits PROPERTIES SKIP_RETURN_CODE 77)
+# The DICOM tests feed GDCM damaged streams, on which its codecs leak (fuzz/lsan-gdcm.supp).
+set_tests_properties(unit dicom PROPERTIES
+  ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/fuzz/lsan-gdcm.supp")
 
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE_DIR:wvol>
   ${PROJECT_SOURCE_DIR}/formats/testvectors)
+# A decode under ulimit -v: a clean refusal or an exact output (skipped under sanitizers).
+add_test(NAME cli_memory_limit COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/memory_limit_test.sh $<TARGET_FILE_DIR:wvol>)
+# Every `wvol bench` command and the charts, on a small phantom (needs gnuplot and VTK).
+add_test(NAME cli_bench COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bench_test.sh $<TARGET_FILE_DIR:wvol> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_memory_limit cli_bench PROPERTIES SKIP_RETURN_CODE 77)
 # Scene-aware encoding: wvol-encode --scene, then wvol info showing the scene.
 add_test(NAME cli_scene COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_test.sh $<TARGET_FILE_DIR:wvol>)
 

@@ -41,6 +41,8 @@
 #include "layout.h"
 #include "block_gather.h"
 #include "digest.h"
+// test_util.h checks with doctest; this generator is no doctest binary.
+#define DOCTEST_CONFIG_DISABLE
 #include "test_util.h"
 #include "wvol/wvol.h"
 

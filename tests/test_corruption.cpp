@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "data_files.h"
 #include "test_util.h"
 #include "wvol/wvol.h"
 
@@ -254,15 +255,14 @@ constexpr uint64_t kMiB = uint64_t(1) << 20;
 }  // namespace
 
 TEST_SUITE("bad input") {
-    TEST_CASE("decompression bombs are refused before any large allocation") {
-        // Skipped under sanitizers: their shadow memory and allocator defeat RLIMIT_DATA.
+    // Its own suite and ctest entry: under sanitizers it is a reported skip, since their
+    // shadow memory and allocator defeat RLIMIT_DATA.
+    TEST_CASE("decompression bombs are refused before any large allocation" * doctest::test_suite("memory-limits")) {
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-        MESSAGE("skipped: RLIMIT_DATA cannot bound a sanitizer build");
-        return;
+        return wvol::test::skip("RLIMIT_DATA cannot bound a sanitizer build");
 #elif defined(__has_feature)
 #if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-        MESSAGE("skipped: RLIMIT_DATA cannot bound a sanitizer build");
-        return;
+        return wvol::test::skip("RLIMIT_DATA cannot bound a sanitizer build");
 #endif
 #endif
         const std::vector<uint8_t> good = one_big_chunk_file();

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "data_files.h"
 #include "temp_dir.h"
 #include "wvol/volume_io.h"
 
@@ -246,12 +247,13 @@ wvol::Status read_error(const TempDir& dir, const DicomOptions& options = {}, co
 #define REQUIRE_DICOM()                                                             \
     do {                                                                            \
         if (!dicom_supported()) {                                                   \
-            MESSAGE("skipped: this build has no DICOM support (GDCM not found)");   \
-            return;                                                                 \
+            return wvol::test::skip("this build has no DICOM support (GDCM not found)"); \
         }                                                                           \
     } while (0)
 
 }  // namespace
+
+TEST_SUITE_BEGIN("dicom");
 
 TEST_CASE("DICOM series: sorted along the normal, geometry in LPS, rescaled to HU as i16") {
     REQUIRE_DICOM();
@@ -883,3 +885,5 @@ TEST_CASE("DICOM must-fail: bad series are refused with the code and a message t
         CHECK(g.status().code() == ErrorCode::kIo);
     }
 }
+
+TEST_SUITE_END();

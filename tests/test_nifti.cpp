@@ -637,7 +637,7 @@ TEST_CASE("NIfTI must-fail inputs") {
     CHECK(contains(fifo.status().message(), "NIfTI input must be a regular file"));
 }
 
-TEST_CASE("NIfTI: headsq through .nii.gz equals the NRRD voxels") {
+TEST_CASE("NIfTI: headsq through .nii.gz equals the NRRD voxels" * doctest::test_suite("data")) {
     auto path = wvol::test::data_file("headsq.nrrd");
     if (!path) return;
     auto src = read_volume(*path, std::nullopt);

@@ -7,12 +7,15 @@
 #include <limits>
 #include <vector>
 
+#include "data_files.h"
 #include "peers.h"
 #include "quality.h"
 #include "test_util.h"
 
 namespace wvol::test {
 namespace {
+
+TEST_SUITE_BEGIN("peers");
 
 template <class T>
 std::vector<T> smooth_field(Dims d, double amplitude, double offset) {
@@ -42,7 +45,7 @@ void check_type(VoxelType type, double amplitude, double offset) {
     REQUIRE(zs2.ok());
     CHECK(std::memcmp(zs2->decoded.data(), data.data(), in.bytes()) == 0);
 
-    if (!cli::zfp_available()) return;
+    if (!cli::zfp_available()) return skip("zfp is not built in (install libzfp-dev, then reconfigure)");
     for (double scale : {1.0, 1.5}) {
         CAPTURE(scale);
         auto z = cli::zfp_accuracy(in, 3.0, scale, 1);
@@ -77,7 +80,7 @@ TEST_CASE("peers: zfp refuses NaN and Inf unless asked, and never crashes on the
     auto zs = cli::zstd_raw(in, 19, 1);
     REQUIRE(zs.ok());
     CHECK(std::memcmp(zs->decoded.data(), data.data(), in.bytes()) == 0);
-    if (!cli::zfp_available()) return;
+    if (!cli::zfp_available()) return skip("zfp is not built in (install libzfp-dev, then reconfigure)");
     auto z = cli::zfp_accuracy(in, 0.1);
     CHECK(z.status().code() == ErrorCode::kNonFinite);
     CHECK(z.status().message().find("3 non-finite") == 0);
@@ -92,6 +95,8 @@ TEST_CASE("peers: zfp refuses NaN and Inf unless asked, and never crashes on the
     CHECK(cli::zfp_accuracy(in, 0).status().code() == ErrorCode::kInvalidArgument);
     CHECK(cli::zfp_accuracy(in, 1, 0).status().code() == ErrorCode::kInvalidArgument);
 }
+
+TEST_SUITE_END();
 
 }  // namespace
 }  // namespace wvol::test

@@ -20,6 +20,25 @@ uint64_t size_bound(uint64_t raw_bytes, uint64_t blocks, uint64_t chunks) {
     return raw_bytes + 17 * blocks + 32 * chunks + 136;
 }
 
+// See check_case: the sum over one voxel's 15 coefficients of the largest error each can
+// carry, from the encoder's threshold and the file's steps.
+double error_bound(const Encoded& enc, VoxelType type, const cli::Quality& q) {
+    const double t = enc.stats.threshold;
+    // The steps of the cell averages, level-2 and level-1 details: header offsets 56, 60
+    // and 64, float32 (formats/wvol.md, "Header").
+    auto header_f32 = [&](size_t at) {
+        float f;
+        std::memcpy(&f, enc.bytes.data() + at, 4);
+        return double(f);
+    };
+    const double s_avg = header_f32(56), s2 = header_f32(60), s1 = header_f32(64);
+    double bound = s_avg / 2 + 7 * std::max(t / 8, s2 / 2) + 7 * std::max(t / std::sqrt(8.0), s1 / 2);
+    // Integers round to nearest once; float32 arithmetic errs by a few ulps of the values.
+    const double magnitude = std::max(std::fabs(q.original_min), std::fabs(q.original_max));
+    bound += type == VoxelType::kF32 ? 1e-5 * magnitude : 0.5;
+    return bound * (1 + 1e-6);
+}
+
 bool same_nonfinite(float a, float b) {
     if (std::isnan(a)) return std::isnan(b);
     return a == b;
@@ -58,11 +77,14 @@ void check_case(const std::string& name, double keep, bool lossless) {
     // Non-finite voxels keep their class (NaN, +Inf, -Inf); finite ones stay finite.
     CHECK(q.nonfinite_kept == q.nonfinite_original);
     CHECK(q.finite_became_nonfinite == 0);
-    // No wraparound: a wrapped int16 sum would miss by ~65536. Thresholding may
-    // overshoot (a dropped detail no longer cancels its siblings), but within twice
-    // the value range, plus one unit of rounding.
+    // The error every voxel is guaranteed. A voxel is its cell average plus 7 level-2 and
+    // 7 level-1 details, each with sign +-1 (formats/wvol.md, "Transform 1"), so its error
+    // is at most the sum of those 15 coefficients' errors: half a step for a kept one,
+    // below threshold / weight for a dropped one (weights 8 and sqrt 8), plus the final
+    // rounding. Exact blocks are exact. This catches wraparound, a coefficient dropped
+    // above the threshold, and a mis-signed or mis-scaled inverse.
     const double range = q.original_max - q.original_min;
-    CHECK(q.max_abs_error <= 2 * range * (1 + 1e-6) + 1);
+    if (!lossless) CHECK(q.max_abs_error <= error_bound(*enc, in.type, q));
     // Keeping every detail leaves only quantization: within a unit for integers, a
     // thousandth of the range for floats (subnormals included).
     if (keep == 100 && !lossless) CHECK(q.max_abs_error <= (in.type == VoxelType::kF32 ? 1e-3 * range : 1.0));

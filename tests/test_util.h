@@ -8,6 +8,8 @@
 #include <random>
 #include <vector>
 
+#include <doctest/doctest.h>
+
 #include "wvol/wvol.h"
 
 namespace wvol::test {
@@ -105,11 +107,13 @@ inline double value_at(const TestVolume& t, uint64_t i) {
     return 0;
 }
 
+// The whole volume at level 0; a failed decode fails the test (two failed decodes must
+// never compare equal as two buffers of zeros).
 inline TestVolume decode_all(const CompressedVolume& cv, int threads = 0) {
     const VolumeInfo& info = cv.info();
     TestVolume t{info.type, info.dims, std::vector<uint8_t>(info.original_bytes)};
-    Status s = cv.decode(t.bytes.data(), t.bytes.size(), threads);
-    (void)s;
+    const Status s = cv.decode(t.bytes.data(), t.bytes.size(), threads);
+    REQUIRE_MESSAGE(s.ok(), "decode failed: " << s.message());
     return t;
 }
 
