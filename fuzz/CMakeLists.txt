@@ -39,9 +39,13 @@ foreach(t ${WVOL_FUZZ_TARGETS})
   target_link_libraries(${t}_replay PRIVATE ${WVOL_FUZZ_LIBS_${t}})
   target_include_directories(${t}_replay PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   if(WVOL_BUILD_TESTS)
+    # The replay fails on a missing path: name the crashes folder only where there is one.
+    set(_crashes)
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/crashes/${t})
+      set(_crashes ${CMAKE_CURRENT_SOURCE_DIR}/crashes/${t})
+    endif()
     add_test(NAME fuzz_replay_${t}
-      COMMAND ${t}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${CMAKE_CURRENT_SOURCE_DIR}/crashes/${t}
-              ${WVOL_FUZZ_SEEDS_${t}})
+      COMMAND ${t}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${_crashes} ${WVOL_FUZZ_SEEDS_${t}})
     # GDCM's codecs leak on damaged streams; LeakSanitizer (sanitizer builds) must not fail on them.
     set_tests_properties(fuzz_replay_${t} PROPERTIES
       ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan-gdcm.supp")

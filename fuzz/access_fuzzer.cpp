@@ -44,6 +44,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (!wvol::validate(in.rest(), in.rest_size(), o).ok()) return 0;
     auto v = wvol::CompressedVolume::from_bytes(in.rest(), in.rest_size(), o);
     WVOL_FUZZ_CHECK(v.ok());
+    wvol::fuzz::accepted();
     const wvol::VoxelType type = v->info().type;
     const size_t vs = wvol::voxel_size(type);
     for (int level = 0; level <= 2; ++level) {

@@ -15,6 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         WVOL_FUZZ_CHECK(!valid);
         return 0;
     }
+    if (valid) wvol::fuzz::accepted();
     const wvol::VolumeInfo& info = v->info();
     for (int level = 0; level <= 2; ++level) {
         const wvol::Dims d = v->dims_at_level(level);

@@ -43,6 +43,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     wvol::io::DicomReport report;
     auto v = wvol::io::read_dicom_series(scratch_dir(), {}, lim, &report);
     if (v.ok()) {
+        wvol::fuzz::accepted();
         WVOL_FUZZ_CHECK(v->dims.count() <= lim.max_voxels);
         WVOL_FUZZ_CHECK(v->dims.z == 1 && report.slices == 1);
         WVOL_FUZZ_CHECK(v->data.size() == size_t(v->dims.count()) * wvol::voxel_size(v->type));

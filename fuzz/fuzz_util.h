@@ -45,6 +45,15 @@ inline std::string scratch_file(const uint8_t* data, size_t size, const char* su
     return path;
 }
 
+// Inputs that got past the target's first check (a file that validates, a volume that
+// reads, an encode that succeeds). The replay driver fails when no input of a run did: a
+// corpus the target refuses at the door tests nothing but the door.
+inline size_t& accepted_inputs() {
+    static size_t n = 0;
+    return n;
+}
+inline void accepted() { ++accepted_inputs(); }
+
 // A finding: the target's own invariant broke (libFuzzer saves the input).
 #define WVOL_FUZZ_CHECK(cond)                                                                  \
     do {                                                                                       \

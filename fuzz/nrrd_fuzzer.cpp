@@ -9,6 +9,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     lim.max_voxels = uint64_t(1) << 22;
     auto v = wvol::io::read_nrrd(path, lim);
     if (v.ok()) {
+        wvol::fuzz::accepted();
         WVOL_FUZZ_CHECK(v->dims.count() <= lim.max_voxels);
         WVOL_FUZZ_CHECK(v->data.size() == size_t(v->dims.count()) * wvol::voxel_size(v->type));
     }

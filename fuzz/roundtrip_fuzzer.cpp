@@ -123,6 +123,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     eo.threads = 1;
     auto a = wvol::encode(view, eo);
     if (!a.ok()) return 0;  // e.g. refused input; never a crash
+    wvol::fuzz::accepted();
     eo.threads = 2;
     auto b = wvol::encode(view, eo);
     WVOL_FUZZ_CHECK(b.ok());

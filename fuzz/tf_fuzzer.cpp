@@ -8,6 +8,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string path = wvol::fuzz::scratch_file(data, size, xml ? ".xml" : ".json");
     auto tf = wvol::render::load_transfer_function(path);
     if (!tf.ok()) return 0;
+    wvol::fuzz::accepted();
     WVOL_FUZZ_CHECK(!tf->color.empty() && !tf->opacity.empty());
     // A loaded TF must render: a 2^3 volume, one 4x4 image.
     const uint8_t vox[8] = {0, 50, 100, 150, 200, 250, 25, 75};
