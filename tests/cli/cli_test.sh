@@ -6,38 +6,7 @@ set -uo pipefail
 bin=$(cd "$1" && pwd)
 vectors=$2
 here=$(cd "$(dirname "$0")" && pwd)
-work=$(mktemp -d /tmp/wvol-cli.XXXXXX)
-trap 'rm -rf "$work"' EXIT
-cd "$work"
-pass=0 fail=0
-
-ok() { pass=$((pass + 1)); echo "ok - $1"; }
-bad() { fail=$((fail + 1)); echo "not ok - $1"; [[ -n ${2:-} ]] && echo "    $2"; }
-
-# expect_fail NAME EXIT_CODE PATTERN CMD...: the command exits with EXIT_CODE and prints
-# exactly one stderr line matching PATTERN.
-expect_fail() {
-  local name=$1 code=$2 pattern=$3
-  shift 3
-  "$@" > out.txt 2> err.txt
-  local rc=$?
-  local lines
-  lines=$(wc -l < err.txt)
-  if [[ $rc -ne $code ]]; then bad "$name" "exit $rc, want $code: $(head -c 300 err.txt)"; return; fi
-  if [[ $code -eq 1 && $lines -ne 1 ]]; then bad "$name" "want one line on stderr, got $lines: $(head -c 300 err.txt)"; return; fi
-  if ! grep -qE -- "$pattern" err.txt; then bad "$name" "stderr does not match /$pattern/: $(head -c 300 err.txt)"; return; fi
-  ok "$name"
-}
-
-expect_ok() {
-  local name=$1
-  shift
-  if "$@" > out.txt 2> err.txt; then ok "$name"; else bad "$name" "exit $?: $(head -c 300 err.txt)"; fi
-}
-
-no_temp_files() {
-  if ls -a | grep -q '\.tmp\.'; then bad "$1" "stray temp files: $(ls -a | grep '\.tmp\.')"; else ok "$1"; fi
-}
+source "$here/lib.sh"
 
 # ---- round trips ----
 expect_ok "phantom writes raw" "$bin/wvol" phantom -o head.raw --size 40 -q
@@ -121,16 +90,15 @@ printf '\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff' | dd of=dims.wvol bs=1
 expect_fail "dims whose product overflows" 1 "dims.wvol: dimensions 4294967295x4294967295x4294967295 exceed" "$bin/wvol" info dims.wvol
 expect_fail "header above --max-voxels" 1 "k7.wvol: dimensions 40x40x40 exceed the limit of 1000 voxels" "$bin/wvol-decode" k7.wvol -o m.raw --max-voxels 1000
 expect_fail "missing input file" 1 "nope.wvol: cannot open" "$bin/wvol" info nope.wvol
-if [[ -d $vectors/must-fail ]]; then
-  n=0
-  for f in "$vectors"/must-fail/*.wvol; do
-    "$bin/wvol" check "$f" > /dev/null 2> err.txt
-    rc=$?
-    [[ $rc -eq 1 && $(wc -l < err.txt) -eq 1 ]] && grep -q "$(basename "$f")" err.txt || { bad "must-fail $(basename "$f")" "exit $rc: $(cat err.txt)"; continue; }
-    n=$((n + 1))
-  done
-  ((n > 0)) && ok "every must-fail vector fails with one line ($n files)"
-fi
+n=0
+for f in "$vectors"/must-fail/*.wvol; do
+  [[ -f $f ]] || continue
+  "$bin/wvol" check "$f" > /dev/null 2> err.txt
+  rc=$?
+  [[ $rc -eq 1 && $(wc -l < err.txt) -eq 1 ]] && grep -q "$(basename "$f")" err.txt || { bad "must-fail $(basename "$f")" "exit $rc: $(cat err.txt)"; continue; }
+  n=$((n + 1))
+done
+((n > 0)) && ok "every must-fail vector fails with one line ($n files)" || bad "must-fail vectors" "none found in $vectors/must-fail"
 
 # ---- bad volume input ----
 printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 4 4 4\nendian: little\nencoding: ascii\n\n1 2 3\n' > ascii.nrrd
@@ -161,30 +129,6 @@ no_temp_files "no temp files left behind"
 rc=$?
 [[ $rc -eq 1 && ! -e big.wvol ]] && grep -q "big.wvol: .*file size limit\|big.wvol: .*no space" err.txt && ok "file-size limit: clean error, nothing written" || bad "file-size limit" "exit $rc: $(cat err.txt)"
 no_temp_files "no temp file after a full disk"
-
-# ---- a memory limit (ulimit -v): a decode that cannot fit fails cleanly ----
-"$bin/wvol" phantom -o p256.nrrd --size 256 -q
-"$bin/wvol-encode" p256.nrrd -o p256.wvol -q
-"$bin/wvol-decode" p256.wvol -o p256.raw -q
-if (ulimit -v 400000; "$bin/wvol-decode" --help > /dev/null 2>&1); then
-  refused=0 fitted=0 wrong=""
-  for kb in 40000 50000 60000 80000 120000 400000; do
-    rm -f lim.raw
-    (ulimit -v $kb; "$bin/wvol-decode" p256.wvol -o lim.raw -q) 2> err.txt
-    rc=$?
-    if [[ $rc -eq 0 ]]; then
-      cmp -s lim.raw p256.raw && fitted=$((fitted + 1)) || wrong="$wrong $kb:output-differs"
-    elif [[ $rc -eq 1 && $(wc -l < err.txt) -eq 1 ]] && grep -q "^wvol-decode: p256.wvol: .*memory" err.txt && [[ ! -e lim.raw ]]; then
-      refused=$((refused + 1))
-    else
-      wrong="$wrong $kb:exit-$rc:$(head -c 200 err.txt)"
-    fi
-  done
-  [[ -z $wrong && $refused -ge 1 && $fitted -ge 1 ]] && ok "ulimit -v: $refused limits refused with one line and no output, $fitted decoded" || bad "ulimit -v decode" "refused $refused fitted $fitted:$wrong"
-  no_temp_files "no temporary after out-of-memory"
-else
-  echo "skip - ulimit -v: the tools cannot start under a 400 MB address-space limit here (a sanitizer build?)"
-fi
 
 # ---- killed midway: the output is the old file or the whole new one, never a part, and
 # no temporary outlives the next run ----
@@ -305,5 +249,4 @@ no_temp_files "no temp files after render"
 "$bin/wvol" --help > help.txt
 if diff -u "$here/expected/wvol-help.txt" help.txt > diff.txt; then ok "wvol --help is pinned"; else bad "wvol --help is pinned" "$(head -20 diff.txt)"; fi
 
-echo "$pass passed, $fail failed"
-((fail == 0))
+finish

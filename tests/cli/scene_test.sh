@@ -3,20 +3,8 @@
 # Usage: scene_test.sh BIN_DIR
 set -uo pipefail
 bin=$(cd "$1" && pwd)
-work=$(mktemp -d /tmp/wvol-scene.XXXXXX)
-trap 'rm -rf "$work"' EXIT
-cd "$work"
-pass=0 fail=0
-
-ok() { pass=$((pass + 1)); echo "ok - $1"; }
-bad() { fail=$((fail + 1)); echo "not ok - $1"; [[ -n ${2:-} ]] && echo "    $2"; }
-
-# check NAME CMD...: the command exits 0; its stdout is in out.txt, its stderr in err.txt.
-check() {
-  local name=$1
-  shift
-  if "$@" > out.txt 2> err.txt; then ok "$name"; else bad "$name" "exit $?: $(head -c 300 err.txt)"; fi
-}
+here=$(cd "$(dirname "$0")" && pwd)
+source "$here/lib.sh"
 
 # In HU: a ball of soft tissue (40) with a bone core (700) in one corner of air (-1000),
 # so a skin and bone scene hides the air far from it.
@@ -36,38 +24,38 @@ with open("head.nrrd", "wb") as f:
     f.write(b"NRRD0004\ntype: short\ndimension: 3\nsizes: 96 96 64\nendian: little\nencoding: raw\n\n" + bytes(vox))
 PY
 [[ -s head.nrrd ]] && ok "test volume" || bad "test volume"
-check "plain encode" "$bin/wvol-encode" head.nrrd -o plain.wvol --keep 7 -q
-check "scene encode" "$bin/wvol-encode" head.nrrd -o scene.wvol --keep 7 --scene skin --scene bone
+expect_ok "plain encode" "$bin/wvol-encode" head.nrrd -o plain.wvol --keep 7 -q
+expect_ok "scene encode" "$bin/wvol-encode" head.nrrd -o scene.wvol --keep 7 --scene skin --scene bone
 [[ $(wc -l < err.txt) -eq 1 ]] && grep -qE "scene skin, bone: [1-9][0-9]* hidden blocks, [0-9]+ details dropped" err.txt &&
   ok "summary line names the scene, hidden blocks and dropped details" || bad "summary line" "$(cat err.txt)"
 # The scene's description (the opacity points) takes about 2.5 KB of header.
 [[ $(stat -c %s scene.wvol) -le $(( $(stat -c %s plain.wvol) + 3000 )) ]] && ok "scene file is no larger but for its header" ||
   bad "scene file size" "$(stat -c %s plain.wvol scene.wvol)"
-check "scene encode --json" "$bin/wvol-encode" head.nrrd -o scene2.wvol --keep 7 --scene skin --scene bone --json -q
+expect_ok "scene encode --json" "$bin/wvol-encode" head.nrrd -o scene2.wvol --keep 7 --scene skin --scene bone --json -q
 grep -qE '"hidden_blocks":[1-9]' out.txt && grep -qE '"dropped_details":[1-9]' out.txt &&
   grep -q '"transfer_functions":\["skin","bone"\]' out.txt && grep -qE '"visible":\[\[-800(\.0)?,"inf"\]\]' out.txt &&
   ok "encode --json has the scene" || bad "encode --json has the scene" "$(head -c 600 out.txt)"
 cmp -s scene.wvol scene2.wvol && ok "same file with --json" || bad "same file with --json"
 
-check "info of a scene file" "$bin/wvol" info scene.wvol
+expect_ok "info of a scene file" "$bin/wvol" info scene.wvol
 grep -q "format:      wvol 1.2" out.txt && ok "info shows format 1.2" || bad "info shows format 1.2" "$(head -3 out.txt)"
 grep -qE "^scene:       skin, bone; visible values \[-800, inf\]; [0-9]+ blocks hidden" out.txt &&
   ok "info shows the scene" || bad "info shows the scene" "$(cat out.txt)"
-check "info --json of a scene file" "$bin/wvol" info scene.wvol --json
+expect_ok "info --json of a scene file" "$bin/wvol" info scene.wvol --json
 grep -q '"transfer_functions": \[' out.txt && grep -q '"skin"' out.txt && grep -q '"hidden_blocks"' out.txt &&
   ok "info --json shows the scene" || bad "info --json shows the scene" "$(grep -A12 scene out.txt)"
-check "info of a plain file" "$bin/wvol" info plain.wvol
+expect_ok "info of a plain file" "$bin/wvol" info plain.wvol
 ! grep -q "^scene:" out.txt && ok "no scene line without a scene" || bad "no scene line without a scene"
-check "check a scene file" "$bin/wvol" check scene.wvol
-check "decode a scene file" "$bin/wvol-decode" scene.wvol -o back.nrrd -q
+expect_ok "check a scene file" "$bin/wvol" check scene.wvol
+expect_ok "decode a scene file" "$bin/wvol-decode" scene.wvol -o back.nrrd -q
 
 # A ParaView JSON file works like a preset.
 cat > tf.json <<'JSON'
 [{"Name": "dense", "ColorSpace": "RGB", "RGBPoints": [0, 1, 1, 1, 2000, 1, 1, 1],
   "Points": [500, 0, 0.5, 0, 1500, 1, 0.5, 0]}]
 JSON
-check "scene from a file" "$bin/wvol-encode" head.nrrd -o file.wvol --keep 7 --scene tf.json --scene-spend -q
-check "info of a file scene" "$bin/wvol" info file.wvol
+expect_ok "scene from a file" "$bin/wvol-encode" head.nrrd -o file.wvol --keep 7 --scene tf.json --scene-spend -q
+expect_ok "info of a file scene" "$bin/wvol" info file.wvol
 grep -qE "^scene:       dense; visible values \[500, inf\]" out.txt && ok "file scene named and bounded" || bad "file scene" "$(grep scene out.txt)"
 
 # Rendering: the scene's own function renders silently; one that shows what the scene
@@ -77,14 +65,14 @@ cat > air.json <<'JSON'
 [{"Name": "air", "ColorSpace": "RGB", "RGBPoints": [-1100, 0.6, 0.8, 1, 0, 0.6, 0.8, 1],
   "Points": [-1100, 0, 0.5, 0, -1000, 0.3, 0.5, 0, -900, 0, 0.5, 0]}]
 JSON
-check "bone-only scene encode" "$bin/wvol-encode" head.nrrd -o bone.wvol --keep 7 --scene bone -q
-check "render with the scene's function" "$bin/wvol" render bone.wvol -o bone.png --tf bone --size 64x64
+expect_ok "bone-only scene encode" "$bin/wvol-encode" head.nrrd -o bone.wvol --keep 7 --scene bone -q
+expect_ok "render with the scene's function" "$bin/wvol" render bone.wvol -o bone.png --tf bone --size 64x64
 ! grep -q "warning" err.txt && ok "no warning for the scene's own function" || bad "no warning for the scene's own function" "$(cat err.txt)"
-check "render with a foreign function" "$bin/wvol" render bone.wvol -o skin.png --tf air.json --size 64x64
+expect_ok "render with a foreign function" "$bin/wvol" render bone.wvol -o skin.png --tf air.json --size 64x64
 [[ $(grep -c "warning: transfer function 'air' shows values" err.txt) -eq 1 ]] && grep -q "encoded for the scene bone" err.txt &&
   ok "warning for a foreign function" || bad "warning for a foreign function" "$(cat err.txt)"
 [[ -s skin.png ]] && ok "the image is still written" || bad "the image is still written"
-check "plain file renders silently with air" "$bin/wvol" render plain.wvol -o plain.png --tf air.json --size 64x64
+expect_ok "plain file renders silently with air" "$bin/wvol" render plain.wvol -o plain.png --tf air.json --size 64x64
 ! grep -q "warning" err.txt && ok "no warning without a scene" || bad "no warning without a scene" "$(cat err.txt)"
 
 # Usage errors: exit 2, one line.
@@ -99,5 +87,4 @@ rc=$?
 [[ $rc -eq 1 && $(wc -l < err.txt) -eq 1 ]] && grep -q "nosuch: is neither a preset" err.txt && [[ ! -e x.wvol ]] &&
   ok "unknown scene transfer function" || bad "unknown scene transfer function" "exit $rc: $(cat err.txt)"
 
-echo "$pass passed, $fail failed"
-((fail == 0))
+finish
