@@ -9,7 +9,7 @@ declare -A GROUPS_=(
   [mpi]="libopenmpi-dev openmpi-bin"
   [fuzz]="clang libclang-rt-dev"
   [vtk]="python3-vtk9 xvfb"
-  [interop]="python3-numpy python3-nibabel python3-pydicom python3-gdcm libgdcm-tools python3-vtk9"
+  [interop]="python3-numpy python3-nibabel python3-pydicom python3-gdcm libgdcm-tools python3-vtk9 python3-zstandard python3-xxhash"
 )
 
 want=()

@@ -66,6 +66,13 @@ foreach(name vtk nifti dicom)
   set_tests_properties(interop_${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endforeach()
 
+# A second decoder written from formats/wvol.md alone (formats/independent/) reproduces every
+# golden digest and refuses every must-fail file; 77 (skipped) when numpy, zstandard or xxhash
+# is missing.
+add_test(NAME interop_independent_decoder COMMAND /usr/bin/python3
+  ${PROJECT_SOURCE_DIR}/formats/independent/run_testvectors.py ${PROJECT_SOURCE_DIR}/formats/testvectors)
+set_tests_properties(interop_independent_decoder PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
 # Distributed rendering: 1, 2 and 4 ranks through mpiexec, images against the threaded render.
 if(WVOL_WITH_MPI)
   add_test(NAME mpi COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi_test.sh $<TARGET_FILE_DIR:wvol> ${MPIEXEC_EXECUTABLE})
