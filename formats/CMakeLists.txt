@@ -23,9 +23,12 @@ endif()
 
 add_library(wvol_formats
   io/src/file.cpp
+  io/src/inflate.cpp
+  io/src/voxel_data.cpp
   io/src/nrrd.cpp
   io/src/metaimage.cpp
   io/src/nifti.cpp
+  io/src/nifti_write.cpp
   io/src/dicom.cpp
   io/src/raw.cpp
   io/src/png.cpp

@@ -621,6 +621,11 @@ TEST_CASE("NIfTI must-fail inputs") {
     std::string crc = gz;
     crc[crc.size() - 8] ^= 0x55;
     fails_gz(crc, ErrorCode::kCorrupt, "gzip data are not valid (incorrect data check)");
+    // One byte past the voxels: zlib yields it and meets the damaged check in one call,
+    // and the check still counts.
+    std::string crc_after_extra = gzip(good + "x");
+    crc_after_extra[crc_after_extra.size() - 8] ^= 0x55;
+    fails_gz(crc_after_extra, ErrorCode::kCorrupt, "gzip data are not valid (incorrect data check)");
     std::string garbled = gz;
     garbled[10] = char(garbled[10] | 0x06);  // deflate block type 3, which is reserved
     fails_gz(garbled, ErrorCode::kCorrupt, "gzip data are not valid (invalid block type)");

@@ -19,6 +19,11 @@ namespace wvol::io::detail {
 
 constexpr bool kHostBigEndian = std::endian::native == std::endian::big;
 
+// A valid file using a feature the readers do not support (Status::Corrupt's sibling).
+inline Status unsupported(std::string message) {
+    return Status(ErrorCode::kUnsupported, std::move(message));
+}
+
 // Reverses each `width`-byte element of `data` in place (width 1, 2, 4 or 8).
 inline void swap_bytes(void* data, size_t count, size_t width) {
     auto* p = static_cast<uint8_t*>(data);

@@ -5,9 +5,6 @@
 // Geometry follows ITK's MetaImageIO: Offset is the LPS position of voxel (0,0,0) and
 // TransformMatrix lists the direction of index axis 0, then axis 1, then axis 2, i.e.
 // TransformMatrix[3 * axis + component] = direction[3 * component + axis].
-#include <unistd.h>
-#include <zlib.h>
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -17,13 +14,14 @@
 #include <vector>
 
 #include "endian.h"
+#include "inflate.h"
 #include "text.h"
+#include "voxel_data.h"
 #include "wvol/volume_io.h"
 
 namespace wvol::io {
 namespace {
 
-using detail::corrupt;
 using detail::is_space;
 using detail::lower;
 using detail::parse_int;
@@ -31,11 +29,6 @@ using detail::quote;
 using detail::split_ws;
 using detail::trim;
 using detail::unsupported;
-
-// Real headers are a few hundred bytes; the bounds only stop hostile or binary input
-// from being scanned (and buffered) without end.
-constexpr size_t kMaxHeaderBytes = size_t(1) << 20;
-constexpr size_t kMaxLineBytes = size_t(1) << 16;
 
 // Finite numbers only: MetaIO fields have no use for inf or nan.
 std::optional<double> parse_double(std::string_view s) {
@@ -48,12 +41,12 @@ std::optional<double> parse_double(std::string_view s) {
 Status parse_numbers(const std::string& key, std::string_view value, size_t count, double* out) {
     const auto tokens = split_ws(value);
     if (tokens.size() != count) {
-        return corrupt(key + " has " + std::to_string(tokens.size()) + " values, needs " +
-                       std::to_string(count));
+        return Status::Corrupt(key + " has " + std::to_string(tokens.size()) + " values, needs " +
+                               std::to_string(count));
     }
     for (size_t i = 0; i < count; ++i) {
         auto v = parse_double(tokens[i]);
-        if (!v) return corrupt(key + " value " + quote(tokens[i]) + " is not a finite number");
+        if (!v) return Status::Corrupt(key + " value " + quote(tokens[i]) + " is not a finite number");
         out[i] = *v;
     }
     return Status::Ok();
@@ -64,7 +57,7 @@ Result<bool> parse_bool(const std::string& key, std::string_view value) {
     const std::string v = lower(value);
     if (v == "true" || v == "t" || v == "1") return true;
     if (v == "false" || v == "f" || v == "0") return false;
-    return corrupt(key + " " + quote(value) + " is not True or False");
+    return Status::Corrupt(key + " " + quote(value) + " is not True or False");
 }
 
 Result<VoxelType> element_type(std::string_view name) {
@@ -76,7 +69,7 @@ Result<VoxelType> element_type(std::string_view name) {
         return unsupported("ElementType " + std::string(name.substr(0, 60)) +
                            " is not supported (use MET_UCHAR, MET_SHORT, MET_USHORT or MET_FLOAT)");
     }
-    return corrupt("unknown ElementType " + quote(name));
+    return Status::Corrupt("unknown ElementType " + quote(name));
 }
 
 const char* element_type_name(VoxelType t) {
@@ -126,78 +119,54 @@ Slot field_slot(RawHeader& h, std::string_view key) {
     return {};
 }
 
+// One "Key = Value" line; returns false when it ends the header.
+Result<bool> read_field(RawHeader& h, std::string_view line, int lineno) {
+    const size_t eq = line.find('=');
+    if (eq == std::string_view::npos) {
+        if (lineno == 1)
+            return Status(ErrorCode::kBadMagic, "not a MetaImage file (no \"Key = Value\" header)");
+        return Status::Corrupt("MetaImage header line " + std::to_string(lineno) +
+                               " is not \"Key = Value\": " + quote(line));
+    }
+    const std::string_view key = trim(line.substr(0, eq));
+    const std::string_view value = trim(line.substr(eq + 1));
+    const Slot slot = field_slot(h, key);
+    if (slot.value) {
+        if (*slot.value) {
+            const std::string first = slot.spelling ? *slot.spelling : std::string(key);
+            return Status::Corrupt("MetaImage field " + std::string(key) + " is given twice" +
+                                   (first != key ? " (also as " + first + ")" : ""));
+        }
+        *slot.value = std::string(value);
+        if (slot.spelling) *slot.spelling = std::string(key);
+    }
+    // MetaIO stops at ElementDataFile: LOCAL data follow its line directly.
+    return key != "ElementDataFile";
+}
+
 Result<RawHeader> read_header(detail::InputFile& file) {
-    std::string buf;
-    try {
-        buf.resize(size_t(std::min<uint64_t>(file.size(), kMaxHeaderBytes)));
-    } catch (const std::bad_alloc&) {
-        return Status(ErrorCode::kOutOfMemory, "cannot allocate memory for the MetaImage header");
-    }
-    auto got = file.read_at(0, buf.data(), buf.size());
-    if (!got.ok()) return got.status();
-    buf.resize(*got);
-    const bool whole_file = buf.size() == file.size();
-    if (buf.empty()) return Status(ErrorCode::kTruncated, "file is empty");
-
+    detail::HeaderLines lines;
+    WVOL_RETURN_IF_ERROR(lines.read(file, "MetaImage"));
+    if (lines.empty()) return Status(ErrorCode::kTruncated, "file is empty");
     RawHeader h;
-    size_t pos = 0;
-    for (int lineno = 1;; ++lineno) {
-        if (pos == buf.size()) {
-            if (!whole_file) {
-                return Status(ErrorCode::kTooLarge, "MetaImage header is longer than " +
-                                                        std::to_string(kMaxHeaderBytes) + " bytes");
-            }
-            return corrupt("MetaImage header has no ElementDataFile line (it must end the header)");
+    for (;;) {
+        if (lines.at_end()) {
+            if (!lines.whole_file()) return lines.too_long();
+            return Status::Corrupt("MetaImage header has no ElementDataFile line (it must end the header)");
         }
-        const size_t nl = buf.find('\n', pos);
-        const size_t end = nl == std::string::npos ? buf.size() : nl;
-        if (end - pos > kMaxLineBytes) {
-            return corrupt("MetaImage header line " + std::to_string(lineno) + " is longer than " +
-                           std::to_string(kMaxLineBytes) + " bytes");
-        }
-        if (nl == std::string::npos && !whole_file) {
-            return Status(ErrorCode::kTooLarge, "MetaImage header is longer than " +
-                                                    std::to_string(kMaxHeaderBytes) + " bytes");
-        }
-        const std::string_view line = trim(std::string_view(buf.data() + pos, end - pos));
-        pos = nl == std::string::npos ? buf.size() : nl + 1;
+        auto next = lines.next();
+        if (!next.ok()) return next.status();
+        const std::string_view line = trim(*next);
         if (line.empty()) continue;
-
-        const size_t eq = line.find('=');
-        if (eq == std::string_view::npos) {
-            if (lineno == 1) {
-                return Status(ErrorCode::kBadMagic, "not a MetaImage file (no \"Key = Value\" header)");
-            }
-            return corrupt("MetaImage header line " + std::to_string(lineno) +
-                           " is not \"Key = Value\": " + quote(line));
-        }
-        const std::string_view key = trim(line.substr(0, eq));
-        const std::string_view value = trim(line.substr(eq + 1));
-        const Slot slot = field_slot(h, key);
-        if (slot.value) {
-            if (*slot.value) {
-                const std::string first = slot.spelling ? *slot.spelling : std::string(key);
-                return corrupt("MetaImage field " + std::string(key) + " is given twice" +
-                               (first != key ? " (also as " + first + ")" : ""));
-            }
-            *slot.value = std::string(value);
-            if (slot.spelling) *slot.spelling = std::string(key);
-        }
-        // MetaIO stops at ElementDataFile: LOCAL data follow its line directly.
-        if (key == "ElementDataFile") break;
+        auto more = read_field(h, line, lines.line_number());
+        if (!more.ok()) return more.status();
+        if (!*more) break;
     }
-    h.header_end = pos;
+    h.header_end = lines.position();
     return h;
 }
 
-struct Header {
-    VoxelType type = VoxelType::kU8;
-    uint64_t sizes[3] = {0, 0, 0};
-    size_t bytes = 0;
-    double spacing[3] = {1, 1, 1};
-    double origin[3] = {0, 0, 0};
-    double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-    bool big_endian = false;
+struct Header : detail::VolumeLayout {
     bool compressed = false;
     std::optional<uint64_t> compressed_size;
     int64_t header_size = 0;  // -1: the data are the last bytes of the file
@@ -212,69 +181,56 @@ Status parse_direction(const RawHeader& raw, double direction[9]) {
         const double norm = std::sqrt(column[0] * column[0] + column[1] * column[1] + column[2] * column[2]);
         // Files written in single precision are a few ulps off unit length.
         if (!(std::fabs(norm - 1) <= 1e-3)) {
-            return corrupt(raw.matrix_key + " direction of axis " + std::to_string(axis) +
-                           " is not a unit vector (length " + std::to_string(norm) + ")");
+            return Status::Corrupt(raw.matrix_key + " direction of axis " + std::to_string(axis) +
+                                   " is not a unit vector (length " + std::to_string(norm) + ")");
         }
         for (int c = 0; c < 3; ++c) direction[3 * c + axis] = column[c];
     }
     const double* d = direction;
     const double det = d[0] * (d[4] * d[8] - d[5] * d[7]) - d[1] * (d[3] * d[8] - d[5] * d[6]) +
                        d[2] * (d[3] * d[7] - d[4] * d[6]);
-    if (std::fabs(det) < 1e-6) return corrupt(raw.matrix_key + " is degenerate (axes are parallel)");
+    if (std::fabs(det) < 1e-6) return Status::Corrupt(raw.matrix_key + " is degenerate (axes are parallel)");
     return Status::Ok();
 }
 
-Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
-    Header h;
-    auto missing = [](const char* name) {
-        return corrupt(std::string("missing MetaImage field ") + name);
-    };
+Status missing(const char* name) {
+    return Status::Corrupt(std::string("missing MetaImage field ") + name);
+}
 
+// ObjectType, NDims, ElementType, channels and DimSize: what the voxels are.
+Status interpret_format(const RawHeader& raw, const ReadLimits& limits, Header& h) {
     if (raw.object_type && *raw.object_type != "Image") {
         return unsupported("ObjectType " + quote(*raw.object_type) + " is not supported (only Image)");
     }
-
     if (!raw.ndims) return missing("NDims");
     auto ndims = parse_int<int64_t>(*raw.ndims);
-    if (!ndims || *ndims < 1) return corrupt("bad NDims " + quote(*raw.ndims));
+    if (!ndims || *ndims < 1) return Status::Corrupt("bad NDims " + quote(*raw.ndims));
     if (*ndims != 3) return unsupported("NDims " + std::to_string(*ndims) + " is not supported (only 3)");
 
     if (!raw.element_type) return missing("ElementType");
     auto type = element_type(*raw.element_type);
     if (!type.ok()) return type.status();
     h.type = *type;
-
     if (raw.channels) {
         auto n = parse_int<int64_t>(*raw.channels);
-        if (!n || *n < 1) return corrupt("bad ElementNumberOfChannels " + quote(*raw.channels));
-        if (*n != 1) {
+        if (!n || *n < 1) return Status::Corrupt("bad ElementNumberOfChannels " + quote(*raw.channels));
+        if (*n != 1)
             return unsupported("ElementNumberOfChannels " + std::to_string(*n) +
                                " is not supported (only 1)");
-        }
     }
 
     if (!raw.dim_size) return missing("DimSize");
-    const auto size_tokens = split_ws(*raw.dim_size);
-    if (size_tokens.size() != 3) {
-        return corrupt("DimSize has " + std::to_string(size_tokens.size()) + " values, NDims is 3");
-    }
-    for (int i = 0; i < 3; ++i) {
-        const std::string_view t = size_tokens[i];
-        uint64_t v = 0;
-        auto [p, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
-        if (ec == std::errc::result_out_of_range) {
-            return Status(ErrorCode::kTooLarge, "DimSize " + std::string(t) + " on axis " +
-                                                    std::to_string(i) + " is too large");
-        }
-        if (ec != std::errc() || p != t.data() + t.size()) return corrupt("bad DimSize value " + quote(t));
-        if (v == 0) return corrupt("DimSize 0 on axis " + std::to_string(i));
-        h.sizes[i] = v;
-    }
+    WVOL_RETURN_IF_ERROR(
+        detail::parse_sizes(*raw.dim_size, {"DimSize", "NDims", "DimSize", "bad DimSize value"}, h.sizes));
     // Before anything is allocated or read.
     auto bytes = detail::checked_volume_bytes(h.sizes, h.type, limits);
     if (!bytes.ok()) return bytes.status();
     h.bytes = *bytes;
+    return Status::Ok();
+}
 
+// BinaryData, byte order and compression: how the voxels are stored.
+Status interpret_encoding(const RawHeader& raw, Header& h) {
     if (raw.binary) {
         auto binary = parse_bool("BinaryData", *raw.binary);
         if (!binary.ok()) return binary.status();
@@ -292,11 +248,14 @@ Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
     }
     if (raw.compressed_size && h.compressed) {
         auto n = parse_int<uint64_t>(*raw.compressed_size);
-        if (!n) return corrupt("bad CompressedDataSize " + quote(*raw.compressed_size));
+        if (!n) return Status::Corrupt("bad CompressedDataSize " + quote(*raw.compressed_size));
         // 0 is what MetaIO writes for "unknown": the data run to the end of the file.
         if (*n > 0) h.compressed_size = *n;
     }
+    return Status::Ok();
+}
 
+Status interpret_geometry(const RawHeader& raw, Header& h) {
     // ElementSize is the voxel's physical extent; MetaIO uses it only for the spacing
     // when no ElementSpacing is given.
     const std::optional<std::string>& spacing = raw.spacing ? raw.spacing : raw.size;
@@ -304,7 +263,7 @@ Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
         const std::string key = raw.spacing ? "ElementSpacing" : "ElementSize";
         WVOL_RETURN_IF_ERROR(parse_numbers(key, *spacing, 3, h.spacing));
         for (double s : h.spacing) {
-            if (s == 0) return corrupt(key + " must be nonzero");
+            if (s == 0) return Status::Corrupt(key + " must be nonzero");
         }
     }
     if (raw.offset) WVOL_RETURN_IF_ERROR(parse_numbers(raw.offset_key, *raw.offset, 3, h.origin));
@@ -316,29 +275,40 @@ Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
             for (int c = 0; c < 3; ++c) h.direction[3 * c + axis] = -h.direction[3 * c + axis];
         }
     }
+    return Status::Ok();
+}
 
+// HeaderSize and ElementDataFile: where the voxels are.
+Status interpret_location(const RawHeader& raw, Header& h) {
     if (raw.header_size) {
         auto v = parse_int<int64_t>(*raw.header_size);
-        if (!v || *v < -1) return corrupt("bad HeaderSize " + quote(*raw.header_size));
+        if (!v || *v < -1) return Status::Corrupt("bad HeaderSize " + quote(*raw.header_size));
         h.header_size = *v;
         if (h.compressed && h.header_size < 0) {
             return unsupported("HeaderSize -1 (data at end of file) cannot be used with CompressedData");
         }
     }
-
     if (!raw.data_file) return missing("ElementDataFile");
     const std::string& name = *raw.data_file;
-    if (name.empty()) return corrupt("empty ElementDataFile");
-    if (lower(name) != "local") {
-        if (name.substr(0, 4) == "LIST") {
-            return unsupported("ElementDataFile LIST (one data file per slice) is not supported");
-        }
-        if (name.find('%') != std::string::npos) {
-            return unsupported("ElementDataFile pattern " + quote(name) +
-                               " (one data file per slice) is not supported");
-        }
-        h.data_file = name;
+    if (name.empty()) return Status::Corrupt("empty ElementDataFile");
+    if (lower(name) == "local") return Status::Ok();
+    if (name.substr(0, 4) == "LIST") {
+        return unsupported("ElementDataFile LIST (one data file per slice) is not supported");
     }
+    if (name.find('%') != std::string::npos) {
+        return unsupported("ElementDataFile pattern " + quote(name) +
+                           " (one data file per slice) is not supported");
+    }
+    h.data_file = name;
+    return Status::Ok();
+}
+
+Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
+    Header h;
+    WVOL_RETURN_IF_ERROR(interpret_format(raw, limits, h));
+    WVOL_RETURN_IF_ERROR(interpret_encoding(raw, h));
+    WVOL_RETURN_IF_ERROR(interpret_geometry(raw, h));
+    WVOL_RETURN_IF_ERROR(interpret_location(raw, h));
     return h;
 }
 
@@ -350,122 +320,40 @@ std::string need_message(const std::string& what, uint64_t have, size_t need) {
 // Inflates `length` bytes at `offset` (zlib or gzip) into exactly `size` bytes of `out`.
 Status inflate_data(detail::InputFile& file, uint64_t offset, uint64_t length, uint8_t* out,
                     size_t size, const std::string& what) {
-    z_stream zs{};
-    // 15 + 32: zlib and gzip headers alike, as MetaIO accepts.
-    if (inflateInit2(&zs, 15 + 32) != Z_OK) {
-        return Status(ErrorCode::kOutOfMemory, "cannot start zlib decompression");
+    // One stream, as MetaIO writes it; its header zlib or gzip alike, as MetaIO accepts.
+    detail::Inflater::Options options;
+    options.members = false;
+    options.length = length;
+    options.invalid = what + " is not valid zlib data";
+    options.codec = "zlib";
+    options.cut = what + " ends within its compressed data";
+    detail::Inflater zlib(file, offset, std::move(options));
+    WVOL_RETURN_IF_ERROR(zlib.start());
+    auto got = zlib.read(out, size);
+    if (!got.ok()) return got.status();
+    const std::string need = "DimSize and ElementType need " + std::to_string(size);
+    if (*got < size) {
+        return Status(ErrorCode::kTruncated,
+                      what + (zlib.ended() ? " decompresses to " : " ends after ") + std::to_string(*got) +
+                          (zlib.ended() ? " bytes, " : " decompressed bytes, ") + need);
     }
-    struct End {
-        z_stream* zs;
-        ~End() { inflateEnd(zs); }
-    } end{&zs};
-
-    std::vector<uint8_t> in;
-    try {
-        in.resize(size_t(std::min<uint64_t>(length, uint64_t(1) << 20)));
-    } catch (const std::bad_alloc&) {
-        return Status(ErrorCode::kOutOfMemory, "cannot allocate a zlib buffer");
+    auto end = zlib.finish();
+    if (!end.ok()) return end.status();
+    if (*end == detail::Inflater::End::kMoreData) {
+        return Status::Corrupt(what + " decompresses to more than the " + std::to_string(size) +
+                               " bytes DimSize and ElementType need");
     }
-    uint64_t consumed = 0;  // compressed bytes handed to zlib
-    size_t produced = 0;
-    uint8_t extra = 0;  // one byte past `size` reveals data the header does not account for
-    for (;;) {
-        if (zs.avail_in == 0 && consumed < length) {
-            const size_t n = size_t(std::min<uint64_t>(in.size(), length - consumed));
-            auto got = file.read_at(offset + consumed, in.data(), n);
-            if (!got.ok()) return got.status();
-            if (*got < n) {  // the file shrank under us
-                return Status(ErrorCode::kTruncated, what + " ends within its compressed data");
-            }
-            consumed += n;
-            zs.next_in = in.data();
-            zs.avail_in = uInt(n);
-        }
-        const bool full = produced == size;
-        zs.next_out = full ? &extra : out + produced;
-        const uInt avail = full ? 1 : uInt(std::min<size_t>(size - produced, size_t(1) << 30));
-        zs.avail_out = avail;
-        const int rc = inflate(&zs, Z_NO_FLUSH);
-        const size_t made = avail - zs.avail_out;
-        if (full && made > 0) {
-            return corrupt(what + " decompresses to more than the " + std::to_string(size) +
-                           " bytes DimSize and ElementType need");
-        }
-        produced += made;
-        if (rc == Z_STREAM_END) {
-            if (produced < size) {
-                return Status(ErrorCode::kTruncated, what + " decompresses to " + std::to_string(produced) +
-                                                         " bytes, DimSize and ElementType need " +
-                                                         std::to_string(size));
-            }
-            return Status::Ok();
-        }
-        if (rc == Z_MEM_ERROR) return Status(ErrorCode::kOutOfMemory, "out of memory in zlib decompression");
-        if (rc == Z_OK || rc == Z_BUF_ERROR) {
-            if (zs.avail_in == 0 && consumed == length) {
-                if (produced < size) {
-                    return Status(ErrorCode::kTruncated,
-                                  what + " ends after " + std::to_string(produced) +
-                                      " decompressed bytes, DimSize and ElementType need " +
-                                      std::to_string(size));
-                }
-                return Status(ErrorCode::kTruncated, what + " ends before its zlib trailer");
-            }
-            continue;
-        }
-        return corrupt(what + " is not valid zlib data" +
-                       (zs.msg ? std::string(" (") + zs.msg + ")" : std::string()));
+    if (*end == detail::Inflater::End::kCutShort) {
+        return Status(ErrorCode::kTruncated, what + " ends before its zlib trailer");
     }
+    return Status::Ok();
 }
 
-}  // namespace
-
-Result<Volume> read_metaimage(const std::string& path, const ReadLimits& limits) {
-    detail::InputFile file;
-    WVOL_RETURN_IF_ERROR(file.open(path));
-    if (!file.regular()) return unsupported("MetaImage input must be a regular file");
-    auto raw = read_header(file);
-    if (!raw.ok()) return raw.status();
-    auto header = interpret(*raw, limits);
-    if (!header.ok()) return header.status();
-    const Header& h = *header;
-
-    // The voxels follow the ElementDataFile line or live in the named data file, which
-    // is relative to the header's directory.
-    detail::InputFile data_file;
-    detail::InputFile* src = &file;
-    uint64_t start = raw->header_end;
-    std::string what = "data after the header";
-    if (h.data_file) {
-        std::string data_path = *h.data_file;
-        const size_t slash = path.rfind('/');
-        if (data_path.front() != '/' && slash != std::string::npos) {
-            data_path = path.substr(0, slash + 1) + data_path;
-        }
-        what = "data file " + *h.data_file;
-        WVOL_RETURN_IF_ERROR(data_file.open(data_path, what));
-        if (!data_file.regular()) return unsupported(what + " is not a regular file");
-        src = &data_file;
-        start = 0;
-    }
-    if (h.compressed) what = "compressed " + what;
-    const uint64_t file_size = src->size();
-    if (h.header_size > 0) {
-        // MetaIO counts HeaderSize from the start of the file, the header's own file too.
-        if (!h.data_file && uint64_t(h.header_size) < start) {
-            return corrupt("HeaderSize " + std::to_string(h.header_size) +
-                           " points inside the header, which ends at byte " + std::to_string(start));
-        }
-        start = uint64_t(h.header_size);
-    }
-
-    Volume v;
-    v.type = h.type;
-    v.dims = Dims{uint32_t(h.sizes[0]), uint32_t(h.sizes[1]), uint32_t(h.sizes[2])};
-    std::copy(h.spacing, h.spacing + 3, v.spacing);
-    std::copy(h.origin, h.origin + 3, v.origin);
-    std::copy(h.direction, h.direction + 9, v.direction);
-
+// The voxels from `start` to the end of the file, inflated when compressed; HeaderSize -1:
+// the last bytes of the file.
+Status read_stored(detail::InputFile& src, uint64_t start, const Header& h, const std::string& what,
+                   Volume& v) {
+    const uint64_t file_size = src.size();
     const uint64_t available = file_size - std::min(file_size, start);
     if (h.compressed) {
         uint64_t length = available;
@@ -478,35 +366,41 @@ Result<Volume> read_metaimage(const std::string& path, const ReadLimits& limits)
             length = *h.compressed_size;
         }
         WVOL_RETURN_IF_ERROR(detail::allocate(v.data, h.bytes));
-        WVOL_RETURN_IF_ERROR(inflate_data(*src, start, length, v.data.data(), h.bytes, what));
-    } else {
-        if (available < h.bytes) {
-            return Status(ErrorCode::kTruncated,
-                          need_message(what, available, h.bytes) + (h.header_size > 0 ? " (after HeaderSize)" : ""));
-        }
-        const uint64_t offset = h.header_size < 0 ? file_size - h.bytes : start;
-        WVOL_RETURN_IF_ERROR(detail::allocate(v.data, h.bytes));
-        auto got = src->read_at(offset, v.data.data(), h.bytes);
-        if (!got.ok()) return got.status();
-        if (*got < h.bytes) {  // the file shrank under us
-            return Status(ErrorCode::kTruncated, need_message(what, *got, h.bytes));
-        }
+        return inflate_data(src, start, length, v.data.data(), h.bytes, what);
     }
-    if (h.big_endian != detail::kHostBigEndian) {
-        detail::swap_bytes(v.data.data(), h.bytes / voxel_size(h.type), voxel_size(h.type));
+    auto need = [&](uint64_t have) { return need_message(what, have, h.bytes); };
+    if (available < h.bytes) {
+        return Status(ErrorCode::kTruncated,
+                      need(available) + (h.header_size > 0 ? " (after HeaderSize)" : ""));
     }
-    return v;
+    return detail::read_voxels(src, h.header_size < 0 ? file_size - h.bytes : start, h, v, need);
+}
+
+// After the ElementDataFile line or in the data file, or from HeaderSize.
+Status read_data(detail::VoxelSource& src, const Header& h, Volume& v) {
+    if (h.compressed) src.what = "compressed " + src.what;
+    uint64_t start = src.start;
+    if (h.header_size > 0) {
+        // MetaIO counts HeaderSize from the start of the file, the header's own file too.
+        if (!h.data_file && uint64_t(h.header_size) < start) {
+            return Status::Corrupt("HeaderSize " + std::to_string(h.header_size) +
+                                   " points inside the header, which ends at byte " + std::to_string(start));
+        }
+        start = uint64_t(h.header_size);
+    }
+    return read_stored(*src.file, start, h, src.what, v);
+}
+
+}  // namespace
+
+Result<Volume> read_metaimage(const std::string& path, const ReadLimits& limits) {
+    return detail::read_header_and_voxels(path, limits, "MetaImage", read_header, interpret, read_data);
 }
 
 namespace detail {
 namespace {
 
-// Shortest text that reads back as the same double: 1 -> "1", 0.1 -> "0.1".
-std::string number(double d) {
-    char buf[64];
-    auto [p, ec] = std::to_chars(buf, buf + sizeof buf, d);
-    return ec == std::errc() ? std::string(buf, p) : std::string("nan");
-}
+constexpr auto number = shortest_number;
 
 // ITK's three letters: for each index axis, the patient side it starts from (LPS world:
 // an axis running toward +x starts at the Right). Each axis takes the world axis its
@@ -575,21 +469,8 @@ Status write_metaimage(const std::string& path, const VolumeView& volume, const 
     const std::string data_path = path.substr(0, path.size() - 4) + ".raw";
     const size_t slash = data_path.rfind('/');
     const std::string data_name = slash == std::string::npos ? data_path : data_path.substr(slash + 1);
-    const std::string header = metaimage_header(volume, data_name);
-    // Open both first so that an existing header is refused before any data is written.
-    AtomicFile data, head;
-    Status st = data.open(data_path, options);
-    if (!st.ok()) return Status(st.code(), "data file " + data_name + ": " + st.message());
-    WVOL_RETURN_IF_ERROR(head.open(path, options));
-    st = data.write(volume.data, bytes);
-    if (st.ok()) st = data.commit();
-    if (!st.ok()) return Status(st.code(), "data file " + data_name + ": " + st.message());
-    st = head.write(header.data(), header.size());
-    if (st.ok()) st = head.commit();
-    // Without overwrite the data file is ours alone, so do not leave it orphaned. With
-    // overwrite the old pair is already gone; nothing better can be done.
-    if (!st.ok() && !options.overwrite) ::unlink(data_path.c_str());
-    return st;
+    return write_detached(path, metaimage_header(volume, data_name), data_path, data_name, options,
+                          [&](AtomicFile& data) { return data.write(volume.data, bytes); });
 }
 
 }  // namespace detail

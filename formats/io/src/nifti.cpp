@@ -1,4 +1,4 @@
-// NIfTI-1 and NIfTI-2 reading, NIfTI-1 writing (.nii, .nii.gz).
+// NIfTI-1 and NIfTI-2 reading (.nii, .nii.gz); the NIfTI-1 writer is nifti_write.cpp.
 // Format: https://nifti.nimh.nih.gov/nifti-1 and https://nifti.nimh.nih.gov/nifti-2
 //
 // The header is parsed here; niftiio supplies the header structs, their byte swapping and
@@ -7,7 +7,6 @@
 // declares (extensions, data) before a caller could check it, and they report failures
 // only as text on stderr.
 #include <nifti2_io.h>
-#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
@@ -20,15 +19,14 @@
 #include <vector>
 
 #include "endian.h"
+#include "inflate.h"
 #include "wvol/volume_io.h"
 
 namespace wvol::io {
 namespace {
 
-Status corrupt(std::string message) { return Status(ErrorCode::kCorrupt, std::move(message)); }
-Status unsupported(std::string message) {
-    return Status(ErrorCode::kUnsupported, std::move(message));
-}
+using detail::unsupported;
+
 Status truncated(std::string message) { return Status(ErrorCode::kTruncated, std::move(message)); }
 
 std::string number(double d) {
@@ -48,55 +46,25 @@ constexpr uint64_t kMaxExtensionBytes = uint64_t(1) << 30;
 class Source {
 public:
     explicit Source(detail::InputFile& file) : file_(file) {}
-    ~Source() {
-        if (inflating_) inflateEnd(&zs_);
-    }
-    Source(const Source&) = delete;
-    Source& operator=(const Source&) = delete;
 
     Status open() {
         uint8_t magic[2] = {0, 0};
         auto got = file_.read_at(0, magic, 2);
         if (!got.ok()) return got.status();
-        gzip_ = *got == 2 && magic[0] == 0x1f && magic[1] == 0x8b;
-        if (!gzip_) return Status::Ok();
-        try {
-            in_.resize(size_t(1) << 16);
-        } catch (const std::bad_alloc&) {
-            return Status(ErrorCode::kOutOfMemory, "cannot allocate a gzip buffer");
-        }
-        if (inflateInit2(&zs_, 15 + 16) != Z_OK) {
-            return Status(ErrorCode::kOutOfMemory, "cannot start gzip decompression");
-        }
-        inflating_ = true;
-        return Status::Ok();
+        if (!(*got == 2 && magic[0] == 0x1f && magic[1] == 0x8b)) return Status::Ok();
+        detail::Inflater::Options options;
+        options.window_bits = 15 + 16;
+        options.invalid = "gzip data are not valid";
+        gzip_.emplace(file_, 0, std::move(options));
+        return gzip_->start();
     }
-    bool gzip() const { return gzip_; }
-    uint64_t position() const { return position_; }
+    bool gzip() const { return gzip_.has_value(); }
 
     // Up to n bytes; fewer only where the data end.
     Result<size_t> read(void* out, size_t n) {
-        if (!gzip_) {
-            auto got = file_.read_at(position_, out, n);
-            if (got.ok()) position_ += *got;
-            return got;
-        }
-        auto* p = static_cast<uint8_t*>(out);
-        size_t done = 0;
-        while (done < n && !cut_short_) {
-            if (member_ended_) {
-                // Concatenated gzip members are one stream of data.
-                WVOL_RETURN_IF_ERROR(refill());
-                if (zs_.avail_in == 0) break;
-                if (inflateReset(&zs_) != Z_OK) return corrupt("gzip data are not valid");
-                member_ended_ = false;
-            }
-            size_t made = 0;
-            WVOL_RETURN_IF_ERROR(inflate_some(p + done, n - done, made));
-            done += made;
-        }
-        position_ += done;
-        return done;
+        auto got = gzip_ ? gzip_->read(out, n) : file_.read_at(position_, out, n);
+        if (got.ok()) position_ += *got;
+        return got;
     }
 
     Status skip_to(uint64_t target) {
@@ -104,14 +72,12 @@ public:
             position_ = target;
             return Status::Ok();
         }
-        uint8_t scratch[1 << 14];
-        while (position_ < target) {
-            auto got = read(scratch, size_t(std::min<uint64_t>(sizeof scratch, target - position_)));
-            if (!got.ok()) return got.status();
-            if (*got == 0) {
-                return truncated("gzip data end at byte " + std::to_string(position_) +
-                                 ", before the voxel data at vox_offset " + std::to_string(target));
-            }
+        auto skipped = gzip_->skip(target > position_ ? target - position_ : 0);
+        if (!skipped.ok()) return skipped.status();
+        position_ += *skipped;
+        if (position_ < target) {
+            return truncated("gzip data end at byte " + std::to_string(position_) +
+                             ", before the voxel data at vox_offset " + std::to_string(target));
         }
         return Status::Ok();
     }
@@ -119,56 +85,17 @@ public:
     // After the voxels: the gzip member must reach its trailer, whose CRC inflate checks.
     // Anything beyond the voxels is ignored, as niftiio and nibabel do.
     Status check_end() {
-        while (gzip_ && !member_ended_ && !cut_short_) {
-            uint8_t extra;
-            size_t made = 0;
-            WVOL_RETURN_IF_ERROR(inflate_some(&extra, 1, made));
-            if (made > 0) return Status::Ok();
-        }
-        if (cut_short_ && !member_ended_) return truncated("gzip data end before their trailer");
+        if (!gzip_) return Status::Ok();
+        auto end = gzip_->finish(/*errors_first=*/true);
+        if (!end.ok()) return end.status();
+        if (*end == detail::Inflater::End::kCutShort) return truncated("gzip data end before their trailer");
         return Status::Ok();
     }
 
 private:
     detail::InputFile& file_;
-    bool gzip_ = false;
+    std::optional<detail::Inflater> gzip_;
     uint64_t position_ = 0;  // in the (inflated) data
-    z_stream zs_{};
-    bool inflating_ = false, in_eof_ = false, member_ended_ = false, cut_short_ = false;
-    uint64_t file_offset_ = 0;
-    std::vector<uint8_t> in_;
-
-    Status refill() {
-        if (zs_.avail_in > 0 || in_eof_) return Status::Ok();
-        auto got = file_.read_at(file_offset_, in_.data(), in_.size());
-        if (!got.ok()) return got.status();
-        if (*got == 0) in_eof_ = true;
-        file_offset_ += *got;
-        zs_.next_in = in_.data();
-        zs_.avail_in = uInt(*got);
-        return Status::Ok();
-    }
-
-    // One inflate call into out[0, n); notes the end of a member or of the input.
-    Status inflate_some(uint8_t* out, size_t n, size_t& made) {
-        WVOL_RETURN_IF_ERROR(refill());
-        const uInt avail = uInt(std::min<size_t>(n, size_t(1) << 30));
-        zs_.next_out = out;
-        zs_.avail_out = avail;
-        const int rc = inflate(&zs_, Z_NO_FLUSH);
-        made = avail - zs_.avail_out;
-        if (rc == Z_STREAM_END) {
-            member_ended_ = true;
-        } else if (rc == Z_BUF_ERROR || (rc == Z_OK && made == 0 && zs_.avail_in == 0)) {
-            if (in_eof_) cut_short_ = true;
-        } else if (rc == Z_MEM_ERROR) {
-            return Status(ErrorCode::kOutOfMemory, "out of memory in gzip decompression");
-        } else if (rc != Z_OK) {
-            return corrupt(std::string("gzip data are not valid") +
-                           (zs_.msg ? std::string(" (") + zs_.msg + ")" : std::string()));
-        }
-        return Status::Ok();
-    }
 };
 
 // NIfTI-1 and NIfTI-2 header fields, widened to the NIfTI-2 types.
@@ -257,7 +184,7 @@ Result<Header> read_header(Source& src) {
                                                 (h.version == 1 ? " (ANALYZE 7.5 is not supported)" : ""));
     }
     if (h.version == 2 && std::memcmp(magic + 4, "\r\n\032\n", 4) != 0) {
-        return corrupt("NIfTI-2 magic is damaged after \"n+2\" (copied as text?)");
+        return Status::Corrupt("NIfTI-2 magic is damaged after \"n+2\" (copied as text?)");
     }
     if (h.version == 1) {
         if (h.swapped) nifti_swap_as_nifti1(&raw.n1);
@@ -299,7 +226,7 @@ Result<StoredType> stored_type(int datatype) {
                                std::to_string(datatype) +
                                ") is not supported (integer and float scalars are)");
         default:
-            return corrupt("unknown datatype " + std::to_string(datatype));
+            return Status::Corrupt("unknown datatype " + std::to_string(datatype));
     }
 }
 
@@ -318,12 +245,12 @@ std::optional<VoxelType> direct_type(Stored s) {
 Status check_dims(const Header& h, uint64_t sizes[3]) {
     const int64_t ndim = h.dim[0];
     if (ndim < 1 || ndim > 7) {
-        return corrupt("dim[0] is " + std::to_string(ndim) + ", not 1 to 7");
+        return Status::Corrupt("dim[0] is " + std::to_string(ndim) + ", not 1 to 7");
     }
     for (int i = 1; i <= ndim; ++i) {
         if (h.dim[i] < 1) {
-            return corrupt("dim[" + std::to_string(i) + "] is " + std::to_string(h.dim[i]) +
-                           "; sizes must be at least 1");
+            return Status::Corrupt("dim[" + std::to_string(i) + "] is " + std::to_string(h.dim[i]) +
+                                   "; sizes must be at least 1");
         }
     }
     if (ndim >= 4 && h.dim[4] > 1) {
@@ -380,14 +307,15 @@ Status set_geometry(const Header& h, Volume& v) {
     for (int c = 0; c < 3; ++c) {
         const double len = std::sqrt(a[0][c] * a[0][c] + a[1][c] * a[1][c] + a[2][c] * a[2][c]);
         if (!std::isfinite(len) || len == 0) {
-            return corrupt(std::string("the ") + source + " gives axis " + std::to_string(c) +
-                           (std::isfinite(len) ? " a zero length" : " a non-finite length"));
+            return Status::Corrupt(std::string("the ") + source + " gives axis " + std::to_string(c) +
+                                   (std::isfinite(len) ? " a zero length" : " a non-finite length"));
         }
         v.spacing[c] = len;
         for (int r = 0; r < 3; ++r) v.direction[3 * r + c] = a[r][c] / len;
     }
     for (int r = 0; r < 3; ++r) {
-        if (!std::isfinite(a[r][3])) return corrupt(std::string("the ") + source + " origin is not finite");
+        if (!std::isfinite(a[r][3]))
+            return Status::Corrupt(std::string("the ") + source + " origin is not finite");
         v.origin[r] = a[r][3];
     }
     return Status::Ok();
@@ -489,6 +417,44 @@ Status convert_stored(Stored kind, const std::vector<uint8_t>& raw, size_t count
     return Status(ErrorCode::kInvalidArgument, "unknown stored type");
 }
 
+// vox_offset as a byte offset. 0 in a single file is an old writers' slip that niftiio
+// and nibabel read as "right after the header and its 4-byte extender".
+Result<uint64_t> voxel_offset(const Header& h) {
+    const uint64_t header_bytes = h.version == 1 ? 348 : 540;
+    if (!std::isfinite(h.vox_offset) || h.vox_offset < 0 || h.vox_offset != std::floor(h.vox_offset) ||
+        h.vox_offset >= 0x1p53) {
+        return Status::Corrupt("vox_offset " + number(h.vox_offset) + " is not a byte offset");
+    }
+    uint64_t vox_offset = uint64_t(h.vox_offset);
+    if (vox_offset == 0) vox_offset = header_bytes + 4;
+    if (vox_offset < header_bytes) {
+        return Status::Corrupt("vox_offset " + std::to_string(vox_offset) + " lies inside the " +
+                               std::to_string(header_bytes) + "-byte header");
+    }
+    return vox_offset;
+}
+
+// Sizes checked against the file before anything as large as the volume is allocated:
+// `extensions` bytes lie between the header and the voxels at vox_offset.
+Status check_file_size(uint64_t file_size, bool gzip, uint64_t extensions, uint64_t vox_offset,
+                       uint64_t stored_bytes) {
+    if (gzip) {
+        if (extensions > kMaxExtensionBytes) {
+            return Status(ErrorCode::kTooLarge, "vox_offset " + std::to_string(vox_offset) +
+                                                    " leaves more than 1 GiB of header extensions");
+        }
+        if (stored_bytes / kMaxInflateRatio > file_size) {
+            return truncated("gzip data of " + std::to_string(file_size) + " bytes cannot hold the " +
+                             std::to_string(stored_bytes) + " bytes of voxels the header declares");
+        }
+    } else if (file_size < vox_offset || file_size - vox_offset < stored_bytes) {
+        const uint64_t have = file_size > vox_offset ? file_size - vox_offset : 0;
+        return truncated("data truncated: have " + std::to_string(have) + " bytes after vox_offset " +
+                         std::to_string(vox_offset) + ", need " + std::to_string(stored_bytes));
+    }
+    return Status::Ok();
+}
+
 }  // namespace
 
 Result<Volume> read_nifti(const std::string& path, const ReadLimits& limits) {
@@ -516,24 +482,15 @@ Result<Volume> read_nifti(const std::string& path, const ReadLimits& limits) {
                                                 " voxels overflows memory size");
     }
 
-    // vox_offset 0 in a single file is an old writers' slip that niftiio and nibabel
-    // read as "right after the header and its 4-byte extender".
+    auto vox_offset = voxel_offset(h);
+    if (!vox_offset.ok()) return vox_offset.status();
     const uint64_t header_bytes = h.version == 1 ? 348 : 540;
-    if (!std::isfinite(h.vox_offset) || h.vox_offset < 0 || h.vox_offset != std::floor(h.vox_offset) ||
-        h.vox_offset >= 0x1p53) {
-        return corrupt("vox_offset " + number(h.vox_offset) + " is not a byte offset");
-    }
-    uint64_t vox_offset = uint64_t(h.vox_offset);
-    if (vox_offset == 0) vox_offset = header_bytes + 4;
-    if (vox_offset < header_bytes) {
-        return corrupt("vox_offset " + std::to_string(vox_offset) + " lies inside the " +
-                       std::to_string(header_bytes) + "-byte header");
-    }
 
     Scale scale;
     if (h.scl_slope != 0 && std::isfinite(h.scl_slope)) {
         if (!std::isfinite(h.scl_inter)) {
-            return corrupt("scl_slope is set but scl_inter " + number(h.scl_inter) + " is not finite");
+            return Status::Corrupt("scl_slope is set but scl_inter " + number(h.scl_inter) +
+                                   " is not finite");
         }
         scale.on = !(h.scl_slope == 1 && h.scl_inter == 0);
         scale.slope = h.scl_slope;
@@ -544,23 +501,9 @@ Result<Volume> read_nifti(const std::string& path, const ReadLimits& limits) {
     v.dims = Dims{uint32_t(sizes[0]), uint32_t(sizes[1]), uint32_t(sizes[2])};
     WVOL_RETURN_IF_ERROR(set_geometry(h, v));
 
-    // Sizes checked against the file before anything as large as the volume is allocated.
-    if (src.gzip()) {
-        if (vox_offset - header_bytes > kMaxExtensionBytes) {
-            return Status(ErrorCode::kTooLarge, "vox_offset " + std::to_string(vox_offset) +
-                                                    " leaves more than 1 GiB of header extensions");
-        }
-        if (stored_bytes / kMaxInflateRatio > file.size()) {
-            return truncated("gzip data of " + std::to_string(file.size()) +
-                             " bytes cannot hold the " + std::to_string(stored_bytes) +
-                             " bytes of voxels the header declares");
-        }
-    } else if (file.size() < vox_offset || file.size() - vox_offset < stored_bytes) {
-        const uint64_t have = file.size() > vox_offset ? file.size() - vox_offset : 0;
-        return truncated("data truncated: have " + std::to_string(have) + " bytes after vox_offset " +
-                         std::to_string(vox_offset) + ", need " + std::to_string(stored_bytes));
-    }
-    WVOL_RETURN_IF_ERROR(src.skip_to(vox_offset));
+    WVOL_RETURN_IF_ERROR(
+        check_file_size(file.size(), src.gzip(), *vox_offset - header_bytes, *vox_offset, stored_bytes));
+    WVOL_RETURN_IF_ERROR(src.skip_to(*vox_offset));
 
     const auto direct = direct_type(stored->kind);
     const bool in_place = direct && !scale.on;
@@ -571,7 +514,7 @@ Result<Volume> read_nifti(const std::string& path, const ReadLimits& limits) {
     if (!got.ok()) return got.status();
     if (*got < stored_bytes) {
         return truncated("data truncated: have " + std::to_string(*got) + " bytes after vox_offset " +
-                         std::to_string(vox_offset) + ", need " + std::to_string(stored_bytes));
+                         std::to_string(*vox_offset) + ", need " + std::to_string(stored_bytes));
     }
     WVOL_RETURN_IF_ERROR(src.check_end());
     // A header in the other byte order from the host's means data in that order too.
@@ -585,126 +528,4 @@ Result<Volume> read_nifti(const std::string& path, const ReadLimits& limits) {
     return v;
 }
 
-namespace detail {
-
-Status write_nifti(const std::string& path, const VolumeView& volume, const WriteOptions& options) {
-    const uint32_t sizes[3] = {volume.dims.x, volume.dims.y, volume.dims.z};
-    for (int i = 0; i < 3; ++i) {
-        if (sizes[i] > 32767) {
-            return unsupported("NIfTI-1 holds at most 32767 voxels per axis; axis " +
-                               std::to_string(i) + " has " + std::to_string(sizes[i]));
-        }
-    }
-    nifti_1_header h{};
-    h.sizeof_hdr = 348;
-    h.dim[0] = 3;
-    for (int i = 0; i < 3; ++i) h.dim[i + 1] = int16_t(sizes[i]);
-    for (int i = 4; i < 8; ++i) h.dim[i] = 1;
-    switch (volume.type) {
-        case VoxelType::kU8: h.datatype = NIFTI_TYPE_UINT8; break;
-        case VoxelType::kI16: h.datatype = NIFTI_TYPE_INT16; break;
-        case VoxelType::kU16: h.datatype = NIFTI_TYPE_UINT16; break;
-        case VoxelType::kF32: h.datatype = NIFTI_TYPE_FLOAT32; break;
-    }
-    h.bitpix = int16_t(8 * voxel_size(volume.type));
-    h.vox_offset = 352;
-    h.xyzt_units = NIFTI_UNITS_MM;
-    std::memcpy(h.magic, "n+1", 4);
-    std::strncpy(h.descrip, "wvol", sizeof h.descrip - 1);
-
-    // Our LPS geometry as a RAS affine: x and y rows change sign.
-    nifti_dmat44 a{};
-    for (int r = 0; r < 3; ++r) {
-        const double flip = r < 2 ? -1 : 1;
-        for (int c = 0; c < 3; ++c) a.m[r][c] = flip * volume.direction[3 * r + c] * volume.spacing[c];
-        a.m[r][3] = flip * volume.origin[r];
-    }
-    a.m[3][3] = 1;
-    constexpr double kFloatMax = std::numeric_limits<float>::max();
-    for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 4; ++c) {
-            const double x = c < 3 ? volume.spacing[c] : a.m[r][c];
-            if (std::fabs(a.m[r][c]) > kFloatMax || x > kFloatMax) {
-                return unsupported("geometry value " + number(std::max(std::fabs(a.m[r][c]), x)) +
-                                   " is beyond the float32 range of NIfTI-1");
-            }
-        }
-    }
-    // Code 1, scanner coordinates: our geometry is the DICOM patient frame of the
-    // scanner, and 1 is what ITK and dcm2niix write for it (2, "aligned", would claim a
-    // registration to another image).
-    h.sform_code = NIFTI_XFORM_SCANNER_ANAT;
-    for (int c = 0; c < 4; ++c) {
-        h.srow_x[c] = float(a.m[0][c]);
-        h.srow_y[c] = float(a.m[1][c]);
-        h.srow_z[c] = float(a.m[2][c]);
-    }
-    // The qform is the sform's nearest rotation (exact when the axes are orthogonal).
-    double qb, qc, qd, qx, qy, qz, dx, dy, dz, qfac;
-    nifti_dmat44_to_quatern(a, &qb, &qc, &qd, &qx, &qy, &qz, &dx, &dy, &dz, &qfac);
-    h.qform_code = NIFTI_XFORM_SCANNER_ANAT;
-    h.quatern_b = float(qb);
-    h.quatern_c = float(qc);
-    h.quatern_d = float(qd);
-    h.qoffset_x = float(qx);
-    h.qoffset_y = float(qy);
-    h.qoffset_z = float(qz);
-    h.pixdim[0] = float(qfac);
-    for (int i = 0; i < 3; ++i) h.pixdim[i + 1] = float(volume.spacing[i]);
-
-    // Header, a zero extender (no extensions), then the voxels in host order, which the
-    // header's own byte order announces.
-    std::vector<uint8_t> head(352, 0);
-    std::memcpy(head.data(), &h, sizeof h);
-
-    const bool gzip = path.size() >= 3 && (path[path.size() - 2] | 0x20) == 'g' &&
-                      (path[path.size() - 1] | 0x20) == 'z' && path[path.size() - 3] == '.';
-    AtomicFile out;
-    WVOL_RETURN_IF_ERROR(out.open(path, options));
-    if (!gzip) {
-        WVOL_RETURN_IF_ERROR(out.write(head.data(), head.size()));
-        WVOL_RETURN_IF_ERROR(out.write(volume.data, volume.bytes()));
-        return out.commit();
-    }
-
-    z_stream zs{};
-    if (deflateInit2(&zs, Z_DEFAULT_COMPRESSION, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
-        return Status(ErrorCode::kOutOfMemory, "cannot start gzip compression");
-    }
-    struct End {
-        z_stream* zs;
-        ~End() { deflateEnd(zs); }
-    } end{&zs};
-    std::vector<uint8_t> chunk;
-    try {
-        chunk.resize(size_t(1) << 20);
-    } catch (const std::bad_alloc&) {
-        return Status(ErrorCode::kOutOfMemory, "cannot allocate a gzip buffer");
-    }
-    auto feed = [&](const void* bytes, size_t n, bool last) -> Status {
-        auto* p = static_cast<const uint8_t*>(bytes);
-        do {
-            const size_t step = std::min<size_t>(n, size_t(1) << 30);
-            zs.next_in = const_cast<Bytef*>(p);
-            zs.avail_in = uInt(step);
-            p += step;
-            n -= step;
-            const int flush = last && n == 0 ? Z_FINISH : Z_NO_FLUSH;
-            int rc;
-            do {
-                zs.next_out = chunk.data();
-                zs.avail_out = uInt(chunk.size());
-                rc = deflate(&zs, flush);
-                if (rc == Z_STREAM_ERROR) return Status(ErrorCode::kIo, "gzip compression failed");
-                WVOL_RETURN_IF_ERROR(out.write(chunk.data(), chunk.size() - zs.avail_out));
-            } while (zs.avail_out == 0 || (flush == Z_FINISH && rc != Z_STREAM_END));
-        } while (n > 0);
-        return Status::Ok();
-    };
-    WVOL_RETURN_IF_ERROR(feed(head.data(), head.size(), false));
-    WVOL_RETURN_IF_ERROR(feed(volume.data, volume.bytes(), true));
-    return out.commit();
-}
-
-}  // namespace detail
 }  // namespace wvol::io

@@ -1,7 +1,5 @@
 // NRRD reading (hand-written header parser, raw and gzip data) and header writing.
 // Format: http://teem.sourceforge.net/nrrd/format.html
-#include <zlib.h>
-
 #include <algorithm>
 #include <array>
 #include <charconv>
@@ -13,13 +11,14 @@
 #include <vector>
 
 #include "endian.h"
+#include "inflate.h"
 #include "text.h"
+#include "voxel_data.h"
 #include "wvol/volume_io.h"
 
 namespace wvol::io {
 namespace {
 
-using detail::corrupt;
 using detail::is_space;
 using detail::parse_double;
 using detail::parse_int;
@@ -27,11 +26,6 @@ using detail::quote;
 using detail::split_ws;
 using detail::trim;
 using detail::unsupported;
-
-// Real headers are a few hundred bytes; the bounds only stop hostile or binary input
-// from being scanned (and buffered) without end.
-constexpr size_t kMaxHeaderBytes = size_t(1) << 20;
-constexpr size_t kMaxLineBytes = size_t(1) << 16;
 
 // Lower case with runs of blanks folded to one space, so "unsigned  Short" matches.
 std::string normalize(std::string_view s) {
@@ -105,81 +99,59 @@ Status check_magic(std::string_view line) {
     return Status(ErrorCode::kBadMagic, "not a NRRD file (no NRRD0001..NRRD0005 magic)");
 }
 
-Result<RawHeader> read_header(detail::InputFile& file) {
-    std::string buf;
-    try {
-        buf.resize(size_t(std::min<uint64_t>(file.size(), kMaxHeaderBytes)));
-    } catch (const std::bad_alloc&) {
-        return Status(ErrorCode::kOutOfMemory, "cannot allocate memory for the NRRD header");
+// One header line past the magic that is not a comment. "data file: LIST" is followed
+// by file names, not fields: `list_follows` ends the header there; the form is refused
+// later, with a clearer message than a parse error.
+Status read_field(RawHeader& h, std::string_view line, int lineno, bool& list_follows) {
+    // "key:=value" pairs carry no format information.
+    const size_t field_sep = line.find(": ");
+    const size_t kv_sep = line.find(":=");
+    if (kv_sep != std::string_view::npos && (field_sep == std::string_view::npos || kv_sep < field_sep)) {
+        return Status::Ok();
     }
-    auto got = file.read_at(0, buf.data(), buf.size());
-    if (!got.ok()) return got.status();
-    buf.resize(*got);
-    const bool whole_file = buf.size() == file.size();
+    const size_t colon = field_sep != std::string_view::npos ? field_sep : line.find(':');
+    if (colon == std::string_view::npos) {
+        return Status::Corrupt("NRRD header line " + std::to_string(lineno) +
+                               " is not a field: " + quote(line));
+    }
+    const std::string name = normalize(line.substr(0, colon));
+    const std::string_view value = trim(line.substr(colon + 1));
+    if (auto* slot = field_slot(h, name)) {
+        if (*slot) return Status::Corrupt("duplicate NRRD field \"" + name + "\"");
+        *slot = std::string(value);
+        list_follows = slot == &h.data_file && value.substr(0, 4) == "LIST";
+    }
+    return Status::Ok();
+}
 
+Result<RawHeader> read_header(detail::InputFile& file) {
+    detail::HeaderLines lines;
+    WVOL_RETURN_IF_ERROR(lines.read(file, "NRRD"));
     RawHeader h;
-    size_t pos = 0;
-    for (int lineno = 1;; ++lineno) {
-        const size_t nl = buf.find('\n', pos);
-        const size_t end = nl == std::string::npos ? buf.size() : nl;
-        if (end - pos > kMaxLineBytes) {
-            return corrupt("NRRD header line " + std::to_string(lineno) + " is longer than " +
-                           std::to_string(kMaxLineBytes) + " bytes");
-        }
-        if (nl == std::string::npos && !whole_file) {
-            return Status(ErrorCode::kTooLarge, "NRRD header is longer than " +
-                                                    std::to_string(kMaxHeaderBytes) + " bytes");
-        }
-        std::string_view line(buf.data() + pos, end - pos);
+    for (;;) {
+        auto next = lines.next();
+        if (!next.ok()) return next.status();
+        std::string_view line = *next;
         if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-        pos = nl == std::string::npos ? buf.size() : nl + 1;
-
-        if (lineno == 1) {
+        if (lines.line_number() == 1) {
             WVOL_RETURN_IF_ERROR(check_magic(line));
         } else if (line.empty()) {
             // A blank line ends the header; an attached header's data follows it. A
             // header that simply ends at end of file has no attached data.
             break;
         } else if (line.front() != '#') {
-            // "key:=value" pairs carry no format information.
-            const size_t field_sep = line.find(": ");
-            const size_t kv_sep = line.find(":=");
-            if (kv_sep != std::string_view::npos &&
-                (field_sep == std::string_view::npos || kv_sep < field_sep)) {
-                // ignored
-            } else {
-                const size_t colon =
-                    field_sep != std::string_view::npos ? field_sep : line.find(':');
-                if (colon == std::string_view::npos) {
-                    return corrupt("NRRD header line " + std::to_string(lineno) +
-                                   " is not a field: " + quote(line));
-                }
-                const std::string name = normalize(line.substr(0, colon));
-                const std::string_view value = trim(line.substr(colon + 1));
-                if (auto* slot = field_slot(h, name)) {
-                    if (*slot) return corrupt("duplicate NRRD field \"" + name + "\"");
-                    *slot = std::string(value);
-                    // "data file: LIST" is followed by file names, not fields; the
-                    // form is refused later, with a clearer message than a parse error.
-                    if (slot == &h.data_file && value.substr(0, 4) == "LIST") break;
-                }
-            }
+            bool list_follows = false;
+            WVOL_RETURN_IF_ERROR(read_field(h, line, lines.line_number(), list_follows));
+            if (list_follows) break;
         }
-        if (nl == std::string::npos) break;
+        if (lines.last()) break;
     }
-    h.header_end = pos;
+    h.header_end = lines.position();
     return h;
 }
 
-struct Header {
-    VoxelType type = VoxelType::kU8;
-    uint64_t sizes[3] = {0, 0, 0};
-    size_t bytes = 0;
-    double spacing[3] = {1, 1, 1};
-    double origin[3] = {0, 0, 0};
-    double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+struct Header : detail::VolumeLayout {
     bool gzip = false;
-    bool big_endian = false;
     std::optional<std::string> data_file;
     uint64_t line_skip = 0;
     int64_t byte_skip = 0;
@@ -189,9 +161,10 @@ Result<double> parse_spacing(std::string_view token) {
     // NRRD writes "nan" for an axis without a known spacing.
     if (normalize(token) == "nan") return 1.0;
     auto v = parse_double(token);
-    if (!v) return corrupt("bad spacing " + quote(token));
+    if (!v) return Status::Corrupt("bad spacing " + quote(token));
     if (std::isnan(*v)) return 1.0;
-    if (!std::isfinite(*v) || *v == 0) return corrupt("spacing " + quote(token) + " must be finite and nonzero");
+    if (!std::isfinite(*v) || *v == 0)
+        return Status::Corrupt("spacing " + quote(token) + " must be finite and nonzero");
     return std::fabs(*v);  // a negative spacing only says which way the axis runs
 }
 
@@ -199,7 +172,7 @@ Result<double> parse_spacing(std::string_view token) {
 // Returns the index after ')'.
 Result<size_t> parse_vector(std::string_view s, size_t i, const char* field, double out[3], bool& any_nan) {
     const size_t close = s.find(')', i);
-    if (close == std::string_view::npos) return corrupt(std::string(field) + " misses a ')'");
+    if (close == std::string_view::npos) return Status::Corrupt(std::string(field) + " misses a ')'");
     std::string_view inner = s.substr(i + 1, close - i - 1);
     size_t start = 0;
     int components = 0;
@@ -209,8 +182,8 @@ Result<size_t> parse_vector(std::string_view s, size_t i, const char* field, dou
         if (comma == std::string_view::npos) comma = inner.size();
         std::string_view part = trim(inner.substr(start, comma - start));
         auto v = normalize(part) == "nan" ? std::optional<double>(NAN) : parse_double(part);
-        if (!v) return corrupt(std::string("bad ") + field + " component " + quote(part));
-        if (components == 3) return corrupt(std::string(field) + " vectors need 1 to 3 components");
+        if (!v) return Status::Corrupt(std::string("bad ") + field + " component " + quote(part));
+        if (components == 3) return Status::Corrupt(std::string(field) + " vectors need 1 to 3 components");
         if (std::isnan(*v)) any_nan = true;
         out[components++] = *v;
         start = comma + 1;
@@ -229,7 +202,7 @@ Status parse_directions(std::string_view s, double spacing[3], double direction[
     while (true) {
         while (i < s.size() && is_space(s[i])) ++i;
         if (i == s.size()) break;
-        if (axis == 3) return corrupt("space directions has more than 3 vectors");
+        if (axis == 3) return Status::Corrupt("space directions has more than 3 vectors");
         if (s[i] == '(') {
             bool any_nan = false;
             auto next = parse_vector(s, i, "space direction", columns[axis], any_nan);
@@ -240,7 +213,8 @@ Status parse_directions(std::string_view s, double spacing[3], double direction[
                 spacing[axis] = 1;
                 have_direction = false;
             } else if (!std::isfinite(len) || len == 0) {
-                return corrupt("space direction " + quote(s.substr(i, *next - i)) + " has no usable length");
+                return Status::Corrupt("space direction " + quote(s.substr(i, *next - i)) +
+                                       " has no usable length");
             } else {
                 spacing[axis] = len;
                 for (int r = 0; r < 3; ++r) columns[axis][r] = v[r] / len;
@@ -251,11 +225,12 @@ Status parse_directions(std::string_view s, double spacing[3], double direction[
             have_direction = false;
             i += 4;
         } else {
-            return corrupt("bad space directions " + quote(s));
+            return Status::Corrupt("bad space directions " + quote(s));
         }
         ++axis;
     }
-    if (axis != 3) return corrupt("space directions has " + std::to_string(axis) + " vectors, dimension is 3");
+    if (axis != 3)
+        return Status::Corrupt("space directions has " + std::to_string(axis) + " vectors, dimension is 3");
     if (have_direction)
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c) direction[3 * r + c] = columns[c][r];
@@ -273,18 +248,16 @@ Result<std::array<double, 3>> space_to_lps(const std::optional<std::string>& spa
     return unsupported("space " + quote(*space) + " is not supported (a 3D space without time)");
 }
 
-Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
-    Header h;
-    auto missing = [](const char* name) {
-        return corrupt(std::string("missing NRRD field \"") + name + "\"");
-    };
+Status missing(const char* name) {
+    return Status::Corrupt(std::string("missing NRRD field \"") + name + "\"");
+}
 
+// Dimension, type, encoding, sizes and byte order: what the voxels are.
+Status interpret_format(const RawHeader& raw, const ReadLimits& limits, Header& h) {
     if (!raw.dimension) return missing("dimension");
     auto dim = parse_int<int64_t>(trim(*raw.dimension));
-    if (!dim) return corrupt("bad dimension " + quote(*raw.dimension));
-    if (*dim != 3) {
-        return unsupported("dimension " + std::to_string(*dim) + " is not supported (only 3)");
-    }
+    if (!dim) return Status::Corrupt("bad dimension " + quote(*raw.dimension));
+    if (*dim != 3) return unsupported("dimension " + std::to_string(*dim) + " is not supported (only 3)");
 
     if (!raw.type) return missing("type");
     const std::string type_name = normalize(*raw.type);
@@ -300,28 +273,12 @@ Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
     if (encoding == "gzip" || encoding == "gz") {
         h.gzip = true;
     } else if (encoding != "raw") {
-        return unsupported("unsupported NRRD encoding \"" + encoding +
-                           "\" (supported: raw, gzip)");
+        return unsupported("unsupported NRRD encoding \"" + encoding + "\" (supported: raw, gzip)");
     }
 
     if (!raw.sizes) return missing("sizes");
-    auto size_tokens = split_ws(*raw.sizes);
-    if (size_tokens.size() != 3) {
-        return corrupt("sizes has " + std::to_string(size_tokens.size()) +
-                       " values, dimension is 3");
-    }
-    for (int i = 0; i < 3; ++i) {
-        std::string_view t = size_tokens[i];
-        uint64_t v = 0;
-        auto [p, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
-        if (ec == std::errc::result_out_of_range) {
-            return Status(ErrorCode::kTooLarge, "size " + std::string(t) + " on axis " +
-                                                    std::to_string(i) + " is too large");
-        }
-        if (ec != std::errc() || p != t.data() + t.size()) return corrupt("bad size " + quote(t));
-        if (v == 0) return corrupt("size 0 on axis " + std::to_string(i));
-        h.sizes[i] = v;
-    }
+    WVOL_RETURN_IF_ERROR(
+        detail::parse_sizes(*raw.sizes, {"sizes", "dimension", "size", "bad size"}, h.sizes));
     // Before anything is allocated or read.
     auto bytes = detail::checked_volume_bytes(h.sizes, h.type, limits);
     if (!bytes.ok()) return bytes.status();
@@ -332,18 +289,42 @@ Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
         if (e == "big") {
             h.big_endian = true;
         } else if (e != "little") {
-            return corrupt("bad endian " + quote(*raw.endian) + " (little or big)");
+            return Status::Corrupt("bad endian " + quote(*raw.endian) + " (little or big)");
         }
     } else if (voxel_size(h.type) > 1) {
-        return corrupt(std::string("missing NRRD field \"endian\", needed for type ") +
-                       nrrd_type_name(h.type));
+        return Status::Corrupt(std::string("missing NRRD field \"endian\", needed for type ") +
+                               nrrd_type_name(h.type));
     }
+    return Status::Ok();
+}
 
+// "space origin: (x,y,z)" in the file's space, to LPS by `signs`; NaN: unknown, 0.
+Status parse_origin(const std::string& text, const std::array<double, 3>& signs, double origin[3]) {
+    const std::string_view o = trim(text);
+    bool any_nan = false;
+    if (o.empty() || o[0] != '(') return Status::Corrupt("bad space origin " + quote(text));
+    auto end = parse_vector(o, 0, "space origin", origin, any_nan);
+    if (!end.ok()) return end.status();
+    if (*end != o.size()) return Status::Corrupt("bad space origin " + quote(text));
+    if (any_nan) {
+        origin[0] = origin[1] = origin[2] = 0;
+        return Status::Ok();
+    }
+    for (int i = 0; i < 3; ++i) {
+        if (!std::isfinite(origin[i]))
+            return Status::Corrupt("space origin " + quote(text) + " is not finite");
+        origin[i] *= signs[i];
+    }
+    return Status::Ok();
+}
+
+// Spacings, or space directions (which carry spacing and direction) with the origin.
+Status interpret_geometry(const RawHeader& raw, Header& h) {
     if (raw.spacings) {
         auto tokens = split_ws(*raw.spacings);
         if (tokens.size() != 3) {
-            return corrupt("spacings has " + std::to_string(tokens.size()) +
-                           " values, dimension is 3");
+            return Status::Corrupt("spacings has " + std::to_string(tokens.size()) +
+                                   " values, dimension is 3");
         }
         for (int i = 0; i < 3; ++i) {
             auto v = parse_spacing(tokens[i]);
@@ -351,70 +332,63 @@ Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
             h.spacing[i] = *v;
         }
     }
-    // space directions carry spacing and direction; NRRD forbids both fields on one axis,
-    // and when a file has both anyway the directions win.
-    if (raw.directions) {
-        auto signs = space_to_lps(raw.space);
-        if (!signs.ok()) return signs.status();
-        bool have_direction = false;
-        WVOL_RETURN_IF_ERROR(parse_directions(*raw.directions, h.spacing, h.direction, have_direction));
-        if (have_direction) {
-            for (int r = 0; r < 3; ++r)
-                for (int c = 0; c < 3; ++c) h.direction[3 * r + c] *= (*signs)[r];
-            const double* d = h.direction;
-            const double det = d[0] * (d[4] * d[8] - d[5] * d[7]) - d[1] * (d[3] * d[8] - d[5] * d[6]) +
-                               d[2] * (d[3] * d[7] - d[4] * d[6]);
-            if (!(std::fabs(det) > 1e-9)) return corrupt("space directions are linearly dependent");
-        }
-        if (raw.space_origin) {
-            const std::string_view o = trim(*raw.space_origin);
-            bool any_nan = false;
-            if (o.empty() || o[0] != '(') return corrupt("bad space origin " + quote(*raw.space_origin));
-            auto end = parse_vector(o, 0, "space origin", h.origin, any_nan);
-            if (!end.ok()) return end.status();
-            if (*end != o.size()) return corrupt("bad space origin " + quote(*raw.space_origin));
-            if (any_nan) {
-                h.origin[0] = h.origin[1] = h.origin[2] = 0;
-            } else {
-                for (int i = 0; i < 3; ++i) {
-                    if (!std::isfinite(h.origin[i])) return corrupt("space origin " + quote(*raw.space_origin) + " is not finite");
-                    h.origin[i] *= (*signs)[i];
-                }
-            }
-        }
+    // NRRD forbids spacings and directions on one axis; when a file has both anyway the
+    // directions win.
+    if (!raw.directions) return Status::Ok();
+    auto signs = space_to_lps(raw.space);
+    if (!signs.ok()) return signs.status();
+    bool have_direction = false;
+    WVOL_RETURN_IF_ERROR(parse_directions(*raw.directions, h.spacing, h.direction, have_direction));
+    if (have_direction) {
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) h.direction[3 * r + c] *= (*signs)[r];
+        const double* d = h.direction;
+        const double det = d[0] * (d[4] * d[8] - d[5] * d[7]) - d[1] * (d[3] * d[8] - d[5] * d[6]) +
+                           d[2] * (d[3] * d[7] - d[4] * d[6]);
+        if (!(std::fabs(det) > 1e-9)) return Status::Corrupt("space directions are linearly dependent");
     }
+    if (raw.space_origin) WVOL_RETURN_IF_ERROR(parse_origin(*raw.space_origin, *signs, h.origin));
+    return Status::Ok();
+}
 
+// Line skip, byte skip and the data file: where the voxels are.
+Status interpret_location(const RawHeader& raw, Header& h) {
     if (raw.line_skip) {
         auto v = parse_int<int64_t>(trim(*raw.line_skip));
-        if (!v || *v < 0) return corrupt("bad line skip " + quote(*raw.line_skip));
+        if (!v || *v < 0) return Status::Corrupt("bad line skip " + quote(*raw.line_skip));
         h.line_skip = uint64_t(*v);
     }
     if (raw.byte_skip) {
         auto v = parse_int<int64_t>(trim(*raw.byte_skip));
-        if (!v || *v < -1) return corrupt("bad byte skip " + quote(*raw.byte_skip));
+        if (!v || *v < -1) return Status::Corrupt("bad byte skip " + quote(*raw.byte_skip));
         h.byte_skip = *v;
         if (h.gzip && h.byte_skip < 0) {
             return unsupported("byte skip -1 (data at end of file) cannot be used with gzip encoding");
         }
     }
-
-    if (raw.data_file) {
-        const std::string_view value = trim(*raw.data_file);
-        const auto tokens = split_ws(value);
-        if (!tokens.empty() && tokens[0] == "LIST") {
-            return unsupported("data file LIST form (several data files) is not supported");
-        }
-        // "data file: <printf format> <min> <max> <step> [<subdim>]"
-        if (tokens.size() >= 4 && tokens.size() <= 5 &&
-            tokens[0].find('%') != std::string_view::npos &&
-            std::all_of(tokens.begin() + 1, tokens.end(),
-                        [](std::string_view t) { return parse_int<int64_t>(t).has_value(); })) {
-            return unsupported("data file pattern " + quote(tokens[0]) +
-                               " (several data files) is not supported");
-        }
-        if (value.empty()) return corrupt("empty data file name");
-        h.data_file = std::string(value);
+    if (!raw.data_file) return Status::Ok();
+    const std::string_view value = trim(*raw.data_file);
+    const auto tokens = split_ws(value);
+    if (!tokens.empty() && tokens[0] == "LIST") {
+        return unsupported("data file LIST form (several data files) is not supported");
     }
+    // "data file: <printf format> <min> <max> <step> [<subdim>]"
+    if (tokens.size() >= 4 && tokens.size() <= 5 && tokens[0].find('%') != std::string_view::npos &&
+        std::all_of(tokens.begin() + 1, tokens.end(),
+                    [](std::string_view t) { return parse_int<int64_t>(t).has_value(); })) {
+        return unsupported("data file pattern " + quote(tokens[0]) +
+                           " (several data files) is not supported");
+    }
+    if (value.empty()) return Status::Corrupt("empty data file name");
+    h.data_file = std::string(value);
+    return Status::Ok();
+}
+
+Result<Header> interpret(const RawHeader& raw, const ReadLimits& limits) {
+    Header h;
+    WVOL_RETURN_IF_ERROR(interpret_format(raw, limits, h));
+    WVOL_RETURN_IF_ERROR(interpret_geometry(raw, h));
+    WVOL_RETURN_IF_ERROR(interpret_location(raw, h));
     return h;
 }
 
@@ -448,181 +422,80 @@ std::string need_message(const std::string& what, uint64_t have, size_t need) {
 }
 
 // Inflates from `offset` to end of file; the first `skip` decompressed bytes are dropped
-// (NRRD applies byte skip after decompression), the next `size` fill `out`.
+// (NRRD applies byte skip after decompression), the next `size` fill `out`. More data
+// than the sizes need are allowed, as NRRD does.
 Status inflate_data(detail::InputFile& file, uint64_t offset, uint64_t skip, uint8_t* out,
                     size_t size, const std::string& what) {
-    z_stream zs{};
-    // 15 + 32: accept gzip and zlib headers alike.
-    int rc = inflateInit2(&zs, 15 + 32);
-    if (rc != Z_OK) return Status(ErrorCode::kOutOfMemory, "cannot start gzip decompression");
-    struct End {
-        z_stream* zs;
-        ~End() { inflateEnd(zs); }
-    } end{&zs};
-
-    std::vector<uint8_t> in, scratch;
-    try {
-        in.resize(size_t(1) << 20);
-        scratch.resize(size_t(1) << 16);
-    } catch (const std::bad_alloc&) {
-        return Status(ErrorCode::kOutOfMemory, "cannot allocate gzip buffers");
-    }
-    const uint64_t target = skip + size;
-    uint64_t produced = 0;  // decompressed bytes so far, skipped ones included
-    bool in_eof = false;
-    auto refill = [&]() -> Status {
-        if (zs.avail_in > 0 || in_eof) return Status::Ok();
-        auto got = file.read_at(offset, in.data(), in.size());
-        if (!got.ok()) return got.status();
-        if (*got == 0) in_eof = true;
-        offset += *got;
-        zs.next_in = in.data();
-        zs.avail_in = uInt(*got);
-        return Status::Ok();
-    };
-    auto short_data = [&]() {
-        const uint64_t have = produced > skip ? produced - skip : 0;
+    detail::Inflater::Options options;
+    options.invalid = what + " is not valid gzip data";
+    detail::Inflater gzip(file, offset, std::move(options));
+    WVOL_RETURN_IF_ERROR(gzip.start());
+    auto short_data = [&](uint64_t have) {
         return Status(ErrorCode::kTruncated,
                       what + " decompresses to " + std::to_string(have) +
                           (skip ? " bytes after the byte skip" : " bytes") + ", sizes need " +
                           std::to_string(size));
     };
+    auto skipped = gzip.skip(skip);
+    if (!skipped.ok()) return skipped.status();
+    if (*skipped < skip) return short_data(0);
+    auto got = gzip.read(out, size);
+    if (!got.ok()) return got.status();
+    if (*got < size) return short_data(*got);
+    // Every voxel is in; go on only to reach (and so check) the gzip trailer.
+    auto end = gzip.finish();
+    if (!end.ok()) return end.status();
+    if (*end == detail::Inflater::End::kCutShort) {
+        return Status(ErrorCode::kTruncated, what + " ends before its gzip trailer");
+    }
+    return Status::Ok();
+}
 
-    for (;;) {
-        WVOL_RETURN_IF_ERROR(refill());
-        uInt avail = 0;
-        if (produced < skip) {
-            zs.next_out = scratch.data();
-            avail = uInt(std::min<uint64_t>(scratch.size(), skip - produced));
-        } else if (produced < target) {
-            zs.next_out = out + (produced - skip);
-            avail = uInt(std::min<uint64_t>(target - produced, uint64_t(1) << 30));
-        } else {
-            // Every voxel is in; go on only to reach (and so check) the gzip trailer.
-            zs.next_out = scratch.data();
-            avail = uInt(scratch.size());
-        }
-        zs.avail_out = avail;
-        rc = inflate(&zs, Z_NO_FLUSH);
-        const uint64_t made = avail - zs.avail_out;
-        // More data than the sizes need: NRRD allows that.
-        if (produced >= target && made > 0) return Status::Ok();
-        produced += made;
-
-        if (rc == Z_STREAM_END) {
-            if (produced >= target) return Status::Ok();
-            // Concatenated gzip members form one stream of data.
-            WVOL_RETURN_IF_ERROR(refill());
-            if (zs.avail_in == 0) return short_data();
-            if (inflateReset(&zs) != Z_OK) return corrupt(what + " is not valid gzip data");
-            continue;
-        }
-        if (rc == Z_BUF_ERROR || (rc == Z_OK && made == 0 && zs.avail_in == 0)) {
-            if (in_eof) {
-                if (produced >= target) {
-                    return Status(ErrorCode::kTruncated, what + " ends before its gzip trailer");
-                }
-                return short_data();
-            }
-            continue;
-        }
-        if (rc == Z_MEM_ERROR) return Status(ErrorCode::kOutOfMemory, "out of memory in gzip decompression");
-        if (rc != Z_OK) {
-            return corrupt(what + " is not valid gzip data" +
-                           (zs.msg ? std::string(" (") + zs.msg + ")" : std::string()));
+// Raw voxels at `start` after the skips; byte skip -1: the last bytes of the file.
+Status read_raw(detail::InputFile& src, uint64_t start, const Header& h, const std::string& what, Volume& v) {
+    const uint64_t file_size = src.size();
+    auto need = [&](uint64_t have) { return need_message(what, have, h.bytes); };
+    uint64_t offset = 0;
+    if (h.byte_skip < 0) {
+        const uint64_t have = file_size - std::min(file_size, start);
+        if (have < h.bytes) return Status(ErrorCode::kTruncated, need(have));
+        offset = file_size - h.bytes;
+    } else {
+        offset = start + uint64_t(h.byte_skip);
+        const uint64_t have = file_size > offset ? file_size - offset : 0;
+        if (have < h.bytes) {
+            return Status(ErrorCode::kTruncated,
+                          need(have) + (h.byte_skip > 0 || h.line_skip > 0 ? " (after the skips)" : ""));
         }
     }
+    return detail::read_voxels(src, offset, h, v, need);
+}
+
+// After the header or in the data file, past the line skip; byte skip applies after
+// decompression.
+Status read_data(detail::VoxelSource& src, const Header& h, Volume& v) {
+    if (h.gzip) src.what = "gzip " + src.what;
+    uint64_t start = src.start;
+    if (h.line_skip > 0) {
+        auto skipped = skip_lines(*src.file, start, h.line_skip, src.what);
+        if (!skipped.ok()) return skipped.status();
+        start = *skipped;
+    }
+    if (!h.gzip) return read_raw(*src.file, start, h, src.what, v);
+    WVOL_RETURN_IF_ERROR(detail::allocate(v.data, h.bytes));
+    return inflate_data(*src.file, start, uint64_t(h.byte_skip), v.data.data(), h.bytes, src.what);
 }
 
 }  // namespace
 
 Result<Volume> read_nrrd(const std::string& path, const ReadLimits& limits) {
-    detail::InputFile file;
-    WVOL_RETURN_IF_ERROR(file.open(path));
-    if (!file.regular()) return unsupported("NRRD input must be a regular file");
-    auto raw = read_header(file);
-    if (!raw.ok()) return raw.status();
-    auto header = interpret(*raw, limits);
-    if (!header.ok()) return header.status();
-    const Header& h = *header;
-
-    // The voxels live after the header or in the named data file, which is relative
-    // to the header's directory.
-    detail::InputFile data_file;
-    detail::InputFile* src = &file;
-    uint64_t start = raw->header_end;
-    std::string what = "data after the header";
-    if (h.data_file) {
-        std::string data_path = *h.data_file;
-        const size_t slash = path.rfind('/');
-        if (data_path.front() != '/' && slash != std::string::npos) {
-            data_path = path.substr(0, slash + 1) + data_path;
-        }
-        what = "data file " + *h.data_file;
-        WVOL_RETURN_IF_ERROR(data_file.open(data_path, what));
-        if (!data_file.regular()) return unsupported(what + " is not a regular file");
-        src = &data_file;
-        start = 0;
-    }
-    if (h.gzip) what = "gzip " + what;
-    if (h.line_skip > 0) {
-        auto skipped = skip_lines(*src, start, h.line_skip, what);
-        if (!skipped.ok()) return skipped.status();
-        start = *skipped;
-    }
-
-    Volume v;
-    v.type = h.type;
-    v.dims = Dims{uint32_t(h.sizes[0]), uint32_t(h.sizes[1]), uint32_t(h.sizes[2])};
-    for (int i = 0; i < 3; ++i) v.spacing[i] = h.spacing[i];
-    for (int i = 0; i < 3; ++i) v.origin[i] = h.origin[i];
-    for (int i = 0; i < 9; ++i) v.direction[i] = h.direction[i];
-
-    if (h.gzip) {
-        WVOL_RETURN_IF_ERROR(detail::allocate(v.data, h.bytes));
-        WVOL_RETURN_IF_ERROR(
-            inflate_data(*src, start, uint64_t(h.byte_skip), v.data.data(), h.bytes, what));
-    } else {
-        const uint64_t file_size = src->size();
-        uint64_t offset = 0;
-        if (h.byte_skip < 0) {
-            // byte skip -1: the data are the last bytes of the file.
-            if (file_size - std::min(file_size, start) < h.bytes) {
-                return Status(ErrorCode::kTruncated,
-                              need_message(what, file_size - std::min(file_size, start), h.bytes));
-            }
-            offset = file_size - h.bytes;
-        } else {
-            offset = start + uint64_t(h.byte_skip);
-            const uint64_t have = file_size > offset ? file_size - offset : 0;
-            if (have < h.bytes) {
-                return Status(ErrorCode::kTruncated,
-                              need_message(what, have, h.bytes) +
-                                  (h.byte_skip > 0 || h.line_skip > 0 ? " (after the skips)" : ""));
-            }
-        }
-        WVOL_RETURN_IF_ERROR(detail::allocate(v.data, h.bytes));
-        auto got = src->read_at(offset, v.data.data(), h.bytes);
-        if (!got.ok()) return got.status();
-        if (*got < h.bytes) {  // the file shrank under us
-            return Status(ErrorCode::kTruncated, need_message(what, *got, h.bytes));
-        }
-    }
-    if (h.big_endian != detail::kHostBigEndian) {
-        detail::swap_bytes(v.data.data(), h.bytes / voxel_size(h.type), voxel_size(h.type));
-    }
-    return v;
+    return detail::read_header_and_voxels(path, limits, "NRRD", read_header, interpret, read_data);
 }
 
 namespace detail {
 
 std::string nrrd_header(const VolumeView& volume, const std::string& data_file) {
-    // Shortest text that reads back as the same double: 1 -> "1", 0.1 -> "0.1".
-    auto number = [](double d) {
-        char buf[64];
-        auto [p, ec] = std::to_chars(buf, buf + sizeof buf, d);
-        return ec == std::errc() ? std::string(buf, p) : std::string("nan");
-    };
+    constexpr auto number = shortest_number;
     std::string h = "NRRD0004\n";
     h += "# Complete NRRD file format specification at:\n";
     h += "# http://teem.sourceforge.net/nrrd/format.html\n";

@@ -1,6 +1,5 @@
 // Headerless raw volumes, and choosing a reader or writer by file extension.
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -8,6 +7,7 @@
 #include <vector>
 
 #include "endian.h"
+#include "voxel_data.h"
 #include "wvol/volume_io.h"
 
 namespace wvol::io {
@@ -103,9 +103,8 @@ Result<Volume> read_raw(const std::string& path, const RawLayout& layout,
     detail::InputFile file;
     WVOL_RETURN_IF_ERROR(file.open(path));
     auto mismatch = [&](uint64_t have) {
-        return Status(ErrorCode::kCorrupt,
-                      "file has " + std::to_string(have) + " bytes, " + dims_text(d) + " " +
-                          voxel_type_name(layout.type) + " needs " + std::to_string(*bytes));
+        return Status::Corrupt("file has " + std::to_string(have) + " bytes, " + dims_text(d) + " " +
+                               voxel_type_name(layout.type) + " needs " + std::to_string(*bytes));
     };
     // Without a header the size is the only check that dims and type are right.
     if (file.regular() && file.size() != *bytes) return mismatch(file.size());
@@ -121,11 +120,9 @@ Result<Volume> read_raw(const std::string& path, const RawLayout& layout,
         uint8_t extra;
         auto more = file.read_at(*bytes, &extra, 1);
         if (!more.ok()) return more.status();
-        if (*more != 0) return Status(ErrorCode::kCorrupt, "input has more bytes than " +
-                                                               dims_text(d) + " " +
-                                                               voxel_type_name(layout.type) +
-                                                               " needs (" +
-                                                               std::to_string(*bytes) + ")");
+        if (*more != 0)
+            return Status::Corrupt("input has more bytes than " + dims_text(d) + " " +
+                                   voxel_type_name(layout.type) + " needs (" + std::to_string(*bytes) + ")");
     }
     if (layout.big_endian != detail::kHostBigEndian) {
         detail::swap_bytes(v.data.data(), *bytes / voxel_size(v.type), voxel_size(v.type));
@@ -180,21 +177,8 @@ Status write_volume(const std::string& path, const VolumeView& volume,
     const size_t slash = data_path.rfind('/');
     const std::string data_name =
         slash == std::string::npos ? data_path : data_path.substr(slash + 1);
-    const std::string header = detail::nrrd_header(volume, data_name);
-    // Open both first so that an existing header is refused before any data is written.
-    AtomicFile data, head;
-    Status st = data.open(data_path, options);
-    if (!st.ok()) return Status(st.code(), "data file " + data_name + ": " + st.message());
-    WVOL_RETURN_IF_ERROR(head.open(path, options));
-    st = write_voxels(data, volume, *bytes);
-    if (st.ok()) st = data.commit();
-    if (!st.ok()) return Status(st.code(), "data file " + data_name + ": " + st.message());
-    st = head.write(header.data(), header.size());
-    if (st.ok()) st = head.commit();
-    // Without overwrite the data file is ours alone, so do not leave it orphaned. With
-    // overwrite the old pair is already gone; nothing better can be done.
-    if (!st.ok() && !options.overwrite) ::unlink(data_path.c_str());
-    return st;
+    return detail::write_detached(path, detail::nrrd_header(volume, data_name), data_path, data_name, options,
+                                  [&](AtomicFile& data) { return write_voxels(data, volume, *bytes); });
 }
 
 }  // namespace wvol::io

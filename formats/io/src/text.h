@@ -13,9 +13,6 @@
 
 namespace wvol::io::detail {
 
-inline Status corrupt(std::string message) { return Status(ErrorCode::kCorrupt, std::move(message)); }
-inline Status unsupported(std::string message) { return Status(ErrorCode::kUnsupported, std::move(message)); }
-
 inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
 
 inline std::string_view trim(std::string_view s) {
@@ -52,6 +49,13 @@ inline std::string quote(std::string_view s) {
     if (s.size() > 60) out += "...";
     out += '"';
     return out;
+}
+
+// Shortest text that reads back as the same double: 1 -> "1", 0.1 -> "0.1".
+inline std::string shortest_number(double d) {
+    char buf[64];
+    auto [p, ec] = std::to_chars(buf, buf + sizeof buf, d);
+    return ec == std::errc() ? std::string(buf, p) : std::string("nan");
 }
 
 // The whole of `s` as a T, a leading '+' allowed.
