@@ -86,7 +86,7 @@ int cmd_encode(int argc, char** argv) {
     install_signal_handlers();
 
     auto t_read = std::chrono::steady_clock::now();
-    const bool dicom = is_directory(input);
+    const bool dicom = is_directory(input) || (!raw && io::is_dicom_file(input));
     if (!series.empty() && !dicom) {
         report_error(tool, input, "--series applies to a directory of DICOM slices only");
         return kExitUsage;

@@ -41,5 +41,12 @@ if(WVOL_WITH_GDCM)
   target_compile_definitions(wvol_formats PRIVATE WVOL_WITH_GDCM=1)
   target_include_directories(wvol_formats PRIVATE ${GDCM_INCLUDE_DIRS})
   target_link_libraries(wvol_formats PRIVATE gdcmMSFF)
+  target_sources(wvol_formats PRIVATE
+    io/src/dicom_structure.cpp
+    io/src/dicom_slice.cpp
+    io/src/dicom_arrange.cpp
+    io/src/dicom_pixels.cpp
+    io/src/dicom_gdcm.cpp
+  )
 endif()
 target_compile_options(wvol_formats PRIVATE ${WVOL_WARNINGS})

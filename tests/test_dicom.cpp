@@ -546,7 +546,7 @@ TEST_CASE("DICOM RLE lossless slices decode (without GDCM's RLE decoder)") {
     }
 }
 
-TEST_CASE("DICOM gaps: a missing slice and uneven spacing are warnings; z spacing is the mean") {
+TEST_CASE("DICOM gaps: a missing slice and uneven spacing are warnings; z spacing is the median") {
     REQUIRE_DICOM();
     SeriesSpec spec;
     TempDir dir;
@@ -558,12 +558,137 @@ TEST_CASE("DICOM gaps: a missing slice and uneven spacing are warnings; z spacin
     DicomReport report;
     auto v = read_dicom_series(dir.path.string(), {}, {}, &report);
     REQUIRE_MESSAGE(v.ok(), v.status().message());
-    CHECK(v->spacing[2] == doctest::Approx(10.1 / 4));
+    // Gaps 2, 2, 4, 2.1: the median (the upper of the middle two) is 2.1.
+    CHECK(v->spacing[2] == doctest::Approx(2.1));
     CHECK(report.min_gap == doctest::Approx(2));
     CHECK(report.max_gap == doctest::Approx(4));
     CHECK_MESSAGE(has_warning(report, "gap of 4 mm between slice files IM98 and IM97"), warnings_text(report));
     CHECK_MESSAGE(has_warning(report, "1 slice missing?"), warnings_text(report));
-    CHECK_MESSAGE(has_warning(report, "uneven slice spacing: gaps from 2 to 4 mm"), warnings_text(report));
+    CHECK_MESSAGE(has_warning(report,
+                              "uneven slice spacing: gaps from 2 to 4 mm; median 2.1 mm used; slices 4 "
+                              "and 5 of 5 (IM97, IM96) are off by more than a tenth of a slice"),
+                  warnings_text(report));
+}
+
+TEST_CASE("DICOM gaps: two missing slices near one end displace only the slices beyond them") {
+    REQUIRE_DICOM();
+    SeriesSpec spec;
+    TempDir dir;
+    // 20 slices 1.25 mm apart with the 17th and 18th missing: 18 files, one gap of 3.75 mm.
+    std::vector<DicomFile> slices;
+    for (int i = 0; i < 20; ++i) {
+        if (i != 16 && i != 17) slices.push_back(ct_slice(spec, int(slices.size()), 1.25 * i));
+    }
+    write_series(dir, slices);
+    DicomReport report;
+    auto v = read_dicom_series(dir.path.string(), {}, {}, &report);
+    REQUIRE_MESSAGE(v.ok(), v.status().message());
+    CHECK(v->dims.z == 18);
+    // The mean, 23.75 / 17, would put every slice but the first off its position.
+    CHECK(v->spacing[2] == doctest::Approx(1.25));
+    CHECK(v->origin[2] == doctest::Approx(spec.origin[2]));
+    CHECK(report.min_gap == doctest::Approx(1.25));
+    CHECK(report.max_gap == doctest::Approx(3.75));
+    CHECK_MESSAGE(has_warning(report,
+                              "gap of 3.75 mm between slice files IM85 and IM84, 3 times the median gap "
+                              "of 1.25 mm: 2 slices missing?"),
+                  warnings_text(report));
+    CHECK_MESSAGE(has_warning(report,
+                              "uneven slice spacing: gaps from 1.25 to 3.75 mm; median 1.25 mm used; "
+                              "slices 17 and 18 of 18 (IM84, IM83) are off by more than a tenth of a slice"),
+                  warnings_text(report));
+    CHECK(i16_at(*v, 16 * 12) == stored_value(16, 0, 0) - 1024);
+
+    SUBCASE("jitter within a tenth of a slice names no slice") {
+        TempDir jitter;
+        std::vector<DicomFile> even;
+        for (int i = 0; i < 6; ++i) even.push_back(ct_slice(spec, i, 2.0 * i + (i == 3 ? 0.1 : 0)));
+        write_series(jitter, even);
+        DicomReport r;
+        auto w = read_dicom_series(jitter.path.string(), {}, {}, &r);
+        REQUIRE_MESSAGE(w.ok(), w.status().message());
+        CHECK(w->spacing[2] == doctest::Approx(2.0));
+        CHECK_MESSAGE(
+            has_warning(r, "median 2 mm used; every slice lies within a tenth of a slice of its place"),
+            warnings_text(r));
+    }
+}
+
+TEST_CASE("DICOM one file: a one-slice volume, found by its preamble whatever its name") {
+    REQUIRE_DICOM();
+    SeriesSpec spec;
+    TempDir dir;
+    const DicomFile slice = ct_slice(spec, 0, 0);
+    for (const char* name : {"one.dcm", "IM0001.IMA", "IM0002"}) {
+        const std::string path = dir.file(name);
+        slice.write(path);
+        CHECK(is_dicom_file(path));
+        DicomReport report;
+        auto v = read_dicom_series(path, {}, {}, &report);
+        REQUIRE_MESSAGE(v.ok(), v.status().message());
+        CHECK(v->dims == Dims{4, 3, 1});
+        CHECK(v->type == VoxelType::kI16);
+        CHECK(i16_at(*v, 5) == stored_value(0, 1, 1) - 1024);
+        CHECK(v->spacing[0] == doctest::Approx(0.5));
+        CHECK(v->spacing[1] == doctest::Approx(0.75));
+        CHECK(v->spacing[2] == doctest::Approx(1.25));  // SliceThickness
+        for (int i = 0; i < 3; ++i) CHECK(v->origin[i] == doctest::Approx(spec.origin[i]));
+        CHECK(report.slices == 1);
+        CHECK(report.series_uid == spec.series_uid);
+        CHECK_MESSAGE(has_warning(report,
+                                  "read as a one-slice volume (a series is read from the directory of its "
+                                  "slices): z spacing is its SliceThickness, 1.25 mm"),
+                      warnings_text(report));
+
+        auto w = read_volume(path, std::nullopt);
+        REQUIRE_MESSAGE(w.ok(), w.status().message());
+        CHECK(w->data == v->data);
+        CHECK(w->spacing[2] == v->spacing[2]);
+    }
+
+    SUBCASE("without SliceThickness: 1 mm, even with SpacingBetweenSlices") {
+        DicomFile thin = slice;
+        thin.erase(tag(0x0018, 0x0050));
+        thin.text(tag(0x0018, 0x0088), "DS", "3");
+        const std::string path = dir.file("thin");
+        thin.write(path);
+        DicomReport report;
+        auto v = read_dicom_series(path, {}, {}, &report);
+        REQUIRE_MESSAGE(v.ok(), v.status().message());
+        CHECK(v->spacing[2] == 1.0);
+        CHECK_MESSAGE(has_warning(report, "no SliceThickness, z spacing set to 1 mm"), warnings_text(report));
+    }
+    SUBCASE("a DICOMDIR or a DICOM file without an image: a directory is expected") {
+        DicomFile dicomdir;
+        dicomdir.text(kMediaStorageClass, "UI", "1.2.840.10008.1.3.10");
+        dicomdir.text(tag(0x0004, 0x1130), "CS", "FILESET");
+        const std::string path = dir.file("DICOMDIR");
+        dicomdir.write(path);
+        auto v = read_volume(path, std::nullopt);
+        REQUIRE_FALSE(v.ok());
+        CHECK(v.status().code() == ErrorCode::kInvalidArgument);
+        CHECK_MESSAGE(v.status().message() ==
+                          "not a DICOM image slice (a DICOMDIR (an index of files, not an "
+                          "image)): a DICOM series is read from the directory of its slices",
+                      v.status().message());
+    }
+    SUBCASE("another file still needs a raw layout; raw wins over the preamble") {
+        const std::string text = dir.write("notes.IMA", std::string(200, 'x'));
+        CHECK_FALSE(is_dicom_file(text));
+        CHECK_FALSE(is_dicom_file(dir.path.string()));
+        CHECK_FALSE(is_dicom_file(dir.file("missing")));
+        auto r = read_volume(text, std::nullopt);
+        REQUIRE_FALSE(r.ok());
+        CHECK(r.status().message() == "raw input needs --dims and --type");
+        const std::string path = dir.file("one.dcm");
+        slice.write(path);
+        RawLayout layout;
+        layout.dims = Dims{4, 3, 1};
+        auto raw = read_volume(path, layout);
+        REQUIRE_FALSE(raw.ok());
+        CHECK_MESSAGE(raw.status().message().find("bytes, 4x3x1 i16 needs 24") != std::string::npos,
+                      raw.status().message());
+    }
 }
 
 TEST_CASE("DICOM directory: other files and a DICOMDIR are skipped with warnings") {

@@ -11,7 +11,8 @@ JPEG lossless with `gdcmconv --jpeg` (lossless unless --lossy).
 Cases: each copy, and 10 slices of a crop in Implicit VR Little Endian and in Explicit VR
 Big Endian, through `wvol-encode DIR --lossless` and `wvol-decode -o x.nrrd`, voxel
 for voxel and geometry against pydicom; a directory of two series (refused with a listing,
-then chosen with --series); a series with a slice removed (the gap warning).
+then chosen with --series); a series with a slice removed (the gap warning, and the
+median gap as z spacing); one slice file given alone (a one-slice volume).
 
 Usage: dicom.py TOOLDIR DATADIR. Exit 0 pass, 1 failure, 77 when a module, gdcmconv or
 the data is missing.
@@ -278,6 +279,34 @@ def main():
         if "gap of 2.5 mm" not in p.stderr or "1 slice missing" not in p.stderr:
             fail(f"missing slice: wvol-encode did not warn about the 2.5 mm gap:\n{p.stderr}")
         print("interop dicom: missing slice: warned: " + p.stderr.strip().splitlines()[0])
+
+        # The same series read on: the z spacing is the median gap, not the mean, and the
+        # warning names the four slices beyond the gap, which that grid displaces.
+        if "median 1.25 mm used; slices 6, 7, 8 and 9 of 9 (" not in p.stderr:
+            fail(f"uneven spacing: wvol-encode did not name the displaced slices:\n{p.stderr}")
+        run([os.path.join(tools, "wvol-decode"), os.path.join(work, "gap.wvol"), "-o", os.path.join(work, "gap.nrrd"),
+             "-q"])
+        _, fields = read_nrrd(os.path.join(work, "gap.nrrd"))
+        if not np.allclose(vectors(fields["space directions"])[2], [0, 0, SLICE_GAP], atol=1e-6):
+            fail(f"uneven spacing: space directions {fields['space directions']}, expected z {SLICE_GAP} mm")
+        print(f"interop dicom: uneven spacing: z spacing the median gap, {SLICE_GAP} mm")
+
+        # One slice file given alone, under its own name (no extension): a one-slice volume.
+        one_file = os.path.join(plain, names[0])
+        p = run([os.path.join(tools, "wvol-encode"), one_file, "-o", os.path.join(work, "one.wvol"), "--lossless"])
+        if "z spacing is its SliceThickness, 1.25 mm" not in p.stderr:
+            fail(f"one file: wvol-encode did not note the one-slice reading:\n{p.stderr}")
+        run([os.path.join(tools, "wvol-decode"), os.path.join(work, "one.wvol"), "-o", os.path.join(work, "one.nrrd"),
+             "-q"])
+        got, fields = read_nrrd(os.path.join(work, "one.nrrd"))
+        ds = pydicom.dcmread(one_file)
+        want = ds.pixel_array.astype(np.float64) * float(ds.RescaleSlope) + float(ds.RescaleIntercept)
+        if got.shape != (1,) + want.shape or np.abs(got[0].astype(np.float64) - want).max() != 0:
+            fail(f"one file: wvol {got.shape} voxels differ from pydicom's {want.shape} slice")
+        origin = vectors(fields["space origin"])[0]
+        if not np.allclose(origin, [float(v) for v in ds.ImagePositionPatient], atol=1e-6):
+            fail(f"one file: space origin {origin}, expected its IPP {list(ds.ImagePositionPatient)}")
+        print(f"interop dicom: one file: {got.shape[2]}x{got.shape[1]}x1 exact, z spacing its SliceThickness")
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0

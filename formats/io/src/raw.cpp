@@ -136,7 +136,7 @@ Result<Volume> read_volume(const std::string& path, const std::optional<RawLayou
     if (ext == ".nrrd" || ext == ".nhdr") return read_nrrd(path, limits);
     if (ext == ".mha" || ext == ".mhd") return read_metaimage(path, limits);
     if (ext == ".nii" || ext == ".nii.gz") return read_nifti(path, limits);
-    if (is_directory(path)) return read_dicom_series(path, {}, limits);
+    if (is_directory(path) || (!raw && is_dicom_file(path))) return read_dicom_series(path, {}, limits);
     if (!raw) return Status(ErrorCode::kInvalidArgument, "raw input needs --dims and --type");
     return read_raw(path, *raw, limits);
 }

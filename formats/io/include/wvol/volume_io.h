@@ -78,7 +78,9 @@ Result<Volume> read_nifti(const std::string& path, const ReadLimits& limits = {}
 // A DICOM series: a directory of single-frame slices (any transfer syntax GDCM decodes,
 // JPEG lossless included). Slices are sorted by position along the slice normal. Values
 // are rescaled to modality units (Hounsfield for CT): i16 when slope and intercept are
-// integral and every value fits, else f32.
+// integral and every value fits, else f32. One slice file given instead of a directory
+// reads as a one-slice volume, its z spacing its SliceThickness (else 1 mm), with a note
+// in DicomReport::warnings.
 struct DicomOptions {
     std::string series_uid;  // which series, when the directory holds several
 };
@@ -92,12 +94,16 @@ struct DicomReport {
 Result<Volume> read_dicom_series(const std::string& directory, const DicomOptions& options = {},
                                  const ReadLimits& limits = {}, DicomReport* report = nullptr);
 bool dicom_supported();
+// A DICOM Part 10 file (a 128-byte preamble, then "DICM"), whatever its name; false for
+// anything that is not a readable regular file. Needs no GDCM.
+bool is_dicom_file(const std::string& path);
 
 // Headerless raw voxels; the file size must equal dims * voxel size exactly.
 Result<Volume> read_raw(const std::string& path, const RawLayout& layout,
                         const ReadLimits& limits = {});
 // By extension: .nrrd/.nhdr, .mha/.mhd, .nii/.nii.gz; a directory is a DICOM series;
-// anything else needs `raw`.
+// without `raw`, a DICOM file (is_dicom_file) is a one-slice series; anything else needs
+// `raw`.
 Result<Volume> read_volume(const std::string& path, const std::optional<RawLayout>& raw,
                            const ReadLimits& limits = {});
 
