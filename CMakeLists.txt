@@ -61,6 +61,7 @@ set(WVOL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conve
 add_subdirectory(codec)
 add_subdirectory(formats)
 add_subdirectory(render)
+add_subdirectory(eval)
 add_subdirectory(cli)
 
 if(WVOL_BUILD_TESTS)

@@ -1,50 +1,29 @@
-# The tools use only public headers: wvol/wvol.h and wvol/volume_io.h.
-add_library(wvol_cli STATIC
-  common.cpp progress.cpp phantom.cpp stability.cpp quality.cpp
-  cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_phantom.cpp cmd_bench.cpp bench_access.cpp
-  cmd_report.cpp peers.cpp report_stability.cpp cmd_render.cpp bench_render.cpp distributed.cpp
-  gnuplot.cpp bench_mpi_model.cpp bench_lod.cpp scene.cpp)
-target_include_directories(wvol_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(wvol_cli PUBLIC wvol_codec wvol_formats wvol_render CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
-target_link_libraries(wvol_cli PRIVATE zstd::libzstd_shared)
-target_compile_options(wvol_cli PRIVATE ${WVOL_WARNINGS})
+# The tools: command glue over the evaluation library (eval/), the codec, formats and
+# render libraries. They use only public headers.
+
+# Scene-aware encoding on the tools' side (transfer functions to the codec's Scene). The
+# tests reach it here until it moves to render/.
+add_library(wvol_scene STATIC scene.cpp)
+target_include_directories(wvol_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(wvol_scene PUBLIC wvol_codec wvol_render wvol_eval PRIVATE nlohmann_json::nlohmann_json)
+target_compile_options(wvol_scene PRIVATE ${WVOL_WARNINGS})
+
+add_executable(wvol
+  main_wvol.cpp app.cpp common.cpp progress.cpp
+  cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_check.cpp cmd_phantom.cpp
+  cmd_render.cpp render_args.cpp render_output.cpp distributed.cpp
+  cmd_report.cpp
+  cmd_bench.cpp cmd_bench_codec.cpp cmd_bench_access.cpp cmd_bench_render.cpp cmd_bench_lod.cpp
+  cmd_bench_scene.cpp cmd_bench_mpi_model.cpp)
+target_link_libraries(wvol PRIVATE wvol_scene wvol_eval wvol_codec wvol_formats wvol_render CLI11::CLI11
+  nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_options(wvol PRIVATE ${WVOL_WARNINGS})
 # Every command parses CLI11 and nlohmann/json, about 5 s of each file's compile: parse once.
-target_precompile_headers(wvol_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
+target_precompile_headers(wvol PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
 if(WVOL_WITH_MPI)
-  target_link_libraries(wvol_cli PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(wvol_cli PRIVATE WVOL_WITH_MPI=1)
+  target_link_libraries(wvol PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(wvol PRIVATE WVOL_WITH_MPI=1)
 endif()
-
-# `wvol report --sweep` carries bench/charts.gp inside the binary, so an installed tool
-# draws its charts without the source tree. The header is regenerated on every build
-# (cheaply, and rewritten only when the script changed); while bench/charts.gp does not
-# exist a placeholder from the build directory stands in.
-set(WVOL_CHARTS_PLACEHOLDER ${CMAKE_CURRENT_BINARY_DIR}/charts-placeholder.gp)
-file(WRITE ${WVOL_CHARTS_PLACEHOLDER}
-  "# Placeholder: bench/charts.gp did not exist when wvol was built.\n"
-  "print sprintf('charts.gp placeholder: no charts drawn for %s from %s', dataset, csv)\n")
-set(WVOL_CHARTS_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/charts_gp.h)
-add_custom_target(wvol_embed_charts
-  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}/bench/charts.gp -DFALLBACK=${WVOL_CHARTS_PLACEHOLDER}
-          -DOUT=${WVOL_CHARTS_HEADER} -DNAME=wvol_charts_gp -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_file.cmake
-  BYPRODUCTS ${WVOL_CHARTS_HEADER}
-  COMMENT "" VERBATIM)
-add_dependencies(wvol_cli wvol_embed_charts)
-target_include_directories(wvol_cli PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-# zfp is the peer codec of the access benchmark; without it that column is skipped.
-# (Found by hand: Debian's zfp-config.cmake demands OpenMP for C, a language we do not use.)
-find_path(ZFP_INCLUDE_DIR zfp.h)
-find_library(ZFP_LIBRARY zfp)
-if(ZFP_INCLUDE_DIR AND ZFP_LIBRARY AND EXISTS "${ZFP_INCLUDE_DIR}/zfp/constarray3.hpp")
-  target_include_directories(wvol_cli PRIVATE ${ZFP_INCLUDE_DIR})
-  target_link_libraries(wvol_cli PRIVATE ${ZFP_LIBRARY})
-  target_compile_definitions(wvol_cli PRIVATE WVOL_HAVE_ZFP=1)
-else()
-  message(STATUS "zfp not found: `wvol bench access` will skip the zfp column")
-endif()
-
-add_executable(wvol main_wvol.cpp)
-target_link_libraries(wvol PRIVATE wvol_cli)
 
 # wvol-encode and wvol-decode are the same program under other names.
 foreach(alias wvol-encode wvol-decode)

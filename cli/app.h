@@ -1,14 +1,18 @@
-// CLI11 glue: parse errors are usage errors (exit 2); --help exits 0.
+// CLI11 glue: parse errors are usage errors (exit 2); --help exits 0. And the pieces of
+// flag parsing and printing the commands share.
 #pragma once
 
 #include <CLI/CLI.hpp>
-
+#include <cstdio>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "common.h"
+#include "wvol/eval/bench_lod.h"
+#include "wvol/eval/log.h"
 #include "wvol/volume_io.h"
+#include "wvol/wvol.h"
 
 namespace wvol::cli {
 
@@ -41,7 +45,8 @@ struct RawInputOptions {
     void add(CLI::App& app, const std::string& what) {
         app.add_option("--dims", dims, "raw " + what + ": X Y Z (x fastest)")->expected(3);
         app.add_option("--type", type, "raw " + what + ": u8|i16|u16|f32");
-        app.add_option("--endian", endian, "raw " + what + " byte order")->check(CLI::IsMember({"little", "big"}));
+        app.add_option("--endian", endian, "raw " + what + " byte order")
+            ->check(CLI::IsMember({"little", "big"}));
     }
     bool given() const { return !dims.empty() || !type.empty(); }
     // The layout when both --dims and --type are given; nullopt when they are incomplete.
@@ -55,5 +60,44 @@ struct RawInputOptions {
 
 // Shared option: --max-voxels, the guard against absurd headers.
 inline constexpr uint64_t kDefaultMaxVoxels = uint64_t(1) << 34;
+inline void add_max_voxels_option(CLI::App& app, uint64_t& max_voxels) {
+    app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
+}
+
+// How the commands open a .wvol whose cells they do not query one by one: without the
+// cell ranges' extra decode pass at open.
+inline OpenOptions open_options(uint64_t max_voxels, int threads = 0) {
+    OpenOptions oo;
+    oo.cell_ranges = false;
+    oo.max_voxels = max_voxels;
+    oo.threads = threads;
+    return oo;
+}
+
+// "3,5,7.5" -> {3, 5, 7.5} (empty items skipped); nullopt on anything that is not a number.
+std::optional<std::vector<double>> parse_number_list(const std::string& s);
+
+// "skin,bone" -> {"skin", "bone"} (empty items skipped).
+std::vector<std::string> split_list(const std::string& s, char sep = ',');
+
+// "512x1024" (or 512X1024) -> width and height; false on anything else.
+bool parse_size(const std::string& s, uint32_t& width, uint32_t& height);
+
+// The transfer functions named in `list` ("skin,bone"), each under its name; false after
+// reporting the first that is neither a preset nor a readable file.
+bool resolve_transfer_functions(const std::string& tool, const std::string& list,
+                                std::vector<eval::NamedTransferFunction>& out);
+
+// "[lo, hi] [lo, hi]": a scene's visible values, as the commands print them.
+std::string format_intervals(const std::vector<ValueInterval>& intervals);
+
+// An engine's progress lines on stderr as "tool: line" (none when `quiet`).
+eval::Log stderr_log(const std::string& tool, bool quiet = false);
+
+// An engine's output on stdout as it comes, flushed at once.
+inline void print_now(const std::string& text) {
+    std::fputs(text.c_str(), stdout);
+    std::fflush(stdout);
+}
 
 }  // namespace wvol::cli

@@ -1,3 +1,5 @@
+// `wvol encode IN -o OUT.wvol` (also `wvol-encode`): any volume file, a DICOM series or raw
+// voxels into a .wvol, lossy or lossless, optionally for a scene.
 #include <cctype>
 #include <chrono>
 #include <cstdio>
@@ -8,199 +10,243 @@
 #include "commands.h"
 #include "progress.h"
 #include "scene.h"
+#include "wvol/eval/quality.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
 namespace wvol::cli {
+namespace {
 
-int cmd_encode(int argc, char** argv) {
-    const std::string tool = argv[0];
-    CLI::App app{"Compress a volume (NRRD, MetaImage, NIfTI, a DICOM series directory, or raw) into a .wvol file.",
-                 tool};
-    std::string input, output, series;
+struct EncodeArgs {
+    std::string tool, input, output, series;
     double keep = 7.0;
     bool lossless = false, force = false, quiet = false, verbose = false, json = false, no_progress = false;
     int threads = 0, level = 1;
     RawInputOptions raw_opts;
     uint64_t max_voxels = kDefaultMaxVoxels;
-    app.add_option("INPUT", input,
-                   "input volume: .nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz, a directory of DICOM slices, "
-                   "or raw with --dims and --type")
-        ->required();
-    app.add_option("-o,--output", output, "output .wvol file")->required();
-    auto* keep_opt = app.add_option("--keep", keep, "percent of wavelet detail coefficients kept (default 7)")
-                         ->check(CLI::Range(0.0, 100.0));
-    app.add_flag("--lossless", lossless, "integer-reversible transform: bit-exact round trip")->excludes(keep_opt);
-    app.add_option("-T,--threads", threads, "worker threads, 0 = all cores")->check(CLI::Range(0, 1024));
-    app.add_flag("-f,--force", force, "overwrite an existing output");
-    app.add_flag("-q,--quiet", quiet, "no summary line, no progress bar");
-    app.add_flag("-v,--verbose", verbose, "print the effective parameters");
-    app.add_flag("--json", json, "print one JSON object with the results on stdout");
-    app.add_flag("--no-progress", no_progress, "never draw a progress bar");
-    raw_opts.add(app, "input");
-    app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
-    app.add_option("--series", series, "DICOM: the SeriesInstanceUID to read when the directory holds several");
-    app.add_option("--zstd-level", level, "zstd level of the storage stage (default 1; 19 saves ~2%)")->check(CLI::Range(1, 19));
     std::vector<std::string> scene_args;
     std::string scene_name;
     bool scene_spend = false;
-    app.add_option("--scene", scene_args,
-                   "transfer function the file is for (preset skin|bone|muscle, or a ParaView JSON / Slicer XML "
-                   "file), repeatable: blocks none of them can show keep only their averages");
-    app.add_option("--scene-name", scene_name, "--scene files: the preset to pick in a file holding several");
-    app.add_flag("--scene-spend", scene_spend, "spend the details hidden blocks give up on the visible ones");
-    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
-    if (keep <= 0 && !lossless) return report_error(tool, "", "--keep must be above 0"), kExitUsage;
-    if (!scene_args.empty() && lossless)
-        return report_error(tool, "", "a scene drops details, so it needs a lossy encode (--scene with --lossless)"),
+};
+
+void add_flags(CLI::App& app, EncodeArgs& a) {
+    app.add_option("INPUT", a.input,
+                   "input volume: .nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz, a directory of DICOM slices, "
+                   "or raw with --dims and --type")
+        ->required();
+    app.add_option("-o,--output", a.output, "output .wvol file")->required();
+    auto* keep_opt =
+        app.add_option("--keep", a.keep, "percent of wavelet detail coefficients kept (default 7)")
+            ->check(CLI::Range(0.0, 100.0));
+    app.add_flag("--lossless", a.lossless, "integer-reversible transform: bit-exact round trip")
+        ->excludes(keep_opt);
+    app.add_option("-T,--threads", a.threads, "worker threads, 0 = all cores")->check(CLI::Range(0, 1024));
+    app.add_flag("-f,--force", a.force, "overwrite an existing output");
+    app.add_flag("-q,--quiet", a.quiet, "no summary line, no progress bar");
+    app.add_flag("-v,--verbose", a.verbose, "print the effective parameters");
+    app.add_flag("--json", a.json, "print one JSON object with the results on stdout");
+    app.add_flag("--no-progress", a.no_progress, "never draw a progress bar");
+    a.raw_opts.add(app, "input");
+    add_max_voxels_option(app, a.max_voxels);
+    app.add_option("--series", a.series,
+                   "DICOM: the SeriesInstanceUID to read when the directory holds several");
+    app.add_option("--zstd-level", a.level, "zstd level of the storage stage (default 1; 19 saves ~2%)")
+        ->check(CLI::Range(1, 19));
+    app.add_option(
+        "--scene", a.scene_args,
+        "transfer function the file is for (preset skin|bone|muscle, or a ParaView JSON / Slicer XML "
+        "file), repeatable: blocks none of them can show keep only their averages");
+    app.add_option("--scene-name", a.scene_name,
+                   "--scene files: the preset to pick in a file holding several");
+    app.add_flag("--scene-spend", a.scene_spend,
+                 "spend the details hidden blocks give up on the visible ones");
+}
+
+// The checks that need no input; -1 when they pass, else the exit code.
+int check_args(const EncodeArgs& a, std::vector<render::TransferFunction>& scene_tfs,
+               std::optional<io::RawLayout>& raw) {
+    const std::string& tool = a.tool;
+    if (a.keep <= 0 && !a.lossless) return report_error(tool, "", "--keep must be above 0"), kExitUsage;
+    if (!a.scene_args.empty() && a.lossless)
+        return report_error(tool, "",
+                            "a scene drops details, so it needs a lossy encode (--scene with --lossless)"),
                kExitUsage;
-    if (scene_args.empty() && (scene_spend || !scene_name.empty()))
+    if (a.scene_args.empty() && (a.scene_spend || !a.scene_name.empty()))
         return report_error(tool, "", "--scene-spend and --scene-name need --scene"), kExitUsage;
-    std::vector<render::TransferFunction> scene_tfs;
-    for (const std::string& a : scene_args) {
-        auto tf = resolve_transfer_function(a, scene_name);
-        if (!tf.ok()) return report_error(tool, a, tf.status());
+    for (const std::string& s : a.scene_args) {
+        auto tf = resolve_transfer_function(s, a.scene_name);
+        if (!tf.ok()) return report_error(tool, s, tf.status());
         scene_tfs.push_back(std::move(tf).value());
     }
+    if (!a.raw_opts.given()) return -1;
+    raw = a.raw_opts.layout();
+    if (!raw) return report_error(tool, "", RawInputOptions::kIncomplete), kExitUsage;
+    std::string lower = a.input;
+    for (auto& ch : lower) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    for (const std::string e : {".nrrd", ".nhdr", ".mha", ".mhd", ".nii", ".nii.gz"})
+        if (lower.size() >= e.size() && lower.compare(lower.size() - e.size(), e.size(), e) == 0)
+            return report_error(
+                       tool, a.input,
+                       "--dims and --type apply to raw input only; " + e + " headers carry their own"),
+                   kExitUsage;
+    return -1;
+}
+
+void print_verbose(const EncodeArgs& a, const io::Volume& vol, const EncodeOptions& opt,
+                   const std::string& label) {
+    std::fprintf(
+        stderr,
+        "%s: input %s (%ux%ux%u %s, spacing %g %g %g), mode %s, keep %g%%, threads %d, zstd level %d\n",
+        a.tool.c_str(), a.input.c_str(), vol.dims.x, vol.dims.y, vol.dims.z, voxel_type_name(vol.type),
+        vol.spacing[0], vol.spacing[1], vol.spacing[2], a.lossless ? "lossless" : "lossy",
+        a.lossless ? 100.0 : a.keep, a.threads, a.level);
+    if (!a.scene_args.empty())
+        std::fprintf(stderr, "%s: scene %s: visible values %s%s\n", a.tool.c_str(), label.c_str(),
+                     format_intervals(opt.scene.visible).c_str(),
+                     a.scene_spend ? ", details spent on visible blocks" : "");
+}
+
+// The file appears whole or not at all; an interrupt removes the temporary.
+Status write_output(const EncodeArgs& a, const std::vector<uint8_t>& bytes) {
+    io::AtomicFile out;
+    Status s = out.open(a.output, io::WriteOptions{a.force});
+    if (!s.ok()) return s;
+    register_temp_file(out.temp_path());
+    s = out.write(bytes.data(), bytes.size());
+    if (s.ok()) s = out.commit();
+    register_temp_file("");
+    return s;
+}
+
+nlohmann::json encode_json(const EncodeArgs& a, const io::Volume& vol, const io::DicomReport* dicom,
+                           const EncodeStats& st, const EncodeOptions& opt,
+                           const std::vector<render::TransferFunction>& scene_tfs, double read_seconds) {
+    nlohmann::json j;
+    j["input"] = a.input;
+    j["output"] = a.output;
+    j["dims"] = {vol.dims.x, vol.dims.y, vol.dims.z};
+    j["type"] = voxel_type_name(vol.type);
+    j["spacing"] = {vol.spacing[0], vol.spacing[1], vol.spacing[2]};
+    j["origin"] = {vol.origin[0], vol.origin[1], vol.origin[2]};
+    j["direction"] = std::vector<double>(vol.direction, vol.direction + 9);
+    if (dicom)
+        j["dicom"] = {{"series_uid", dicom->series_uid},
+                      {"slices", dicom->slices},
+                      {"min_gap", dicom->min_gap},
+                      {"max_gap", dicom->max_gap},
+                      {"warnings", dicom->warnings}};
+    j["lossless"] = a.lossless;
+    j["keep_percent"] = a.lossless ? nlohmann::json(nullptr) : nlohmann::json(a.keep);
+    j["original_bytes"] = st.original_bytes;
+    j["file_bytes"] = st.file_bytes;
+    j["ratio"] = eval::compression_ratio(double(st.original_bytes), double(st.file_bytes));
+    j["bits_per_voxel"] = eval::bits_per_voxel(double(st.file_bytes), vol.dims.count());
+    j["encode_seconds"] = st.seconds;
+    j["read_seconds"] = read_seconds;
+    j["threads"] = a.threads;
+    j["psnr_db"] = json_number(st.error.psnr_db);
+    j["snr_db"] = json_number(st.error.snr_db);
+    j["rmse"] = json_number(st.error.rmse);
+    j["max_abs_error"] = json_number(st.error.max_abs_error);
+    j["kept_details"] = st.kept_details;
+    j["exact_blocks"] = st.exact_blocks;
+    j["stored_blocks"] = st.stored_blocks;
+    j["detail_slots"] = st.detail_slots;
+    j["threshold"] = st.threshold;
+    j["hidden_blocks"] = st.hidden_blocks;
+    j["dropped_details"] = st.dropped_details;
+    if (scene_tfs.empty()) {
+        j["scene"] = nullptr;
+    } else {
+        nlohmann::json names = nlohmann::json::array(), visible = nlohmann::json::array();
+        for (const auto& tf : scene_tfs) names.push_back(tf.name);
+        for (const ValueInterval& v : opt.scene.visible)
+            visible.push_back({json_number(v.lo), json_number(v.hi)});
+        j["scene"] = {
+            {"transfer_functions", names}, {"visible", visible}, {"spend_on_visible", a.scene_spend}};
+    }
+    return j;
+}
+
+void print_summary(const EncodeArgs& a, const io::Volume& vol, const EncodeStats& st,
+                   const std::string& label) {
+    const std::string quality =
+        a.lossless ? "lossless" : "PSNR " + eval::format_number(st.error.psnr_db, "%.2f") + " dB";
+    std::string scene_part;
+    if (!a.scene_args.empty())
+        scene_part = ", scene " + label + ": " + std::to_string(st.hidden_blocks) + " hidden blocks, " +
+                     std::to_string(st.dropped_details) + " details dropped" +
+                     (a.scene_spend ? " and spent" : "");
+    std::fprintf(stderr, "%s: %s -> %s: %s -> %s (%.2f:1, %.3f bits/voxel), %s%s, %.2f s\n", a.tool.c_str(),
+                 a.input.c_str(), a.output.c_str(), human_bytes(double(st.original_bytes)).c_str(),
+                 human_bytes(double(st.file_bytes)).c_str(),
+                 eval::compression_ratio(double(st.original_bytes), double(st.file_bytes)),
+                 eval::bits_per_voxel(double(st.file_bytes), vol.dims.count()), quality.c_str(),
+                 scene_part.c_str(), st.seconds);
+}
+
+}  // namespace
+
+int cmd_encode(int argc, char** argv) {
+    EncodeArgs a;
+    a.tool = argv[0];
+    CLI::App app{
+        "Compress a volume (NRRD, MetaImage, NIfTI, a DICOM series directory, or raw) into a .wvol file.",
+        a.tool};
+    add_flags(app, a);
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    std::vector<render::TransferFunction> scene_tfs;
+    std::optional<io::RawLayout> raw;
+    if (int rc = check_args(a, scene_tfs, raw); rc >= 0) return rc;
     std::string scene_label;  // "skin, bone"
     for (const auto& tf : scene_tfs) scene_label += (scene_label.empty() ? "" : ", ") + tf.name;
-
-    std::optional<io::RawLayout> raw;
-    if (raw_opts.given()) {
-        raw = raw_opts.layout();
-        if (!raw) {
-            report_error(tool, "", RawInputOptions::kIncomplete);
-            return kExitUsage;
-        }
-        std::string lower = input;
-        for (auto& ch : lower) ch = char(std::tolower(static_cast<unsigned char>(ch)));
-        for (const char* ext : {".nrrd", ".nhdr", ".mha", ".mhd", ".nii", ".nii.gz"}) {
-            const std::string e = ext;
-            if (lower.size() >= e.size() && lower.compare(lower.size() - e.size(), e.size(), e) == 0) {
-                report_error(tool, input, "--dims and --type apply to raw input only; " + e + " headers carry their own");
-                return kExitUsage;
-            }
-        }
-    }
-    if (!force && path_exists(output)) return report_error(tool, output, "already exists (use -f to overwrite)");
+    if (!a.force && path_exists(a.output))
+        return report_error(a.tool, a.output, "already exists (use -f to overwrite)");
     install_signal_handlers();
 
     auto t_read = std::chrono::steady_clock::now();
-    const bool dicom = is_directory(input);
-    if (!series.empty() && !dicom) {
-        report_error(tool, input, "--series applies to a directory of DICOM slices only");
-        return kExitUsage;
-    }
+    const bool dicom = is_directory(a.input);
+    if (!a.series.empty() && !dicom)
+        return report_error(a.tool, a.input, "--series applies to a directory of DICOM slices only"),
+               kExitUsage;
     io::DicomReport dicom_report;
-    auto vol = dicom ? io::read_dicom_series(input, io::DicomOptions{series}, io::ReadLimits{max_voxels}, &dicom_report)
-                     : io::read_volume(input, raw, io::ReadLimits{max_voxels});
-    if (!vol.ok()) return report_error(tool, input, vol.status());
+    auto vol = dicom ? io::read_dicom_series(a.input, io::DicomOptions{a.series},
+                                             io::ReadLimits{a.max_voxels}, &dicom_report)
+                     : io::read_volume(a.input, raw, io::ReadLimits{a.max_voxels});
+    if (!vol.ok()) return report_error(a.tool, a.input, vol.status());
     // Gaps and uneven slice spacing do not stop the encode, but the user must see them.
     for (const std::string& w : dicom_report.warnings)
-        std::fprintf(stderr, "%s: %s: warning: %s\n", tool.c_str(), input.c_str(), w.c_str());
-    if (dicom && verbose)
-        std::fprintf(stderr, "%s: %s: DICOM series %s, %zu slices, gaps %g to %g mm\n", tool.c_str(), input.c_str(),
-                     dicom_report.series_uid.c_str(), dicom_report.slices, dicom_report.min_gap, dicom_report.max_gap);
+        std::fprintf(stderr, "%s: %s: warning: %s\n", a.tool.c_str(), a.input.c_str(), w.c_str());
+    if (dicom && a.verbose)
+        std::fprintf(stderr, "%s: %s: DICOM series %s, %zu slices, gaps %g to %g mm\n", a.tool.c_str(),
+                     a.input.c_str(), dicom_report.series_uid.c_str(), dicom_report.slices,
+                     dicom_report.min_gap, dicom_report.max_gap);
     double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_read).count();
 
     EncodeOptions opt;
-    opt.keep_percent = keep;
-    opt.lossless = lossless;
-    opt.threads = threads;
-    opt.zstd_level = level;
-    opt.max_voxels = max_voxels;
+    opt.keep_percent = a.keep;
+    opt.lossless = a.lossless;
+    opt.threads = a.threads;
+    opt.zstd_level = a.level;
+    opt.max_voxels = a.max_voxels;
     if (!scene_tfs.empty()) {
         opt.scene = make_scene(scene_tfs);
-        opt.spend_on_visible = scene_spend;
+        opt.spend_on_visible = a.scene_spend;
     }
-    ProgressBar bar("encoding", !quiet && !no_progress && stderr_is_tty());
+    ProgressBar bar("encoding", !a.quiet && !a.no_progress && stderr_is_tty());
     opt.progress = [&](double f) { bar.update(f); };
-    if (verbose)
-        std::fprintf(stderr, "%s: input %s (%ux%ux%u %s, spacing %g %g %g), mode %s, keep %g%%, threads %d, zstd level %d\n",
-                     tool.c_str(), input.c_str(), vol->dims.x, vol->dims.y, vol->dims.z, voxel_type_name(vol->type),
-                     vol->spacing[0], vol->spacing[1], vol->spacing[2], lossless ? "lossless" : "lossy",
-                     lossless ? 100.0 : keep, threads, level);
-    if (verbose && !scene_tfs.empty()) {
-        std::string iv;
-        for (const ValueInterval& v : opt.scene.visible) {
-            char b[80];
-            std::snprintf(b, sizeof b, "%s[%g, %g]", iv.empty() ? "" : " ", v.lo, v.hi);
-            iv += b;
-        }
-        std::fprintf(stderr, "%s: scene %s: visible values %s%s\n", tool.c_str(), scene_label.c_str(), iv.c_str(),
-                     scene_spend ? ", details spent on visible blocks" : "");
-    }
+    if (a.verbose) print_verbose(a, *vol, opt, scene_label);
     auto enc = encode(vol->view(), opt);
     bar.finish();
-    if (!enc.ok()) return report_error(tool, input, enc.status());
-
-    io::AtomicFile out;
-    Status s = out.open(output, io::WriteOptions{force});
-    if (!s.ok()) return report_error(tool, output, s);
-    register_temp_file(out.temp_path());
-    s = out.write(enc->bytes.data(), enc->bytes.size());
-    if (s.ok()) s = out.commit();
-    register_temp_file("");
-    if (!s.ok()) return report_error(tool, output, s);
-
-    const EncodeStats& st = enc->stats;
-    double ratio = double(st.original_bytes) / double(st.file_bytes);
-    double bpv = 8.0 * double(st.file_bytes) / double(vol->dims.count());
-    if (!quiet) {
-        char quality[64] = "lossless";
-        if (!lossless) std::snprintf(quality, sizeof quality, "PSNR %.2f dB", st.error.psnr_db);
-        std::string scene_part;
-        if (!scene_tfs.empty())
-            scene_part = ", scene " + scene_label + ": " + std::to_string(st.hidden_blocks) + " hidden blocks, " +
-                         std::to_string(st.dropped_details) + " details dropped" + (scene_spend ? " and spent" : "");
-        std::fprintf(stderr, "%s: %s -> %s: %s -> %s (%.2f:1, %.3f bits/voxel), %s%s, %.2f s\n", tool.c_str(),
-                     input.c_str(), output.c_str(), human_bytes(double(st.original_bytes)).c_str(),
-                     human_bytes(double(st.file_bytes)).c_str(), ratio, bpv, quality, scene_part.c_str(), st.seconds);
-    }
-    if (json) {
-        nlohmann::json j;
-        j["input"] = input;
-        j["output"] = output;
-        j["dims"] = {vol->dims.x, vol->dims.y, vol->dims.z};
-        j["type"] = voxel_type_name(vol->type);
-        j["spacing"] = {vol->spacing[0], vol->spacing[1], vol->spacing[2]};
-        j["origin"] = {vol->origin[0], vol->origin[1], vol->origin[2]};
-        j["direction"] = std::vector<double>(vol->direction, vol->direction + 9);
-        if (dicom) {
-            j["dicom"] = {{"series_uid", dicom_report.series_uid}, {"slices", dicom_report.slices},
-                          {"min_gap", dicom_report.min_gap}, {"max_gap", dicom_report.max_gap},
-                          {"warnings", dicom_report.warnings}};
-        }
-        j["lossless"] = lossless;
-        j["keep_percent"] = lossless ? nlohmann::json(nullptr) : nlohmann::json(keep);
-        j["original_bytes"] = st.original_bytes;
-        j["file_bytes"] = st.file_bytes;
-        j["ratio"] = ratio;
-        j["bits_per_voxel"] = bpv;
-        j["encode_seconds"] = st.seconds;
-        j["read_seconds"] = read_seconds;
-        j["threads"] = threads;
-        j["psnr_db"] = json_number(st.error.psnr_db);
-        j["snr_db"] = json_number(st.error.snr_db);
-        j["rmse"] = json_number(st.error.rmse);
-        j["max_abs_error"] = json_number(st.error.max_abs_error);
-        j["kept_details"] = st.kept_details;
-        j["exact_blocks"] = st.exact_blocks;
-        j["stored_blocks"] = st.stored_blocks;
-        j["detail_slots"] = st.detail_slots;
-        j["threshold"] = st.threshold;
-        j["hidden_blocks"] = st.hidden_blocks;
-        j["dropped_details"] = st.dropped_details;
-        if (scene_tfs.empty()) {
-            j["scene"] = nullptr;
-        } else {
-            nlohmann::json names = nlohmann::json::array(), visible = nlohmann::json::array();
-            for (const auto& tf : scene_tfs) names.push_back(tf.name);
-            for (const ValueInterval& v : opt.scene.visible) visible.push_back({json_number(v.lo), json_number(v.hi)});
-            j["scene"] = {{"transfer_functions", names}, {"visible", visible}, {"spend_on_visible", scene_spend}};
-        }
-        std::cout << j.dump() << std::endl;
-    }
+    if (!enc.ok()) return report_error(a.tool, a.input, enc.status());
+    Status s = write_output(a, enc->bytes);
+    if (!s.ok()) return report_error(a.tool, a.output, s);
+    if (!a.quiet) print_summary(a, *vol, enc->stats, scene_label);
+    if (a.json)
+        std::cout << encode_json(a, *vol, dicom ? &dicom_report : nullptr, enc->stats, opt, scene_tfs,
+                                 read_seconds)
+                         .dump()
+                  << std::endl;
     return kExitOk;
 }
 

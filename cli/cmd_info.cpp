@@ -1,85 +1,73 @@
+// `wvol info FILE`: what a .wvol file holds, as text or JSON.
 #include <cstdio>
 #include <iostream>
 
 #include "app.h"
 #include "commands.h"
 #include "scene.h"
+#include "wvol/eval/quality.h"
 #include "wvol/wvol.h"
 
 namespace wvol::cli {
+namespace {
 
-int cmd_info(int argc, char** argv) {
-    const std::string tool = argv[0];
-    CLI::App app{"Describe a .wvol file.", tool};
-    std::string input;
-    bool json = false;
-    uint64_t max_voxels = kDefaultMaxVoxels;
-    app.add_option("FILE", input, ".wvol file")->required();
-    app.add_flag("--json", json, "print one JSON object on stdout");
-    app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
-    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
-    OpenOptions oo;
-    oo.cell_ranges = false;  // never queried here; skip the extra decode pass at open
-    oo.max_voxels = max_voxels;
-    auto vol = CompressedVolume::open(input, oo);
-    if (!vol.ok()) return report_error(tool, input, vol.status());
-    const VolumeInfo& i = vol->info();
-    double kept_pct = i.detail_slots ? 100.0 * double(i.kept_details) / double(i.detail_slots) : 0;
-    if (json) {
-        nlohmann::json j;
-        j["file"] = input;
-        j["version"] = std::to_string(i.version_major) + "." + std::to_string(i.version_minor);
-        j["dims"] = {i.dims.x, i.dims.y, i.dims.z};
-        j["type"] = voxel_type_name(i.type);
-        j["spacing"] = {i.spacing[0], i.spacing[1], i.spacing[2]};
-        j["origin"] = {i.origin[0], i.origin[1], i.origin[2]};
-        j["direction"] = std::vector<double>(i.direction, i.direction + 9);
-        j["lossless"] = i.lossless;
-        j["keep_percent"] = i.lossless ? nlohmann::json(nullptr) : nlohmann::json(i.keep_percent);
-        j["kept_details"] = i.kept_details;
-        j["detail_slots"] = i.detail_slots;
-        j["kept_fraction"] = kept_pct / 100.0;
-        j["block_grid"] = {i.block_grid.x, i.block_grid.y, i.block_grid.z};
-        j["blocks"] = i.blocks;
-        j["constant_blocks"] = i.constant_blocks;
-        j["empty_blocks"] = i.empty_blocks;
-        j["exact_blocks"] = i.exact_blocks;
-        j["record_bytes"] = {{"averages", i.record_bytes.averages},
-                             {"significance", i.record_bytes.significance},
-                             {"values", i.record_bytes.values},
-                             {"stored", i.record_bytes.stored}};
-        j["chunks"] = i.chunks;
-        j["file_bytes"] = i.file_bytes;
-        j["memory_bytes"] = i.memory_bytes;
-        j["original_bytes"] = i.original_bytes;
-        j["ratio"] = i.ratio();
-        j["bits_per_voxel"] = i.bits_per_voxel();
-        if (i.scene_visible.empty()) {
-            j["scene"] = nullptr;
-        } else {
-            nlohmann::json visible = nlohmann::json::array();
-            for (const ValueInterval& v : i.scene_visible) visible.push_back({json_number(v.lo), json_number(v.hi)});
-            uint64_t hidden = 0;
-            for (uint8_t h : hidden_blocks(*vol)) hidden += h;
-            j["scene"] = {{"transfer_functions", scene_names(i.scene_description)},
-                          {"visible", visible},
-                          {"hidden_blocks", hidden},
-                          {"description", i.scene_description}};
-        }
-        std::cout << j.dump(2) << std::endl;
-        return kExitOk;
+double kept_percent(const VolumeInfo& i) {
+    return i.detail_slots ? 100.0 * double(i.kept_details) / double(i.detail_slots) : 0;
+}
+
+uint64_t count_hidden(const CompressedVolume& vol) {
+    uint64_t hidden = 0;
+    for (uint8_t h : hidden_blocks(vol)) hidden += h;
+    return hidden;
+}
+
+nlohmann::json info_json(const std::string& input, const CompressedVolume& vol) {
+    const VolumeInfo& i = vol.info();
+    nlohmann::json j;
+    j["file"] = input;
+    j["version"] = std::to_string(i.version_major) + "." + std::to_string(i.version_minor);
+    j["dims"] = {i.dims.x, i.dims.y, i.dims.z};
+    j["type"] = voxel_type_name(i.type);
+    j["spacing"] = {i.spacing[0], i.spacing[1], i.spacing[2]};
+    j["origin"] = {i.origin[0], i.origin[1], i.origin[2]};
+    j["direction"] = std::vector<double>(i.direction, i.direction + 9);
+    j["lossless"] = i.lossless;
+    j["keep_percent"] = i.lossless ? nlohmann::json(nullptr) : nlohmann::json(i.keep_percent);
+    j["kept_details"] = i.kept_details;
+    j["detail_slots"] = i.detail_slots;
+    j["kept_fraction"] = kept_percent(i) / 100.0;
+    j["block_grid"] = {i.block_grid.x, i.block_grid.y, i.block_grid.z};
+    j["blocks"] = i.blocks;
+    j["constant_blocks"] = i.constant_blocks;
+    j["empty_blocks"] = i.empty_blocks;
+    j["exact_blocks"] = i.exact_blocks;
+    j["record_bytes"] = {{"averages", i.record_bytes.averages},
+                         {"significance", i.record_bytes.significance},
+                         {"values", i.record_bytes.values},
+                         {"stored", i.record_bytes.stored}};
+    j["chunks"] = i.chunks;
+    j["file_bytes"] = i.file_bytes;
+    j["memory_bytes"] = i.memory_bytes;
+    j["original_bytes"] = i.original_bytes;
+    j["ratio"] = eval::compression_ratio(double(i.original_bytes), double(i.file_bytes));
+    j["bits_per_voxel"] = eval::bits_per_voxel(double(i.file_bytes), i.dims.count());
+    if (i.scene_visible.empty()) {
+        j["scene"] = nullptr;
+    } else {
+        nlohmann::json visible = nlohmann::json::array();
+        for (const ValueInterval& v : i.scene_visible)
+            visible.push_back({json_number(v.lo), json_number(v.hi)});
+        j["scene"] = {{"transfer_functions", scene_names(i.scene_description)},
+                      {"visible", visible},
+                      {"hidden_blocks", count_hidden(vol)},
+                      {"description", i.scene_description}};
     }
-    std::printf("file:        %s\n", input.c_str());
-    std::printf("format:      wvol %d.%d\n", i.version_major, i.version_minor);
-    std::printf("dims:        %u x %u x %u\n", i.dims.x, i.dims.y, i.dims.z);
-    std::printf("type:        %s\n", voxel_type_name(i.type));
-    std::printf("spacing:     %g %g %g\n", i.spacing[0], i.spacing[1], i.spacing[2]);
-    if (!is_default_placement(i.origin, i.direction)) {
-        const double* d = i.direction;
-        std::printf("origin:      %g %g %g (LPS)\n", i.origin[0], i.origin[1], i.origin[2]);
-        std::printf("direction:   (%g %g %g) (%g %g %g) (%g %g %g), axes x, y, z\n", d[0], d[3], d[6], d[1], d[4],
-                    d[7], d[2], d[5], d[8]);
-    }
+    return j;
+}
+
+// The lines between the placement and the sizes: mode, blocks, scene, kept details, records.
+void print_contents(const CompressedVolume& vol) {
+    const VolumeInfo& i = vol.info();
     if (i.lossless)
         std::printf("mode:        lossless\n");
     else
@@ -91,60 +79,68 @@ int cmd_info(int argc, char** argv) {
         std::printf("exact:       %llu blocks coded exactly (NaN/Inf, or cheaper verbatim than lossy)\n",
                     (unsigned long long)i.exact_blocks);
     if (!i.scene_visible.empty()) {
-        std::string names, iv;
-        for (const std::string& n : scene_names(i.scene_description)) names += (names.empty() ? "" : ", ") + n;
-        for (const ValueInterval& v : i.scene_visible) {
-            char b[80];
-            std::snprintf(b, sizeof b, "%s[%g, %g]", iv.empty() ? "" : " ", v.lo, v.hi);
-            iv += b;
-        }
-        uint64_t hidden = 0;
-        for (uint8_t h : hidden_blocks(*vol)) hidden += h;
-        std::printf("scene:       %s; visible values %s; %llu blocks hidden (recomputed from the block ranges)\n",
-                    names.empty() ? "(unnamed)" : names.c_str(), iv.c_str(), (unsigned long long)hidden);
+        std::string names;
+        for (const std::string& n : scene_names(i.scene_description))
+            names += (names.empty() ? "" : ", ") + n;
+        std::printf(
+            "scene:       %s; visible values %s; %llu blocks hidden (recomputed from the block ranges)\n",
+            names.empty() ? "(unnamed)" : names.c_str(), format_intervals(i.scene_visible).c_str(),
+            (unsigned long long)count_hidden(vol));
     }
-    std::printf("kept:        %llu of %llu detail coefficients (%.3f%%)\n", (unsigned long long)i.kept_details,
-                (unsigned long long)i.detail_slots, kept_pct);
-    {
-        const auto& rb = i.record_bytes;
-        const double total = double(rb.averages + rb.significance + rb.values + rb.stored);
-        auto pct = [&](uint64_t v) { return total > 0 ? 100.0 * double(v) / total : 0.0; };
-        std::printf("records:     %s before zstd: averages %.1f%%, masks %.1f%%, values %.1f%%, stored %.1f%%\n",
-                    human_bytes(total).c_str(), pct(rb.averages), pct(rb.significance), pct(rb.values), pct(rb.stored));
-    }
-    std::printf("file size:   %llu bytes (%s)\n", (unsigned long long)i.file_bytes, human_bytes(double(i.file_bytes)).c_str());
-    std::printf("in memory:   %llu bytes (%s)\n", (unsigned long long)i.memory_bytes, human_bytes(double(i.memory_bytes)).c_str());
-    std::printf("original:    %llu bytes (%s)\n", (unsigned long long)i.original_bytes,
-                human_bytes(double(i.original_bytes)).c_str());
-    std::printf("ratio:       %.2f:1\n", i.ratio());
-    std::printf("bits/voxel:  %.3f\n", i.bits_per_voxel());
-    return kExitOk;
+    std::printf("kept:        %llu of %llu detail coefficients (%.3f%%)\n",
+                (unsigned long long)i.kept_details, (unsigned long long)i.detail_slots, kept_percent(i));
+    const auto& rb = i.record_bytes;
+    const double total = double(rb.averages + rb.significance + rb.values + rb.stored);
+    auto pct = [&](uint64_t v) { return total > 0 ? 100.0 * double(v) / total : 0.0; };
+    std::printf("records:     %s before zstd: averages %.1f%%, masks %.1f%%, values %.1f%%, stored %.1f%%\n",
+                human_bytes(total).c_str(), pct(rb.averages), pct(rb.significance), pct(rb.values),
+                pct(rb.stored));
 }
 
-int cmd_check(int argc, char** argv) {
-    const std::string tool = argv[0];
-    CLI::App app{"Validate .wvol files completely: checksums, offsets and every block record.", tool};
-    std::vector<std::string> files;
-    bool quiet = false;
-    uint64_t max_voxels = kDefaultMaxVoxels;
-    app.add_option("FILES", files, ".wvol files")->required();
-    app.add_flag("-q,--quiet", quiet, "print nothing for valid files");
-    app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
-    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
-    OpenOptions oo;
-    oo.cell_ranges = false;  // never queried here; skip the extra decode pass at open
-    oo.max_voxels = max_voxels;
-    int rc = kExitOk;
-    for (const auto& f : files) {
-        auto vol = CompressedVolume::open(f, oo);
-        Status s = vol.ok() ? vol->verify_headers() : vol.status();
-        if (!s.ok()) {
-            rc = report_error(tool, f, s);
-            continue;
-        }
-        if (!quiet) std::printf("%s: ok\n", f.c_str());
+void print_info(const std::string& input, const CompressedVolume& vol) {
+    const VolumeInfo& i = vol.info();
+    std::printf("file:        %s\n", input.c_str());
+    std::printf("format:      wvol %d.%d\n", i.version_major, i.version_minor);
+    std::printf("dims:        %u x %u x %u\n", i.dims.x, i.dims.y, i.dims.z);
+    std::printf("type:        %s\n", voxel_type_name(i.type));
+    std::printf("spacing:     %g %g %g\n", i.spacing[0], i.spacing[1], i.spacing[2]);
+    if (!is_default_placement(i.origin, i.direction)) {
+        const double* d = i.direction;
+        std::printf("origin:      %g %g %g (LPS)\n", i.origin[0], i.origin[1], i.origin[2]);
+        std::printf("direction:   (%g %g %g) (%g %g %g) (%g %g %g), axes x, y, z\n", d[0], d[3], d[6], d[1],
+                    d[4], d[7], d[2], d[5], d[8]);
     }
-    return rc;
+    print_contents(vol);
+    std::printf("file size:   %llu bytes (%s)\n", (unsigned long long)i.file_bytes,
+                human_bytes(double(i.file_bytes)).c_str());
+    std::printf("in memory:   %llu bytes (%s)\n", (unsigned long long)i.memory_bytes,
+                human_bytes(double(i.memory_bytes)).c_str());
+    std::printf("original:    %llu bytes (%s)\n", (unsigned long long)i.original_bytes,
+                human_bytes(double(i.original_bytes)).c_str());
+    std::printf("ratio:       %.2f:1\n",
+                eval::compression_ratio(double(i.original_bytes), double(i.file_bytes)));
+    std::printf("bits/voxel:  %.3f\n", eval::bits_per_voxel(double(i.file_bytes), i.dims.count()));
+}
+
+}  // namespace
+
+int cmd_info(int argc, char** argv) {
+    const std::string tool = argv[0];
+    CLI::App app{"Describe a .wvol file.", tool};
+    std::string input;
+    bool json = false;
+    uint64_t max_voxels = kDefaultMaxVoxels;
+    app.add_option("FILE", input, ".wvol file")->required();
+    app.add_flag("--json", json, "print one JSON object on stdout");
+    add_max_voxels_option(app, max_voxels);
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    auto vol = CompressedVolume::open(input, open_options(max_voxels));
+    if (!vol.ok()) return report_error(tool, input, vol.status());
+    if (json)
+        std::cout << info_json(input, *vol).dump(2) << std::endl;
+    else
+        print_info(input, *vol);
+    return kExitOk;
 }
 
 }  // namespace wvol::cli

@@ -12,4 +12,12 @@ int cmd_bench(int argc, char** argv);
 int cmd_render(int argc, char** argv);
 int cmd_report(int argc, char** argv);
 
+// `wvol bench SUB`, one per benchmark engine of the evaluation library.
+int cmd_bench_codec(int argc, char** argv);
+int cmd_bench_access(int argc, char** argv);
+int cmd_bench_render(int argc, char** argv);
+int cmd_bench_mpi_model(int argc, char** argv);
+int cmd_bench_lod(int argc, char** argv);
+int cmd_bench_scene(int argc, char** argv);
+
 }  // namespace wvol::cli

@@ -1,9 +1,13 @@
-// Shared pieces of the command-line tools: error reporting, exit codes, JSON numbers.
+// What every command shares: exit codes and the one-line error report. The formatting,
+// file and signal helpers are the evaluation library's (one definition each), named here
+// for the commands.
 #pragma once
 
-#include <nlohmann/json.hpp>
 #include <string>
 
+#include "wvol/eval/files.h"
+#include "wvol/eval/format.h"
+#include "wvol/eval/signals.h"
 #include "wvol/status.h"
 
 namespace wvol::cli {
@@ -17,19 +21,12 @@ inline constexpr int kExitUsage = 2;
 int report_error(const std::string& tool, const std::string& file, const Status& status);
 int report_error(const std::string& tool, const std::string& file, const std::string& message);
 
-// JSON has no infinity: non-finite numbers become the strings "inf", "-inf", "nan".
-nlohmann::json json_number(double v);
-
-// "128.45 MB" style sizes (decimal units, as zstd prints).
-std::string human_bytes(double bytes);
-
-// Ignores SIGXFSZ (so a file-size limit is an error, not a kill) and removes the
-// registered temporary file on SIGINT/SIGTERM/SIGHUP before exiting.
-void install_signal_handlers();
-void register_temp_file(const std::string& path);  // "" to clear
-
-bool path_exists(const std::string& path);
-bool is_directory(const std::string& path);
+using eval::human_bytes;
+using eval::install_signal_handlers;
+using eval::is_directory;
+using eval::json_number;
+using eval::path_exists;
+using eval::register_temp_file;
 
 // Whether stderr is a terminal (for progress bars).
 bool stderr_is_tty();

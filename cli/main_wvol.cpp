@@ -9,18 +9,19 @@
 namespace {
 
 void usage(FILE* f) {
-    std::fprintf(f,
-                 "wvol: wavelet compression of 3D volumes with fast random access\n"
-                 "usage: wvol COMMAND [options]   (wvol COMMAND --help for details)\n"
-                 "commands:\n"
-                 "  encode    compress a volume into .wvol (also: wvol-encode)\n"
-                 "  decode    decompress a .wvol file (also: wvol-decode)\n"
-                 "  info      describe a .wvol file\n"
-                 "  check     validate .wvol files completely\n"
-                 "  phantom   write the built-in CT head phantom, or an adversarial volume (--kind list)\n"
-                 "  render    ray-cast a .wvol (or an original volume) into a PNG or EXR image\n"
-                 "  bench     measure ratio, quality and speed (wvol bench codec|access|render INPUT)\n"
-                 "  report    compare a .wvol with its original; --sweep: beside zfp and zstd; --stability\n");
+    std::fprintf(
+        f,
+        "wvol: wavelet compression of 3D volumes with fast random access\n"
+        "usage: wvol COMMAND [options]   (wvol COMMAND --help for details)\n"
+        "commands:\n"
+        "  encode    compress a volume into .wvol (also: wvol-encode)\n"
+        "  decode    decompress a .wvol file (also: wvol-decode)\n"
+        "  info      describe a .wvol file\n"
+        "  check     validate .wvol files completely\n"
+        "  phantom   write the built-in CT head phantom, or an adversarial volume (--kind list)\n"
+        "  render    ray-cast a .wvol (or an original volume) into a PNG or EXR image\n"
+        "  bench     measure ratio, quality and speed (wvol bench codec|access|render|mpi-model|lod|scene)\n"
+        "  report    compare a .wvol with its original; --sweep: beside zfp and zstd; --stability\n");
 }
 
 std::string basename_of(const char* path) {

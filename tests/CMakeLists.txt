@@ -22,7 +22,7 @@ add_executable(wvol_tests
   test_lod.cpp
   test_scene.cpp
 )
-target_link_libraries(wvol_tests PRIVATE wvol_cli wvol_codec wvol_formats wvol_render doctest::doctest ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
+target_link_libraries(wvol_tests PRIVATE wvol_eval wvol_scene wvol_codec wvol_formats wvol_render doctest::doctest ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 # The renderer's internal headers (tf_table.h), for its unit tests.
 target_include_directories(wvol_tests PRIVATE ${PROJECT_SOURCE_DIR}/render/src)
 target_compile_definitions(wvol_tests PRIVATE

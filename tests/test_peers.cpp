@@ -7,9 +7,9 @@
 #include <limits>
 #include <vector>
 
-#include "peers.h"
-#include "quality.h"
 #include "test_util.h"
+#include "wvol/eval/peers.h"
+#include "wvol/eval/quality.h"
 
 namespace wvol::test {
 namespace {
@@ -34,25 +34,25 @@ void check_type(VoxelType type, double amplitude, double offset) {
     const auto data = smooth_field<T>(d, amplitude, offset);
     const VolumeView in = view_of(data, type, d);
 
-    auto zs = cli::zstd_raw(in, 3, 1);
+    auto zs = eval::zstd_raw(in, 3, 1);
     REQUIRE(zs.ok());
     CHECK(zs->decoded.size() == in.bytes());
     CHECK(std::memcmp(zs->decoded.data(), data.data(), in.bytes()) == 0);
-    auto zs2 = cli::zstd_raw(in, 3, 2);
+    auto zs2 = eval::zstd_raw(in, 3, 2);
     REQUIRE(zs2.ok());
     CHECK(std::memcmp(zs2->decoded.data(), data.data(), in.bytes()) == 0);
 
-    if (!cli::zfp_available()) return;
+    if (!eval::zfp_available()) return;
     for (double scale : {1.0, 1.5}) {
         CAPTURE(scale);
-        auto z = cli::zfp_accuracy(in, 3.0, scale, 1);
+        auto z = eval::zfp_accuracy(in, 3.0, scale, 1);
         REQUIRE(z.ok());
         CHECK(z->tolerance == doctest::Approx(2.0 / scale));  // 3 rounds down to 2^1
-        CHECK(z->tolerance == doctest::Approx(cli::zfp_effective_tolerance(3.0, scale)));
+        CHECK(z->tolerance == doctest::Approx(eval::zfp_effective_tolerance(3.0, scale)));
         REQUIRE(z->decoded.size() == in.bytes());
         VolumeView out = in;
         out.data = z->decoded.data();
-        const auto q = cli::measure_quality(in, out);
+        const auto q = eval::measure_quality(in, out);
         // The fixed-accuracy bound, plus rounding back to an integer type.
         CHECK(q.max_abs_error <= z->tolerance + (type == VoxelType::kF32 ? 1e-3 : 0.5));
         CHECK(z->bytes > 0);
@@ -74,23 +74,23 @@ TEST_CASE("peers: zfp refuses NaN and Inf unless asked, and never crashes on the
     data[100] = inf;
     data[200] = -inf;
     const VolumeView in = view_of(data, VoxelType::kF32, d);
-    auto zs = cli::zstd_raw(in, 19, 1);
+    auto zs = eval::zstd_raw(in, 19, 1);
     REQUIRE(zs.ok());
     CHECK(std::memcmp(zs->decoded.data(), data.data(), in.bytes()) == 0);
-    if (!cli::zfp_available()) return;
-    auto z = cli::zfp_accuracy(in, 0.1);
+    if (!eval::zfp_available()) return;
+    auto z = eval::zfp_accuracy(in, 0.1);
     CHECK(z.status().code() == ErrorCode::kNonFinite);
     CHECK(z.status().message().find("3 non-finite") == 0);
-    auto forced = cli::zfp_accuracy(in, 0.1, 1, 1, /*allow_nonfinite=*/true);
+    auto forced = eval::zfp_accuracy(in, 0.1, 1, 1, /*allow_nonfinite=*/true);
     REQUIRE(forced.ok());
     CHECK(forced->decoded.size() == in.bytes());
     // Finite input that overflows float once scaled counts as non-finite too.
     std::vector<float> big(d.count(), std::numeric_limits<float>::max());
-    CHECK(cli::zfp_accuracy(view_of(big, VoxelType::kF32, d), 1, 1.5).status().code() ==
+    CHECK(eval::zfp_accuracy(view_of(big, VoxelType::kF32, d), 1, 1.5).status().code() ==
           ErrorCode::kNonFinite);
-    CHECK(cli::zfp_accuracy(view_of(big, VoxelType::kF32, d), 1, 1).ok());
-    CHECK(cli::zfp_accuracy(in, 0).status().code() == ErrorCode::kInvalidArgument);
-    CHECK(cli::zfp_accuracy(in, 1, 0).status().code() == ErrorCode::kInvalidArgument);
+    CHECK(eval::zfp_accuracy(view_of(big, VoxelType::kF32, d), 1, 1).ok());
+    CHECK(eval::zfp_accuracy(in, 0).status().code() == ErrorCode::kInvalidArgument);
+    CHECK(eval::zfp_accuracy(in, 1, 0).status().code() == ErrorCode::kInvalidArgument);
 }
 
 }  // namespace

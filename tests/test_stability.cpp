@@ -1,4 +1,4 @@
-// Stability where methods fail: every adversarial case of cli/stability.h, at several
+// Stability where methods fail: every adversarial case of eval/stability.h, at several
 // keeps and lossless, must round-trip with no wraparound, finite (or explicitly
 // infinite) metrics, a bounded file size and min-max headers that bound the data.
 #include <doctest/doctest.h>
@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "quality.h"
-#include "stability.h"
+#include "wvol/eval/quality.h"
+#include "wvol/eval/stability.h"
 #include "wvol/wvol.h"
 
 namespace wvol::test {
@@ -26,7 +26,7 @@ bool same_nonfinite(float a, float b) {
 }
 
 void check_case(const std::string& name, double keep, bool lossless) {
-    const cli::StabilityCase c = cli::make_stability_case(name);
+    const eval::StabilityCase c = eval::make_stability_case(name);
     REQUIRE(c.name == name);
     const VolumeView in = c.volume.view();
     CAPTURE(name);
@@ -46,7 +46,7 @@ void check_case(const std::string& name, double keep, bool lossless) {
     VolumeView dec = in;
     dec.data = out.data();
 
-    const cli::Quality q = cli::measure_quality(in, dec);
+    const eval::Quality q = eval::measure_quality(in, dec);
     CHECK(!std::isnan(q.rmse));
     CHECK(!std::isnan(q.max_abs_error));
     CHECK(!std::isnan(q.psnr_db));
@@ -100,23 +100,23 @@ void check_case(const std::string& name, double keep, bool lossless) {
 }
 
 TEST_CASE("stability: every adversarial case round-trips at keeps 1, 5, 20, 100 and lossless") {
-    for (const std::string& name : cli::stability_case_names()) {
+    for (const std::string& name : eval::stability_case_names()) {
         for (double keep : {1.0, 5.0, 20.0, 100.0}) check_case(name, keep, false);
         check_case(name, 100, true);
     }
 }
 
 TEST_CASE("stability: the suite is deterministic and has the cases the issue names") {
-    auto names = cli::stability_case_names();
+    auto names = eval::stability_case_names();
     CHECK(names.size() >= 20);
     for (const char* n : {"noise_i16", "constant_i16", "impulse_i16", "checker1_i16", "step_block_u16", "ramp_i16",
                           "extremes_i16", "extremes_u16", "extremes_f32", "subnormal_f32", "nan_inf_f32", "size_1x1x1",
                           "size_1x1x300", "size_17x1x300"}) {
-        auto a = cli::make_stability_case(n), b = cli::make_stability_case(n);
+        auto a = eval::make_stability_case(n), b = eval::make_stability_case(n);
         REQUIRE(a.name == n);
         CHECK(a.volume.data == b.volume.data);
     }
-    CHECK(cli::make_stability_case("no_such_case").name.empty());
+    CHECK(eval::make_stability_case("no_such_case").name.empty());
 }
 
 }  // namespace

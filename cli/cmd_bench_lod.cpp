@@ -1,0 +1,69 @@
+// `wvol bench lod`: the level-of-detail benchmark of wvol/eval/bench_lod.h, its CSV and charts.
+#include <cstdio>
+#include <filesystem>
+
+#include "app.h"
+#include "commands.h"
+#include "wvol/eval/bench_lod.h"
+#include "wvol/eval/gnuplot.h"
+
+namespace wvol::cli {
+
+int cmd_bench_lod(int argc, char** argv) {
+    const std::string tool = argv[0];
+    CLI::App app{
+        "Level-of-detail benchmark: render time against image PSNR of --lod 0, 1, 2 and auto per image size.",
+        tool};
+    std::string input, tfs = "skin,bone", sizes = "128x128,256x256,512x1024,2048x2048",
+                       csv_path = "bench/results/lod-vhm_head.csv", charts_dir = "bench/charts",
+                       script = "bench/lod.gp", title = "vhm_head";
+    eval::LodBenchOptions o;
+    bool force = false;
+    app.add_option("INPUT", input, "original volume (.nrrd/.nhdr, any format wvol-encode reads)")->required();
+    app.add_option("--keep", o.keep, "keep of the .wvol rendered (default 7)");
+    app.add_option("--tf", tfs, "transfer functions, comma-separated (default skin,bone)");
+    app.add_option("--sizes", sizes,
+                   "image sizes WxH, comma-separated (default 128x128,256x256,512x1024,2048x2048)");
+    app.add_option("--lod-error", o.lod_error, "budget of --lod auto in pixels (default 1)");
+    app.add_option("--frames", o.frames, "frames per contender after the first; medians (default 5)")
+        ->check(CLI::Range(1, 100));
+    app.add_option("-T,--threads", o.threads, "render threads (default 2)")->check(CLI::Range(1, 1024));
+    app.add_option("--csv", csv_path, "CSV for the charts (default bench/results/lod-vhm_head.csv)");
+    app.add_option("--charts", charts_dir, "folder for the charts (default bench/charts; '' for none)");
+    app.add_option("--script", script, "gnuplot script (default bench/lod.gp)");
+    app.add_option("--title", title, "data set name in the charts (default vhm_head)");
+    app.add_flag("-f,--force", force, "overwrite the CSV");
+    if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    if (!force && path_exists(csv_path))
+        return report_error(tool, csv_path, "already exists (use -f to overwrite)");
+
+    auto vol = io::read_volume(input, std::nullopt);
+    if (!vol.ok()) return report_error(tool, input, vol.status());
+    if (!resolve_transfer_functions(tool, tfs, o.tfs)) return kExitData;
+    for (const std::string& sz : split_list(sizes)) {
+        eval::ImageSize s{sz};
+        if (!parse_size(sz, s.width, s.height) || s.width == 0 || s.height == 0)
+            return report_error(tool, sz, "sizes are WIDTHxHEIGHT"), kExitUsage;
+        o.sizes.push_back(s);
+    }
+    o.log = stderr_log(tool);
+    o.out = print_now;
+    auto csv = eval::run_lod_bench(*vol, input, o);
+    if (!csv.ok()) return report_error(tool, "", csv.status());
+
+    std::error_code ec;
+    if (auto parent = std::filesystem::path(csv_path).parent_path(); !parent.empty())
+        std::filesystem::create_directories(parent, ec);
+    Status ws = io::write_file_atomic(csv_path, reinterpret_cast<const uint8_t*>(csv->data()), csv->size(),
+                                      io::WriteOptions{true});
+    if (!ws.ok()) return report_error(tool, csv_path, ws);
+    if (charts_dir.empty()) return kExitOk;
+    const std::string vars = "csv=" + eval::gnuplot_quote(csv_path) +
+                             "; outdir=" + eval::gnuplot_quote(charts_dir) +
+                             "; dataset=" + eval::gnuplot_quote(title) +
+                             "; keep=" + eval::gnuplot_quote(eval::format_number(o.keep));
+    Status cs = eval::draw_charts(script, charts_dir, vars, stderr_log(tool));
+    return cs.ok() ? kExitOk : report_error(tool, "", cs);
+}
+
+}  // namespace wvol::cli

@@ -1,0 +1,174 @@
+#include "wvol/eval/bench_lod.h"
+
+#include <cmath>
+#include <optional>
+
+#include "wvol/eval/format.h"
+#include "wvol/eval/timing.h"
+#include "wvol/wvol.h"
+
+namespace wvol::eval {
+namespace {
+
+constexpr const char* kCsvHeader =
+    "tf,width,height,lod,frame_s,psnr_db,psnr_vs_level0_db,cells0,cells1,cells2,coefficients,"
+    "blocks0,blocks1,blocks2,footprint_px,psnr_supersampled_db,supersample\n";
+
+constexpr const char* kTableHeader =
+    "| tf | size | lod | frame s | vs level 0 | image PSNR dB | PSNR against level 0 dB | PSNR against "
+    "supersampled dB | blocks at 0/1/2 | cells decoded at 0/1/2 | coefficients |\n"
+    "|---|---|---|---:|---:|---:|---:|---:|---|---|---:|\n";
+
+std::string num(double v) {
+    return format_cell(v, "%.2f");
+}
+
+// Renders `frames` frames after a first one with one renderer; the median frame time.
+Result<render::Image> timed(render::VolumeRenderer& r, const render::Camera& cam,
+                            const render::TransferFunction& tf, const render::RenderOptions& o, int frames,
+                            double& median_s, render::RenderStats& st) {
+    auto first = r.render(cam, tf, o, &st);
+    if (!first.ok()) return first;
+    std::vector<double> t;
+    for (int i = 0; i < frames; ++i) {
+        render::RenderStats s;
+        const auto t0 = now();
+        auto im = r.render(cam, tf, o, &s);
+        if (!im.ok()) return im;
+        t.push_back(seconds_since(t0));
+    }
+    median_s = median(t);
+    return first;
+}
+
+// The mean of each k x k block of pixels (premultiplied RGBA): an image rendered at k times
+// the size, filtered down to what a pixel covers.
+render::Image box_down(const render::Image& big, uint32_t k) {
+    render::Image out;
+    out.width = big.width / k;
+    out.height = big.height / k;
+    out.rgba.assign(size_t(out.width) * out.height * 4, 0.0f);
+    const float w = 1.0f / float(k * k);
+    for (uint32_t y = 0; y < big.height; ++y)
+        for (uint32_t x = 0; x < big.width; ++x)
+            for (int c = 0; c < 4; ++c)
+                out.rgba[(size_t(y / k) * out.width + x / k) * 4 + size_t(c)] +=
+                    w * big.rgba[(size_t(y) * big.width + x) * 4 + size_t(c)];
+    return out;
+}
+
+// What each level is compared with at one transfer function and image size.
+struct References {
+    render::Image full;                   // the original at level 0
+    std::optional<render::Image> fine;    // the original at k times the size, box-filtered down
+    uint32_t k = 4;                       // 1: no supersampled reference
+    std::optional<render::Image> level0;  // the .wvol at level 0
+    double level0_s = 0;
+};
+
+std::string csv_line(const std::string& tfn, const render::RenderOptions& o, const char* lod, double frame_s,
+                     double psnr, double vs0, double vss, uint32_t k, const render::RenderStats& st) {
+    return strf("%s,%u,%u,%s,%.6f,%.4f,%.4f,%llu,%llu,%llu,%llu,%llu,%llu,%llu,%.4f,%.4f,%u\n", tfn.c_str(),
+                o.width, o.height, lod, frame_s, std::isinf(psnr) ? 999.0 : psnr,
+                std::isinf(vs0) ? 999.0 : vs0, (unsigned long long)st.cells_at_level[0],
+                (unsigned long long)st.cells_at_level[1], (unsigned long long)st.cells_at_level[2],
+                (unsigned long long)st.coefficients_decoded, (unsigned long long)st.blocks_at_level[0],
+                (unsigned long long)st.blocks_at_level[1], (unsigned long long)st.blocks_at_level[2],
+                st.lod_footprint_px, vss, k);
+}
+
+std::string table_row(const std::string& tfn, const std::string& size, const char* lod, double frame_s,
+                      const References& refs, double psnr, double vs0, double vss,
+                      const render::RenderStats& st) {
+    return strf("| %s | %s | %s | %.4f | %.2f× | %s | %s | %s | %s/%s/%s | %s/%s/%s | %s |\n", tfn.c_str(),
+                size.c_str(), lod, frame_s, frame_s / refs.level0_s, num(psnr).c_str(), num(vs0).c_str(),
+                refs.fine ? (num(vss) + " (" + std::to_string(refs.k) + "×)").c_str() : "-",
+                with_commas(st.blocks_at_level[0]).c_str(), with_commas(st.blocks_at_level[1]).c_str(),
+                with_commas(st.blocks_at_level[2]).c_str(), with_commas(st.cells_at_level[0]).c_str(),
+                with_commas(st.cells_at_level[1]).c_str(), with_commas(st.cells_at_level[2]).c_str(),
+                with_commas(st.coefficients_decoded).c_str());
+}
+
+class LodBench {
+public:
+    LodBench(const io::Volume& vol, const CompressedVolume& cv, const render::Camera& cam,
+             const LodBenchOptions& o)
+        : raw_(vol.view()), wvol_(cv), cam_(cam), o_(o) {}
+
+    // Every level at one transfer function and size: a CSV line and a table row each.
+    Status run(const NamedTransferFunction& tf, const ImageSize& size, std::string& csv) {
+        render::RenderOptions o;
+        o.width = size.width;
+        o.height = size.height;
+        o.threads = o_.threads;
+        if (o_.log) o_.log(tf.first + " " + size.text);
+        References refs;
+        WVOL_RETURN_IF_ERROR(references(tf.second, o, refs));
+        for (const char* lod : {"0", "1", "2", "auto"}) {
+            render::RenderOptions lo = o;
+            lo.lod = std::string(lod) == "auto" ? render::kLodAuto : std::stoi(lod);
+            lo.lod_error = o_.lod_error;
+            double frame_s = 0;
+            render::RenderStats st;
+            auto im = timed(wvol_, cam_, tf.second, lo, o_.frames, frame_s, st);
+            if (!im.ok()) return im.status();
+            if (!refs.level0) refs.level0 = *im, refs.level0_s = frame_s;
+            const double psnr = render::image_psnr(refs.full, *im),
+                         vs0 = render::image_psnr(*refs.level0, *im);
+            const double vss = refs.fine ? render::image_psnr(*refs.fine, *im) : NAN;
+            csv += csv_line(tf.first, o, lod, frame_s, psnr, vs0, vss, refs.k, st);
+            if (o_.out) o_.out(table_row(tf.first, size.text, lod, frame_s, refs, psnr, vs0, vss, st));
+        }
+        return Status::Ok();
+    }
+
+private:
+    // The original at the image size, and rendered at k times the size (up to 16.8 M pixels)
+    // and box-filtered down; k = 1 leaves the supersampled column out.
+    Status references(const render::TransferFunction& tf, const render::RenderOptions& o, References& refs) {
+        render::RenderStats rs;
+        auto full = raw_.render(cam_, tf, o, &rs);
+        if (!full.ok()) return full.status();
+        refs.full = std::move(full).value();
+        while (refs.k > 1 && uint64_t(o.width) * refs.k * o.height * refs.k > (uint64_t(1) << 24))
+            refs.k /= 2;
+        if (refs.k > 1) {
+            render::RenderOptions so = o;
+            so.width *= refs.k;
+            so.height *= refs.k;
+            auto big = raw_.render(cam_, tf, so);
+            if (!big.ok()) return big.status();
+            refs.fine = box_down(*big, refs.k);
+        }
+        return Status::Ok();
+    }
+
+    render::VolumeRenderer raw_, wvol_;
+    const render::Camera& cam_;
+    const LodBenchOptions& o_;
+};
+
+}  // namespace
+
+Result<std::string> run_lod_bench(const io::Volume& volume, const std::string& input,
+                                  const LodBenchOptions& options) {
+    EncodeOptions eo;
+    eo.keep_percent = options.keep;
+    auto enc = encode(volume.view(), eo);
+    if (!enc.ok()) return with_subject(input, enc.status());
+    auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
+    if (!cv.ok()) return with_subject(input, cv.status());
+    auto cam = render::camera_view(volume.dims, volume.spacing, "front");
+    if (!cam.ok()) return with_subject(input, cam.status());
+    std::string csv = kCsvHeader;
+    if (options.out) options.out(kTableHeader);
+    LodBench bench(volume, *cv, *cam, options);
+    for (const NamedTransferFunction& tf : options.tfs)
+        for (const ImageSize& size : options.sizes) {
+            Status s = bench.run(tf, size, csv);
+            if (!s.ok()) return with_subject(input, s);
+        }
+    return csv;
+}
+
+}  // namespace wvol::eval
