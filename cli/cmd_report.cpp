@@ -11,7 +11,6 @@
 
 #include "app.h"
 #include "commands.h"
-#include "wvol/eval/gnuplot.h"
 #include "wvol/eval/report.h"
 #include "wvol/eval/stability_suite.h"
 #include "wvol/eval/sweep.h"
@@ -139,38 +138,6 @@ int check_sweep_outputs(const CommonArgs& a, const eval::SweepFiles& f, bool cha
     return -1;
 }
 
-// The sweep's charts; without gnuplot a line on stderr (charts are optional). `drawn`
-// lists the chart files that exist afterwards.
-int draw_charts(const CommonArgs& a, const eval::SweepFiles& f, const std::string& dir,
-                const std::string& name, bool write_script, std::string& drawn) {
-    const std::string gnuplot = eval::find_in_path("gnuplot");
-    if (gnuplot.empty()) {
-        std::fprintf(stderr,
-                     "%s: gnuplot is not on PATH: no charts (install gnuplot-nox); %s and %s are written\n",
-                     a.tool.c_str(), f.csv.c_str(), f.json.c_str());
-        return kExitOk;
-    }
-    if (write_script) {
-        const std::string script = eval::sweep_charts_script();
-        Status s = io::write_file_atomic(f.script, script.data(), script.size(), io::WriteOptions{true});
-        if (!s.ok()) return report_error(a.tool, f.script, s);
-    }
-    const int rc = eval::draw_sweep_charts(gnuplot, f, dir, name);
-    if (rc != 0)
-        return report_error(
-            a.tool, f.script,
-            rc < 0 ? std::string("cannot start gnuplot") : eval::strf("gnuplot failed (exit %d)", rc));
-    for (const auto& c : f.charts)
-        if (path_exists(c)) drawn += " " + c;
-    if (eval::sweep_charts_script_is_placeholder())
-        std::fprintf(
-            stderr,
-            "%s: bench/charts.gp did not exist when wvol was built: the embedded charts.gp is a placeholder "
-            "that draws nothing\n",
-            a.tool.c_str());
-    return kExitOk;
-}
-
 int run_sweep(const CommonArgs& a, const std::string& sweep, const std::string& out_dir, int repeat,
               const std::string& tolerances, const std::string& name, bool charts) {
     eval::SweepOptions o;
@@ -202,8 +169,11 @@ int run_sweep(const CommonArgs& a, const std::string& sweep, const std::string& 
         std::fputs(eval::sweep_tables(*result).c_str(), stdout);
 
     std::string drawn;
-    if (charts)
-        if (int rc = draw_charts(a, f, out_dir, o.name, write_script, drawn); rc != kExitOk) return rc;
+    if (charts) {
+        auto files = eval::draw_sweep_charts(f, out_dir, o.name, write_script, stderr_log(a.tool));
+        if (!files.ok()) return report_error(a.tool, "", files.status());
+        for (const std::string& c : *files) drawn += " " + c;
+    }
     if (a.json) return kExitOk;
     std::printf("\nwrote %s %s%s%s\n", f.csv.c_str(), f.json.c_str(), drawn.empty() ? "" : ";",
                 drawn.c_str());

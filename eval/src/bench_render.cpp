@@ -191,7 +191,7 @@ Status Bench::write_csv(const std::vector<Entry>& entries) const {
         "dataset,method,setting,tolerance,bytes,ratio,bits_per_voxel,rmse,psnr_db,snr_db,max_abs_error,"
         "encode_mbps_1t,encode_mbps_all,decode_mbps_1t,decode_mbps_all\n";
     for (const Entry& e : entries) {
-        if (!e.keep || e.frames.empty()) continue;
+        if (e.keep == 0 || e.frames.empty()) continue;
         csv += name + "-" + e.tf + ",render,keep=" + format_number(e.keep) + ",," + std::to_string(e.bytes) +
                ",,,," + fmt(e.psnr, "%.4f") + ",,,,," + fmt(1000 * median(e.frames), "%.2f") + ",\n";
     }
@@ -240,7 +240,7 @@ nlohmann::json render_bench_json(const std::vector<RenderBenchEntry>& entries) {
         nlohmann::json o;
         o["name"] = e.name;
         o["tf"] = e.tf;
-        if (e.keep) o["keep"] = e.keep;
+        if (e.keep != 0) o["keep"] = e.keep;
         if (e.bytes) o["bytes"] = e.bytes;
         o["frames_s"] = e.frames;
         o["median_frame_s"] = json_number(e.frames.empty() ? NAN : median(e.frames));

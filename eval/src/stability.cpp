@@ -53,6 +53,7 @@ struct Entry {
     std::function<io::Volume()> make;
 };
 
+// The cases in table order: one entry a case, a table rather than steps, hence its length.
 const std::vector<Entry>& entries() {
     static const std::vector<Entry> list = {
         {"noise_u8", "uniform white noise over 0..255 (incompressible)",

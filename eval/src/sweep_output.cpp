@@ -7,6 +7,7 @@
 #include "wvol/eval/format.h"
 #include "wvol/eval/gnuplot.h"
 #include "wvol/eval/peers.h"
+#include "wvol/volume_io.h"
 
 namespace wvol::eval {
 namespace {
@@ -189,15 +190,35 @@ std::string sweep_charts_script() {
     return std::string(reinterpret_cast<const char*>(wvol_charts_gp), wvol_charts_gp_size);
 }
 
-bool sweep_charts_script_is_placeholder() {
-    return wvol_charts_gp_placeholder;
-}
-
-int draw_sweep_charts(const std::string& gnuplot, const SweepFiles& files, const std::string& dir,
-                      const std::string& name) {
-    return run_gnuplot_script(gnuplot, files.script,
-                              "csv=" + gnuplot_quote(files.csv) + "; outdir=" + gnuplot_quote(dir) +
-                                  "; dataset=" + gnuplot_quote(name));
+Result<std::vector<std::string>> draw_sweep_charts(const SweepFiles& f, const std::string& dir,
+                                                   const std::string& name, bool write_script,
+                                                   const Log& log) {
+    std::vector<std::string> drawn;
+    const std::string gnuplot = find_in_path("gnuplot");
+    if (gnuplot.empty()) {
+        log("gnuplot is not on PATH: no charts (install gnuplot-nox); " + f.csv + " and " + f.json +
+            " are written");
+        return drawn;
+    }
+    if (write_script) {
+        const std::string script = sweep_charts_script();
+        Status s = io::write_file_atomic(f.script, script.data(), script.size(), io::WriteOptions{true});
+        if (!s.ok()) return with_subject(f.script, s);
+    }
+    const int rc = run_gnuplot_script(gnuplot, f.script,
+                                      "csv=" + gnuplot_quote(f.csv) + "; outdir=" + gnuplot_quote(dir) +
+                                          "; dataset=" + gnuplot_quote(name));
+    if (rc != 0)
+        return Status(ErrorCode::kIo, f.script + ": " +
+                                          (rc < 0 ? std::string("cannot start gnuplot")
+                                                  : strf("gnuplot failed (exit %d)", rc)));
+    for (const auto& c : f.charts)
+        if (path_exists(c)) drawn.push_back(c);
+    if (wvol_charts_gp_placeholder)
+        log("bench/charts.gp did not exist when wvol was built: the embedded charts.gp is a placeholder that "
+            "draws "
+            "nothing");
+    return drawn;
 }
 
 }  // namespace wvol::eval

@@ -80,11 +80,12 @@ SweepFiles sweep_files(const std::string& dir, const std::string& name);
 // bench/charts.gp as built into the library (a placeholder that draws nothing when it did
 // not exist at build time).
 std::string sweep_charts_script();
-bool sweep_charts_script_is_placeholder();
 
-// Runs `gnuplot` on files.script for the sweep's CSV into `dir`. Returns gnuplot's exit
-// status, or -1 when it could not start.
-int draw_sweep_charts(const std::string& gnuplot, const SweepFiles& files, const std::string& dir,
-                      const std::string& name);
+// The charts, by gnuplot from PATH into `dir`, writing files.script first when
+// `write_script`. Without gnuplot (charts are optional) it says so through `log` and draws
+// nothing. Returns the chart files that exist afterwards; an error names the script.
+Result<std::vector<std::string>> draw_sweep_charts(const SweepFiles& files, const std::string& dir,
+                                                   const std::string& name, bool write_script,
+                                                   const Log& log);
 
 }  // namespace wvol::eval

@@ -23,7 +23,8 @@ inline double seconds_since(Clock::time_point t0) {
 // The median (the mean of the middle two for an even count); 0 for none.
 double median(std::vector<double> v);
 
-// Threads: N > 0 is N; 0 (or less) is every core the system reports, at least 1.
+// Threads: N > 0 is N; 0 (or less) is every core the system reports, at least 1. (The
+// codec keeps the same rule privately, in codec/src/parallel.h: it depends on nothing.)
 int resolve_threads(int threads);
 
 }  // namespace wvol::eval
