@@ -2,8 +2,6 @@
 
 #include <sstream>
 
-#include "scene.h"
-
 namespace wvol::cli {
 
 std::optional<std::vector<double>> parse_number_list(const std::string& s) {
@@ -40,16 +38,6 @@ std::vector<std::string> split_list(const std::string& s, char sep) {
 bool parse_size(const std::string& s, uint32_t& width, uint32_t& height) {
     char x, tail;
     return std::sscanf(s.c_str(), "%u%c%u%c", &width, &x, &height, &tail) == 3 && (x == 'x' || x == 'X');
-}
-
-bool resolve_transfer_functions(const std::string& tool, const std::string& list,
-                                std::vector<eval::NamedTransferFunction>& out) {
-    for (const std::string& n : split_list(list)) {
-        auto tf = resolve_transfer_function(n);
-        if (!tf.ok()) return report_error(tool, n, tf.status()), false;
-        out.emplace_back(n, std::move(tf).value());
-    }
-    return true;
 }
 
 std::string format_intervals(const std::vector<ValueInterval>& intervals) {

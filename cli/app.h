@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "common.h"
-#include "wvol/eval/bench_lod.h"
 #include "wvol/eval/log.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
@@ -82,11 +81,6 @@ std::vector<std::string> split_list(const std::string& s, char sep = ',');
 
 // "512x1024" (or 512X1024) -> width and height; false on anything else.
 bool parse_size(const std::string& s, uint32_t& width, uint32_t& height);
-
-// The transfer functions named in `list` ("skin,bone"), each under its name; false after
-// reporting the first that is neither a preset nor a readable file.
-bool resolve_transfer_functions(const std::string& tool, const std::string& list,
-                                std::vector<eval::NamedTransferFunction>& out);
 
 // "[lo, hi] [lo, hi]": a scene's visible values, as the commands print them.
 std::string format_intervals(const std::vector<ValueInterval>& intervals);

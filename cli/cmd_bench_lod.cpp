@@ -4,6 +4,7 @@
 
 #include "app.h"
 #include "commands.h"
+#include "scene.h"
 #include "wvol/eval/bench_lod.h"
 #include "wvol/eval/gnuplot.h"
 
@@ -18,9 +19,10 @@ int cmd_bench_lod(int argc, char** argv) {
                        csv_path = "bench/results/lod-vhm_head.csv", charts_dir = "bench/charts",
                        script = "bench/lod.gp", title = "vhm_head";
     eval::LodBenchOptions o;
+    double keep = 7;
     bool force = false;
     app.add_option("INPUT", input, "original volume (.nrrd/.nhdr, any format wvol-encode reads)")->required();
-    app.add_option("--keep", o.keep, "keep of the .wvol rendered (default 7)");
+    app.add_option("--keep", keep, "keep of the .wvol rendered (default 7)");
     app.add_option("--tf", tfs, "transfer functions, comma-separated (default skin,bone)");
     app.add_option("--sizes", sizes,
                    "image sizes WxH, comma-separated (default 128x128,256x256,512x1024,2048x2048)");
@@ -39,29 +41,36 @@ int cmd_bench_lod(int argc, char** argv) {
 
     auto vol = io::read_volume(input, std::nullopt);
     if (!vol.ok()) return report_error(tool, input, vol.status());
-    if (!resolve_transfer_functions(tool, tfs, o.tfs)) return kExitData;
-    for (const std::string& sz : split_list(sizes)) {
-        eval::ImageSize s{sz};
-        if (!parse_size(sz, s.width, s.height) || s.width == 0 || s.height == 0)
-            return report_error(tool, sz, "sizes are WIDTHxHEIGHT"), kExitUsage;
-        o.sizes.push_back(s);
-    }
+    auto bench = eval::LodBench::open(*vol, input, keep);
+    if (!bench.ok()) return report_error(tool, "", bench.status());
+    std::string csv = eval::LodBench::csv_header();
+    print_now(eval::LodBench::table_header());
     o.log = stderr_log(tool);
     o.out = print_now;
-    auto csv = eval::run_lod_bench(*vol, input, o);
-    if (!csv.ok()) return report_error(tool, "", csv.status());
+    for (const std::string& tfn : split_list(tfs)) {
+        auto tf = resolve_transfer_function(tfn);
+        if (!tf.ok()) return report_error(tool, tfn, tf.status());
+        const eval::NamedTransferFunction named{tfn, std::move(tf).value()};
+        for (const std::string& sz : split_list(sizes)) {
+            eval::ImageSize size{sz};
+            if (!parse_size(sz, size.width, size.height) || size.width == 0 || size.height == 0)
+                return report_error(tool, sz, "sizes are WIDTHxHEIGHT"), kExitUsage;
+            Status s = bench->run(named, size, o, csv);
+            if (!s.ok()) return report_error(tool, "", s);
+        }
+    }
 
     std::error_code ec;
     if (auto parent = std::filesystem::path(csv_path).parent_path(); !parent.empty())
         std::filesystem::create_directories(parent, ec);
-    Status ws = io::write_file_atomic(csv_path, reinterpret_cast<const uint8_t*>(csv->data()), csv->size(),
+    Status ws = io::write_file_atomic(csv_path, reinterpret_cast<const uint8_t*>(csv.data()), csv.size(),
                                       io::WriteOptions{true});
     if (!ws.ok()) return report_error(tool, csv_path, ws);
     if (charts_dir.empty()) return kExitOk;
     const std::string vars = "csv=" + eval::gnuplot_quote(csv_path) +
                              "; outdir=" + eval::gnuplot_quote(charts_dir) +
                              "; dataset=" + eval::gnuplot_quote(title) +
-                             "; keep=" + eval::gnuplot_quote(eval::format_number(o.keep));
+                             "; keep=" + eval::gnuplot_quote(eval::format_number(keep));
     Status cs = eval::draw_charts(script, charts_dir, vars, stderr_log(tool));
     return cs.ok() ? kExitOk : report_error(tool, "", cs);
 }

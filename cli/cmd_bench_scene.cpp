@@ -1,4 +1,6 @@
 // `wvol bench scene`: the scene-aware encoding benchmark of wvol/eval/bench_scene.h.
+#include <algorithm>
+
 #include "app.h"
 #include "commands.h"
 #include "scene.h"
@@ -13,37 +15,43 @@ int cmd_bench_scene(int argc, char** argv) {
         "file's image PSNR against the reference render of the original.",
         tool};
     std::string input, scene_tfs = "skin,bone", render_tfs = "skin,bone", size = "512x1024";
-    eval::SceneBenchOptions o;
+    double keep = 7;
     int threads = 2;
     app.add_option("INPUT", input, "original volume")->required();
-    app.add_option("--keep", o.keep, "keep of both files (default 7)");
+    app.add_option("--keep", keep, "keep of both files (default 7)");
     app.add_option("--scene", scene_tfs,
                    "the scene's transfer functions, comma-separated (default skin,bone)");
     app.add_option("--tf", render_tfs, "transfer functions to render with (default skin,bone)");
     app.add_option("--size", size, "image WIDTHxHEIGHT (default 512x1024)");
     app.add_option("-T,--threads", threads, "threads (default 2)")->check(CLI::Range(1, 1024));
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
-    render::RenderOptions& ro = o.render;
-    if (!parse_size(size, ro.width, ro.height) || ro.width == 0 || ro.height == 0)
+    render::RenderOptions o;
+    if (!parse_size(size, o.width, o.height) || o.width == 0 || o.height == 0)
         return report_error(tool, size, "--size takes WIDTHxHEIGHT"), kExitUsage;
-    ro.threads = threads;
+    o.threads = threads;
 
     auto vol = io::read_volume(input, std::nullopt);
     if (!vol.ok()) return report_error(tool, input, vol.status());
-    std::vector<eval::NamedTransferFunction> scene_list;
-    if (!resolve_transfer_functions(tool, scene_tfs, scene_list)) return kExitData;
-    std::vector<render::TransferFunction> scene_only;
-    for (const auto& named : scene_list) scene_only.push_back(named.second);
-    o.scene = make_scene(scene_only);
-    o.scene_label = scene_tfs;
-    o.scene_names = split_list(scene_tfs);
-    if (!resolve_transfer_functions(tool, render_tfs, o.tfs)) return kExitData;
-    o.warns = [](const CompressedVolume& cv, const render::TransferFunction& tf) {
-        return scene_warning(cv, tf).has_value();
-    };
-    o.out = print_now;
-    Status s = eval::run_scene_bench(*vol, input, o);
-    return s.ok() ? kExitOk : report_error(tool, "", s);
+    std::vector<render::TransferFunction> scene_list;
+    for (const std::string& n : split_list(scene_tfs)) {
+        auto tf = resolve_transfer_function(n);
+        if (!tf.ok()) return report_error(tool, n, tf.status());
+        scene_list.push_back(std::move(tf).value());
+    }
+    auto bench = eval::SceneBench::open(*vol, input, keep, make_scene(scene_list));
+    if (!bench.ok()) return report_error(tool, "", bench.status());
+    print_now(bench->summary(scene_tfs));
+    const std::vector<std::string> scene_names = split_list(scene_tfs);
+    for (const std::string& n : split_list(render_tfs)) {
+        auto tf = resolve_transfer_function(n);
+        if (!tf.ok()) return report_error(tool, n, tf.status());
+        const bool in_scene = std::find(scene_names.begin(), scene_names.end(), n) != scene_names.end();
+        const bool warning = scene_warning(bench->scene_aware(), *tf).has_value();
+        auto row = bench->row({n, std::move(tf).value()}, o, in_scene, warning);
+        if (!row.ok()) return report_error(tool, "", row.status());
+        print_now(*row);
+    }
+    return kExitOk;
 }
 
 }  // namespace wvol::cli

@@ -89,45 +89,17 @@ std::string table_row(const std::string& tfn, const std::string& size, const cha
                 with_commas(st.coefficients_decoded).c_str());
 }
 
-class LodBench {
-public:
-    LodBench(const io::Volume& vol, const CompressedVolume& cv, const render::Camera& cam,
-             const LodBenchOptions& o)
-        : raw_(vol.view()), wvol_(cv), cam_(cam), o_(o) {}
+}  // namespace
 
-    // Every level at one transfer function and size: a CSV line and a table row each.
-    Status run(const NamedTransferFunction& tf, const ImageSize& size, std::string& csv) {
-        render::RenderOptions o;
-        o.width = size.width;
-        o.height = size.height;
-        o.threads = o_.threads;
-        if (o_.log) o_.log(tf.first + " " + size.text);
-        References refs;
-        WVOL_RETURN_IF_ERROR(references(tf.second, o, refs));
-        for (const char* lod : {"0", "1", "2", "auto"}) {
-            render::RenderOptions lo = o;
-            lo.lod = std::string(lod) == "auto" ? render::kLodAuto : std::stoi(lod);
-            lo.lod_error = o_.lod_error;
-            double frame_s = 0;
-            render::RenderStats st;
-            auto im = timed(wvol_, cam_, tf.second, lo, o_.frames, frame_s, st);
-            if (!im.ok()) return im.status();
-            if (!refs.level0) refs.level0 = *im, refs.level0_s = frame_s;
-            const double psnr = render::image_psnr(refs.full, *im),
-                         vs0 = render::image_psnr(*refs.level0, *im);
-            const double vss = refs.fine ? render::image_psnr(*refs.fine, *im) : NAN;
-            csv += csv_line(tf.first, o, lod, frame_s, psnr, vs0, vss, refs.k, st);
-            if (o_.out) o_.out(table_row(tf.first, size.text, lod, frame_s, refs, psnr, vs0, vss, st));
-        }
-        return Status::Ok();
-    }
+struct LodBench::State {
+    State(const io::Volume& vol, CompressedVolume compressed, const render::Camera& camera, std::string in)
+        : cv(std::move(compressed)), raw(vol.view()), wvol(cv), cam(camera), input(std::move(in)) {}
 
-private:
     // The original at the image size, and rendered at k times the size (up to 16.8 M pixels)
     // and box-filtered down; k = 1 leaves the supersampled column out.
     Status references(const render::TransferFunction& tf, const render::RenderOptions& o, References& refs) {
         render::RenderStats rs;
-        auto full = raw_.render(cam_, tf, o, &rs);
+        auto full = raw.render(cam, tf, o, &rs);
         if (!full.ok()) return full.status();
         refs.full = std::move(full).value();
         while (refs.k > 1 && uint64_t(o.width) * refs.k * o.height * refs.k > (uint64_t(1) << 24))
@@ -136,39 +108,68 @@ private:
             render::RenderOptions so = o;
             so.width *= refs.k;
             so.height *= refs.k;
-            auto big = raw_.render(cam_, tf, so);
+            auto big = raw.render(cam, tf, so);
             if (!big.ok()) return big.status();
             refs.fine = box_down(*big, refs.k);
         }
         return Status::Ok();
     }
 
-    render::VolumeRenderer raw_, wvol_;
-    const render::Camera& cam_;
-    const LodBenchOptions& o_;
+    CompressedVolume cv;
+    render::VolumeRenderer raw, wvol;
+    render::Camera cam;
+    std::string input;
 };
 
-}  // namespace
+LodBench::LodBench(std::unique_ptr<State> state) : state_(std::move(state)) {}
+LodBench::LodBench(LodBench&&) noexcept = default;
+LodBench::~LodBench() = default;
 
-Result<std::string> run_lod_bench(const io::Volume& volume, const std::string& input,
-                                  const LodBenchOptions& options) {
+Result<LodBench> LodBench::open(const io::Volume& volume, const std::string& input, double keep) {
     EncodeOptions eo;
-    eo.keep_percent = options.keep;
+    eo.keep_percent = keep;
     auto enc = encode(volume.view(), eo);
     if (!enc.ok()) return with_subject(input, enc.status());
     auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
     if (!cv.ok()) return with_subject(input, cv.status());
     auto cam = render::camera_view(volume.dims, volume.spacing, "front");
     if (!cam.ok()) return with_subject(input, cam.status());
-    std::string csv = kCsvHeader;
-    if (options.out) options.out(kTableHeader);
-    LodBench bench(volume, *cv, *cam, options);
-    for (const NamedTransferFunction& tf : options.tfs)
-        for (const ImageSize& size : options.sizes) {
-            Status s = bench.run(tf, size, csv);
-            if (!s.ok()) return with_subject(input, s);
-        }
-    return csv;
+    return LodBench(std::make_unique<State>(volume, std::move(cv).value(), *cam, input));
+}
+
+const char* LodBench::table_header() {
+    return kTableHeader;
+}
+
+const char* LodBench::csv_header() {
+    return kCsvHeader;
+}
+
+Status LodBench::run(const NamedTransferFunction& tf, const ImageSize& size, const LodBenchOptions& opt,
+                     std::string& csv) {
+    State& s = *state_;
+    render::RenderOptions o;
+    o.width = size.width;
+    o.height = size.height;
+    o.threads = opt.threads;
+    if (opt.log) opt.log(tf.first + " " + size.text);
+    References refs;
+    if (Status st = s.references(tf.second, o, refs); !st.ok()) return with_subject(s.input, st);
+    for (const char* lod : {"0", "1", "2", "auto"}) {
+        render::RenderOptions lo = o;
+        lo.lod = std::string(lod) == "auto" ? render::kLodAuto : std::stoi(lod);
+        lo.lod_error = opt.lod_error;
+        double frame_s = 0;
+        render::RenderStats st;
+        auto im = timed(s.wvol, s.cam, tf.second, lo, opt.frames, frame_s, st);
+        if (!im.ok()) return with_subject(s.input, im.status());
+        if (!refs.level0) refs.level0 = *im, refs.level0_s = frame_s;
+        const double psnr = render::image_psnr(refs.full, *im), vs0 = render::image_psnr(*refs.level0, *im);
+        const double vss = refs.fine ? render::image_psnr(*refs.fine, *im) : NAN;
+        csv += csv_line(tf.first, o, lod, frame_s, psnr, vs0, vss, refs.k, st);
+        if (opt.out) opt.out(table_row(tf.first, size.text, lod, frame_s, refs, psnr, vs0, vss, st));
+    }
+    return Status::Ok();
 }
 
 }  // namespace wvol::eval

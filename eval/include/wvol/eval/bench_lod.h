@@ -6,9 +6,9 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <utility>
-#include <vector>
 
 #include "wvol/eval/log.h"
 #include "wvol/render.h"
@@ -25,18 +25,34 @@ struct ImageSize {
 };
 
 struct LodBenchOptions {
-    double keep = 7;  // of the .wvol rendered
-    std::vector<NamedTransferFunction> tfs;
-    std::vector<ImageSize> sizes;
     double lod_error = 1;  // budget of --lod auto, pixels
     int frames = 5;        // frames per contender after the first; medians
     int threads = 2;
-    Log log;  // progress lines
-    Log out;  // the Markdown table, a header and then a row at a time, as measured
+    Log log;  // a progress line per transfer function and size
+    Log out;  // the Markdown table's rows, as measured
 };
 
-// The CSV for bench/lod.gp (lod_csv_header() and a line per row); errors name `input`.
-Result<std::string> run_lod_bench(const io::Volume& volume, const std::string& input,
-                                  const LodBenchOptions& options);
+// The tool runs every transfer function at every size it was asked for, in its order.
+class LodBench {
+public:
+    // `volume` encoded at `keep` and framed from the front; errors name `input`. The
+    // volume must outlive the bench.
+    static Result<LodBench> open(const io::Volume& volume, const std::string& input, double keep);
+    LodBench(LodBench&&) noexcept;
+    ~LodBench();
+
+    static const char* table_header();  // the Markdown table's header and rule
+    static const char* csv_header();    // the CSV's first line, for bench/lod.gp
+
+    // Levels 0, 1, 2 and auto at one transfer function and size: a CSV line each appended
+    // to `csv`, a table row each to options.out. Errors name the input.
+    Status run(const NamedTransferFunction& tf, const ImageSize& size, const LodBenchOptions& options,
+               std::string& csv);
+
+private:
+    struct State;
+    explicit LodBench(std::unique_ptr<State> state);
+    std::unique_ptr<State> state_;
+};
 
 }  // namespace wvol::eval

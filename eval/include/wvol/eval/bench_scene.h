@@ -3,32 +3,43 @@
 // against the reference render of the original for every transfer function asked for.
 #pragma once
 
-#include <functional>
+#include <memory>
 #include <string>
-#include <vector>
 
 #include "wvol/eval/bench_lod.h"
-#include "wvol/eval/log.h"
 #include "wvol/render.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
 namespace wvol::eval {
 
-struct SceneBenchOptions {
-    double keep = 7;                         // of all three files
-    Scene scene;                             // what the scene-aware files are encoded for
-    std::string scene_label;                 // the scene's transfer functions, as asked for ("skin,bone")
-    std::vector<std::string> scene_names;    // ... one by one, to mark the rows rendered with one
-    std::vector<NamedTransferFunction> tfs;  // rendered with
-    render::RenderOptions render;            // image size and threads
-    // Whether a file encoded for a scene shows a transfer function's values of blocks the
-    // scene dropped (the tools' scene_warning): the "warning" column.
-    std::function<bool(const CompressedVolume&, const render::TransferFunction&)> warns;
-    Log out;  // the summary and the Markdown table, as measured
-};
+// The tool renders every transfer function it was asked for, in its order.
+class SceneBench {
+public:
+    // The three files of `volume` at `keep` (normal, for `scene`, and for `scene` with the
+    // hidden blocks' details spent on the visible ones), opened and framed from the front;
+    // errors name `input`. The volume must outlive the bench.
+    static Result<SceneBench> open(const io::Volume& volume, const std::string& input, double keep,
+                                   const Scene& scene);
+    SceneBench(SceneBench&&) noexcept;
+    ~SceneBench();
 
-// Errors name `input`.
-Status run_scene_bench(const io::Volume& volume, const std::string& input, const SceneBenchOptions& options);
+    // The sizes, what the scene hid and dropped, and the table's header. `scene_label`
+    // names the scene's transfer functions as asked for ("skin,bone").
+    std::string summary(const std::string& scene_label) const;
+
+    // One table row: the three files' image PSNR against the original's under `tf`.
+    // `warning`: whether the tools' scene_warning speaks for the scene-aware file and `tf`.
+    Result<std::string> row(const NamedTransferFunction& tf, const render::RenderOptions& options,
+                            bool in_scene, bool warning);
+
+    // The scene-aware file, for the tools' scene_warning.
+    const CompressedVolume& scene_aware() const;
+
+private:
+    struct State;
+    explicit SceneBench(std::unique_ptr<State> state);
+    std::unique_ptr<State> state_;
+};
 
 }  // namespace wvol::eval
