@@ -12,15 +12,15 @@
 // original voxels are counted apart: kept (same class: NaN, +Inf or -Inf) or lost.
 //
 // These are the codec's ErrorStats (wvol/wvol.h), which Quality extends, measured as a
-// reference rather than as a by-product: compare_volumes() and encode() sum in double over
-// parallel chunks (Chan's merge of the variance), cheap enough to run inside every encode;
-// measure_quality() sums in long double and takes the variance in a second pass, so a
-// report on 2^34 voxels is exact to every digit it prints, and it adds what ErrorStats
-// lacks (mean error, histogram, worst block, non-finite counts). The two agree to about
-// 1e-12 relative, not to the bit (cthead: variance 315208.66252239095 here, ...238961 by
-// compare_volumes), and reports print every bit, so the report keeps its own sums. Where a
-// figure must equal the codec's (bench access matches zfp to wvol's encode RMSE), use
-// compare_volumes().
+// reference rather than as a by-product. compare_volumes() and encode() sum the squared
+// errors in double and merge the variance from parallel chunks (Chan's formula): cheap
+// enough to run inside every encode. measure_quality() sums in long double and takes the
+// variance in a second pass, so that a report on 2^34 voxels is exact to every digit it
+// prints, and adds what ErrorStats lacks (mean error, histogram, worst block, non-finite
+// counts). The two agree to about 1e-12 relative, not to the bit (cthead: variance
+// 315208.66252239095 here, ...238961 by compare_volumes), and the reports print every bit,
+// so the report keeps its own sums. Where a figure must equal the codec's (bench access
+// matches zfp to the encoder's RMSE), use compare_volumes().
 #pragma once
 
 #include <cstdint>
