@@ -42,6 +42,7 @@
 #include "block_gather.h"
 #include "digest.h"
 #include "test_util.h"
+#include "wvol/block_grid.h"
 #include "wvol/wvol.h"
 
 namespace {
@@ -257,6 +258,61 @@ Volume scene_ramp(Dims d) {
     return vol;
 }
 
+// A u8 ramp, x + 3y + 5z, whose last blocks along z are one voxel thick: their lossy
+// records outgrow their voxels, so they are stored, and the footprints of their level-1
+// and level-2 values reach past the volume (formats/wvol.md, "Levels of detail").
+Volume ramp_edge(Dims d) {
+    Volume vol = wvol::test::blank(VoxelType::kU8, d);
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x) put(vol, x, y, z, uint8_t(x + 3 * y + 5 * z));
+    return vol;
+}
+
+// Lossy f32, 37x19x13: every block is partial, and all but block (0,0) are exact, so that
+// their level-1 and level-2 values are means over footprints that cross the volume's faces:
+//   (0,0): patterned: a lossy record.
+//   (1,0): patterned, with one voxel of 2e37 (above 1e37: exact).
+//   (2,0): 0.5 everywhere, 5 voxels wide: the NaN rules of the means, one footprint each:
+//          a signaling NaN on the x and z faces; +Inf then -Inf; +Inf, -Inf, then a NaN;
+//          two NaNs; +Inf alone; -Inf alone; 1e30, 1 and -1e30, whose sum rounds.
+//   (0,1): -Inf only, 3 voxels high: a lifting constant record.
+//   (1,1): finite float noise with one NaN: stored.
+//   (2,1): patterned, 5x3x13, with a NaN on the y face and distinct values in the corner
+//          footprint (the replicated voxel counts once per padding voxel it stands for).
+Volume float_edge_specials(Dims d) {
+    Volume vol = patterned(VoxelType::kF32, d, 19, 60);
+    put(vol, 20, 5, 7, 2e37f);
+    for_block(d, 2, 0, 0, [&](uint32_t x, uint32_t y, uint32_t z) { put(vol, x, y, z, 0.5f); });
+    const float inf = std::numeric_limits<float>::infinity();
+    put(vol, 36, 0, 12, float_from_bits(0x7FA00001u));
+    put(vol, 32, 2, 0, inf);
+    put(vol, 33, 2, 0, -inf);
+    put(vol, 34, 2, 0, inf);
+    put(vol, 35, 2, 0, -inf);
+    put(vol, 34, 3, 0, float_from_bits(0x7FC12345u));
+    put(vol, 32, 6, 0, float_from_bits(0xFFBFFFFFu));
+    put(vol, 33, 6, 0, float_from_bits(0x7FC00000u));
+    put(vol, 32, 8, 0, inf);
+    put(vol, 32, 12, 0, -inf);
+    for (uint32_t z = 0; z < 2; ++z)
+        for (uint32_t y = 10; y < 12; ++y)
+            for (uint32_t x = 32; x < 34; ++x) put(vol, x, y, z, 0.0f);
+    put(vol, 32, 10, 0, 1e30f);
+    put(vol, 33, 10, 0, 1.0f);
+    put(vol, 32, 11, 0, -1e30f);
+    for_block(d, 0, 1, 0, [&](uint32_t x, uint32_t y, uint32_t z) { put(vol, x, y, z, -inf); });
+    for_block(d, 1, 1, 0, [&](uint32_t x, uint32_t y, uint32_t z) {
+        put(vol, x, y, z, finite_float_noise(19, x, y, z));
+    });
+    put(vol, 20, 17, 4, float_from_bits(0x7FC00000u));
+    put(vol, 35, 18, 5, float_from_bits(0x7FC00ABCu));
+    put(vol, 36, 16, 12, 3.0f);
+    put(vol, 36, 17, 12, 7.0f);
+    put(vol, 36, 18, 12, 1000.0f);
+    return vol;
+}
+
 // ---------------------------------------------------------------------------------
 // Files
 // ---------------------------------------------------------------------------------
@@ -456,17 +512,45 @@ Bytes zstd_frame(const Bytes& raw) {
     return z;
 }
 
-// Frame without the Frame_Content_Size field.
-Bytes zstd_frame_without_size(const Bytes& raw) {
+// A level-9 frame with one frame parameter changed from zstd's default.
+Bytes zstd_frame_with(const Bytes& raw, ZSTD_cParameter param, int value) {
     ZSTD_CCtx* cctx = ZSTD_createCCtx();
     if (!cctx) die("cannot create a zstd context");
     ZSTD_CCtx_setParameter(cctx, ZSTD_c_compressionLevel, 9);
-    ZSTD_CCtx_setParameter(cctx, ZSTD_c_contentSizeFlag, 0);
+    ZSTD_CCtx_setParameter(cctx, param, value);
     Bytes z(ZSTD_compressBound(raw.size()));
     size_t n = ZSTD_compress2(cctx, z.data(), z.size(), raw.data(), raw.size());
     ZSTD_freeCCtx(cctx);
     if (ZSTD_isError(n)) die("zstd compression failed");
     z.resize(n);
+    return z;
+}
+
+// Frame without the Frame_Content_Size field.
+Bytes zstd_frame_without_size(const Bytes& raw) {
+    return zstd_frame_with(raw, ZSTD_c_contentSizeFlag, 0);
+}
+
+// Frame with a Content_Checksum (Content_Checksum_flag set).
+Bytes zstd_frame_with_checksum(const Bytes& raw) {
+    return zstd_frame_with(raw, ZSTD_c_checksumFlag, 1);
+}
+
+// A single-segment `frame` rewritten to declare the window of Window_Descriptor byte
+// `window` (RFC 8878, 3.1.1.1.2), with a 4-byte Frame_Content_Size; its blocks unchanged.
+Bytes zstd_frame_with_window(const Bytes& frame, uint8_t window) {
+    const uint8_t fhd = frame[4];
+    if (!(fhd & 0x20) || (fhd & 0x03))
+        die("zstd_frame_with_window: not a single-segment frame without dictionary");
+    const size_t fcs_bytes[] = {1, 2, 4, 8};
+    const unsigned long long content = ZSTD_getFrameContentSize(frame.data(), frame.size());
+    Bytes z(frame.begin(), frame.begin() + 4);
+    z.push_back(uint8_t(2 << 6 | (fhd & 0x04)));  // FCS_Field_Size 4 bytes, checksum flag kept
+    z.push_back(window);
+    uint8_t fcs[4];
+    L::put_u32(fcs, uint32_t(content));
+    z.insert(z.end(), fcs, fcs + 4);
+    z.insert(z.end(), frame.begin() + long(5 + fcs_bytes[fhd >> 6]), frame.end());
     return z;
 }
 
@@ -484,7 +568,16 @@ std::vector<Bytes> last_chunk_records(const Bytes& f, const Layout& l) {
     return recs;
 }
 
-enum class Pack { kStored, kZstd, kZstdNoSize, kZstdTwoFrames };
+enum class Pack {
+    kStored,
+    kZstd,
+    kZstdNoSize,
+    kZstdTwoFrames,
+    kZstdWindow2p27,       // declaring a Window_Size of 2^27
+    kZstdWindowAbove2p27,  // ... of 2^27 + 2^24
+    kZstdChecksum,         // with a Content_Checksum
+    kZstdWrongChecksum,    // ... that does not match
+};
 
 Bytes with_last_chunk(const Bytes& base, const Layout& l, const std::vector<Bytes>& recs, Pack pack) {
     Bytes f = base;
@@ -502,6 +595,23 @@ Bytes with_last_chunk(const Bytes& base, const Layout& l, const std::vector<Byte
         case Pack::kStored: replace_last_chunk(f, l, raw, L::ChunkCodec::kStored, n); break;
         case Pack::kZstd: replace_last_chunk(f, l, zstd_frame(raw), L::ChunkCodec::kZstd, n); break;
         case Pack::kZstdNoSize: replace_last_chunk(f, l, zstd_frame_without_size(raw), L::ChunkCodec::kZstd, n); break;
+        case Pack::kZstdWindow2p27:
+        case Pack::kZstdWindowAbove2p27: {
+            // Window_Descriptor: exponent 17 (2^27), mantissa 0 or 1 (+ 2^27 / 8).
+            const uint8_t window = pack == Pack::kZstdWindow2p27 ? 0x88 : 0x89;
+            const Bytes z = zstd_frame_with_window(zstd_frame(raw), window);
+            replace_last_chunk(f, l, z, L::ChunkCodec::kZstd, n);
+            break;
+        }
+        case Pack::kZstdChecksum:
+            replace_last_chunk(f, l, zstd_frame_with_checksum(raw), L::ChunkCodec::kZstd, n);
+            break;
+        case Pack::kZstdWrongChecksum: {
+            Bytes z = zstd_frame_with_checksum(raw);
+            z.back() ^= 0x01;  // in the frame's checksum; the chunk checksum is recomputed below
+            replace_last_chunk(f, l, z, L::ChunkCodec::kZstd, n);
+            break;
+        }
         case Pack::kZstdTwoFrames: {
             Bytes z = zstd_frame(Bytes(raw.begin(), raw.begin() + n / 2));
             Bytes z2 = zstd_frame(Bytes(raw.begin() + n / 2, raw.end()));
@@ -664,6 +774,10 @@ std::vector<Golden> goldens() {
     // Minor 2: a scene. Blocks 1 and 2 are hidden, block 0 is exact, 3 to 5 are seen.
     add(2, "scene", scene_ramp({96, 16, 8}), false, 10);
     g.back().scene = kGoldenScene;
+    // Text revision 2, levels of detail: exact blocks of lossy files at the volume's edge,
+    // whose level-1 and level-2 footprints reach past it.
+    add(2, "ramp-edge", ramp_edge({37, 19, 17}), false, 10);
+    add(2, "edge-nan-inf", float_edge_specials({37, 19, 13}), false, 10);
     return g;
 }
 
@@ -751,6 +865,9 @@ struct KindCount {
     std::map<uint8_t, uint64_t> kinds;  // kind byte -> records
     uint64_t exact = 0, stored = 0, values = 0;
     uint64_t small_stored = 0;          // stored records of blocks with fewer than 64 voxels
+    // Axes (bit 0 x, 1 y, 2 z) along which an exact block ends inside a cell, so that
+    // footprints of its level-2 values reach past the volume.
+    unsigned exact_partial_axes = 0;
     std::string summary;                // the kinds in block order (hex), chunks split by '|'
 };
 
@@ -766,6 +883,11 @@ KindCount count_kinds(const Bytes& f, const Dims& d) {
         k.summary += buf;
         ++k.kinds[r[0]];
         k.exact += exact_record(r, lossless);
+        if (exact_record(r, lossless)) {
+            const Dims e = block_extent_of(d, b);
+            k.exact_partial_axes |=
+                unsigned(e.x % 4 != 0) | unsigned(e.y % 4 != 0) << 1 | unsigned(e.z % 4 != 0) << 2;
+        }
         k.values += coded_values(r);
         if (r[0] == kStoredKind) {
             ++k.stored;
@@ -890,6 +1012,215 @@ void check_scene(const std::string& name, const Golden& g, const Bytes& file, co
         die(name + ": the scene leaves no padding");
 }
 
+// ---------------------------------------------------------------------------------
+// Levels of detail as formats/wvol.md ("Levels of detail") defines them, computed from
+// the records and the level-0 voxels apart from the reader's level code: a level digest
+// is recorded only when the reader reproduces this model bit for bit.
+// ---------------------------------------------------------------------------------
+
+// The average and level-2 details of one cell of a kind-0/1 record (kind bit 7 ignored).
+struct CellLevel2 {
+    int64_t average = 0;
+    int64_t d2[8] = {};  // d2[1..7], 0 when not stored
+};
+
+std::vector<CellLevel2> level2_coefficients(const Bytes& rec) {
+    std::vector<CellLevel2> cells(L::kCellsPerBlock);
+    L::ByteReader r{rec.data(), rec.data() + rec.size()};
+    if ((r.u8() & ~kLifting) == uint8_t(L::RecordKind::kConstant)) {
+        const int64_t a = r.svarint();
+        for (CellLevel2& c : cells) c.average = a;
+        return cells;
+    }
+    int64_t sum = 0;
+    for (CellLevel2& c : cells) c.average = sum += r.svarint();
+    const uint64_t cell_mask = r.u64();
+    std::vector<uint64_t> masks;  // the coefficient mask M of each listed cell
+    for (int c = 0; c < L::kCellsPerBlock; ++c) {
+        if (!(cell_mask >> c & 1)) continue;
+        uint64_t m = uint64_t(r.u8()) << 1;
+        const uint8_t presence = r.u8();
+        for (int g = 0; g < 8; ++g)
+            if (presence >> g & 1) m |= uint64_t(r.u8()) << (8 + 7 * g);
+        masks.push_back(m);
+    }
+    auto m = masks.begin();
+    for (int c = 0; c < L::kCellsPerBlock; ++c) {
+        if (!(cell_mask >> c & 1)) continue;
+        for (int i = 1; i < L::kCoefsPerCell; ++i)
+            if (*m >> i & 1) {
+                const int64_t q = r.svarint();
+                if (i < 8) cells[size_t(c)].d2[i] = q;
+            }
+        ++m;
+    }
+    if (r.bad || r.p != r.end) die("level model: cannot parse a record");
+    return cells;
+}
+
+template <class T>
+T lossless_voxel(int64_t v) {
+    if constexpr (std::is_same_v<T, float>) {
+        return std::bit_cast<float>(L::ordered_to_float_bits(v));
+    } else {
+        return T(std::clamp<int64_t>(v, std::numeric_limits<T>::min(), std::numeric_limits<T>::max()));
+    }
+}
+
+// Level 2 of a cell, or level 1 of its group g, from a coded record's coefficients.
+template <class T>
+T coded_level(const CellLevel2& cell, bool lossless, float step_average, float step_level2, int level,
+              int g) {
+    if (lossless) {
+        int64_t v[8] = {cell.average};
+        std::copy(cell.d2 + 1, cell.d2 + 8, v + 1);
+        L::lift_inverse8(v);
+        return lossless_voxel<T>(level == 2 ? cell.average : v[g]);
+    }
+    float v[8] = {L::dequantize(cell.average, step_average)};
+    for (int k = 1; k < 8; ++k) v[k] = L::dequantize(cell.d2[k], step_level2);
+    L::wht8(v);
+    return L::to_voxel<T>(level == 2 ? L::dequantize(cell.average, step_average) : v[g]);
+}
+
+// A stored block of a lossless file: the low passes of the forward lifting of the cell at
+// (cx, cy, cz), whose voxels `at` reads with edge replication.
+template <class T, class At>
+T lifted_level(const At& at, uint32_t cx, uint32_t cy, uint32_t cz, int level, int g) {
+    int64_t s[8];
+    for (int h = 0; h < 8; ++h) {
+        int64_t t[8];
+        for (int p = 0; p < 8; ++p) {
+            const T v = at(cx + 2 * (h & 1) + (p & 1), cy + 2 * (h >> 1 & 1) + (p >> 1 & 1),
+                           cz + 2 * (h >> 2) + (p >> 2));
+            if constexpr (std::is_same_v<T, float>) {
+                t[p] = L::float_bits_to_ordered(std::bit_cast<uint32_t>(v));
+            } else {
+                t[p] = v;
+            }
+        }
+        L::lift_forward8(t);
+        s[h] = t[0];
+    }
+    if (level == 1) return lossless_voxel<T>(s[g]);
+    L::lift_forward8(s);
+    return lossless_voxel<T>(s[0]);
+}
+
+// An exact block of a lossy file: the mean of the footprint of (x, y, z), n voxels a side,
+// read with edge replication, its NaN spelled out as the text gives it.
+template <class T, class At>
+T clamped_mean(const At& at, uint32_t x, uint32_t y, uint32_t z, uint32_t n) {
+    double sum = 0;
+    int infinity = 0;  // the sign of the infinities read so far
+    for (uint32_t k = 0; k < n; ++k)
+        for (uint32_t j = 0; j < n; ++j)
+            for (uint32_t i = 0; i < n; ++i) {
+                const T v = at(n * x + i, n * y + j, n * z + k);
+                if constexpr (std::is_same_v<T, float>) {
+                    if (std::isnan(v)) return std::bit_cast<float>(std::bit_cast<uint32_t>(v) | 0x00400000u);
+                    if (std::isinf(v)) {
+                        if (infinity == (v > 0 ? -1 : 1)) return std::bit_cast<float>(0xFFC00000u);
+                        infinity = v > 0 ? 1 : -1;
+                    }
+                }
+                sum += double(v);
+            }
+    return L::to_voxel<T>(float(sum / double(n * n * n)));
+}
+
+// The whole volume at `level` (1 or 2), native order, x fastest, from the model.
+template <class T>
+Bytes model_level(const Bytes& file, const Bytes& voxels, const Dims& d, int level) {
+    const bool lossless = file_lossless(file);
+    const float step_average = L::get_f32(file.data() + L::hdr::kStepAverage);
+    const float step_level2 = L::get_f32(file.data() + L::hdr::kStepLevel2);
+    const std::vector<Bytes> recs = all_records(file);
+    std::vector<std::vector<CellLevel2>> coefs(recs.size());
+    const BlockGrid grid(d);
+    const uint32_t n = 1u << level;
+    const Dims ld{(d.x + n - 1) / n, (d.y + n - 1) / n, (d.z + n - 1) / n};
+    auto at = [&](uint32_t x, uint32_t y, uint32_t z) {
+        const uint64_t i =
+            (uint64_t(std::min(z, d.z - 1)) * d.y + std::min(y, d.y - 1)) * d.x + std::min(x, d.x - 1);
+        T v;
+        std::memcpy(&v, voxels.data() + i * sizeof(T), sizeof(T));
+        return v;
+    };
+    Bytes out;
+    for (uint32_t z = 0; z < ld.z; ++z)
+        for (uint32_t y = 0; y < ld.y; ++y)
+            for (uint32_t x = 0; x < ld.x; ++x) {
+                const uint32_t vx = x * n, vy = y * n, vz = z * n;  // the footprint's first voxel
+                const uint64_t b = grid.id(vx / kBlockEdge, vy / kBlockEdge, vz / kBlockEdge);
+                const int c = int(cell_index(vx / kCellEdge, vy / kCellEdge, vz / kCellEdge));
+                const int g = level == 1 ? int(x & 1) | int(y & 1) << 1 | int(z & 1) << 2 : 0;
+                const Bytes& rec = recs[b];
+                T v;
+                if (!lossless && exact_record(rec, false)) {
+                    v = clamped_mean<T>(at, x, y, z, n);
+                } else if (rec[0] == kStoredKind) {
+                    v = lifted_level<T>(at, vx & ~3u, vy & ~3u, vz & ~3u, level, g);
+                } else {
+                    if (coefs[b].empty()) coefs[b] = level2_coefficients(rec);
+                    v = coded_level<T>(coefs[b][size_t(c)], lossless, step_average, step_level2, level, g);
+                }
+                const uint8_t* p = reinterpret_cast<const uint8_t*>(&v);
+                out.insert(out.end(), p, p + sizeof(T));
+            }
+    return out;
+}
+
+template <class Fn>
+auto with_type(VoxelType type, Fn&& fn) {
+    switch (type) {
+        case VoxelType::kU8: return fn(uint8_t{});
+        case VoxelType::kI16: return fn(int16_t{});
+        case VoxelType::kU16: return fn(uint16_t{});
+        case VoxelType::kF32: break;
+    }
+    return fn(float{});
+}
+
+// The levels.txt row of a golden, "<type> <x> <y> <z> <xxh64>" for level 1 then level 2,
+// once decode() at either thread count reproduces the model at both levels.
+std::string level_row(const std::string& name, const Bytes& file) {
+    auto cv = CompressedVolume::from_bytes(file.data(), file.size());
+    if (!cv.ok()) die(name + ": does not open: " + cv.status().message());
+    const VolumeInfo& info = cv->info();
+    const Bytes voxels = decode_bytes(*cv, 1);
+    std::string row = voxel_type_name(info.type);
+    for (int level : {1, 2}) {
+        const Dims ld = cv->dims_at_level(level);
+        Bytes got(size_t(ld.count()) * voxel_size(info.type)), again(got.size());
+        if (!cv->decode(got.data(), got.size(), 1, level).ok() ||
+            !cv->decode(again.data(), again.size(), 4, level).ok())
+            die(name + ": decode at level " + std::to_string(level) + " failed");
+        if (again != got) die(name + ": level " + std::to_string(level) + " depends on the thread count");
+        const Bytes want = with_type(
+            info.type, [&](auto tag) { return model_level<decltype(tag)>(file, voxels, info.dims, level); });
+        const auto diff = std::mismatch(got.begin(), got.end(), want.begin());
+        if (diff.first != got.end()) {
+            const size_t w = voxel_size(info.type), i = size_t(diff.first - got.begin()) / w;
+            auto hex = [&](const Bytes& v) {  // the value's bits, as little-endian bytes read back
+                uint64_t bits = 0;
+                for (size_t k = 0; k < w; ++k) bits |= uint64_t(v[i * w + k]) << (8 * k);
+                return wvol::test::hex64(bits).substr(16 - 2 * w);
+            };
+            char what[160];
+            std::snprintf(
+                what, sizeof what, ": level %d at (%zu, %zu, %zu) is 0x%s, formats/wvol.md gives 0x%s", level,
+                i % ld.x, i / ld.x % ld.y, i / (size_t(ld.x) * ld.y), hex(got).c_str(), hex(want).c_str());
+            die(name + what);
+        }
+        char cols[64];
+        std::snprintf(cols, sizeof cols, " %u %u %u %s", ld.x, ld.y, ld.z,
+                      wvol::test::hex64(wvol::test::digest_le(got, info.type)).c_str());
+        row += cols;
+    }
+    return row;
+}
+
 // Encodes and checks every golden and queues the files of those not frozen, each in the
 // folder of its version; returns every golden file by name (the released bytes for the
 // frozen ones).
@@ -902,6 +1233,7 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
     bool stored_lossy = false, stored_lossless = false, lifting_const = false, lifting_general = false,
          lifting_beside_lossy = false, small_stored_lossy = false, general_beside_stored_lossless = false,
          chunks_mixing_kinds = false;
+    unsigned lossy_exact_partial_axes = 0;
     for (const Golden& g : goldens()) {
         auto enc = encode(g.view(), encode_options(g, 1));
         if (!enc.ok()) die(golden_name(g, "v?") + ": encode failed: " + enc.status().message());
@@ -955,6 +1287,7 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
             small_stored_lossy |= !g.lossless && g.volume.type != VoxelType::kF32 && k.small_stored > 0;
             general_beside_stored_lossless |= g.lossless && has(kStoredKind) && has(1);
             chunks_mixing_kinds |= l.nchunks > 1 && k.kinds.size() >= 4;
+            if (!g.lossless) lossy_exact_partial_axes |= k.exact_partial_axes;
         }
 
         const Dims& d = g.volume.dims;
@@ -975,6 +1308,8 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
         die("the 2.0 goldens no longer cover stored records in lossy and lossless files, lifting records (0x80, "
             "0x81) next to lossy ones, a stored thin edge block, stored and general records in one lossless file, "
             "and several chunks mixing four kinds");
+    if (lossy_exact_partial_axes != 7)
+        die("the goldens no longer cover lossy files' exact blocks ending inside a cell along x, y and z");
     for (const auto& [version, rows] : digests) {
         std::error_code ec;
         fs::create_directories(root / version, ec);
@@ -986,6 +1321,21 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
     }
     std::printf("  %zu bytes of golden files written\n", total);
     return files;
+}
+
+// Queues levels.txt in each version folder: the level-1 and level-2 digests of every
+// golden file there, the frozen ones included.
+void write_level_digests(const fs::path& root, const std::map<std::string, Bytes>& files) {
+    std::map<std::string, std::map<std::string, std::string>> rows;  // version -> file -> row
+    for (const auto& [name, file] : files) rows[version_of(file)][name] = level_row(name, file);
+    for (const auto& [version, list] : rows)
+        merge_list(root / version / "levels.txt",
+                   "# " + version +
+                       " golden files at levels of detail 1 and 2 (see ../README.md). Columns:\n"
+                       "# file type, then for level 1 and for level 2: dim_x dim_y dim_z xxh64(values, "
+                       "little-endian, x fastest)\n",
+                   list);
+    std::printf("  level digests of %zu golden files checked against formats/wvol.md\n", files.size());
 }
 
 // ---------------------------------------------------------------------------------
@@ -1005,6 +1355,9 @@ struct MustFail {
     ErrorCode expected;
     std::string hint;   // words of the reader's message (case-insensitive), so it fails for that reason
     Bytes bytes;
+    // The check of formats/wvol.md ("Decoder validation") that refuses it, for the cases
+    // added since text revision 2 (expected.txt's third column; older lines have none).
+    std::string check = {};
 };
 
 // ---- rewriting one record ----
@@ -1110,8 +1463,8 @@ std::vector<MustFail> make_must_fail(const Bytes& base) {
     const ChunkInfo c0 = chunk_info(base, l, 0);
     const uint64_t last = l.nblocks - 1;
     std::vector<MustFail> out;
-    auto add = [&](std::string name, ErrorCode code, std::string hint, Bytes b) {
-        out.push_back({version + "-" + name, code, std::move(hint), std::move(b)});
+    auto add = [&](std::string name, ErrorCode code, std::string hint, Bytes b, std::string check = {}) {
+        out.push_back({version + "-" + name, code, std::move(hint), std::move(b), std::move(check)});
     };
     auto prefix = [&](size_t n) { return Bytes(base.begin(), base.begin() + long(n)); };
     // A copy with one edit and, where `fix`, the header+index checksum recomputed, so that
@@ -1237,6 +1590,14 @@ std::vector<MustFail> make_must_fail(const Bytes& base) {
     }
     add("zstd-frame-without-content-size", EC::kCorrupt, "zstd frame", with_last_chunk(base, l, recs, Pack::kZstdNoSize));
     add("zstd-two-frames", EC::kCorrupt, "zstd frame", with_last_chunk(base, l, recs, Pack::kZstdTwoFrames));
+    // Window_Size 2^27 opens (the limit, and a control); the next one above it does not.
+    with_chunk_checked(base, l, recs, Pack::kZstdWindow2p27);
+    add("zstd-window-above-2-27", EC::kCorrupt, "window",
+        with_last_chunk(base, l, recs, Pack::kZstdWindowAbove2p27), "36a");
+    // A content checksum is optional and verified when present (control: a right one opens).
+    with_chunk_checked(base, l, recs, Pack::kZstdChecksum);
+    add("zstd-content-checksum-wrong", EC::kCorrupt, "decompress",
+        with_last_chunk(base, l, recs, Pack::kZstdWrongChecksum), "37");
     {
         // A byte of the compressed data changed such that zstd itself refuses the frame.
         Bytes f = with_last_chunk(base, l, recs, Pack::kZstd);
@@ -1325,11 +1686,12 @@ std::vector<MustFail> make_must_fail_minor1(const std::map<std::string, Bytes>& 
     std::vector<MustFail> out;
     using EC = ErrorCode;
     namespace H = L::hdr;
-    auto add = [&](std::string name, ErrorCode code, std::string hint, const std::function<void(uint8_t*)>& edit) {
+    auto add = [&](std::string name, ErrorCode code, std::string hint,
+                   const std::function<void(uint8_t*)>& edit, std::string check = {}) {
         Bytes b = base;
         edit(b.data());
         fix_header_checksum(b, l);
-        out.push_back({version_of(base) + "-" + name, code, std::move(hint), std::move(b)});
+        out.push_back({version_of(base) + "-" + name, code, std::move(hint), std::move(b), std::move(check)});
     };
     add("header-size-128", EC::kCorrupt, "header size", [](uint8_t* p) { L::put_u32(p + H::kHeaderSize, 128); });
     add("header-size-232", EC::kCorrupt, "header size", [](uint8_t* p) { L::put_u32(p + H::kHeaderSize, 232); });
@@ -1339,6 +1701,17 @@ std::vector<MustFail> make_must_fail_minor1(const std::map<std::string, Bytes>& 
     add("direction-singular", EC::kCorrupt, "direction", [](uint8_t* p) {
         for (int c = 0; c < 3; ++c) L::put_f64(p + H::kDirection + 8 * (6 + c), 0);  // third row zero
     });
+    // Finite entries whose determinant is not finite: 1e103 * I gives 1e309 = +Inf; rows
+    // (1, 0, 0), (0, 1e200, 1e200), (0, 1e200, 1e200) give Inf - Inf = NaN.
+    auto direction = [](std::vector<double> rows) {
+        return [rows](uint8_t* p) {
+            for (size_t i = 0; i < rows.size(); ++i) L::put_f64(p + H::kDirection + 8 * i, rows[i]);
+        };
+    };
+    add("direction-determinant-inf", EC::kCorrupt, "direction",
+        direction({1e103, 0, 0, 0, 1e103, 0, 0, 0, 1e103}), "13");
+    add("direction-determinant-nan", EC::kCorrupt, "direction",
+        direction({1, 0, 0, 0, 1e200, 1e200, 0, 1e200, 1e200}), "13");
     return out;
 }
 
@@ -1494,13 +1867,16 @@ void check_and_write_must_fail(const fs::path& dir, const std::vector<MustFail>&
         if (!hint_ok)
             die("must-fail file " + name + ": the message does not mention \"" + m.hint +
                 "\"; check it fails for the intended reason");
-        if (!expected.emplace(name, want).second) die("two must-fail cases are named " + name);
+        if (!expected.emplace(name, m.check.empty() ? want : want + " " + m.check).second)
+            die("two must-fail cases are named " + name);
         write_golden(dir / name, m.bytes);
     }
-    merge_list(dir / "expected.txt",
-               "# Files that every reader must refuse, and the error each must give (see ../README.md).\n"
-               "# file error-code-name\n",
-               expected);
+    merge_list(
+        dir / "expected.txt",
+        "# Files that every reader must refuse, and the error each must give (see ../README.md).\n"
+        "# file error-code-name [check], the check of formats/wvol.md (\"Decoder validation\") given for\n"
+        "# the cases added since its text revision 2\n",
+        expected);
 }
 
 }  // namespace
@@ -1525,6 +1901,7 @@ int main(int argc, char** argv) {
 
     std::printf("%s:\n", root.string().c_str());
     auto files = make_goldens(root);
+    write_level_digests(root, files);
     // The 1.0 cases come from the released 1.0 file (frozen: read back, not re-encoded).
     const std::string base_name = std::string("v1.0") + kMustFailBase;
     auto base = files.find(base_name);
