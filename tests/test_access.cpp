@@ -3,8 +3,10 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <thread>
 
 #include "test_util.h"
@@ -192,6 +194,107 @@ TEST_CASE("levels 1 and 2 are the averages of the decoded volume") {
                 CHECK(bad == 0);
             }
         }
+    }
+}
+
+// The value formats/wvol.md ("Levels of detail") gives a footprint of an exact block in a
+// lossy file: the mean of its voxels read with coordinates clamped to the volume (edge
+// replication), summed in binary64 in x-fastest order, then as to_voxel converts it
+// (integers rounded half away from zero; float32 clamped to +-FLT_MAX). No NaN here.
+double clamped_mean(const TestVolume& v, uint32_t x, uint32_t y, uint32_t z, int level) {
+    const uint32_t n = 1u << level;
+    const Dims d = v.dims;
+    double sum = 0;
+    for (uint32_t k = 0; k < n; ++k)
+        for (uint32_t j = 0; j < n; ++j)
+            for (uint32_t i = 0; i < n; ++i)
+                sum += wvol::test::value_at(
+                    v, (uint64_t(std::min(n * z + k, d.z - 1)) * d.y + std::min(n * y + j, d.y - 1)) * d.x +
+                           std::min(n * x + i, d.x - 1));
+    const double mean = sum / double(n * n * n);
+    if (v.type == VoxelType::kF32) {
+        const float f = float(mean);
+        return std::clamp(f, -std::numeric_limits<float>::max(), std::numeric_limits<float>::max());
+    }
+    return std::trunc(mean + (mean >= 0 ? 0.5 : -0.5));  // the mean is exact: no double rounding
+}
+
+// Every level-1 and level-2 value of cv, through decode(), and through voxel(), cell(),
+// block() and region() (check_all_paths), equals clamped_mean() of the original; so do the
+// values block() gives for footprints wholly in the padding, and cell() for those of the
+// cells that hold a block's last voxel (a cell wholly in the padding has no voxel to
+// replicate).
+void check_clamped_means(const CompressedVolume& cv, const TestVolume& original) {
+    const VoxelType t = cv.info().type;
+    auto same_value = [&](double got, double want) {
+        return t == VoxelType::kF32
+                   ? std::bit_cast<uint32_t>(float(got)) == std::bit_cast<uint32_t>(float(want))
+                   : got == want;
+    };
+    for (int level = 1; level <= 2; ++level) {
+        CAPTURE(level);
+        const Dims d = cv.dims_at_level(level);
+        const std::vector<double> full = decode_level(cv, level);
+        uint64_t bad = 0;
+        for (uint32_t z = 0; z < d.z; ++z)
+            for (uint32_t y = 0; y < d.y; ++y)
+                for (uint32_t x = 0; x < d.x; ++x)
+                    bad += !same_value(full[(uint64_t(z) * d.y + y) * d.x + x],
+                                       clamped_mean(original, x, y, z, level));
+        CHECK(bad == 0);
+        const uint32_t be = 16u >> level, ce = 4u >> level;
+        const Dims g = cv.info().block_grid, vox_dims = cv.info().dims;
+        std::vector<uint8_t> buf(be * be * be * voxel_size(t));
+        uint64_t bad_block = 0, bad_cell = 0;
+        for (uint32_t bz = 0; bz < g.z; ++bz)
+            for (uint32_t by = 0; by < g.y; ++by)
+                for (uint32_t bx = 0; bx < g.x; ++bx) {
+                    cv.block(bx, by, bz, buf.data(), level);
+                    const std::vector<double> b = as_doubles(t, buf);
+                    for (uint32_t i = 0; i < b.size(); ++i)
+                        bad_block +=
+                            !same_value(b[i], clamped_mean(original, bx * be + i % be, by * be + i / be % be,
+                                                           bz * be + i / (be * be), level));
+                    const uint32_t cx = std::min(4 * bx + 3, (vox_dims.x - 1) / 4),
+                                   cy = std::min(4 * by + 3, (vox_dims.y - 1) / 4),
+                                   cz = std::min(4 * bz + 3, (vox_dims.z - 1) / 4);
+                    cv.cell(cx, cy, cz, buf.data(), level);
+                    const std::vector<double> c = as_doubles(t, buf);
+                    for (uint32_t i = 0; i < ce * ce * ce; ++i)
+                        bad_cell +=
+                            !same_value(c[i], clamped_mean(original, cx * ce + i % ce, cy * ce + i / ce % ce,
+                                                           cz * ce + i / (ce * ce), level));
+                }
+        CHECK(bad_block == 0);
+        CHECK(bad_cell == 0);
+    }
+    check_all_paths(cv);
+}
+
+TEST_CASE("exact blocks at the volume's edge average like coded blocks, padding replicated") {
+    SUBCASE("u8 ramp: one-voxel-thick stored blocks") {
+        // 40x16x17, the value is x: the three blocks of the last z slice are stored. Cell
+        // (0, 0, 4) holds one voxel slice, x = 0..3, whose mean 1.5 rounds to 2; averaging
+        // the padding of the lifting reconstruction gave 1.
+        const Dims d{40, 16, 17};
+        TestVolume v = wvol::test::blank(VoxelType::kU8, d);
+        for (uint64_t i = 0; i < d.count(); ++i) v.set(i, uint8_t(i % d.x));
+        const CompressedVolume cv = encode_open(v, false, 7);
+        REQUIRE(cv.info().exact_blocks == 3);
+        CHECK(cv.voxel(0, 0, 4, 2) == 2);
+        check_clamped_means(cv, v);
+    }
+    SUBCASE("f32: every block exact, partial along every axis") {
+        // A voxel of 2e37 (above 1e37) in every block makes each one exact; 37x19x13 leaves
+        // partial cells and groups along x, y and z.
+        const Dims d{37, 19, 13};
+        TestVolume v = wvol::test::make_volume(VoxelType::kF32, d, 5);
+        for (uint32_t by = 0; by < 2; ++by)
+            for (uint32_t bx = 0; bx < 3; ++bx)
+                v.set((uint64_t(5) * d.y + 16 * by + 1) * d.x + 16 * bx + 2, 2e37f);
+        const CompressedVolume cv = encode_open(v, false, 7);
+        REQUIRE(cv.info().exact_blocks == cv.info().blocks);
+        check_clamped_means(cv, v);
     }
 }
 

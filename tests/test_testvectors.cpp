@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +15,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -201,6 +203,57 @@ void check_golden(const fs::path& dir, const std::vector<std::string>& row, int 
     CHECK_MESSAGE(bad_blocks == 0, bad_blocks, " block(s) with a wrong min-max header");
 }
 
+// Checks one golden file against its levels.txt row: its whole volume at levels of detail
+// 1 and 2 (formats/wvol.md, "Levels of detail"), and voxel() at those levels against it.
+void check_levels(const fs::path& dir, const std::vector<std::string>& row) {
+    REQUIRE_MESSAGE(row.size() == 10,
+                    "levels.txt row needs 10 columns: file type, then x y z xxh64 for each level");
+    INFO("golden file ", (dir / row[0]).string());
+    auto opened = CompressedVolume::open((dir / row[0]).string());
+    REQUIRE_MESSAGE(opened.ok(), "open(): ", opened.status().message());
+    const CompressedVolume& cv = *opened;
+    const VoxelType type = cv.info().type;
+    CHECK(std::string(voxel_type_name(type)) == row[1]);
+    for (int level : {1, 2}) {
+        INFO("level ", level);
+        const size_t col = 2 + 4 * size_t(level - 1);
+        const Dims d = cv.dims_at_level(level);
+        CHECK(std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) ==
+              row[col] + " " + row[col + 1] + " " + row[col + 2]);
+        Bytes values(size_t(d.count()) * voxel_size(type)), one_thread(values.size());
+        REQUIRE(cv.decode(values.data(), values.size(), 0, level).ok());
+        CHECK(wvol::test::hex64(wvol::test::digest_le(values, type)) == row[col + 3]);
+        REQUIRE(cv.decode(one_thread.data(), one_thread.size(), 1, level).ok());
+        CHECK_MESSAGE(one_thread == values, "decode() at a level depends on the thread count");
+        uint64_t mismatches = 0;
+        for (uint32_t z = 0; z < d.z; ++z)
+            for (uint32_t y = 0; y < d.y; ++y)
+                for (uint32_t x = 0; x < d.x; ++x)
+                    mismatches += !same_voxel(cv.voxel(x, y, z, level), values, type,
+                                              (uint64_t(z) * d.y + y) * d.x + x);
+        CHECK_MESSAGE(mismatches == 0, mismatches, " voxel() mismatch(es) with decode() at the level");
+    }
+}
+
+// The table of formats/wvol.md's "Decoder validation": check number ("13", "36a") ->
+// category. Rows are "| # | check | category |"; a check's text may hold escaped pipes.
+std::map<std::string, std::string> spec_checks() {
+    const Bytes text = read_file(kVectors / ".." / "wvol.md");
+    std::istringstream in(std::string(text.begin(), text.end()));
+    std::map<std::string, std::string> checks;
+    for (std::string line; std::getline(in, line);) {
+        if (line.rfind("| ", 0) != 0 || line.size() < 8 || line.compare(line.size() - 2, 2, " |") != 0)
+            continue;
+        const size_t number_end = line.find(" | ", 2);
+        const size_t category = line.rfind(" | ", line.size() - 3);
+        if (number_end == std::string::npos || category == number_end) continue;
+        const std::string number = line.substr(2, number_end - 2);
+        if (number.empty() || !std::isdigit(static_cast<unsigned char>(number[0]))) continue;
+        checks[number] = line.substr(category + 3, line.size() - 2 - (category + 3));
+    }
+    return checks;
+}
+
 }  // namespace
 
 TEST_CASE("testvectors: golden files decode to their recorded digests") {
@@ -225,7 +278,27 @@ TEST_CASE("testvectors: golden files decode to their recorded digests") {
             ++checked;
         }
         for (const std::string& f : files_in(dir))
-            if (f != "digests.txt") CHECK_MESSAGE(listed.count(f) == 1, f, " is not listed in digests.txt");
+            if (f != "digests.txt" && f != "levels.txt")
+                CHECK_MESSAGE(listed.count(f) == 1, f, " is not listed in digests.txt");
+    }
+    CHECK(checked > 0);
+}
+
+TEST_CASE("testvectors: golden files decode to their level digests") {
+    size_t checked = 0;
+    for (const fs::path& dir : version_dirs()) {
+        INFO("version folder ", dir.filename().string());
+        REQUIRE_MESSAGE(fs::exists(dir / "levels.txt"), "missing ", (dir / "levels.txt").string());
+        std::set<std::string> goldens, listed;
+        for (const auto& row : read_table(dir / "digests.txt")) goldens.insert(row[0]);
+        for (const auto& row : read_table(dir / "levels.txt")) {
+            CHECK_MESSAGE(listed.insert(row[0]).second, row[0], " is listed twice");
+            CHECK_MESSAGE(goldens.count(row[0]) == 1, row[0], " is in levels.txt but not in digests.txt");
+            check_levels(dir, row);
+            ++checked;
+        }
+        for (const std::string& g : goldens)
+            CHECK_MESSAGE(listed.count(g) == 1, g, " is not listed in levels.txt");
     }
     CHECK(checked > 0);
 }
@@ -237,13 +310,22 @@ TEST_CASE("testvectors: must-fail files are refused with the listed error") {
     REQUIRE_MESSAGE(!rows.empty(), "expected.txt lists no file");
     const std::set<std::string> codes = all_error_code_names();
     std::set<std::string> listed;
+    const std::map<std::string, std::string> checks = spec_checks();
+    REQUIRE_MESSAGE(checks.count("36a") == 1, "formats/wvol.md's table of checks was not found");
     for (const auto& row : rows) {
-        REQUIRE_MESSAGE(row.size() == 2, "expected.txt rows are: file error-code-name");
+        REQUIRE_MESSAGE((row.size() == 2 || row.size() == 3),
+                        "expected.txt rows are: file error-code-name [check]");
         const std::string& name = row[0];
         const std::string& want = row[1];
         INFO("must-fail file ", (dir / name).string(), ", expected ", want);
         CHECK_MESSAGE(listed.insert(name).second, "listed twice");
         CHECK_MESSAGE(codes.count(want) == 1, "not an error code name");
+        if (row.size() == 3) {
+            // The check it names exists and reports the category expected of the file.
+            auto check = checks.find(row[2]);
+            REQUIRE_MESSAGE(check != checks.end(), "formats/wvol.md has no check ", row[2]);
+            CHECK_MESSAGE(check->second == want, "check ", row[2], " reports ", check->second);
+        }
         REQUIRE_MESSAGE(fs::exists(dir / name), "listed in expected.txt but missing");
 
         auto opened = CompressedVolume::open((dir / name).string());
