@@ -1675,6 +1675,32 @@ std::vector<MustFail> make_must_fail(const Bytes& base) {
     return out;
 }
 
+// The order of the chunk checks (formats/wvol.md, "Decoder validation"): every chunk's
+// checksum (check 35) before any chunk's frame (36-44). From the two-chunk 1.0 golden,
+// chunk 0's Frame_Content_Size is made wrong (its checksum recomputed) and a byte of chunk
+// 1 is flipped: the checksum mismatch of chunk 1 is what a reader reports.
+const char* const kTwoChunkBase = "v1.0-u8-lossy-keep5-bpc4-48x32x16.wvol";
+
+std::vector<MustFail> make_must_fail_chunk_order(const std::map<std::string, Bytes>& files) {
+    auto it = files.find(kTwoChunkBase);
+    if (it == files.end()) die(std::string("the must-fail base ") + kTwoChunkBase + " is not among the goldens");
+    Bytes f = it->second;
+    const Layout l = layout_of(f);
+    const ChunkInfo c0 = chunk_info(f, l, 0), c1 = chunk_info(f, l, 1);
+    const uint8_t fhd = f[c0.offset + 4];
+    if (l.nchunks != 2 || c0.codec != uint8_t(L::ChunkCodec::kZstd) || (fhd & 0xE0) != 0x60)
+        die("the chunk-order base must have two zstd chunks, the first with a 2-byte content size");
+    f[c0.offset + 5] ^= 0x01;  // Frame_Content_Size - 256, low byte
+    L::put_u64(f.data() + l.chunk_entry(0) + 16, XXH64(f.data() + c0.offset, c0.stored, 0));
+    fix_header_checksum(f, l);
+    auto control = CompressedVolume::from_bytes(f.data(), f.size());
+    if (control.ok() || control.status().message().find("chunk 0 is not one zstd frame") == std::string::npos)
+        die("the chunk-order control (chunk 0's frame damaged alone) does not fail check 36");
+    f[c1.offset + c1.stored / 2] ^= 0x01;
+    return {{version_of(f) + "-chunk-1-checksum-before-chunk-0-frame", ErrorCode::kChecksumMismatch, "chunk 1",
+             std::move(f), "35"}};
+}
+
 // Must-fail files of the minor-1 geometry, derived from the 1.1 golden.
 const char* const kPlacedBase = "v1.1-i16-lossy-keep7-placed-20x18x9.wvol";
 
@@ -1912,6 +1938,7 @@ int main(int argc, char** argv) {
     for (MustFail& m : make_must_fail_v2(files)) cases.push_back(std::move(m));
     for (MustFail& m : make_must_fail_minor1(files)) cases.push_back(std::move(m));
     for (MustFail& m : make_must_fail_minor2(files)) cases.push_back(std::move(m));
+    for (MustFail& m : make_must_fail_chunk_order(files)) cases.push_back(std::move(m));
     check_and_write_must_fail(fdir, cases);
     for (const Retired& r : kRetired)
         if (fs::exists(fdir / r.file)) {
