@@ -4,6 +4,19 @@ pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET GLOBAL tinyxml2)
 add_library(wvol_render
   src/transfer_function.cpp
   src/camera.cpp
+  src/source.cpp
+  src/minmax_octree.cpp
+  src/opaque_quadtree.cpp
+  src/frame.cpp
+  src/page_buffer.cpp
+  src/worker.cpp
+  src/lod.cpp
+  src/block_voxels.cpp
+  src/brick.cpp
+  src/block_list.cpp
+  src/object_order.cpp
+  src/ray_order.cpp
+  src/tile_pool.cpp
   src/renderer.cpp
 )
 target_include_directories(wvol_render PUBLIC

@@ -1,0 +1,47 @@
+#include "frame.h"
+
+#include <numbers>
+
+namespace wvol::render::detail {
+
+Frame::Frame(const Source& source, const Camera& cam, const TransferFunction& tf,
+             const RenderOptions& options, const TfTable& table, double step_mm)
+    : src(source), opt(options), dt_mm(step_mm), lut(table) {
+    for (int k = 0; k < 3; ++k) inv_sp[k] = float(1 / src.spacing[k]);
+    shading = Shading(tf.shade, tf.ambient, tf.diffuse, tf.specular, tf.specular_power);
+    eye = to_v3(cam.eye);
+    fwd = normalize(to_v3(cam.at) - eye);
+    right = normalize(cross(fwd, to_v3(cam.up)));
+    up = cross(right, fwd);
+    ortho = cam.orthographic;
+    half_h =
+        ortho ? float(cam.ortho_half_height) : float(std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180));
+    aspect = float(opt.width) / float(opt.height);
+    lim = {float(src.grid.dims.x) - 1, float(src.grid.dims.y) - 1, float(src.grid.dims.z) - 1};
+}
+
+Status check_frame(const RenderOptions& o, const Camera& c, const TransferFunction& tf, const Dims& d) {
+    auto invalid = [](const char* message) { return Status(ErrorCode::kInvalidArgument, message); };
+    if (o.width < 1 || o.height < 1 || o.width > 16384 || o.height > 16384)
+        return invalid("image size must be 1..16384 on each side");
+    if (o.tile != 16 && o.tile != 32) return invalid("tile size must be 16 or 32");
+    if (!(o.step > 0.01 && o.step <= 64)) return invalid("step must be in (0.01, 64] voxels");
+    if (!(o.ert_threshold > 0)) return invalid("early ray termination threshold must be > 0");
+    if (c.orthographic ? !(c.ortho_half_height > 0) : !(c.fov_deg > 0 && c.fov_deg < 180))
+        return invalid("field of view must be in (0, 180) degrees");
+    const V3 f = to_v3(c.at) - to_v3(c.eye);
+    if (!(dot(f, f) > 0)) return invalid("camera eye and target coincide");
+    const V3 side = cross(f, to_v3(c.up));
+    if (!(dot(side, side) > 0)) return invalid("camera up is parallel to the view direction");
+    if (o.lod != kLodAuto && (o.lod < 0 || o.lod > 2))
+        return invalid("level of detail must be 0, 1, 2 or auto");
+    if (o.lod != 0 && o.method == Method::kRayOrder)
+        return invalid("levels of detail need the object-order renderer (the ray-order reference has none)");
+    if (o.lod == kLodAuto && !(o.lod_error > 0 && o.lod_error <= 1e6))
+        return invalid("level-of-detail error must be in (0, 1e6] pixels");
+    if (tf.color.empty() || tf.opacity.empty()) return invalid("transfer function has no points");
+    if (d.x < 2 || d.y < 2 || d.z < 2) return invalid("volume must be at least 2 voxels on each axis");
+    return Status::Ok();
+}
+
+}  // namespace wvol::render::detail

@@ -1,0 +1,241 @@
+// The object-order tile loop. Its steps are WVOL_LOOP_STEP (clones.h): they run in both
+// builds of render_tile; listing, sorting and bricks are called out of line.
+#include "object_order.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "block_list.h"
+#include "brick.h"
+#include "clones.h"
+#include "sampling.h"
+
+namespace wvol::render::detail {
+namespace {
+
+// The tile's rays, blank pixels and an empty quadtree; pixels beyond the image edge
+// count as opaque, so partial tiles can terminate.
+WVOL_LOOP_STEP void begin_tile(const Frame& f, Worker& w, TileRect t) {
+    const uint32_t T = f.opt.tile;
+    w.rays.resize(size_t(T) * T);
+    w.pixels.assign(size_t(T) * T, Pixel{0, 0, 0, 0});
+    w.done.assign(size_t(T) * T, 0);
+    w.quad.reset();
+    for (uint32_t y = 0; y < T; ++y)
+        for (uint32_t x = 0; x < T; ++x)
+            if (x >= t.w || y >= t.h) w.quad.set(x, y);
+    for (uint32_t y = 0; y < t.h; ++y)
+        for (uint32_t x = 0; x < t.w; ++x) w.rays[size_t(y) * T + x] = f.ray(t.x0 + x, t.y0 + y);
+}
+
+// The tile-local rectangle [fx0, fx1) x [fy0, fy1) of pixels a box may cover, one pixel of
+// margin for rounding; the whole tile when the box reaches behind the eye.
+struct Footprint {
+    uint32_t x0, y0, x1, y1;
+};
+WVOL_LOOP_STEP bool footprint(const Frame& f, V3 lo, V3 hi, TileRect t, Footprint& fp) {
+    float x0, y0, x1, y1;
+    if (!f.project_box(lo, hi, x0, y0, x1, y1)) {
+        fp = {0, 0, t.w, t.h};
+        return true;
+    }
+    const float lx0 = std::floor(x0) - 1 - float(t.x0), ly0 = std::floor(y0) - 1 - float(t.y0);
+    const float lx1 = std::ceil(x1) + 1 - float(t.x0), ly1 = std::ceil(y1) + 1 - float(t.y0);
+    if (lx1 <= 0 || ly1 <= 0 || lx0 >= float(t.w) || ly0 >= float(t.h)) return false;
+    fp.x0 = uint32_t(std::max(0.0f, lx0));
+    fp.y0 = uint32_t(std::max(0.0f, ly0));
+    fp.x1 = uint32_t(std::min(float(t.w), lx1));
+    fp.y1 = uint32_t(std::min(float(t.h), ly1));
+    return fp.x0 < fp.x1 && fp.y0 < fp.y1;
+}
+
+// w.live: the footprint's rays not yet terminated that have samples in the box, before
+// anything is decoded for it.
+WVOL_LOOP_STEP void live_rays(const Frame& f, Worker& w, Footprint fp, V3 lo, V3 hi) {
+    const uint32_t T = f.opt.tile;
+    w.live.clear();
+    for (uint32_t y = fp.y0; y < fp.y1; ++y)
+        for (uint32_t x = fp.x0; x < fp.x1; ++x) {
+            const size_t p = size_t(y) * T + x;
+            if (w.done[p]) continue;
+            int64_t k0, k1;
+            if (!f.span(w.rays[p], lo, hi, k0, k1)) continue;
+            // The samples inside the box are consecutive (positions move monotonically
+            // along each axis): trim the span's slack once here, not per sample.
+            while (k0 < k1 && !Frame::inside(f.at(w.rays[p], k0), lo, hi)) ++k0;
+            while (k1 > k0 && !Frame::inside(f.at(w.rays[p], k1 - 1), lo, hi)) --k1;
+            if (k0 < k1) w.live.push_back({uint32_t(p), k0, k1});
+        }
+}
+
+// Bit c: a sample in cell c of block b may show. Such a sample interpolates voxels
+// [4c, 4c + 5) of its block, inside cells c .. c + 1 on each axis, so the TF is asked
+// about the joined ranges of those cells (from the cell ranges: nothing is decoded).
+// It depends on the block and the TF alone: computed once per frame and thread.
+WVOL_LOOP_STEP uint64_t visible_cells(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b) {
+    if (w.cells_frame[b] == w.frame) return w.cells_of[b];
+    const BlockGrid& g = f.src.grid;
+    const GridCoord o = g.coords(b);
+    const uint32_t ncx = g.nx * 4, ncy = g.ny * 4, ncz = g.nz * 4;
+    uint64_t visible = 0;
+    for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
+        const GridCoord q = cell_in_block(c);
+        const uint32_t cx = 4 * o.x + q.x, cy = 4 * o.y + q.y, cz = 4 * o.z + q.z;
+        float mn = INFINITY, mx = -INFINITY;
+        for (uint32_t z = cz; z < std::min(cz + 2, ncz); ++z)
+            for (uint32_t y = cy; y < std::min(cy + 2, ncy); ++y)
+                for (uint32_t x = cx; x < std::min(cx + 2, ncx); ++x) {
+                    const size_t i = size_t(g.cell_id(x, y, z));
+                    mn = std::min(mn, lod.cmin[i]);
+                    mx = std::max(mx, lod.cmax[i]);
+                }
+        if (mn <= mx && f.lut.visible(mn, mx)) visible |= uint64_t(1) << c;
+    }
+    w.cells_of[b] = visible;
+    w.cells_frame[b] = w.frame;
+    return visible;
+}
+
+// Central differences at the 5^3 corners the samples of cell c use (block voxels
+// 4c .. 4c + 4), the same differences gradient_c() takes.
+WVOL_LOOP_STEP void fill_cell_corners(const float* brick, float* corners, int c) {
+    const GridCoord q = cell_in_block(uint32_t(c));
+    const int cx = 4 * int(q.x), cy = 4 * int(q.y), cz = 4 * int(q.z);
+    constexpr ptrdiff_t sy = kBrick, sz = ptrdiff_t(kBrick) * kBrick;
+    for (int z = cz; z <= cz + 4; ++z)
+        for (int y = cy; y <= cy + 4; ++y) {
+            const float* v = brick + ((z + kApronLo) * sz + (y + kApronLo) * sy + kApronLo);
+            float* g = corners + (size_t(z) * kCornerSide + y) * kCornerSide * 4;
+            for (int x = cx; x <= cx + 4; ++x) {
+                g[4 * x + 0] = v[x + 1] - v[x - 1];
+                g[4 * x + 1] = v[x + sy] - v[x - sy];
+                g[4 * x + 2] = v[x + sz] - v[x - sz];
+                g[4 * x + 3] = v[x];
+            }
+        }
+}
+
+// trilinear_c() and gradient_c() from the cached corners: the same blend, four lanes at once.
+WVOL_LOOP_STEP F4 blend_corners(const float* corners, int lx, int ly, int lz, float a, float b, float c) {
+    constexpr size_t sy = size_t(kCornerSide) * 4, sz = size_t(kCornerSide) * kCornerSide * 4;
+    const float* g = corners + size_t(lz) * sz + size_t(ly) * sy + size_t(lx) * 4;
+    auto ld = [](const float* q) {
+        F4 v;
+        std::memcpy(&v, q, sizeof v);
+        return v;
+    };
+    const F4 x00 = lerp4(ld(g), ld(g + 4), a), x10 = lerp4(ld(g + sy), ld(g + sy + 4), a);
+    const F4 x01 = lerp4(ld(g + sz), ld(g + sz + 4), a), x11 = lerp4(ld(g + sz + sy), ld(g + sz + sy + 4), a);
+    const F4 y0 = lerp4(x00, x10, b), y1 = lerp4(x01, x11, b);
+    return lerp4(y0, y1, c);
+}
+
+// The live rays through block `bc`'s brick, each in registers while it crosses the
+// block; samples in cells whose voxels (and +1 neighbours) the TF hides are not taken.
+WVOL_LOOP_STEP void march(const Frame& f, Worker& w, GridCoord bc, uint32_t line) {
+    const uint32_t T = f.opt.tile;
+    const float ert = float(f.opt.ert_threshold);
+    Brick& brick = w.bricks.line(line);
+    BrickTag& tag = w.bricks.tag(line);
+    const uint64_t shows = tag.shows;
+    uint64_t& ready = tag.corners_ready;
+    const int x0 = int(bc.x * kBlockEdge), y0 = int(bc.y * kBlockEdge), z0 = int(bc.z * kBlockEdge);
+    uint64_t samples = 0;
+    for (const Worker::LiveRay& lr : w.live) {
+        const Ray& ray = w.rays[lr.pixel];
+        Pixel px = w.pixels[lr.pixel];
+        for (int64_t k = lr.k0; k < lr.k1; ++k) {
+            const V3 s = f.at(ray, k);
+            // Positions are >= 0, so truncation is floor.
+            const int ix = int(s.x), iy = int(s.y), iz = int(s.z);
+            const int lx = ix - x0, ly = iy - y0, lz = iz - z0;
+            const int c = (lx >> 2) | (ly >> 2) << 2 | (lz >> 2) << 4;  // cell_index, in range here
+            if (!(shows >> c & 1)) continue;
+            ++samples;
+            if (!(ready >> c & 1)) {
+                fill_cell_corners(brick.voxels, brick.corners, c);
+                ready |= uint64_t(1) << c;
+            }
+            // Value and gradient in one blend of the corners' (dx, dy, dz, value).
+            const F4 vg =
+                blend_corners(brick.corners, lx, ly, lz, s.x - float(ix), s.y - float(iy), s.z - float(iz));
+            const F4 e = f.lut.at_linear4(vg[3]);
+            if (e[3] > 0) shade_composite(e, f.shading, {vg[0], vg[1], vg[2]}, f.inv_sp, ray.view, px);
+            if (px[3] >= ert) {
+                w.done[lr.pixel] = 1;
+                w.quad.set(lr.pixel % T, lr.pixel / T);
+                ++w.stats.rays_terminated;
+                break;
+            }
+        }
+        w.pixels[lr.pixel] = px;
+    }
+    w.stats.samples += samples;
+}
+
+// One listed block: skipped when its footprint is opaque or misses every live ray, or when
+// the TF hides all of its cells (nothing decoded); else its brick and its samples.
+WVOL_LOOP_STEP void render_block(const Frame& f, const LodPlan& lod, Worker& w, TileRect t, uint64_t b) {
+    const GridCoord bc = f.src.grid.coords(b);
+    V3 lo, hi;
+    f.block_box(bc, lo, hi);
+    // Bound the block's footprint; skip it where the quadtree says that is all opaque.
+    Footprint fp;
+    if (!footprint(f, lo, hi, t, fp)) return;
+    if (w.quad.rect_opaque(fp.x0, fp.y0, fp.x1, fp.y1)) {
+        ++w.stats.blocks_skipped_opaque;
+        return;
+    }
+    // Find the footprint's rays that still need samples from the block.
+    live_rays(f, w, fp, lo, hi);
+    if (w.live.empty()) {
+        ++w.stats.blocks_skipped_opaque;
+        return;
+    }
+    // Find the cells whose samples can show, from the cell ranges alone.
+    const uint64_t cells = visible_cells(f, lod, w, b);
+    if (!cells) {
+        ++w.stats.blocks_skipped_tf;
+        return;
+    }
+    // Assemble the block's brick from decoded cells, and march the live rays through it.
+    march(f, w, bc, make_brick(f, lod, w, bc, cells));
+}
+
+// The tile's composited pixels into the image.
+WVOL_LOOP_STEP void write_tile(const Worker& w, uint32_t T, TileRect t, Image& img) {
+    for (uint32_t y = 0; y < t.h; ++y)
+        for (uint32_t x = 0; x < t.w; ++x) {
+            const Pixel& px = w.pixels[size_t(y) * T + x];
+            float* o = &img.rgba[(size_t(t.y0 + y) * img.width + t.x0 + x) * 4];
+            o[0] = px[0];
+            o[1] = px[1];
+            o[2] = px[2];
+            o[3] = px[3];
+        }
+}
+
+}  // namespace
+
+WVOL_HOT_CLONES void ObjectOrder::render_tile(Worker& w, uint32_t tx0, uint32_t ty0, Image& img) const {
+    const uint32_t T = f_.opt.tile;
+    const TileRect t{tx0, ty0, std::min(T, f_.opt.width - tx0), std::min(T, f_.opt.height - ty0)};
+    // Set up the tile's rays and its quadtree of opaque pixels.
+    begin_tile(f_, w, t);
+    // List the blocks that may show in the tile, front to back.
+    list_blocks(f_, tree_, w, t);
+    sort_front_to_back(f_, w);
+    w.stats.blocks_listed += w.list.size();
+    // Composite block by block, until every pixel is opaque.
+    for (const int32_t b : w.list) {
+        if (w.quad.root_opaque()) {
+            ++w.stats.tiles_stopped_opaque;
+            break;
+        }
+        render_block(f_, lod_, w, t, uint64_t(b));
+    }
+    write_tile(w, T, t, img);
+}
+
+}  // namespace wvol::render::detail
