@@ -3,6 +3,12 @@ pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET GLOBAL tinyxml2)
 
 add_library(wvol_render
   src/transfer_function.cpp
+  src/tf_util.cpp
+  src/vtk_curve.cpp
+  src/tf_presets.cpp
+  src/tf_paraview.cpp
+  src/tf_slicer.cpp
+  src/tf_table.cpp
   src/camera.cpp
   src/source.cpp
   src/minmax_octree.cpp
