@@ -2,18 +2,14 @@
 add_library(wvol_cli STATIC
   common.cpp progress.cpp phantom.cpp stability.cpp quality.cpp
   cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_phantom.cpp cmd_bench.cpp bench_access.cpp
-  cmd_report.cpp peers.cpp report_stability.cpp cmd_render.cpp bench_render.cpp distributed.cpp
-  gnuplot.cpp bench_mpi_model.cpp bench_lod.cpp scene.cpp)
+  cmd_report.cpp peers.cpp report_stability.cpp cmd_render.cpp bench_render.cpp
+  gnuplot.cpp bench_mpi_model.cpp bench_lod.cpp)
 target_include_directories(wvol_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(wvol_cli PUBLIC wvol_codec wvol_formats wvol_render CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(wvol_cli PUBLIC wvol_codec wvol_formats wvol_render wvol_render_mpi CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
 target_link_libraries(wvol_cli PRIVATE zstd::libzstd_shared)
 target_compile_options(wvol_cli PRIVATE ${WVOL_WARNINGS})
 # Every command parses CLI11 and nlohmann/json, about 5 s of each file's compile: parse once.
 target_precompile_headers(wvol_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
-if(WVOL_WITH_MPI)
-  target_link_libraries(wvol_cli PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(wvol_cli PRIVATE WVOL_WITH_MPI=1)
-endif()
 
 # `wvol report --sweep` carries bench/charts.gp inside the binary, so an installed tool
 # draws its charts without the source tree. The header is regenerated on every build

@@ -15,9 +15,9 @@
 #include "commands.h"
 #include "common.h"
 #include "gnuplot.h"
-#include "scene.h"
 #include "wvol/image_io.h"
 #include "wvol/render.h"
+#include "wvol/scene.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -137,7 +137,7 @@ int bench_lod(int argc, char** argv) {
     render::VolumeRenderer raw_renderer(vol->view());
     render::VolumeRenderer wvol_renderer(*cv);
     for (const std::string& tfn : split(tfs)) {
-        auto tf = resolve_transfer_function(tfn);
+        auto tf = render::resolve_transfer_function(tfn);
         if (!tf.ok()) return report_error(tool, tfn, tf.status());
         for (const std::string& sz : split(sizes)) {
             render::RenderOptions o;
@@ -230,7 +230,7 @@ int bench_scene(int argc, char** argv) {
     if (!vol.ok()) return report_error(tool, input, vol.status());
     std::vector<render::TransferFunction> scene_list;
     for (const std::string& n : split(scene_tfs)) {
-        auto tf = resolve_transfer_function(n);
+        auto tf = render::resolve_transfer_function(n);
         if (!tf.ok()) return report_error(tool, n, tf.status());
         scene_list.push_back(std::move(tf).value());
     }
@@ -261,7 +261,7 @@ int bench_scene(int argc, char** argv) {
                 "|---|---|---:|---:|---:|---|\n");
     render::VolumeRenderer rr(vol->view()), rn(*cn), ra(*ca), rs(*cs);
     for (const std::string& n : split(render_tfs)) {
-        auto tf = resolve_transfer_function(n);
+        auto tf = render::resolve_transfer_function(n);
         if (!tf.ok()) return report_error(tool, n, tf.status());
         auto ref = rr.render(*cam, *tf, o);
         auto in = rn.render(*cam, *tf, o);

@@ -7,7 +7,7 @@
 #include "app.h"
 #include "commands.h"
 #include "progress.h"
-#include "scene.h"
+#include "wvol/scene.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -58,7 +58,7 @@ int cmd_encode(int argc, char** argv) {
         return report_error(tool, "", "--scene-spend and --scene-name need --scene"), kExitUsage;
     std::vector<render::TransferFunction> scene_tfs;
     for (const std::string& a : scene_args) {
-        auto tf = resolve_transfer_function(a, scene_name);
+        auto tf = render::resolve_transfer_function(a, scene_name);
         if (!tf.ok()) return report_error(tool, a, tf.status());
         scene_tfs.push_back(std::move(tf).value());
     }

@@ -3,7 +3,7 @@
 
 #include "app.h"
 #include "commands.h"
-#include "scene.h"
+#include "wvol/scene.h"
 #include "wvol/wvol.h"
 
 namespace wvol::cli {
@@ -60,8 +60,8 @@ int cmd_info(int argc, char** argv) {
             nlohmann::json visible = nlohmann::json::array();
             for (const ValueInterval& v : i.scene_visible) visible.push_back({json_number(v.lo), json_number(v.hi)});
             uint64_t hidden = 0;
-            for (uint8_t h : hidden_blocks(*vol)) hidden += h;
-            j["scene"] = {{"transfer_functions", scene_names(i.scene_description)},
+            for (uint8_t h : render::hidden_blocks(*vol)) hidden += h;
+            j["scene"] = {{"transfer_functions", render::scene_names(i.scene_description)},
                           {"visible", visible},
                           {"hidden_blocks", hidden},
                           {"description", i.scene_description}};
@@ -92,14 +92,14 @@ int cmd_info(int argc, char** argv) {
                     (unsigned long long)i.exact_blocks);
     if (!i.scene_visible.empty()) {
         std::string names, iv;
-        for (const std::string& n : scene_names(i.scene_description)) names += (names.empty() ? "" : ", ") + n;
+        for (const std::string& n : render::scene_names(i.scene_description)) names += (names.empty() ? "" : ", ") + n;
         for (const ValueInterval& v : i.scene_visible) {
             char b[80];
             std::snprintf(b, sizeof b, "%s[%g, %g]", iv.empty() ? "" : " ", v.lo, v.hi);
             iv += b;
         }
         uint64_t hidden = 0;
-        for (uint8_t h : hidden_blocks(*vol)) hidden += h;
+        for (uint8_t h : render::hidden_blocks(*vol)) hidden += h;
         std::printf("scene:       %s; visible values %s; %llu blocks hidden (recomputed from the block ranges)\n",
                     names.empty() ? "(unnamed)" : names.c_str(), iv.c_str(), (unsigned long long)hidden);
     }

@@ -13,10 +13,10 @@
 
 #include "app.h"
 #include "commands.h"
-#include "distributed.h"
-#include "scene.h"
+#include "wvol/distributed.h"
 #include "wvol/image_io.h"
 #include "wvol/render.h"
+#include "wvol/scene.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -75,7 +75,7 @@ private:
 
 int cmd_render(int argc, char** argv) {
     const std::string tool = argv[0];
-    Distributed dist;  // MPI when started by mpirun/mpiexec; else one rank
+    render::Distributed dist;  // MPI when started by mpirun/mpiexec; else one rank
     QuietStderr quiet(dist.active() && dist.rank() != 0);
     CLI::App app{"Render a volume with the paper's object-order ray caster: tiles from a dynamic pool, a\n"
                  "min-max octree listed front to back, and an image-space quadtree for early ray termination.",
@@ -150,7 +150,7 @@ int cmd_render(int argc, char** argv) {
         return kExitData;
 
     // Transfer function: a preset name, else a file.
-    auto resolved = resolve_transfer_function(tf_arg, tf_name);
+    auto resolved = render::resolve_transfer_function(tf_arg, tf_name);
     if (!resolved.ok()) return report_error(tool, tf_arg, resolved.status());
     render::TransferFunction tf = std::move(resolved).value();
     if (shading == "off") tf.shade = false;

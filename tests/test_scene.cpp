@@ -9,9 +9,9 @@
 #include <vector>
 
 #include "data_files.h"
-#include "scene.h"
 #include "test_util.h"
 #include "wvol/render.h"
+#include "wvol/scene.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -326,7 +326,7 @@ TEST_CASE("scene: visible_intervals of the CT presets follow their opacity point
         auto tf = render::transfer_function_preset(name);
         REQUIRE(tf.ok());
         const auto& p = tf->opacity;
-        const std::vector<ValueInterval> v = cli::visible_intervals(*tf);
+        const std::vector<ValueInterval> v = render::visible_intervals(*tf);
         // Each preset is 0 up to some point and above 0 from there to its end: one interval,
         // from the last zero point before the first positive one, to +inf.
         size_t first = 0;
@@ -339,12 +339,12 @@ TEST_CASE("scene: visible_intervals of the CT presets follow their opacity point
         for (size_t k = first; k < p.size(); ++k) CHECK(p[k].a > 0);
     }
     auto skin = render::transfer_function_preset("skin");
-    CHECK(cli::visible_intervals(*skin)[0].lo == -800);
+    CHECK(render::visible_intervals(*skin)[0].lo == -800);
     // A hand-made function: visible below -500 (constant beyond the first point), a bump
     // from 0 to 100 (0 at both ends: conservative, closed), and nothing beyond 200.
     render::TransferFunction tf;
     tf.opacity = {{-500, 0.3}, {-400, 0}, {0, 0}, {50, 0.5}, {100, 0}, {150, 0}, {150, 0.2}, {200, 0}};
-    const std::vector<ValueInterval> v = cli::visible_intervals(tf);
+    const std::vector<ValueInterval> v = render::visible_intervals(tf);
     REQUIRE(v.size() == 3);
     CHECK(v[0].lo == -kInf);
     CHECK(v[0].hi == -400);
@@ -355,64 +355,64 @@ TEST_CASE("scene: visible_intervals of the CT presets follow their opacity point
 }
 
 TEST_CASE("scene: make_scene joins the intervals and names the functions") {
-    auto skin = cli::resolve_transfer_function("skin");
-    auto bone = cli::resolve_transfer_function("bone");
+    auto skin = render::resolve_transfer_function("skin");
+    auto bone = render::resolve_transfer_function("bone");
     REQUIRE(skin.ok());
     REQUIRE(bone.ok());
-    const Scene s = cli::make_scene({*skin, *bone});
+    const Scene s = render::make_scene({*skin, *bone});
     REQUIRE(s.visible.size() == 1);
     CHECK(s.visible[0].lo == -800);
     CHECK(s.visible[0].hi == kInf);
-    CHECK(cli::scene_names(s.description) == std::vector<std::string>{"skin", "bone"});
+    CHECK(render::scene_names(s.description) == std::vector<std::string>{"skin", "bone"});
     CHECK(s.description.find("\"opacity\":[[") != std::string::npos);
-    CHECK(cli::scene_names("not json").empty());
-    auto none = cli::resolve_transfer_function("no-such-preset-or-file");
+    CHECK(render::scene_names("not json").empty());
+    auto none = render::resolve_transfer_function("no-such-preset-or-file");
     CHECK(!none.ok());
     CHECK(none.status().message().find("neither a preset") != std::string::npos);
 }
 
 TEST_CASE("scene: scene_warning fires for a function that shows dropped blocks, not for the scene's own") {
     const TestVolume t = ct_phantom();
-    auto bone = cli::resolve_transfer_function("bone");
-    auto muscle = cli::resolve_transfer_function("muscle");
-    auto skin = cli::resolve_transfer_function("skin");
+    auto bone = render::resolve_transfer_function("bone");
+    auto muscle = render::resolve_transfer_function("muscle");
+    auto skin = render::resolve_transfer_function("skin");
     REQUIRE(bone.ok());
     REQUIRE(muscle.ok());
     EncodeOptions o = test::lossy(7);
-    o.scene = cli::make_scene({*bone});
+    o.scene = render::make_scene({*bone});
     auto e = encode(t.view(), o);
     REQUIRE(e.ok());
     CHECK(e->stats.hidden_blocks > 0);
     auto cv = CompressedVolume::from_bytes(e->bytes.data(), e->bytes.size());
     REQUIRE(cv.ok());
-    CHECK(!cli::scene_warning(*cv, *bone));
+    CHECK(!render::scene_warning(*cv, *bone));
     // Muscle shows fat (-100 HU), which the bone scene hid in the slab.
-    const auto w = cli::scene_warning(*cv, *muscle);
+    const auto w = render::scene_warning(*cv, *muscle);
     REQUIRE(w);
     CHECK_MESSAGE(w->find("transfer function 'muscle' shows values (") == 0, *w);
     CHECK_MESSAGE(w->find("this file was encoded for the scene bone; re-encode without --scene") != std::string::npos, *w);
     CHECK(w->find('\n') == std::string::npos);
-    CHECK(cli::scene_warning(*cv, *skin));
+    CHECK(render::scene_warning(*cv, *skin));
     // A file without a scene never warns.
     auto plain = encode(t.view(), test::lossy(7));
     auto pv = CompressedVolume::from_bytes(plain->bytes.data(), plain->bytes.size());
     REQUIRE(pv.ok());
-    CHECK(!cli::scene_warning(*pv, *muscle));
-    CHECK(cli::hidden_blocks(*pv).empty());
+    CHECK(!render::scene_warning(*pv, *muscle));
+    CHECK(render::hidden_blocks(*pv).empty());
 }
 
 TEST_CASE("scene: rendered with its transfer functions, the scene file is no larger and at least as close") {
     // The image of each file against the render of the original volume, for the scene's own
     // functions; the check can fail (a scene of bone alone, rendered with skin, loses).
     const TestVolume t = ct_phantom({128, 128, 96});
-    auto skin = cli::resolve_transfer_function("skin");
-    auto bone = cli::resolve_transfer_function("bone");
+    auto skin = render::resolve_transfer_function("skin");
+    auto bone = render::resolve_transfer_function("bone");
     REQUIRE(skin.ok());
     REQUIRE(bone.ok());
     auto plain = encode(t.view(), test::lossy(7));
     REQUIRE(plain.ok());
     EncodeOptions o = test::lossy(7);
-    o.scene = cli::make_scene({*skin, *bone});
+    o.scene = render::make_scene({*skin, *bone});
     auto aware = encode(t.view(), o);
     REQUIRE(aware.ok());
     REQUIRE(aware->stats.hidden_blocks > 0);
@@ -436,10 +436,10 @@ TEST_CASE("scene: rendered with its transfer functions, the scene file is no lar
         const double pp = render::image_psnr(*ref, *ip), pa = render::image_psnr(*ref, *ia);
         INFO(tf->name, ": normal ", pp, " dB, scene-aware ", pa, " dB");
         CHECK(pa >= pp);
-        CHECK(!cli::scene_warning(*ca, *tf));
+        CHECK(!render::scene_warning(*ca, *tf));
     }
     // Bone alone hides the fat and soft tissue that skin shows: its image is worse, and warned.
-    o.scene = cli::make_scene({*bone});
+    o.scene = render::make_scene({*bone});
     auto bone_only = encode(t.view(), o);
     REQUIRE(bone_only.ok());
     auto cb = CompressedVolume::from_bytes(bone_only->bytes.data(), bone_only->bytes.size());
@@ -451,7 +451,7 @@ TEST_CASE("scene: rendered with its transfer functions, the scene file is no lar
     REQUIRE(ip.ok());
     REQUIRE(ib.ok());
     CHECK(render::image_psnr(*ref, *ib) < render::image_psnr(*ref, *ip));
-    CHECK(cli::scene_warning(*cb, *skin));
+    CHECK(render::scene_warning(*cb, *skin));
 }
 
 TEST_SUITE("data") {

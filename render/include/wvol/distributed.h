@@ -1,7 +1,10 @@
-// Distributed rendering over MPI (the paper's scheme): the compressed volume is replicated
-// on every rank, ranks take tiles from one dynamic pool, and finished tiles go to rank 0.
-// Without WVOL_WITH_MPI, or when the process was not started by mpirun/mpiexec, this is a
-// one-rank stand-in and nothing here touches MPI.
+// wvol render: distributed rendering over MPI (the paper's scheme). The compressed volume
+// is replicated on every rank, ranks take tiles from one dynamic pool (a TilePool for
+// VolumeRenderer::render), and finished tiles go to rank 0.
+//
+// Library wvol_render_mpi, apart from wvol_render so that the renderer needs no MPI. Built
+// without WVOL_WITH_MPI, or in a process not started by mpirun/mpiexec, it is a one-rank
+// stand-in and nothing here touches MPI.
 #pragma once
 
 #include <cstdint>
@@ -11,7 +14,7 @@
 
 #include "wvol/render.h"
 
-namespace wvol::cli {
+namespace wvol::render {
 
 class Distributed {
 public:
@@ -36,14 +39,14 @@ public:
     // A tile pool shared by all ranks (a counter in an MPI window on rank 0, advanced with
     // MPI_Fetch_and_op); `threads_total` is the number of rendering threads over all ranks.
     // Time spent in it counts as communication.
-    std::unique_ptr<render::TilePool> make_pool(int threads_total);
+    std::unique_ptr<TilePool> make_pool(int threads_total);
     // Collective: the pool made last starts again at tile 0 (for the next frame).
     void reset_pool();
     double pool_seconds() const;  // since the last reset
 
     // Copies the tiles other ranks rendered into rank 0's image (they are 0 in it).
     // Collective; rank 0's image is complete afterwards.
-    void gather_tiles(render::Image& image, uint32_t tile, const std::vector<render::RenderStats::TileTime>& mine);
+    void gather_tiles(Image& image, uint32_t tile, const std::vector<RenderStats::TileTime>& mine);
 
     // Per-rank numbers, gathered on rank 0 (empty elsewhere).
     std::vector<double> gather(double value);
@@ -59,4 +62,4 @@ private:
     std::vector<float> pixels_, all_px_;
 };
 
-}  // namespace wvol::cli
+}  // namespace wvol::render

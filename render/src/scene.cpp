@@ -1,4 +1,6 @@
-#include "scene.h"
+#include "wvol/scene.h"
+
+#include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
 
@@ -8,14 +10,15 @@
 #include <cstdlib>
 #include <limits>
 
-#include "common.h"
+#include "wvol/block_grid.h"
 
-namespace wvol::cli {
+namespace wvol::render {
 
-Result<render::TransferFunction> resolve_transfer_function(const std::string& arg, const std::string& name) {
-    auto preset = render::transfer_function_preset(arg);
+Result<TransferFunction> resolve_transfer_function(const std::string& arg, const std::string& name) {
+    auto preset = transfer_function_preset(arg);
     if (preset.ok()) return preset;
-    if (path_exists(arg)) return render::load_transfer_function(arg, name);
+    struct stat st;
+    if (::stat(arg.c_str(), &st) == 0) return load_transfer_function(arg, name);
     return Status(ErrorCode::kInvalidArgument, "is neither a preset (skin, bone, muscle) nor a readable file");
 }
 
@@ -53,7 +56,7 @@ double short_number(double v) {
 
 }  // namespace
 
-std::vector<ValueInterval> visible_intervals(const render::TransferFunction& tf) {
+std::vector<ValueInterval> visible_intervals(const TransferFunction& tf) {
     const auto& p = tf.opacity;
     std::vector<ValueInterval> v;
     if (p.empty()) return v;
@@ -66,11 +69,11 @@ std::vector<ValueInterval> visible_intervals(const render::TransferFunction& tf)
     return merged(std::move(v));
 }
 
-Scene make_scene(const std::vector<render::TransferFunction>& tfs) {
+Scene make_scene(const std::vector<TransferFunction>& tfs) {
     Scene scene;
     nlohmann::json list = nlohmann::json::array();
     std::vector<ValueInterval> all;
-    for (const render::TransferFunction& tf : tfs) {
+    for (const TransferFunction& tf : tfs) {
         for (const ValueInterval& i : visible_intervals(tf)) all.push_back(i);
         nlohmann::json points = nlohmann::json::array();
         for (const auto& o : tf.opacity) points.push_back({short_number(o.x), short_number(o.a)});
@@ -99,40 +102,40 @@ std::vector<std::string> scene_names(const std::string& description) {
 std::vector<uint8_t> hidden_blocks(const CompressedVolume& cv) {
     const VolumeInfo& info = cv.info();
     if (info.scene_visible.empty()) return {};
-    const Dims g = info.block_grid;
+    const BlockGrid g(info.dims);
     std::vector<uint8_t> hidden(info.blocks);
     auto meets = [&](float mn, float mx) {
         for (const ValueInterval& v : info.scene_visible)
             if (double(mn) <= v.hi && v.lo <= double(mx)) return true;
         return false;
     };
-    for (uint32_t bz = 0; bz < g.z; ++bz)
-        for (uint32_t by = 0; by < g.y; ++by)
-            for (uint32_t bx = 0; bx < g.x; ++bx) {
+    for (uint32_t bz = 0; bz < g.nz; ++bz)
+        for (uint32_t by = 0; by < g.ny; ++by)
+            for (uint32_t bx = 0; bx < g.nx; ++bx) {
                 float mn = std::numeric_limits<float>::infinity(), mx = -mn;
-                for (uint32_t z = bz ? bz - 1 : 0; z <= std::min(bz + 1, g.z - 1); ++z)
-                    for (uint32_t y = by ? by - 1 : 0; y <= std::min(by + 1, g.y - 1); ++y)
-                        for (uint32_t x = bx ? bx - 1 : 0; x <= std::min(bx + 1, g.x - 1); ++x) {
+                for (uint32_t z = bz ? bz - 1 : 0; z <= std::min(bz + 1, g.nz - 1); ++z)
+                    for (uint32_t y = by ? by - 1 : 0; y <= std::min(by + 1, g.ny - 1); ++y)
+                        for (uint32_t x = bx ? bx - 1 : 0; x <= std::min(bx + 1, g.nx - 1); ++x) {
                             // A block of NaN only has NaN for both: fmin/fmax leave it out.
                             mn = std::fmin(mn, cv.block_min(x, y, z));
                             mx = std::fmax(mx, cv.block_max(x, y, z));
                         }
-                hidden[(uint64_t(bz) * g.y + by) * g.x + bx] = !meets(mn, mx);
+                hidden[g.id(bx, by, bz)] = !meets(mn, mx);
             }
     return hidden;
 }
 
-std::optional<std::string> scene_warning(const CompressedVolume& cv, const render::TransferFunction& tf) {
+std::optional<std::string> scene_warning(const CompressedVolume& cv, const TransferFunction& tf) {
     const std::vector<uint8_t> hidden = hidden_blocks(cv);
     if (hidden.empty()) return std::nullopt;
     const std::vector<ValueInterval> shown = visible_intervals(tf);
-    const Dims g = cv.info().block_grid;
+    const BlockGrid g(cv.info().dims);
     uint64_t blocks = 0;
     double lo = kInf, hi = -kInf;  // the values tf shows in those blocks
     for (uint64_t b = 0; b < hidden.size(); ++b) {
         if (!hidden[b]) continue;
-        const uint32_t bx = uint32_t(b % g.x), by = uint32_t(b / g.x % g.y), bz = uint32_t(b / (uint64_t(g.x) * g.y));
-        const double mn = cv.block_min(bx, by, bz), mx = cv.block_max(bx, by, bz);
+        const GridCoord at = g.coords(b);
+        const double mn = cv.block_min(at.x, at.y, at.z), mx = cv.block_max(at.x, at.y, at.z);
         bool any = false;
         for (const ValueInterval& v : shown) {
             const double a = std::max(mn, v.lo), c = std::min(mx, v.hi);
@@ -154,4 +157,4 @@ std::optional<std::string> scene_warning(const CompressedVolume& cv, const rende
            names_joined(cv.info().scene_description) + "; re-encode without --scene to see them in full";
 }
 
-}  // namespace wvol::cli
+}  // namespace wvol::render

@@ -1,4 +1,4 @@
-#include "distributed.h"
+#include "wvol/distributed.h"
 
 #include <algorithm>
 #include <bit>
@@ -9,14 +9,13 @@
 #include <cstring>
 #include <mutex>
 
-#include "common.h"
 #include "wvol/volume_io.h"
 
 #if WVOL_WITH_MPI
 #include <mpi.h>
 #endif
 
-namespace wvol::cli {
+namespace wvol::render {
 
 namespace {
 // Set by the launchers of Open MPI, MPICH/Hydra and PMIx: a plain run never starts MPI.
@@ -33,7 +32,7 @@ double now_s() {
 }
 }  // namespace
 
-struct Distributed::Pool final : render::TilePool {
+struct Distributed::Pool final : TilePool {
     MPI_Win win = MPI_WIN_NULL;
     uint64_t* counter = nullptr;  // on rank 0
     int threads_total = 1;
@@ -72,7 +71,7 @@ struct Distributed::Pool final : render::TilePool {
         MPI_Win_lock(MPI_LOCK_SHARED, 0, 0, win);
         MPI_Fetch_and_op(&zero, &current, MPI_UINT64_T, 0, 0, MPI_NO_OP, win);
         MPI_Win_flush(0, win);
-        const uint64_t n = current >= tiles ? 1 : render::tile_run_length(tiles - current, row, uint64_t(threads_total));
+        const uint64_t n = current >= tiles ? 1 : tile_run_length(tiles - current, row, uint64_t(threads_total));
         MPI_Fetch_and_op(&n, &first, MPI_UINT64_T, 0, 0, MPI_SUM, win);
         MPI_Win_unlock(0, win);
         seconds += now_s() - t0;
@@ -144,7 +143,7 @@ bool Distributed::broadcast_file(const std::string& path, std::vector<uint8_t>& 
     return true;
 }
 
-std::unique_ptr<render::TilePool> Distributed::make_pool(int threads_total) {
+std::unique_ptr<TilePool> Distributed::make_pool(int threads_total) {
     auto p = std::make_unique<Pool>(rank_, threads_total);
     pool_ = p.get();
     return p;
@@ -156,8 +155,8 @@ void Distributed::reset_pool() {
 
 double Distributed::pool_seconds() const { return pool_ ? pool_->seconds : 0.0; }
 
-void Distributed::gather_tiles(render::Image& image, uint32_t tile,
-                               const std::vector<render::RenderStats::TileTime>& mine) {
+void Distributed::gather_tiles(Image& image, uint32_t tile,
+                               const std::vector<RenderStats::TileTime>& mine) {
     if (!active()) return;
     const uint32_t ntx = (image.width + tile - 1) / tile;
     auto rect = [&](uint64_t t, uint32_t& x0, uint32_t& y0, uint32_t& w, uint32_t& h) {
@@ -257,14 +256,14 @@ bool Distributed::agree(bool ok, const std::string& message) {
     return ok;
 }
 bool Distributed::broadcast_file(const std::string&, std::vector<uint8_t>&, const std::string&) { return false; }
-std::unique_ptr<render::TilePool> Distributed::make_pool(int) { return nullptr; }
+std::unique_ptr<TilePool> Distributed::make_pool(int) { return nullptr; }
 void Distributed::reset_pool() {}
 double Distributed::pool_seconds() const { return 0; }
-void Distributed::gather_tiles(render::Image&, uint32_t, const std::vector<render::RenderStats::TileTime>&) {}
+void Distributed::gather_tiles(Image&, uint32_t, const std::vector<RenderStats::TileTime>&) {}
 std::vector<double> Distributed::gather(double value) { return {value}; }
 int Distributed::sum(int value) { return value; }
 void Distributed::barrier() {}
 
 #endif
 
-}  // namespace wvol::cli
+}  // namespace wvol::render
