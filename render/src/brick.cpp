@@ -43,10 +43,9 @@ struct NeededCells {
 // after clamping to the volume (beyond its edges the edge voxels repeat).
 struct ApronMap {
     int8_t nb[3][kBrick], vox[3][kBrick];
-    ApronMap(GridCoord bc, const Dims& d) {
+    ApronMap(GridCoord origin, const Dims& d) {
         constexpr int e = int(kBlockEdge);
-        const uint32_t base[3] = {bc.x * kBlockEdge, bc.y * kBlockEdge, bc.z * kBlockEdge},
-                       dim[3] = {d.x, d.y, d.z};
+        const uint32_t base[3] = {origin.x, origin.y, origin.z}, dim[3] = {d.x, d.y, d.z};
         for (int a = 0; a < 3; ++a)
             for (int i = 0; i < kBrick; ++i) {
                 const int g = std::clamp(int(base[a]) + i - kApronLo, 0, int(dim[a]) - 1);
@@ -126,13 +125,14 @@ uint64_t cells_that_show(const TfTable& lut, const float* brick, uint64_t visibl
 
 }  // namespace
 
-uint32_t make_brick(const Frame& f, const LodPlan& lod, Worker& w, GridCoord bc, uint64_t visible) {
-    const auto [line, claimed] = w.bricks.access(f.src.grid.id(bc.x, bc.y, bc.z));
+uint32_t make_brick(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b, uint64_t visible) {
+    const auto [line, claimed] = w.bricks.access(b);
     if (!claimed) return line;
     float* brick = w.bricks.line(line).voxels;
+    const BlockGrid& g = f.src.grid;
     Neighbours blocks;
-    decode_neighbours(f, lod, w, bc, NeededCells(visible), blocks);
-    assemble(ApronMap(bc, f.src.grid.dims), blocks, brick);
+    decode_neighbours(f, lod, w, g.coords(b), NeededCells(visible), blocks);
+    assemble(ApronMap(g.origin(b), g.dims), blocks, brick);
     w.bricks.tag(line).shows = cells_that_show(f.lut, brick, visible);
     return line;
 }

@@ -11,11 +11,11 @@
 
 namespace wvol::render::detail {
 
-// The line of w.bricks holding block `bc`'s brick, assembled from decoded cells on first
+// The line of w.bricks holding block b's brick, assembled from decoded cells on first
 // use: the cells in `visible` and their neighbours (a gradient reads one voxel beyond the
 // cell's corners), in this block and the 26 around it. Cells nobody samples stay
 // undecoded. Its tag's `shows` says which of the visible cells' samples can show, from
 // the decoded voxels.
-uint32_t make_brick(const Frame& f, const LodPlan& lod, Worker& w, GridCoord bc, uint64_t visible);
+uint32_t make_brick(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b, uint64_t visible);
 
 }  // namespace wvol::render::detail

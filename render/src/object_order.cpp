@@ -131,16 +131,17 @@ WVOL_LOOP_STEP F4 blend_corners(const float* corners, int lx, int ly, int lz, fl
     return lerp4(y0, y1, c);
 }
 
-// The live rays through block `bc`'s brick, each in registers while it crosses the
+// The live rays through block b's brick, each in registers while it crosses the
 // block; samples in cells whose voxels (and +1 neighbours) the TF hides are not taken.
-WVOL_LOOP_STEP void march(const Frame& f, Worker& w, GridCoord bc, uint32_t line) {
+WVOL_LOOP_STEP void march(const Frame& f, Worker& w, uint64_t b, uint32_t line) {
     const uint32_t T = f.opt.tile;
     const float ert = float(f.opt.ert_threshold);
     Brick& brick = w.bricks.line(line);
     BrickTag& tag = w.bricks.tag(line);
     const uint64_t shows = tag.shows;
     uint64_t& ready = tag.corners_ready;
-    const int x0 = int(bc.x * kBlockEdge), y0 = int(bc.y * kBlockEdge), z0 = int(bc.z * kBlockEdge);
+    const GridCoord o = f.src.grid.origin(b);
+    const int x0 = int(o.x), y0 = int(o.y), z0 = int(o.z);
     uint64_t samples = 0;
     for (const Worker::LiveRay& lr : w.live) {
         const Ray& ray = w.rays[lr.pixel];
@@ -200,7 +201,7 @@ WVOL_LOOP_STEP void render_block(const Frame& f, const LodPlan& lod, Worker& w, 
         return;
     }
     // Assemble the block's brick from decoded cells, and march the live rays through it.
-    march(f, w, bc, make_brick(f, lod, w, bc, cells));
+    march(f, w, b, make_brick(f, lod, w, b, cells));
 }
 
 // The tile's composited pixels into the image.

@@ -48,12 +48,15 @@ public:
                 }
         cmin.resize(blocks() * kCellsPerBlock);
         cmax.resize(blocks() * kCellsPerBlock);
-        for (uint64_t b = 0; b < blocks(); ++b)
-            for (int c = 0; c < int(kCellsPerBlock); ++c) {
-                const GridCoord q = cell_coords(grid, b, c);
-                cmin[b * kCellsPerBlock + c] = cv.cell_min(q.x, q.y, q.z);
-                cmax[b * kCellsPerBlock + c] = cv.cell_max(q.x, q.y, q.z);
+        for (uint64_t b = 0; b < blocks(); ++b) {
+            const GridCoord o = grid.coords(b);
+            for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
+                const GridCoord q = cell_in_block(c);
+                const uint32_t cx = 4 * o.x + q.x, cy = 4 * o.y + q.y, cz = 4 * o.z + q.z;
+                cmin[b * kCellsPerBlock + c] = cv.cell_min(cx, cy, cz);
+                cmax[b * kCellsPerBlock + c] = cv.cell_max(cx, cy, cz);
             }
+        }
     }
     float voxel(uint32_t x, uint32_t y, uint32_t z) const override { return float(cv_.voxel(x, y, z)); }
     void cell(uint64_t b, int c, float* block_out) const override {
