@@ -41,6 +41,7 @@ struct Brick {
     // loads instead of 40 voxel reads.
     float corners[kCornerFloats];
 };
+static_assert(sizeof(Brick) % 16 == 0, "every line's corners 16-byte aligned");
 struct BrickTag {
     uint64_t corners_ready = 0;  // bit c: cell c's corners are in
     uint64_t shows = 0;          // bit c: cell c's samples may show
