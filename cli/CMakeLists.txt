@@ -1,29 +1,18 @@
 # The tools: command glue over the evaluation library (eval/), the codec, formats and
 # render libraries. They use only public headers.
 
-# Scene-aware encoding on the tools' side (transfer functions to the codec's Scene). The
-# tests reach it here until it moves to render/.
-add_library(wvol_scene STATIC scene.cpp)
-target_include_directories(wvol_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(wvol_scene PUBLIC wvol_codec wvol_render wvol_eval PRIVATE nlohmann_json::nlohmann_json)
-target_compile_options(wvol_scene PRIVATE ${WVOL_WARNINGS})
-
 add_executable(wvol
   main_wvol.cpp app.cpp common.cpp progress.cpp
   cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_check.cpp cmd_phantom.cpp
-  cmd_render.cpp render_args.cpp render_output.cpp distributed.cpp
+  cmd_render.cpp render_args.cpp render_output.cpp
   cmd_report.cpp
   cmd_bench.cpp cmd_bench_codec.cpp cmd_bench_access.cpp cmd_bench_render.cpp cmd_bench_lod.cpp
   cmd_bench_scene.cpp cmd_bench_mpi_model.cpp)
-target_link_libraries(wvol PRIVATE wvol_scene wvol_eval wvol_codec wvol_formats wvol_render CLI11::CLI11
+target_link_libraries(wvol PRIVATE wvol_eval wvol_codec wvol_formats wvol_render wvol_render_mpi CLI11::CLI11
   nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_options(wvol PRIVATE ${WVOL_WARNINGS})
 # Every command parses CLI11 and nlohmann/json, about 5 s of each file's compile: parse once.
 target_precompile_headers(wvol PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
-if(WVOL_WITH_MPI)
-  target_link_libraries(wvol PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(wvol PRIVATE WVOL_WITH_MPI=1)
-endif()
 
 # wvol-encode and wvol-decode are the same program under other names.
 foreach(alias wvol-encode wvol-decode)

@@ -4,9 +4,9 @@
 
 #include "app.h"
 #include "commands.h"
-#include "scene.h"
 #include "wvol/eval/bench_lod.h"
 #include "wvol/eval/gnuplot.h"
+#include "wvol/scene.h"
 
 namespace wvol::cli {
 
@@ -48,7 +48,7 @@ int cmd_bench_lod(int argc, char** argv) {
     o.log = stderr_log(tool);
     o.out = print_now;
     for (const std::string& tfn : split_list(tfs)) {
-        auto tf = resolve_transfer_function(tfn);
+        auto tf = render::resolve_transfer_function(tfn);
         if (!tf.ok()) return report_error(tool, tfn, tf.status());
         const eval::NamedTransferFunction named{tfn, std::move(tf).value()};
         for (const std::string& sz : split_list(sizes)) {

@@ -3,8 +3,8 @@
 
 #include "app.h"
 #include "commands.h"
-#include "scene.h"
 #include "wvol/eval/bench_scene.h"
+#include "wvol/scene.h"
 
 namespace wvol::cli {
 
@@ -34,19 +34,19 @@ int cmd_bench_scene(int argc, char** argv) {
     if (!vol.ok()) return report_error(tool, input, vol.status());
     std::vector<render::TransferFunction> scene_list;
     for (const std::string& n : split_list(scene_tfs)) {
-        auto tf = resolve_transfer_function(n);
+        auto tf = render::resolve_transfer_function(n);
         if (!tf.ok()) return report_error(tool, n, tf.status());
         scene_list.push_back(std::move(tf).value());
     }
-    auto bench = eval::SceneBench::open(*vol, input, keep, make_scene(scene_list));
+    auto bench = eval::SceneBench::open(*vol, input, keep, render::make_scene(scene_list));
     if (!bench.ok()) return report_error(tool, "", bench.status());
     print_now(bench->summary(scene_tfs));
     const std::vector<std::string> scene_names = split_list(scene_tfs);
     for (const std::string& n : split_list(render_tfs)) {
-        auto tf = resolve_transfer_function(n);
+        auto tf = render::resolve_transfer_function(n);
         if (!tf.ok()) return report_error(tool, n, tf.status());
         const bool in_scene = std::find(scene_names.begin(), scene_names.end(), n) != scene_names.end();
-        const bool warning = scene_warning(bench->scene_aware(), *tf).has_value();
+        const bool warning = render::scene_warning(bench->scene_aware(), *tf).has_value();
         auto row = bench->row({n, std::move(tf).value()}, o, in_scene, warning);
         if (!row.ok()) return report_error(tool, "", row.status());
         print_now(*row);

@@ -9,8 +9,8 @@
 #include "app.h"
 #include "commands.h"
 #include "progress.h"
-#include "scene.h"
 #include "wvol/eval/quality.h"
+#include "wvol/scene.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -74,7 +74,7 @@ int check_args(const EncodeArgs& a, std::vector<render::TransferFunction>& scene
     if (a.scene_args.empty() && (a.scene_spend || !a.scene_name.empty()))
         return report_error(tool, "", "--scene-spend and --scene-name need --scene"), kExitUsage;
     for (const std::string& s : a.scene_args) {
-        auto tf = resolve_transfer_function(s, a.scene_name);
+        auto tf = render::resolve_transfer_function(s, a.scene_name);
         if (!tf.ok()) return report_error(tool, s, tf.status());
         scene_tfs.push_back(std::move(tf).value());
     }
@@ -230,7 +230,7 @@ int cmd_encode(int argc, char** argv) {
     opt.zstd_level = a.level;
     opt.max_voxels = a.max_voxels;
     if (!scene_tfs.empty()) {
-        opt.scene = make_scene(scene_tfs);
+        opt.scene = render::make_scene(scene_tfs);
         opt.spend_on_visible = a.scene_spend;
     }
     ProgressBar bar("encoding", !a.quiet && !a.no_progress && stderr_is_tty());

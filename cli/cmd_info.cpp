@@ -4,8 +4,8 @@
 
 #include "app.h"
 #include "commands.h"
-#include "scene.h"
 #include "wvol/eval/quality.h"
+#include "wvol/scene.h"
 #include "wvol/wvol.h"
 
 namespace wvol::cli {
@@ -17,7 +17,7 @@ double kept_percent(const VolumeInfo& i) {
 
 uint64_t count_hidden(const CompressedVolume& vol) {
     uint64_t hidden = 0;
-    for (uint8_t h : hidden_blocks(vol)) hidden += h;
+    for (uint8_t h : render::hidden_blocks(vol)) hidden += h;
     return hidden;
 }
 
@@ -57,7 +57,7 @@ nlohmann::json info_json(const std::string& input, const CompressedVolume& vol) 
         nlohmann::json visible = nlohmann::json::array();
         for (const ValueInterval& v : i.scene_visible)
             visible.push_back({json_number(v.lo), json_number(v.hi)});
-        j["scene"] = {{"transfer_functions", scene_names(i.scene_description)},
+        j["scene"] = {{"transfer_functions", render::scene_names(i.scene_description)},
                       {"visible", visible},
                       {"hidden_blocks", count_hidden(vol)},
                       {"description", i.scene_description}};
@@ -80,7 +80,7 @@ void print_contents(const CompressedVolume& vol) {
                     (unsigned long long)i.exact_blocks);
     if (!i.scene_visible.empty()) {
         std::string names;
-        for (const std::string& n : scene_names(i.scene_description))
+        for (const std::string& n : render::scene_names(i.scene_description))
             names += (names.empty() ? "" : ", ") + n;
         std::printf(
             "scene:       %s; visible values %s; %llu blocks hidden (recomputed from the block ranges)\n",

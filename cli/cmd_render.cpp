@@ -9,13 +9,13 @@
 #include <optional>
 
 #include "commands.h"
-#include "distributed.h"
 #include "render_args.h"
 #include "render_output.h"
-#include "scene.h"
+#include "wvol/distributed.h"
 #include "wvol/eval/timing.h"
 #include "wvol/image_io.h"
 #include "wvol/render.h"
+#include "wvol/scene.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -56,7 +56,7 @@ struct Input {
     double open_s = 0, replicate_s = 0;
 };
 
-bool open_wvol(const RenderArgs& a, Distributed& dist, QuietStderr& quiet, Input& in) {
+bool open_wvol(const RenderArgs& a, render::Distributed& dist, QuietStderr& quiet, Input& in) {
     OpenOptions oo;  // with cell ranges: the renderer skips cells by them
     oo.threads = a.threads;
     oo.max_voxels = a.max_voxels;
@@ -83,13 +83,13 @@ bool open_wvol(const RenderArgs& a, Distributed& dist, QuietStderr& quiet, Input
 }
 
 // -1 when the input is open on every rank, else the exit code.
-int open_input(const RenderArgs& a, Distributed& dist, QuietStderr& quiet, const render::TransferFunction& tf,
+int open_input(const RenderArgs& a, render::Distributed& dist, QuietStderr& quiet, const render::TransferFunction& tf,
                Input& in) {
     const auto t_open = std::chrono::steady_clock::now();
     if (ends_with(a.input, ".wvol")) {
         if (!open_wvol(a, dist, quiet, in)) return kExitData;
         if (dist.rank() == 0)
-            if (auto warning = scene_warning(*in.cv, tf))
+            if (auto warning = render::scene_warning(*in.cv, tf))
                 std::fprintf(stderr, "%s: %s: warning: %s\n", a.tool.c_str(), a.input.c_str(),
                              warning->c_str());
     } else {
@@ -109,7 +109,7 @@ int open_input(const RenderArgs& a, Distributed& dist, QuietStderr& quiet, const
 }
 
 // Every rank's counters of the first frame added up (each rank counted its own tiles).
-void sum_over_ranks(Distributed& dist, render::RenderStats& st) {
+void sum_over_ranks(render::Distributed& dist, render::RenderStats& st) {
     auto total = [&](uint64_t v) {
         double t = 0;
         for (double x : dist.gather(double(v))) t += x;
@@ -132,7 +132,7 @@ void sum_over_ranks(Distributed& dist, render::RenderStats& st) {
 // Frames on every rank from one renderer. A frame's time runs from a barrier to rank 0
 // holding every tile.
 struct Frames {
-    Distributed& dist;
+    render::Distributed& dist;
     render::VolumeRenderer& renderer;
     const render::Camera& cam;
     const render::TransferFunction& tf;
@@ -178,7 +178,7 @@ Result<render::Image> render_all(int more, Frames& frames, RenderReport& r) {
         last_render_s = fs.seconds_render;
         last_comm_s = fc;
     }
-    Distributed& dist = frames.dist;
+    render::Distributed& dist = frames.dist;
     r.rank_tiles = dist.gather(last_tiles);
     r.rank_render_s = dist.gather(last_render_s);
     r.rank_comm_s = dist.gather(last_comm_s);
@@ -191,7 +191,7 @@ Result<render::Image> render_all(int more, Frames& frames, RenderReport& r) {
 }  // namespace
 
 int cmd_render(int argc, char** argv) {
-    Distributed dist;  // MPI when started by mpirun/mpiexec; else one rank
+    render::Distributed dist;  // MPI when started by mpirun/mpiexec; else one rank
     QuietStderr quiet(dist.active() && dist.rank() != 0);
     RenderArgs a;
     a.tool = argv[0];
@@ -213,7 +213,7 @@ int cmd_render(int argc, char** argv) {
         return kExitData;
 
     // Transfer function: a preset name, else a file.
-    auto resolved = resolve_transfer_function(a.tf_arg, a.tf_name);
+    auto resolved = render::resolve_transfer_function(a.tf_arg, a.tf_name);
     if (!resolved.ok()) return report_error(tool, a.tf_arg, resolved.status());
     render::TransferFunction tf = std::move(resolved).value();
     if (a.shading == "off") tf.shade = false;

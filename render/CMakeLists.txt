@@ -3,7 +3,27 @@ pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET GLOBAL tinyxml2)
 
 add_library(wvol_render
   src/transfer_function.cpp
+  src/tf_util.cpp
+  src/vtk_curve.cpp
+  src/tf_presets.cpp
+  src/tf_paraview.cpp
+  src/tf_slicer.cpp
+  src/tf_table.cpp
   src/camera.cpp
+  src/scene.cpp
+  src/source.cpp
+  src/minmax_octree.cpp
+  src/opaque_quadtree.cpp
+  src/frame.cpp
+  src/page_buffer.cpp
+  src/worker.cpp
+  src/lod.cpp
+  src/block_voxels.cpp
+  src/brick.cpp
+  src/block_list.cpp
+  src/object_order.cpp
+  src/ray_order.cpp
+  src/tile_pool.cpp
   src/renderer.cpp
 )
 target_include_directories(wvol_render PUBLIC
@@ -12,3 +32,13 @@ target_link_libraries(wvol_render
   PUBLIC wvol_codec
   PRIVATE PkgConfig::TINYXML2 nlohmann_json::nlohmann_json)
 target_compile_options(wvol_render PRIVATE ${WVOL_WARNINGS})
+
+# The MPI tile pool (wvol/distributed.h), apart so that wvol_render needs no MPI; without
+# WVOL_WITH_MPI it is the one-rank stand-in.
+add_library(wvol_render_mpi src/distributed.cpp)
+target_link_libraries(wvol_render_mpi PUBLIC wvol_render PRIVATE wvol_formats)
+target_compile_options(wvol_render_mpi PRIVATE ${WVOL_WARNINGS})
+if(WVOL_WITH_MPI)
+  target_link_libraries(wvol_render_mpi PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(wvol_render_mpi PRIVATE WVOL_WITH_MPI=1)
+endif()
