@@ -7,6 +7,7 @@
 #include <cstring>
 #include <vector>
 
+#include "fifo_cache.h"
 #include "test_util.h"
 #include "wvol/render.h"
 #include "wvol/wvol.h"
@@ -394,6 +395,36 @@ TEST_CASE("render: bad options are errors, not crashes") {
     o.width = 8;
     c.up = {0, 1, 0};  // parallel to the front view's direction
     CHECK(!render::render(v.view(), c, ramp_tf(0, 1), o).ok());
+}
+
+}  // namespace
+}  // namespace wvol::test
+
+namespace wvol::test {
+namespace {
+
+struct OneFloat {
+    float v;
+};
+
+TEST_CASE("render cache: a line used in the current scope is never handed to another key") {
+    // Three lines, FIFO. Keys 0, 1, 2 fill them; key 0 is then the oldest.
+    render::detail::FifoCache<OneFloat, int> cache(10, 3);
+    for (uint64_t k = 0; k < 3; ++k) cache.line(cache.access(k).line).v = float(k);
+    cache.begin_scope();
+    // A brick reads key 0 (a hit on the oldest line), then misses key 5: key 0's line
+    // must stay with it while the scope lasts, or its pointer would read key 5's data.
+    const uint32_t held = cache.access(0).line;
+    const auto fresh = cache.access(5);
+    CHECK(fresh.claimed);
+    CHECK(fresh.line != held);
+    CHECK(cache.lookup(0) == int32_t(held));
+    CHECK(cache.line(held).v == 0.0f);
+    // Out of the scope the FIFO order goes on: the next miss may take key 0's line.
+    cache.begin_scope();
+    cache.access(6);
+    cache.access(7);
+    CHECK(cache.lookup(0) == -1);
 }
 
 }  // namespace

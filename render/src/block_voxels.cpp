@@ -71,6 +71,7 @@ void expand_coarse(const Source& s, Worker& w, uint64_t b, int level, float* dst
             at[a][i] = int8_t(c % n);
         }
     const float* around[3][3][3] = {};
+    w.averages.begin_scope();  // the 27 pointers below are read together
     for (int oz = -1; oz <= 1; ++oz)
         for (int oy = -1; oy <= 1; ++oy)
             for (int ox = -1; ox <= 1; ++ox) {

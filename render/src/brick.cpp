@@ -62,6 +62,7 @@ void decode_neighbours(const Frame& f, const LodPlan& lod, Worker& w, GridCoord 
                        Neighbours& blocks) {
     const BlockGrid& g = f.src.grid;
     const uint32_t nbk[3] = {g.nx, g.ny, g.nz}, c[3] = {bc.x, bc.y, bc.z};
+    w.voxels.begin_scope();  // the 27 pointers below are read together
     for (int oz = -1; oz <= 1; ++oz)
         for (int oy = -1; oy <= 1; ++oy)
             for (int ox = -1; ox <= 1; ++ox) {

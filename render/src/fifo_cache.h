@@ -9,6 +9,12 @@
 // out of a few tiles is seldom wanted again. Each line holds a Line of data on huge
 // pages (PageBuffer) and a Tag saying which parts of it are filled; the Tag is reset when
 // the line is claimed, the data is not.
+//
+// A caller that holds pointers into several lines at once (a brick reads up to 27 blocks)
+// opens a scope first: lines accessed in the current scope are never claimed for another
+// key, else a hit on the oldest line followed by a miss would hand that line over while
+// it is still being read. A scope may hold up to lines() - 1 keys; a cache with as many
+// lines as keys never claims a held line at all.
 #pragma once
 
 #include <algorithm>
@@ -31,6 +37,7 @@ public:
         : line_of_(keys, -1),
           key_in_(std::min<uint64_t>(capacity, keys), -1),
           tags_(key_in_.size()),
+          scope_of_(key_in_.size(), 0),
           pages_(key_in_.size() * sizeof(Line)) {}
 
     uint32_t lines() const { return uint32_t(key_in_.size()); }
@@ -42,15 +49,25 @@ public:
         uint32_t line;
         bool claimed;  // the key was not held: its line is new to it, with a reset Tag
     };
-    // The line holding `key`; when none does, the oldest line is taken from its key.
+    // Lines accessed from here on stay with their keys until the next begin_scope().
+    void begin_scope() { ++scope_; }
+
+    // The line holding `key`; when none does, the oldest line not used in this scope is
+    // taken from its key.
     Access access(uint64_t key) {
-        if (line_of_[key] >= 0) return {uint32_t(line_of_[key]), false};
-        const uint32_t l = next_;
-        next_ = (next_ + 1) % lines();
+        if (line_of_[key] >= 0) {
+            const uint32_t l = uint32_t(line_of_[key]);
+            scope_of_[l] = scope_;
+            return {l, false};
+        }
+        uint32_t l = next_;
+        for (uint32_t tries = 1; scope_of_[l] == scope_ && tries < lines(); ++tries) l = (l + 1) % lines();
+        next_ = (l + 1) % lines();
         if (key_in_[l] >= 0) line_of_[size_t(key_in_[l])] = -1;
         key_in_[l] = int64_t(key);
         line_of_[key] = int32_t(l);
         tags_[l] = Tag{};
+        scope_of_[l] = scope_;
         return {l, true};
     }
 
@@ -63,6 +80,8 @@ public:
         for (int64_t& k : key_in_)
             if (k >= 0) line_of_[size_t(k)] = -1, k = -1;
         std::fill(tags_.begin(), tags_.end(), Tag{});
+        std::fill(scope_of_.begin(), scope_of_.end(), 0);
+        scope_ = 1;
         next_ = 0;
     }
 
@@ -70,8 +89,10 @@ private:
     std::vector<int32_t> line_of_;  // per key: its line, or -1
     std::vector<int64_t> key_in_;   // per line: its key, or -1
     std::vector<Tag> tags_;
+    std::vector<uint32_t> scope_of_;  // per line: the last scope that accessed it
     PageBuffer pages_;
-    uint32_t next_ = 0;  // the line claimed next
+    uint32_t next_ = 0;   // the line claimed next
+    uint32_t scope_ = 1;  // the current scope (0: no line accessed yet)
 };
 
 }  // namespace wvol::render::detail
