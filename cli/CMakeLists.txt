@@ -1,5 +1,7 @@
 # The tools: command glue over the evaluation library (eval/), the codec, formats and
 # render libraries. They use only public headers.
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
 
 add_executable(wvol
   main_wvol.cpp app.cpp common.cpp progress.cpp

@@ -1,6 +1,8 @@
 # The evaluation library: the figures codecs are judged by, the peer codecs, the sweep,
 # the stability suite, the phantoms, the charts and the benchmark engines. The tools in
 # cli/ call it and the tests reuse it. It uses only public headers (codec, formats, render).
+find_package(nlohmann_json REQUIRED)
+
 add_library(wvol_eval STATIC
   src/format.cpp src/timing.cpp src/log.cpp src/files.cpp src/signals.cpp
   src/quality.cpp src/report.cpp src/slices.cpp src/peers.cpp

@@ -1,4 +1,7 @@
 # Volume-file readers and writers. Uses only the codec's public headers.
+find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
 
 # NIfTI through niftiio (libnifti2-dev). Debian 12's NIFTIConfig.cmake names files under
 # /usr/lib instead of the multiarch directory, so find_package(NIFTI) fails there: find the

@@ -1,4 +1,5 @@
 # The renderer. Uses only the codec's public headers.
+find_package(nlohmann_json REQUIRED)
 pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET GLOBAL tinyxml2)
 
 add_library(wvol_render

@@ -1,4 +1,8 @@
 find_package(doctest REQUIRED)
+# What the tests link directly (the parts find their own).
+find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
 
 set(WVOL_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Real volumes for data tests")
 
@@ -87,6 +91,13 @@ set_tests_properties(interop_independent_decoder PROPERTIES SKIP_RETURN_CODE 77 
 if(WVOL_WITH_MPI)
   add_test(NAME mpi COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi_test.sh $<TARGET_FILE_DIR:wvol> ${MPIEXEC_EXECUTABLE})
   set_tests_properties(mpi PROPERTIES TIMEOUT 600)
+endif()
+
+# The installed package from outside: find_package(wvol) and pkg-config (tests/package/).
+# Not in sanitizer builds: their instrumented libraries need the same flags in the consumer.
+if(NOT WVOL_SANITIZE AND NOT WVOL_TSAN AND NOT WVOL_FUZZ_INSTRUMENT)
+  add_test(NAME package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(package PROPERTIES TIMEOUT 300)
 endif()
 
 # Both tool names work after `cmake --install`, not only in the build tree.
