@@ -42,19 +42,21 @@ find_package(zstd REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
-# Distributed rendering (wvol render under mpirun). Off by default in sanitizer builds:
-# Open MPI's own allocations would read as leaks there.
-find_package(MPI COMPONENTS CXX QUIET)
-if(MPI_CXX_FOUND AND NOT WVOL_SANITIZE AND NOT WVOL_TSAN)
-  set(WVOL_MPI_DEFAULT ON)
-else()
-  set(WVOL_MPI_DEFAULT OFF)
+# Distributed rendering (wvol render under mpirun), for the tools only. Off by default in
+# sanitizer builds: Open MPI's own allocations would read as leaks there.
+if(WVOL_BUILD_TOOLS)
+  find_package(MPI COMPONENTS CXX QUIET)
+  if(MPI_CXX_FOUND AND NOT WVOL_SANITIZE AND NOT WVOL_TSAN)
+    set(WVOL_MPI_DEFAULT ON)
+  else()
+    set(WVOL_MPI_DEFAULT OFF)
+  endif()
+  option(WVOL_WITH_MPI "Distributed rendering over MPI" ${WVOL_MPI_DEFAULT})
+  if(WVOL_WITH_MPI AND NOT MPI_CXX_FOUND)
+    message(FATAL_ERROR "WVOL_WITH_MPI is on but no MPI was found (apt-get install libopenmpi-dev openmpi-bin)")
+  endif()
+  message(STATUS "wvol: MPI ${WVOL_WITH_MPI}")
 endif()
-option(WVOL_WITH_MPI "Distributed rendering over MPI" ${WVOL_MPI_DEFAULT})
-if(WVOL_WITH_MPI AND NOT MPI_CXX_FOUND)
-  message(FATAL_ERROR "WVOL_WITH_MPI is on but no MPI was found (apt-get install libopenmpi-dev openmpi-bin)")
-endif()
-message(STATUS "wvol: MPI ${WVOL_WITH_MPI}")
 
 set(WVOL_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 

@@ -34,12 +34,14 @@ target_link_libraries(wvol_render
   PRIVATE PkgConfig::TINYXML2 nlohmann_json::nlohmann_json)
 target_compile_options(wvol_render PRIVATE ${WVOL_WARNINGS})
 
-# The MPI tile pool (wvol/distributed.h), apart so that wvol_render needs no MPI; without
-# WVOL_WITH_MPI it is the one-rank stand-in.
-add_library(wvol_render_mpi src/distributed.cpp)
-target_link_libraries(wvol_render_mpi PUBLIC wvol_render PRIVATE wvol_formats)
-target_compile_options(wvol_render_mpi PRIVATE ${WVOL_WARNINGS})
-if(WVOL_WITH_MPI)
-  target_link_libraries(wvol_render_mpi PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(wvol_render_mpi PRIVATE WVOL_WITH_MPI=1)
+# The MPI tile pool (wvol/distributed.h), for the tools: apart, so that wvol_render needs
+# no MPI; without WVOL_WITH_MPI it is the one-rank stand-in.
+if(WVOL_BUILD_TOOLS)
+  add_library(wvol_render_mpi src/distributed.cpp)
+  target_link_libraries(wvol_render_mpi PUBLIC wvol_render PRIVATE wvol_formats)
+  target_compile_options(wvol_render_mpi PRIVATE ${WVOL_WARNINGS})
+  if(WVOL_WITH_MPI)
+    target_link_libraries(wvol_render_mpi PRIVATE MPI::MPI_CXX)
+    target_compile_definitions(wvol_render_mpi PRIVATE WVOL_WITH_MPI=1)
+  endif()
 endif()
