@@ -4,7 +4,7 @@ BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 DATA ?=
 
-.PHONY: all deps build test test-sanitize test-tsan fuzz demo testvectors bench charts clean
+.PHONY: all deps build build-sanitize test test-sanitize test-tsan fuzz demo testvectors bench charts clean
 
 all: build
 
@@ -22,14 +22,23 @@ build: deps $(BUILD)/CMakeCache.txt
 test: build
 	@cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
-# The whole suite under AddressSanitizer and UndefinedBehaviorSanitizer. -O1 with line
-# tables only: reports still name file and line, and the build takes half the time of -O2 -g.
+# Sanitizers and fuzzing share one clang build, build-asan: AddressSanitizer and
+# UndefinedBehaviorSanitizer, every library instrumented for libFuzzer's coverage, and the
+# fuzz targets beside the tests. `make test-sanitize` runs the whole ctest in it and `make
+# fuzz` fuzzes from it, so CI compiles the sanitized tree once. -O1 with line tables
+# only: reports still name file and line, and the build takes half the time of -O2 -g.
 SANITIZE_FLAGS = -O1 -g1
-test-sanitize: deps
-	@cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_SANITIZE=ON \
+build-asan/CMakeCache.txt: | deps
+	@scripts/install-deps.sh fuzz
+	@CC=clang CXX=clang++ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_SANITIZE=ON \
+	  -DWVOL_FUZZ_INSTRUMENT=ON -DWVOL_BUILD_FUZZERS=ON \
 	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(SANITIZE_FLAGS)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(SANITIZE_FLAGS)" \
 	  > build-asan.configure.log 2>&1 || { cat build-asan.configure.log; exit 1; }
+
+build-sanitize: deps build-asan/CMakeCache.txt
 	@cmake --build build-asan -j$(JOBS) -- --no-print-directory
+
+test-sanitize: build-sanitize
 	@cd build-asan && ctest --output-on-failure -j$(JOBS)
 
 # The concurrent-reader and multi-threaded codec tests under ThreadSanitizer.
@@ -41,18 +50,11 @@ test-tsan: deps
 	@cmake --build build-tsan -j$(JOBS) --target wvol_tsan_tests -- --no-print-directory
 	@TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/wvol_tsan_tests --test-case='$(TSAN_TESTS)'
 
-# libFuzzer targets (clang, ASan+UBSan, every library instrumented), SECONDS each, as many
-# at once as there are cores.
+# Every libFuzzer target for SECONDS each (as many at once as there are cores), from its
+# corpus, its crashes and its seeds; a finding fails the run.
 SECONDS ?= 60
-FUZZ_TARGETS = decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer metaimage_fuzzer nifti_fuzzer dicom_fuzzer
-fuzz: deps
-	@scripts/install-deps.sh fuzz
-	@CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWVOL_FUZZ_INSTRUMENT=ON \
-	  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(SANITIZE_FLAGS)" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$(SANITIZE_FLAGS)" \
-	  -DWVOL_BUILD_FUZZERS=ON -DWVOL_WITH_MPI=OFF -DWVOL_BUILD_TESTS=OFF > build-fuzz.configure.log 2>&1 \
-	  || { cat build-fuzz.configure.log; exit 1; }
-	@cmake --build build-fuzz -j$(JOBS) --target $(FUZZ_TARGETS) -- --no-print-directory
-	@fuzz/run.sh build-fuzz $(SECONDS)
+fuzz: build-sanitize
+	@fuzz/run.sh build-asan $(SECONDS)
 
 # The main job on the built-in phantom (or DATA=path/to/volume.nhdr).
 demo: build

@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build-fuzzcov}
-corpus_root=${2:-build-fuzz/corpus}
+corpus_root=${2:-build-asan/corpus}
 llvm_cov=$(command -v llvm-cov-14 || command -v llvm-cov)
 llvm_profdata=$(command -v llvm-profdata-14 || command -v llvm-profdata)
 flags="-fprofile-instr-generate -fcoverage-mapping"
