@@ -1,12 +1,11 @@
 """Frame parsing of a .wvol file: header, geometry, scene, block index, chunk table and
-checksums (formats/wvol.md, "Header" to "Checksums"). Applies checks 1-34 of "Decoder
-validation" in the spec's order, and checks 35-37 when a chunk payload is fetched."""
+the index checksum (formats/wvol.md, "Header" to "Checksums"). Applies checks 1-34 of
+"Decoder validation" in the spec's order; wvol_payload.py has checks 35-37."""
 import math
 import struct
 from dataclasses import dataclass, field
 
 import xxhash
-import zstandard
 
 from wvol_errors import (BAD_MAGIC, CHECKSUM_MISMATCH, CORRUPT, TRUNCATED, TOO_LARGE,
                          UNSUPPORTED_VERSION, corrupt, require)
@@ -18,10 +17,10 @@ MAX_RECORD_BYTES = 41609
 DETAILS_PER_BLOCK = 4032
 MAX_BLOCKS_PER_CHUNK = 1024
 MAX_SCENE_BYTES = 65536
+MIN_SCENE_BYTES = 28  # one interval, no text
 MAX_INTERVALS = 1024
 DEFAULT_MAX_VOXELS = 1 << 34
 DEFAULT_MAX_FILE_BYTES = 1 << 40
-ZSTD_MAX_WINDOW = 1 << 27
 
 # voxel_type -> (name, bytes, lo, hi); f32 has no clamping range.
 VOXEL_TYPES = {1: ("u8", 1, 0, 255), 2: ("i16", 2, -32768, 32767), 3: ("u16", 2, 0, 65535),
@@ -100,7 +99,7 @@ def _unpack(fmt, data, offset):
 
 
 def parse_container(data, max_voxels=DEFAULT_MAX_VOXELS):
-    """Checks 1-34; the chunk payloads are fetched (and checked) by chunk_payload()."""
+    """Checks 1-34."""
     require(len(data) <= DEFAULT_MAX_FILE_BYTES, 0, TOO_LARGE, f"file of {len(data)} bytes")
     h = Header()
     _check_magic(data)
@@ -171,10 +170,15 @@ def _read_placement(data, h):
     h.direction = _unpack("9d", data, 152)
     require(all(math.isfinite(o) for o in h.origin), 13, CORRUPT, f"origin {h.origin}")
     require(all(math.isfinite(d) for d in h.direction), 13, CORRUPT, f"direction {h.direction}")
-    d = h.direction
-    det = d[0] * (d[4] * d[8] - d[5] * d[7]) - d[1] * (d[3] * d[8] - d[5] * d[6]) + d[2] * (
+    det = determinant(h.direction)
+    require(math.isfinite(det) and det != 0, 13, CORRUPT, f"direction {h.direction}: determinant {det}")
+
+
+def determinant(d):
+    """The cofactor expansion along the first row, in the spec's order (Python floats are
+    binary64 and never fused)."""
+    return (d[0] * (d[4] * d[8] - d[5] * d[7]) - d[1] * (d[3] * d[8] - d[5] * d[6])) + d[2] * (
         d[3] * d[7] - d[4] * d[6])
-    require(det != 0, 13, CORRUPT, f"direction {d} is singular")
 
 
 def _read_scene(data, h):
@@ -182,7 +186,7 @@ def _read_scene(data, h):
     own_minor = h.minor == 2
     scene_size, reserved2 = _unpack("II", data, 224)
     require(not (own_minor and reserved2), "13a", CORRUPT, f"reserved2 {reserved2}")
-    require(scene_size >= 12, "13a", CORRUPT, f"scene_size {scene_size}")
+    require(scene_size >= MIN_SCENE_BYTES, "13a", CORRUPT, f"scene_size {scene_size}")
     count, reserved3 = _unpack("II", data, 232)
     require(1 <= count <= MAX_INTERVALS, "13a", CORRUPT, f"interval_count {count}")
     require(8 + 16 * count + 4 <= scene_size, "13a", CORRUPT,
@@ -293,76 +297,3 @@ def _min_max_well_formed(vmin, vmax, lo, hi):
         return math.isfinite(v) and v == math.floor(v) and lo <= v <= hi
 
     return integral(vmin) and integral(vmax) and vmin <= vmax
-
-
-def chunk_payload(data, chunk, ci):
-    """Checks 35-37: the chunk's uncompressed payload."""
-    stored = data[chunk.file_offset:chunk.file_offset + chunk.stored_size]
-    computed = xxhash.xxh64_intdigest(stored)
-    require(computed == chunk.checksum, 35, CHECKSUM_MISMATCH,
-            f"chunk {ci}: checksum {chunk.checksum:016x}, computed {computed:016x}")
-    if chunk.codec == 0:
-        return stored
-    content_size, window_size, dictionary = _zstd_frame_header(stored, ci)
-    require(content_size == chunk.raw_size, 36, CORRUPT,
-            f"chunk {ci}: Frame_Content_Size {content_size}, raw_size {chunk.raw_size}")
-    require(dictionary == 0, 37, CORRUPT, f"chunk {ci}: the frame needs dictionary {dictionary}")
-    require(window_size <= ZSTD_MAX_WINDOW, 37, CORRUPT, f"chunk {ci}: Window_Size {window_size}")
-    try:
-        payload = zstandard.ZstdDecompressor(max_window_size=ZSTD_MAX_WINDOW).decompress(
-            stored, max_output_size=chunk.raw_size)
-    except zstandard.ZstdError as e:
-        raise corrupt(37, f"chunk {ci}: zstd: {e}")
-    require(len(payload) == chunk.raw_size, 37, CORRUPT,
-            f"chunk {ci}: {len(payload)} bytes decompressed, raw_size {chunk.raw_size}")
-    return payload
-
-
-def _zstd_frame_header(frame, ci):
-    """Walks one zstd frame (RFC 8878 section 3.1.1) to check that the stored bytes are
-    exactly one frame; returns (Frame_Content_Size or None, Window_Size, Dictionary_ID)."""
-    where = f"chunk {ci}: "
-    require(len(frame) >= 5 and _unpack("I", frame, 0)[0] == 0xFD2FB528, 36, CORRUPT,
-            where + "not a zstd frame (skippable frames are not allowed)")
-    descriptor = frame[4]
-    fcs_flag, single_segment, checksum_flag, dict_flag = (descriptor >> 6, descriptor >> 5 & 1,
-                                                          descriptor >> 2 & 1, descriptor & 3)
-    require(not descriptor & 0x08, 36, CORRUPT, where + "reserved bit of the frame header set")
-    pos = 5
-    window_descriptor = None
-    if not single_segment:
-        require(pos < len(frame), 36, CORRUPT, where + "frame header truncated")
-        window_descriptor = frame[pos]
-        pos += 1
-    dict_bytes = (0, 1, 2, 4)[dict_flag]
-    fcs_bytes = (1 if single_segment else 0, 2, 4, 8)[fcs_flag]
-    require(pos + dict_bytes + fcs_bytes <= len(frame), 36, CORRUPT, where + "frame header truncated")
-    dictionary = int.from_bytes(frame[pos:pos + dict_bytes], "little")
-    pos += dict_bytes
-    content_size = None
-    if fcs_bytes:
-        content_size = int.from_bytes(frame[pos:pos + fcs_bytes], "little") + (256 if fcs_bytes == 2 else 0)
-        pos += fcs_bytes
-    require(content_size is not None, 36, CORRUPT, where + "no Frame_Content_Size")
-    if window_descriptor is None:
-        window_size = content_size
-    else:
-        window_log = 10 + (window_descriptor >> 3)
-        window_size = (1 << window_log) + ((1 << window_log) >> 3) * (window_descriptor & 7)
-    pos = _skip_zstd_blocks(frame, pos, where)
-    pos += 4 * checksum_flag
-    require(pos == len(frame), 36, CORRUPT,
-            where + f"the frame takes {pos} of {len(frame)} stored bytes (not exactly one frame)")
-    return content_size, window_size, dictionary
-
-
-def _skip_zstd_blocks(frame, pos, where):
-    while True:
-        require(pos + 3 <= len(frame), 36, CORRUPT, where + "block header truncated")
-        block_header = int.from_bytes(frame[pos:pos + 3], "little")
-        last, block_type, size = block_header & 1, block_header >> 1 & 3, block_header >> 3
-        require(block_type != 3, 36, CORRUPT, where + "reserved block type")
-        pos += 3 + (1 if block_type == 1 else size)
-        require(pos <= len(frame), 36, CORRUPT, where + "block runs past the stored bytes")
-        if last:
-            return pos

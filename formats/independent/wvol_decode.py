@@ -17,11 +17,13 @@ sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 import numpy as np
 import xxhash
 
-from wvol_container import DEFAULT_MAX_VOXELS, chunk_payload, parse_container
+from wvol_container import DEFAULT_MAX_VOXELS, parse_container
 from wvol_errors import WvolError, corrupt
+from wvol_levels import edge_replicated, voxel_means
+from wvol_payload import check_chunk_checksums, chunk_payload
 from wvol_records import HAAR, LIFT, STORED, STORAGE, parse_record
-from wvol_transform import (block_from_level, haar_pyramid, haar_to_voxel, lift_coefficients,
-                            lift_pyramid, lossless_voxel, ordered_integers, volume_from_blocks)
+from wvol_transform import (block_from_level, haar_pyramid, haar_to_voxel, lift_lows, lift_pyramid,
+                            lossless_voxel, ordered_integers, volume_from_blocks)
 
 LEVELS = (0, 1, 2)
 
@@ -31,6 +33,7 @@ class WvolFile:
         container = parse_container(data, max_voxels)
         self.header, self.index = container.header, container.blocks
         self.blocks = []
+        check_chunk_checksums(data, container.chunks)
         values = 0
         for ci, chunk in enumerate(container.chunks):
             payload = chunk_payload(data, chunk, ci)
@@ -50,11 +53,11 @@ class WvolFile:
         h = self.header
         edge = 16 >> level
         out = np.zeros((len(self.blocks), edge, edge, edge), dtype=STORAGE[h.voxel[0]])
-        converters = ((HAAR, self._haar_values), (LIFT, self._lift_values), (STORED, self._stored_values))
-        for mode, convert in converters:
-            ids = [b for b, block in enumerate(self.blocks) if block.mode == mode]
-            if ids:
-                out[ids] = convert(ids, level)
+        by_source = {}
+        for b, block in enumerate(self.blocks):
+            by_source.setdefault(self._source(block, level), []).append(b)
+        for convert, ids in by_source.items():
+            out[ids] = convert(ids, level)
         dims = tuple(-(-d // (1 << level)) for d in h.dims)
         return volume_from_blocks(out, h.blocks_along, dims)
 
@@ -78,6 +81,14 @@ class WvolFile:
             if not ok:
                 raise corrupt(46, f"block {b}: index says [{entry.min}, {entry.max}], voxels {actual}")
 
+    def _source(self, block, level):
+        """How a block gives the level (formats/wvol.md "Levels of detail", the table)."""
+        if block.mode == HAAR:
+            return self._haar_values
+        if level > 0 and self.header.transform == 1:
+            return self._exact_means
+        return self._lift_values if block.mode == LIFT else self._stored_values
+
     def _haar_values(self, ids, level):
         coef = np.stack([self.blocks[b].coef for b in ids])
         values = haar_to_voxel(haar_pyramid(coef, self.header.steps, level), self.header.voxel)
@@ -88,17 +99,26 @@ class WvolFile:
         return block_from_level(lossless_voxel(lift_pyramid(coef, level), self.header.voxel), level)
 
     def _stored_values(self, ids, level):
-        """Edge replication inside the block's own extent; levels 1 and 2 go through the
-        transform-2 coefficients of those voxels, as the spec's stored-record section says
-        the reference reader keeps them."""
-        padded = np.stack([np.pad(self.blocks[b].voxels,
-                                  [(0, 16 - n) for n in self.blocks[b].voxels.shape], mode="edge")
-                           for b in ids])
+        """Level 0: the voxels (padding replicated, then cropped). Levels 1 and 2 of a
+        transform-2 file: the low passes of the forward lifting of the replicated voxels."""
+        padded = np.stack([edge_replicated(self.blocks[b].voxels) for b in ids])
         if level == 0:
             return padded
         ints = ordered_integers(padded) if self.header.voxel[0] == "f32" else padded.astype(np.int64)
-        coef = lift_coefficients(ints)
-        return block_from_level(lossless_voxel(lift_pyramid(coef, level), self.header.voxel), level)
+        return block_from_level(lossless_voxel(lift_lows(ints, level), self.header.voxel), level)
+
+    def _exact_means(self, ids, level):
+        """Levels 1 and 2 of the exact blocks of a transform-1 file: means of the level-0
+        voxels inside the volume, edge-replicated (a lifting record's padding is not read)."""
+        blocks = np.stack([edge_replicated(self._voxels_inside(b)) for b in ids])
+        return voxel_means(blocks, level, self.header.voxel)
+
+    def _voxels_inside(self, b):
+        block = self.blocks[b]
+        if block.mode == STORED:
+            return block.voxels
+        _, (nx, ny, nz) = self.header.block_extent(b)
+        return self._lift_values([b], 0)[0, :nz, :ny, :nx]
 
 
 def digest(volume):

@@ -69,13 +69,12 @@ def lift_pyramid(coef, level):
     return lift_inv8(np.concatenate([groups[..., None], level1], axis=-1))
 
 
-def lift_coefficients(ints):
-    """The transform-2 coefficients [n, cell, 64] of blocks of ints [n, 16, 16, 16] (z, y, x),
-    padding already replicated: used for the levels of stored blocks."""
-    cells = _cells_from_voxels(ints)
-    groups = lift_fwd8(cells)                       # [n, c, g, (mean, D1[g][1..7])]
-    averages = lift_fwd8(groups[..., 0])            # [n, c, (A, D2[1..7])]
-    return np.concatenate([averages, groups[..., 1:].reshape(ints.shape[0], 64, 56)], axis=-1)
+def lift_lows(ints, level):
+    """The low passes of the forward lifting of blocks of ints [n, 16, 16, 16] (z, y, x),
+    padding already edge-replicated: s[g] [n, cell, g] at level 1, A [n, cell] at level 2
+    (the levels of a stored block in a transform-2 file)."""
+    groups = lift_fwd8(_cells_from_voxels(ints))[..., 0]
+    return groups if level == 1 else lift_fwd8(groups)[..., 0]
 
 
 def haar_to_voxel(v, voxel):
