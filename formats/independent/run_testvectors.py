@@ -4,9 +4,10 @@
 Usage: run_testvectors.py [TESTVECTORS_DIR] [-v]
   1. every golden in v*/ decodes, passes the deep check 46, and matches its digests.txt line
      (digest, dimensions, type, mode, and the version of its folder);
-  2. where a folder has levels.txt, every golden's level-1 and level-2 digests match;
+  2. every golden's level-1 and level-2 digests match its levels.txt line;
   3. every file in must-fail/ is refused with the category of expected.txt, and with the
-     check of expected.txt's third column if it has one, else of must-fail-checks.txt.
+     check of expected.txt's third column, or of must-fail-checks.txt for the older lines
+     that have none.
 Exits 0 when all pass, 1 on any failure or when nothing (or not everything) was checked,
 77 (skipped) when numpy, zstandard or xxhash is missing.
 """
@@ -98,45 +99,44 @@ def check_golden(run, folder, row):
 
 
 def level_digests(row):
-    """(level, dims or None, digest) from a levels.txt row, in either of the forms
-    `<file> <level> [<dx> <dy> <dz>] [...] <xxh64>` or `<file> [...] <xxh64 L1> <xxh64 L2>`."""
-    digests = [t for t in row[1:] if HEX64.match(t)]
-    if len(digests) == 2:
-        return [(1, None, digests[0]), (2, None, digests[1])]
-    level = re.fullmatch(r"(?:l|level-?)?([12])", row[1].lower()) if len(row) > 2 else None
-    if len(digests) != 1 or not level:
-        raise ValueError(f"cannot read the levels.txt row {' '.join(row)!r}")
-    ints = [int(t) for t in row[2:] if t.isdigit()]
-    return [(int(level.group(1)), tuple(ints[:3]) if len(ints) >= 3 else None, digests[0])]
+    """[(level, dims, digest)] of a levels.txt row
+    `<file> <type> <x1> <y1> <z1> <xxh64 L1> <x2> <y2> <z2> <xxh64 L2>`."""
+    fields = row[2:]
+    if len(row) != 10 or not all(HEX64.match(fields[i]) for i in (3, 7)) or not all(
+            fields[i].isdigit() for i in (0, 1, 2, 4, 5, 6)):
+        raise ValueError(f"the levels.txt row {' '.join(row)!r} is not <file> <type> 2 x (<dims> <xxh64>)")
+    return [(1 + i // 4, tuple(int(t) for t in fields[i:i + 3]), fields[i + 3]) for i in (0, 4)]
+
+
+def check_level(run, where, wvol, level, dims, expected):
+    volume = wvol.decode(level)
+    shape, got = volume.shape[::-1], digest(volume)
+    if dims != shape:
+        run.fail(f"{where} level {level}: dimensions {dims}, decoded {shape}")
+    elif got != expected:
+        run.fail(f"{where} level {level}: digest {got}, levels.txt {expected}")
+    else:
+        run.ok("levels", f"{where} level {level} {got}")
 
 
 def check_levels(run, folder, decoded):
+    """Every golden of the folder is listed once, with its type and both levels."""
     path = os.path.join(folder, "levels.txt")
-    seen = {}
+    rows = {}
     for row in read_rows(run, path):
         try:
-            entries = level_digests(row)
+            rows[row[0]] = (row[1], level_digests(row))
         except ValueError as e:
             run.fail(f"{path}: {e}")
-            continue
-        wvol = decoded.get(row[0])
+    for name in listed_files_match(run, folder, rows, "levels.txt"):
+        type_name, entries = rows[name]
+        wvol = decoded.get(name)
         if wvol is None:
-            run.fail(f"{path}: lists {row[0]}, which is not a golden that decoded")
-            continue
+            continue  # refused, and reported, as a golden
+        if type_name != wvol.header.voxel[0]:
+            run.fail(f"{path}: {name} has type {type_name}, the header {wvol.header.voxel[0]}")
         for level, dims, expected in entries:
-            seen.setdefault(row[0], set()).add(level)
-            volume = wvol.decode(level)
-            shape = volume.shape[::-1]
-            got = digest(volume)
-            if dims is not None and dims != shape:
-                run.fail(f"{path}: {row[0]} level {level}: dimensions {dims}, decoded {shape}")
-            elif got != expected:
-                run.fail(f"{path}: {row[0]} level {level}: digest {got}, levels.txt {expected}")
-            else:
-                run.ok("levels", f"{folder}/{row[0]} level {level} {got}")
-    for name in sorted(decoded):
-        if seen.get(name) != {1, 2}:
-            run.fail(f"{path}: {name} has levels {sorted(seen.get(name, ()))}, not 1 and 2")
+            check_level(run, f"{path}: {name}", wvol, level, dims, expected)
 
 
 def check_version_folders(run, root):
@@ -152,8 +152,26 @@ def check_version_folders(run, root):
             wvol = check_golden(run, folder, rows[name])
             if wvol is not None:
                 decoded[name] = wvol
-        if os.path.exists(os.path.join(folder, "levels.txt")):
-            check_levels(run, folder, decoded)
+        check_levels(run, folder, decoded)
+
+
+def must_fail_expectations(run, folder):
+    """{file: (category, check)}: the check from expected.txt's third column, or from
+    must-fail-checks.txt for a line without one; exactly one of the two gives it."""
+    expected = {}
+    for row in read_rows(run, os.path.join(folder, "expected.txt")):
+        if len(row) not in (2, 3):
+            run.fail(f"{folder}/expected.txt: row {' '.join(row)!r} has {len(row)} fields, not 2 or 3")
+        else:
+            expected[row[0]] = row[1:]
+    own_checks = {row[0]: row[1] for row in read_rows(run, os.path.join(HERE, "must-fail-checks.txt"))}
+    for name in sorted(set(own_checks) - {n for n, e in expected.items() if len(e) == 1}):
+        run.fail(f"must-fail-checks.txt: {name} is not an expected.txt line without a check")
+    for name, fields in expected.items():
+        if len(fields) == 1 and name not in own_checks:
+            run.fail(f"{folder}/expected.txt: {name} has no check, nor in must-fail-checks.txt")
+    return {name: (fields[0], fields[1] if len(fields) > 1 else own_checks.get(name))
+            for name, fields in expected.items()}
 
 
 def check_must_fail(run, root):
@@ -161,23 +179,19 @@ def check_must_fail(run, root):
     if not os.path.isdir(folder):
         run.fail(f"{folder} is missing")
         return
-    expected = {row[0]: row[1:] for row in read_rows(run, os.path.join(folder, "expected.txt"))}
-    own_checks = {row[0]: row[1] for row in read_rows(run, os.path.join(HERE, "must-fail-checks.txt"))}
-    for name in sorted(set(own_checks) - set(expected)):
-        run.fail(f"must-fail-checks.txt: {name} is not in expected.txt")
+    expected = must_fail_expectations(run, folder)
     for name in listed_files_match(run, folder, expected, "expected.txt"):
-        code = expected[name][0]
-        check = expected[name][1] if len(expected[name]) > 1 else own_checks.get(name)
+        code, check = expected[name]
         path = os.path.join(folder, name)
         try:
             with open(path, "rb") as f:
                 WvolFile(f.read()).validate()
-            run.fail(f"{path}: accepted, expected {code}")
+            run.fail(f"{path}: accepted, expected {code} (check {check})")
             continue
         except WvolError as e:
             error = e
-        if error.code != code or (check is not None and str(error.check) != check):
-            run.fail(f"{path}: {error}; expected {code}" + (f" (check {check})" if check else ""))
+        if (error.code, str(error.check)) != (code, check):
+            run.fail(f"{path}: {error}; expected {code} (check {check})")
         else:
             run.ok("must-fail", f"{path}: {error}")
 
@@ -199,7 +213,7 @@ def main(argv):
         check_version_folders(run, root)
         check_must_fail(run, root)
     for what, count in run.counts.items():
-        if count == 0 and what != "levels":
+        if count == 0:
             run.fail(f"no {what} file was checked under {root}")
     summary = ", ".join(f"{n} {what}" for what, n in run.counts.items())
     if run.failures:
