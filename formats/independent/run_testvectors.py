@@ -3,7 +3,8 @@
 
 Usage: run_testvectors.py [TESTVECTORS_DIR] [-v]
   1. every golden in v*/ decodes, passes the deep check 46, and matches its digests.txt line
-     (digest, dimensions, type, mode, and the version of its folder);
+     (digest, dimensions, type, mode, and the version of its folder); outside the frozen
+     v1.0/, it keeps the size bound;
   2. every golden's level-1 and level-2 digests match its levels.txt line;
   3. every file in must-fail/ is refused with the category of expected.txt, and with the
      check of expected.txt's third column, or of must-fail-checks.txt for the older lines
@@ -11,6 +12,7 @@ Usage: run_testvectors.py [TESTVECTORS_DIR] [-v]
 Exits 0 when all pass, 1 on any failure or when nothing (or not everything) was checked,
 77 (skipped) when numpy, zstandard or xxhash is missing.
 """
+import math
 import os
 import re
 import sys
@@ -32,6 +34,7 @@ from wvol_errors import WvolError  # noqa: E402
 
 TYPE_NAMES = ("u8", "i16", "u16", "f32")
 HEX64 = re.compile(r"^[0-9a-f]{16}$")
+FROZEN_FOLDER = "v1.0"  # written before exact blocks: some of its records exceed the size bound
 
 
 class Run:
@@ -84,6 +87,8 @@ def check_golden(run, folder, row):
     actual = (h.dims, h.voxel[0], "lossless" if h.transform == 2 else "lossy", f"v{h.major}.{h.minor}")
     if described != actual:
         run.fail(f"{path}: digests.txt says {described}, the header {actual}")
+    if os.path.basename(folder) != FROZEN_FOLDER:
+        check_size_bound(run, path, wvol)
     got = digest(wvol.decode(0))
     valid = True
     try:
@@ -96,6 +101,19 @@ def check_golden(run, folder, row):
     elif valid:
         run.ok("goldens", f"{path} {got}")
     return wvol
+
+
+def check_size_bound(run, path, wvol):
+    """wvol.md "Size bound": no record is over 1 byte longer than its block's voxels, and
+    the file is at most raw + 17 B + 32 C + H + 8 bytes, H the header of the file's minor."""
+    h = wvol.header
+    for b, entry in enumerate(wvol.index):
+        voxels = math.prod(h.block_extent(b)[1])
+        if entry.record_size > 1 + voxels * h.voxel[1]:
+            run.fail(f"{path}: block {b}: a record of {entry.record_size} bytes for {voxels} voxels")
+    bound = math.prod(h.dims) * h.voxel[1] + 17 * h.block_count + 32 * h.chunk_count + h.header_size + 8
+    if h.file_bytes > bound:
+        run.fail(f"{path}: {h.file_bytes} bytes, above the size bound {bound}")
 
 
 def level_digests(row):
