@@ -32,7 +32,6 @@ sys.path.insert(0, HERE)
 from wvol_decode import WvolFile, digest  # noqa: E402
 from wvol_errors import WvolError  # noqa: E402
 
-TYPE_NAMES = ("u8", "i16", "u16", "f32")
 HEX64 = re.compile(r"^[0-9a-f]{16}$")
 FROZEN_FOLDER = "v1.0"  # written before exact blocks: some of its records exceed the size bound
 
