@@ -712,11 +712,14 @@ inline void with_level(int level, Fn&& fn) {
 
 // Exact blocks of a lossy file keep the lossy meaning of levels 1 and 2, the mean of the
 // decoded voxels, rather than the lifting transform's nested floor means: `in` holds a
-// cube of edge `n` voxels; out gets cubes of edge n >> level, each the mean of its
-// 2^level-voxel sub-cube (NaN if one of them is NaN).
+// cube of edge `n` voxels of which `inside` lie in the volume; out gets cubes of edge
+// n >> level, each the mean of its 2^level-voxel sub-cube (NaN if one of them is NaN).
+// Padding is read as the nearest in-volume voxel, the edge replication that gives coded
+// blocks their averages: an exact block's padding decodes from details set to 0 instead.
 template <class T>
-void mean_down(const T* in, int n, int level, T* out) {
+void mean_down(const T* in, int n, const Dims& inside, int level, T* out) {
     const int f = 1 << level, m = n >> level;
+    auto at = [](int i, uint32_t len) { return size_t(std::min(uint32_t(i), len - 1)); };
     for (int z = 0; z < m; ++z)
         for (int y = 0; y < m; ++y)
             for (int x = 0; x < m; ++x) {
@@ -724,9 +727,16 @@ void mean_down(const T* in, int n, int level, T* out) {
                 for (int k = 0; k < f; ++k)
                     for (int j = 0; j < f; ++j)
                         for (int i = 0; i < f; ++i)
-                            sum += double(in[(size_t(z * f + k) * n + (y * f + j)) * n + (x * f + i)]);
+                            sum += double(in[(at(z * f + k, inside.z) * n + at(y * f + j, inside.y)) * n +
+                                             at(x * f + i, inside.x)]);
                 out[(size_t(z) * m + y) * m + x] = to_voxel<T>(float(sum / double(f * f * f)));
             }
+}
+
+// The in-volume part of cell (cx, cy, cz) (cell units), 1..4 voxels along each axis.
+inline Dims cell_extent(const VolumeImpl& vol, uint32_t cx, uint32_t cy, uint32_t cz) {
+    const Dims& d = vol.info.dims;
+    return {std::min(4u, d.x - 4 * cx), std::min(4u, d.y - 4 * cy), std::min(4u, d.z - 4 * cz)};
 }
 
 inline bool exact_in_lossy(const VolumeImpl& vol, uint64_t b) {
@@ -739,7 +749,10 @@ void decode_block(const VolumeImpl& vol, uint64_t b, int level, T* out) {
     if (level > 0 && exact_in_lossy(vol, b)) {
         alignas(64) T full[kBlockVoxels];
         decode_block(vol, b, 0, full);
-        mean_down(full, kBlock, level, out);
+        const uint32_t x0 = uint32_t(b % vol.nbx) * kBlock, y0 = uint32_t(b / vol.nbx % vol.nby) * kBlock,
+                       z0 = uint32_t(b / (uint64_t(vol.nbx) * vol.nby)) * kBlock;
+        const BlockExtent ext = block_extent(vol.info.dims, x0, y0, z0);
+        mean_down(full, kBlock, Dims{ext.nx, ext.ny, ext.nz}, level, out);
         return;
     }
     const CellEntry* cells = vol.cells.data() + b * kCellsPerBlock;
@@ -765,7 +778,7 @@ void decode_cell_at(const VolumeImpl& vol, uint32_t cx, uint32_t cy, uint32_t cz
     if (level > 0 && exact_in_lossy(vol, b)) {
         T full[64];
         decode_cell_at(vol, cx, cy, cz, 0, full);
-        mean_down(full, 4, level, out);
+        mean_down(full, 4, cell_extent(vol, cx, cy, cz), level, out);
         return;
     }
     with_level(level, [&](auto lv) {
@@ -797,7 +810,7 @@ T voxel_typed(const VolumeImpl& vol, uint32_t x, uint32_t y, uint32_t z, int lev
     if (level > 0 && exact_in_lossy(vol, b)) {
         T cell[64], means[8];
         decode_cell_at(vol, cx, cy, cz, 0, cell);
-        mean_down(cell, 4, level, means);
+        mean_down(cell, 4, cell_extent(vol, cx, cy, cz), level, means);
         return means[level == 1 ? g : 0];
     }
     const int wl = code & kValueWidthMask;

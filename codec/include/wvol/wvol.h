@@ -196,7 +196,9 @@ public:
     // block): the cell averages. A level decodes only the coefficients it needs. Values
     // are in the volume's type. Lossy: the mean of the decoded values before rounding
     // (integer types then round it to nearest); in a lossy file's exact blocks, the mean of
-    // the decoded voxels (NaN if one is NaN). Lossless: the lifting averages, nested
+    // the decoded voxels (NaN if one is NaN), padding at the volume's edge counted as the
+    // nearest voxel inside it, as the encoder's edge replication counts it for the other
+    // blocks' averages. Lossless: the lifting averages, nested
     // floor means of the voxels (at most 1.5 per level below the mean); for float32 they
     // average the order-preserving integer codes, so they lie between the group's extremes
     // but are not arithmetic means.
