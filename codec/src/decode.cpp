@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 #include <xxhash.h>
+#define ZSTD_STATIC_LINKING_ONLY  // ZSTD_getFrameHeader, for the frame's window size
 #include <zstd.h>
 
 #include <algorithm>
@@ -475,8 +476,16 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
             const uint8_t* payload = stored;
             if (c.codec == uint8_t(ChunkCodec::kZstd)) {
                 unsigned long long fcs = ZSTD_getFrameContentSize(stored, c.stored);
-                if (fcs != c.raw || ZSTD_findFrameCompressedSize(stored, c.stored) != c.stored)
+                ZSTD_frameHeader frame;
+                if (fcs != c.raw || ZSTD_findFrameCompressedSize(stored, c.stored) != c.stored ||
+                    ZSTD_getFrameHeader(&frame, stored, c.stored) != 0)
                     return fail(corrupt("chunk " + std::to_string(ci) + " is not one zstd frame of the declared size"));
+                // The one-shot decoder does not apply the window limit that streaming decoders
+                // keep, so the spec's limit is checked here.
+                if (frame.windowSize > kMaxZstdWindow)
+                    return fail(corrupt("chunk " + std::to_string(ci) + " declares a zstd window of " +
+                                        std::to_string(frame.windowSize) + " bytes, above the limit of " +
+                                        std::to_string(kMaxZstdWindow)));
                 raw.resize(c.raw);
                 if (!dctx[w]) dctx[w] = ZSTD_createDCtx();
                 if (!dctx[w]) return fail({ErrorCode::kOutOfMemory, "cannot create a zstd context"});

@@ -107,14 +107,20 @@ WVOL_NO_COVERAGE inline void lift_forward8(int64_t* v) {
                 v[i | bit] = d;
             }
 }
+// The inverse keeps its passes in locals: written in place over v, as the forward is, it
+// was miscompiled by GCC 12.2 at -O3 once inlined into decode_cell (basic-block SLP dropped
+// the store of v[7] between the z and y passes), and float32 lifting blocks decoded wrongly.
+WVOL_NO_COVERAGE inline void unlift(int64_t& lo, int64_t& hi) {
+    const int64_t x1 = lo - (hi >> 1);
+    lo = hi + x1;
+    hi = x1;
+}
 WVOL_NO_COVERAGE inline void lift_inverse8(int64_t* v) {
-    for (int bit = 4; bit >= 1; bit >>= 1)
-        for (int i = 0; i < 8; ++i)
-            if (!(i & bit)) {
-                int64_t x1 = v[i] - (v[i | bit] >> 1);
-                v[i] = v[i | bit] + x1;
-                v[i | bit] = x1;
-            }
+    int64_t a0 = v[0], a1 = v[1], a2 = v[2], a3 = v[3], a4 = v[4], a5 = v[5], a6 = v[6], a7 = v[7];
+    unlift(a0, a4), unlift(a1, a5), unlift(a2, a6), unlift(a3, a7);  // z
+    unlift(a0, a2), unlift(a1, a3), unlift(a4, a6), unlift(a5, a7);  // y
+    unlift(a0, a1), unlift(a2, a3), unlift(a4, a5), unlift(a6, a7);  // x
+    v[0] = a0, v[1] = a1, v[2] = a2, v[3] = a3, v[4] = a4, v[5] = a5, v[6] = a6, v[7] = a7;
 }
 
 WVOL_NO_COVERAGE inline void forward_lifting_cell(const int64_t* voxels, int64_t* coef) {

@@ -40,6 +40,8 @@ inline constexpr int kCellsPerBlock = 64;   // 4^3 cells of 4^3 voxels
 inline constexpr int kCoefsPerCell = 64;    // 1 average + 7 level-2 + 56 level-1 details
 // Bounds a chunk to ~42 MB, inside zstd's default decoder window (2^27).
 inline constexpr uint32_t kMaxBlocksPerChunk = 1024;
+// The largest Window_Size a chunk's zstd frame may declare (formats/wvol.md, "Chunk table").
+inline constexpr uint64_t kMaxZstdWindow = uint64_t(1) << 27;
 
 // Blocks along an axis of `n` voxels; 64-bit so n near 2^32 cannot wrap.
 inline constexpr uint32_t blocks_along(uint32_t n) { return uint32_t((uint64_t(n) + kBlock - 1) / kBlock); }
