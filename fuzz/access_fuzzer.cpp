@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "fuzz_util.h"
+#include "wvol/block_grid.h"
 #include "wvol/wvol.h"
 
 namespace {
@@ -81,12 +82,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                         if (x < d.x && y < d.y && z < d.z)
                             WVOL_FUZZ_CHECK(same(value(cell, type, (k * 4 + j) * 4 + i), value(full, type, index(x, y, z))));
                     }
-            std::vector<uint8_t> block(4096 * vs);
-            v->block(cx / 4, cy / 4, cz / 4, block.data());
+            const wvol::BlockGrid grid(d);
+            const uint32_t bx = cx / 4, by = cy / 4, bz = cz / 4;  // the cell's block
+            const wvol::GridCoord o = grid.origin(grid.id(bx, by, bz));
+            std::vector<uint8_t> block(wvol::kBlockVoxels * vs);
+            v->block(bx, by, bz, block.data());
             for (uint32_t k = 0; k < 16; ++k)
                 for (uint32_t j = 0; j < 16; ++j)
                     for (uint32_t i = 0; i < 16; ++i) {
-                        const uint32_t x = cx / 4 * 16 + i, y = cy / 4 * 16 + j, z = cz / 4 * 16 + k;
+                        const uint32_t x = o.x + i, y = o.y + j, z = o.z + k;
                         if (x < d.x && y < d.y && z < d.z)
                             WVOL_FUZZ_CHECK(same(value(block, type, (k * 16 + j) * 16 + i), value(full, type, index(x, y, z))));
                     }

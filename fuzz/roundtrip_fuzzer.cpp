@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "fuzz_util.h"
+#include "wvol/block_grid.h"
 #include "wvol/wvol.h"
 
 namespace {
@@ -48,42 +49,47 @@ void check_lossy(const std::vector<uint8_t>& voxels, const std::vector<uint8_t>&
             WVOL_FUZZ_CHECK(std::memcmp(&voxels[i * vs], &out[i * vs], vs) == 0);
         }
         const auto [x0, y0, z0] = coords(i, d);
+        const uint32_t bx = x0 / wvol::kBlockEdge, by = y0 / wvol::kBlockEdge, bz = z0 / wvol::kBlockEdge;
         if (std::isfinite(y)) {
-            WVOL_FUZZ_CHECK(y >= v.block_min(x0 / 16, y0 / 16, z0 / 16));
-            WVOL_FUZZ_CHECK(y <= v.block_max(x0 / 16, y0 / 16, z0 / 16));
+            WVOL_FUZZ_CHECK(y >= v.block_min(bx, by, bz));
+            WVOL_FUZZ_CHECK(y <= v.block_max(bx, by, bz));
         }
     }
+}
+
+// The block of voxel (x, y, z).
+uint64_t block_of(const wvol::BlockGrid& grid, uint32_t x, uint32_t y, uint32_t z) {
+    return grid.id(x / wvol::kBlockEdge, y / wvol::kBlockEdge, z / wvol::kBlockEdge);
 }
 
 // Per block of the 16^3 grid, whether `visible` hides it: the range of the original voxels
 // (as float, NaN left out) of the block and its up to 26 neighbours meets no interval.
 std::vector<bool> hidden_blocks(const std::vector<uint8_t>& voxels, wvol::VoxelType t, const wvol::Dims& d,
                                 const std::vector<wvol::ValueInterval>& visible) {
-    const uint32_t nx = (d.x + 15) / 16, ny = (d.y + 15) / 16, nz = (d.z + 15) / 16;
-    const size_t n = size_t(nx) * ny * nz;
+    const wvol::BlockGrid grid(d);
+    const size_t n = size_t(grid.count());
     std::vector<float> lo(n, std::numeric_limits<float>::infinity()), hi(n, -std::numeric_limits<float>::infinity());
     for (uint64_t i = 0; i < d.count(); ++i) {
         const float f = float(get(voxels, t, i));
         const auto [x, y, z] = coords(i, d);
-        const size_t b = (size_t(z / 16) * ny + y / 16) * nx + x / 16;
+        const uint64_t b = block_of(grid, x, y, z);
         if (f < lo[b]) lo[b] = f;
         if (f > hi[b]) hi[b] = f;
     }
     std::vector<bool> hidden(n);
-    for (uint32_t bz = 0; bz < nz; ++bz)
-        for (uint32_t by = 0; by < ny; ++by)
-            for (uint32_t bx = 0; bx < nx; ++bx) {
-                float mn = std::numeric_limits<float>::infinity(), mx = -mn;
-                for (uint32_t z = bz ? bz - 1 : 0; z <= std::min(bz + 1, nz - 1); ++z)
-                    for (uint32_t y = by ? by - 1 : 0; y <= std::min(by + 1, ny - 1); ++y)
-                        for (uint32_t x = bx ? bx - 1 : 0; x <= std::min(bx + 1, nx - 1); ++x) {
-                            mn = std::min(mn, lo[(size_t(z) * ny + y) * nx + x]);
-                            mx = std::max(mx, hi[(size_t(z) * ny + y) * nx + x]);
-                        }
-                bool meets = false;
-                for (const wvol::ValueInterval& v : visible) meets |= double(mn) <= v.hi && v.lo <= double(mx);
-                hidden[(size_t(bz) * ny + by) * nx + bx] = !meets;
-            }
+    for (uint64_t b = 0; b < n; ++b) {
+        const wvol::GridCoord k = grid.coords(b);
+        float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+        for (uint32_t z = k.z ? k.z - 1 : 0; z <= std::min(k.z + 1, grid.nz - 1); ++z)
+            for (uint32_t y = k.y ? k.y - 1 : 0; y <= std::min(k.y + 1, grid.ny - 1); ++y)
+                for (uint32_t x = k.x ? k.x - 1 : 0; x <= std::min(k.x + 1, grid.nx - 1); ++x) {
+                    mn = std::min(mn, lo[grid.id(x, y, z)]);
+                    mx = std::max(mx, hi[grid.id(x, y, z)]);
+                }
+        bool meets = false;
+        for (const wvol::ValueInterval& v : visible) meets |= double(mn) <= v.hi && v.lo <= double(mx);
+        hidden[b] = !meets;
+    }
     return hidden;
 }
 
@@ -166,11 +172,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     // Blocks not hidden decode as without the scene (unless the details were spent on them).
     // A hidden block keeps only its cell averages, so each of its cells is one value, or it
     // is exact (a block that needs to be, e.g. with NaN, stays so).
-    const uint32_t nbx = (d.x + 15) / 16, nby = (d.y + 15) / 16;
+    const wvol::BlockGrid grid(d);
     std::vector<uint8_t> exact(hidden.size(), 1), flat(hidden.size(), 1), lossy_before(hidden.size(), 0);
     for (uint64_t i = 0; i < d.count(); ++i) {
         const auto [x, y, z] = coords(i, d);
-        const size_t b = (size_t(z / 16) * nby + y / 16) * nbx + x / 16;
+        const uint64_t b = block_of(grid, x, y, z);
         const uint8_t* got = &sout[i * vs];
         if (!hidden[b]) {
             if (!so.spend_on_visible) WVOL_FUZZ_CHECK(std::memcmp(&out[i * vs], got, vs) == 0);
@@ -193,7 +199,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     WVOL_FUZZ_CHECK(v->decode(avg.data(), avg_bytes, 1, 2).ok() && sv->decode(savg.data(), avg_bytes, 1, 2).ok());
     for (uint64_t c = 0; c < cells.count(); ++c) {
         const auto [x, y, z] = coords(c, cells);
-        const size_t b = (size_t(z / 4) * nby + y / 4) * nbx + x / 4;
+        const uint64_t b = block_of(grid, wvol::kCellEdge * x, wvol::kCellEdge * y, wvol::kCellEdge * z);
         if (!hidden[b] || lossy_before[b]) WVOL_FUZZ_CHECK(std::memcmp(&avg[c * vs], &savg[c * vs], vs) == 0);
     }
     return 0;
