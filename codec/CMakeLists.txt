@@ -1,5 +1,9 @@
 # The codec depends on nothing else in this repository.
-set(WVOL_CODEC_SOURCES src/status.cpp src/types.cpp src/encode.cpp src/decode.cpp)
+set(WVOL_ENCODER_SOURCES src/encode.cpp src/encode_lossy.cpp src/threshold.cpp src/scene_encode.cpp
+  src/write_record.cpp src/write_file.cpp src/error_stats.cpp)
+set(WVOL_DECODER_SOURCES src/open.cpp src/read_header.cpp src/read_tables.cpp src/expand_record.cpp
+  src/access.cpp)
+set(WVOL_CODEC_SOURCES src/status.cpp src/types.cpp ${WVOL_ENCODER_SOURCES} ${WVOL_DECODER_SOURCES})
 function(wvol_codec_library name)
   add_library(${name} ${WVOL_CODEC_SOURCES})
   target_include_directories(${name} PUBLIC
@@ -16,7 +20,7 @@ if(WVOL_FUZZ_INSTRUMENT)
   # The encoder reads voxels, not syntax: there are no magic values or lengths for
   # libFuzzer's comparison tracing to solve, and tracing every loop test of its transforms
   # cost about half of roundtrip_fuzzer's time. Edge coverage stays.
-  set_source_files_properties(src/encode.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize-coverage=trace-cmp)
+  set_source_files_properties(${WVOL_ENCODER_SOURCES} PROPERTIES COMPILE_OPTIONS -fno-sanitize-coverage=trace-cmp)
   # roundtrip_fuzzer's decoder reads only what the encoder just wrote, so it too has nothing
   # for comparison tracing to solve (decode_fuzzer and access_fuzzer keep the tracing):
   # a copy of the codec without it runs that target 1.3x faster.

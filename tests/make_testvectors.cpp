@@ -42,6 +42,7 @@
 #include "block_gather.h"
 #include "digest.h"
 #include "test_util.h"
+#include "wvol/block_grid.h"
 #include "wvol/wvol.h"
 
 namespace {
@@ -173,9 +174,10 @@ void put(Volume& vol, uint32_t x, uint32_t y, uint32_t z, T v) {
 // Calls fn(x, y, z) for every voxel of the 16^3 block (bx, by, bz) inside the volume.
 template <class Fn>
 void for_block(const Dims& d, uint32_t bx, uint32_t by, uint32_t bz, Fn&& fn) {
-    for (uint32_t z = 16 * bz; z < std::min(d.z, 16 * bz + 16); ++z)
-        for (uint32_t y = 16 * by; y < std::min(d.y, 16 * by + 16); ++y)
-            for (uint32_t x = 16 * bx; x < std::min(d.x, 16 * bx + 16); ++x) fn(x, y, z);
+    const GridCoord o{kBlockEdge * bx, kBlockEdge * by, kBlockEdge * bz};
+    for (uint32_t z = o.z; z < std::min(d.z, o.z + kBlockEdge); ++z)
+        for (uint32_t y = o.y; y < std::min(d.y, o.y + kBlockEdge); ++y)
+            for (uint32_t x = o.x; x < std::min(d.x, o.x + kBlockEdge); ++x) fn(x, y, z);
 }
 
 // A finite float32 from a hash: any sign, exponent and mantissa except Inf/NaN, so the
@@ -390,9 +392,9 @@ struct Layout {
 Layout layout_of(const Bytes& f) {
     Layout l;
     const uint8_t* h = f.data();
-    auto blocks = [](uint32_t n) { return (uint64_t(n) + L::kBlock - 1) / L::kBlock; };
-    l.nblocks = blocks(L::get_u32(h + L::hdr::kDimX)) * blocks(L::get_u32(h + L::hdr::kDimY)) *
-                blocks(L::get_u32(h + L::hdr::kDimZ));
+    l.nblocks =
+        BlockGrid(Dims{L::get_u32(h + L::hdr::kDimX), L::get_u32(h + L::hdr::kDimY), L::get_u32(h + L::hdr::kDimZ)})
+            .count();
     l.nchunks = L::get_u32(h + L::hdr::kChunkCount);
     l.index = L::get_u32(h + L::hdr::kHeaderSize);
     l.chunk_table = l.index + l.nblocks * L::kIndexEntryBytes;
@@ -527,14 +529,14 @@ RecordMap map_general_record(const Bytes& rec) {
     L::ByteReader r{rec.data(), rec.data() + rec.size()};
     auto at = [&] { return size_t(r.p - rec.data()); };
     if ((r.u8() & ~L::kLiftingRecordFlag) != uint8_t(L::RecordKind::kGeneral)) die("map_general_record: not a general record");
-    for (int c = 0; c < L::kCellsPerBlock; ++c) {
+    for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
         m.average.push_back(at());
         r.svarint();
     }
     m.cell_mask = at();
     uint64_t mask = r.u64();
     size_t n_values = 0;
-    for (int c = 0; c < L::kCellsPerBlock; ++c) {
+    for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
         if (!(mask >> c & 1)) continue;
         m.cells.push_back(at());
         uint8_t l2 = r.u8(), presence = r.u8();
@@ -725,22 +727,16 @@ uint64_t coded_values(const Bytes& rec) {
     return (rec[0] & ~kLifting) == uint8_t(L::RecordKind::kGeneral) ? map_general_record(rec).values.size() : 0;
 }
 
-Dims block_extent_of(const Dims& d, uint64_t b) {
-    const uint64_t nx = (d.x + 15) / 16, ny = (d.y + 15) / 16;
-    const uint32_t x0 = uint32_t(b % nx) * 16, y0 = uint32_t(b / nx % ny) * 16, z0 = uint32_t(b / (nx * ny)) * 16;
-    return {std::min(16u, d.x - x0), std::min(16u, d.y - y0), std::min(16u, d.z - z0)};
-}
-
 // The voxels of block b (in-volume part, x fastest), native byte order.
 Bytes block_voxels(const Bytes& vol, const Dims& d, VoxelType type, uint64_t b) {
     const size_t w = voxel_size(type);
-    const uint64_t nx = (d.x + 15) / 16, ny = (d.y + 15) / 16;
-    const uint32_t x0 = uint32_t(b % nx) * 16, y0 = uint32_t(b / nx % ny) * 16, z0 = uint32_t(b / (nx * ny)) * 16;
-    const Dims e = block_extent_of(d, b);
+    const BlockGrid grid(d);
+    const GridCoord o = grid.origin(b);
+    const Dims e = grid.extent(b);
     Bytes out;
-    for (uint32_t z = z0; z < z0 + e.z; ++z)
-        for (uint32_t y = y0; y < y0 + e.y; ++y) {
-            const uint8_t* row = vol.data() + ((uint64_t(z) * d.y + y) * d.x + x0) * w;
+    for (uint32_t z = o.z; z < o.z + e.z; ++z)
+        for (uint32_t y = o.y; y < o.y + e.y; ++y) {
+            const uint8_t* row = vol.data() + ((uint64_t(z) * d.y + y) * d.x + o.x) * w;
             out.insert(out.end(), row, row + e.x * w);
         }
     return out;
@@ -769,7 +765,7 @@ KindCount count_kinds(const Bytes& f, const Dims& d) {
         k.values += coded_values(r);
         if (r[0] == kStoredKind) {
             ++k.stored;
-            if (block_extent_of(d, b).count() < 64) ++k.small_stored;
+            if (BlockGrid(d).extent(b).count() < 64) ++k.small_stored;
         }
     }
     return k;
@@ -843,7 +839,7 @@ KindCount check_encoding(const std::string& name, const Golden& g, const Bytes& 
         if (!exact_record(recs[b], g.lossless)) continue;
         if (block_voxels(decoded, info.dims, info.type, b) != block_voxels(g.volume.bytes, info.dims, info.type, b))
             die(name + ": exact block " + std::to_string(b) + " does not decode to its voxels bit for bit");
-        if (recs[b][0] == kStoredKind && recs[b].size() != 1 + block_extent_of(info.dims, b).count() * voxel_size(info.type))
+        if (recs[b][0] == kStoredKind && recs[b].size() != 1 + BlockGrid(info.dims).extent(b).count() * voxel_size(info.type))
             die(name + ": stored record of block " + std::to_string(b) + " has the wrong size");
     }
     const int major = L::get_u16(file.data() + L::hdr::kMajor);
@@ -1443,15 +1439,15 @@ std::vector<MustFail> make_must_fail_v2(const std::map<std::string, Bytes>& file
             auto opened = CompressedVolume::from_bytes(base.data(), base.size());
             if (!opened.ok()) die("the stored-lossy must-fail base does not open");
             const CompressedVolume& cv = *opened;
-            const Dims e = block_extent_of(cv.info().dims, b);
+            const Dims e = BlockGrid(cv.info().dims).extent(b);
             if (cv.info().type != VoxelType::kI16) die("the stored-lossy must-fail base must be i16");
             std::vector<int16_t> vox(e.count());
             for (size_t i = 0; i < vox.size(); ++i) vox[i] = int16_t(L::get_u16(&rec[1 + 2 * i]));
-            std::vector<int64_t> q(L::kBlockVoxels);
-            int64_t avg[L::kCellsPerBlock];
-            L::lift_block(vox.data(), L::Grid(e), 0, 0, 0, avg, q.data());
+            std::vector<int64_t> q(kBlockVoxels);
+            int64_t avg[kCellsPerBlock];
+            L::lift_block(vox.data(), e, GridCoord{}, avg, q.data());
             uint64_t derived = 0;
-            for (int c = 0; c < L::kCellsPerBlock; ++c)
+            for (uint32_t c = 0; c < kCellsPerBlock; ++c)
                 for (int i = 1; i < L::kCoefsPerCell; ++i) derived += q[size_t(c * L::kCoefsPerCell + i)] != 0;
             if (derived == 0) die("the stored block derives no details");
             L::put_u64(f.data() + L::hdr::kKeptDetails, L::get_u64(f.data() + L::hdr::kKeptDetails) + derived);

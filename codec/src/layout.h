@@ -7,11 +7,13 @@
 // memcpy'd from the file.
 #pragma once
 
-#include <cstdint>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <cstring>
-#include <string>
 #include <vector>
+
+#include "wvol/block_grid.h"
 
 namespace wvol::detail {
 
@@ -33,18 +35,21 @@ inline constexpr uint32_t kIndexEntryBytes = 16;
 inline constexpr uint32_t kChunkEntryBytes = 32;
 inline constexpr uint32_t kChecksumBytes = 8;
 
-inline constexpr int kBlockLog2 = 4;  // 16^3 unit blocks
-inline constexpr int kBlock = 16;
-inline constexpr int kBlockVoxels = kBlock * kBlock * kBlock;
-inline constexpr int kCellsPerBlock = 64;   // 4^3 cells of 4^3 voxels
-inline constexpr int kCoefsPerCell = 64;    // 1 average + 7 level-2 + 56 level-1 details
+// The block grid (kBlockEdge, kBlockVoxels, kCellsPerBlock, blocks_along, BlockGrid) is the
+// public one of wvol/block_grid.h; the header's block_log2 field names its edge.
+inline constexpr int kBlockLog2 = 4;
+static_assert(kBlockEdge == 1u << kBlockLog2);
+inline constexpr int kCoefsPerCell = 64;  // 1 average + 7 level-2 + 56 level-1 details
+inline constexpr uint64_t kDetailsPerBlock = kCellsPerBlock * (kCoefsPerCell - 1);
+// An upper bound on one record's size (formats/wvol.md, "Chunk table"): the kind, 64
+// averages and 4032 values as 10-byte varints, the cell mask, 10 significance bytes a cell.
+inline constexpr uint64_t kMaxRecordBytes =
+    1 + kCellsPerBlock * 10 + 8 + kCellsPerBlock * 10 + kDetailsPerBlock * 10;
+static_assert(kMaxRecordBytes == 41609);
 // Bounds a chunk to ~42 MB, inside zstd's default decoder window (2^27).
 inline constexpr uint32_t kMaxBlocksPerChunk = 1024;
 // The largest Window_Size a chunk's zstd frame may declare (formats/wvol.md, "Chunk table").
 inline constexpr uint64_t kMaxZstdWindow = uint64_t(1) << 27;
-
-// Blocks along an axis of `n` voxels; 64-bit so n near 2^32 cannot wrap.
-inline constexpr uint32_t blocks_along(uint32_t n) { return uint32_t((uint64_t(n) + kBlock - 1) / kBlock); }
 
 // Header field offsets.
 namespace hdr {
@@ -150,6 +155,13 @@ inline double get_f64(const uint8_t* p) {
     double v;
     std::memcpy(&v, &u, 8);
     return v;
+}
+
+// Reserved bytes and padding must be zero.
+inline bool all_zero(const uint8_t* p, size_t n) {
+    for (size_t i = 0; i < n; ++i)
+        if (p[i]) return false;
+    return true;
 }
 
 // ---- zigzag LEB128 varints (record payloads) ----

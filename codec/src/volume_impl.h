@@ -1,14 +1,37 @@
-// The in-memory random-access form of a .wvol volume, built once at open.
+// The in-memory random-access form of a .wvol volume, built once at open (open.cpp) and
+// read by every access (access.cpp). A voxel costs two memory reads whose addresses need
+// no search: its cell's entry, at an index from x, y, z alone, and the cell's payload,
+// whose mask and first values share a cache line.
 //
-// A voxel costs two memory reads whose addresses need no search:
-//   1. cells[64 b + c] (8 B, address from x, y, z alone): the cell average, and the offset
-//      of the cell's payload inside its block's payload (kNoDetails when it has none);
-//   2. the payload: the cell's 64-bit coefficient mask followed by its stored values, so
-//      the mask and the first values share a cache line.
-// Inside the payload, coefficient i's value is at rank popcount(mask & ((1 << i) - 1)).
-// blocks[b] (16 B, small enough to stay in L2) gives the payload base; block_code[b] its
-// value width and whether it decodes with the lifting transform (exact blocks of a lossy
-// file: stored records and lifting records decode through the same in-memory form).
+// Memory layout (b: a block's id on info's BlockGrid; c: a cell of it, cell_index();
+// offsets and sizes in bytes):
+//
+//   cells       HugeBuffer<CellEntry>, entry 64 b + c:
+//                 +0  avg      4  f32 dequantized average (lossy) | i32 lifting average
+//                 +4  offset   4  the cell's payload in its block's, or kNoDetails
+//   blocks      vector<BlockRef>, entry b:
+//                 +0  payload   8  the block's payload ----------------------------+
+//                 +8  cell_mask 8  bit c: cell c has details                       |
+//   block_code  vector<u8>, entry b: bits 0-1 w (values are 1 << w bytes wide),    |
+//               bit 2 kLiftingBlock (lifting arithmetic: a lossless file, or an    |
+//               exact block of a lossy one, stored records included)               |
+//   block_min, block_max  vector<float>, entry b: the min-max header               |
+//   cell_min, cell_max    vector<float>, entry 64 b + c (OpenOptions::cell_ranges) |
+//   payloads    HugeBuffer<u64>, the blocks' payloads back to back:                |
+//                                                                                  v
+//                 +--------+-------------------------+--------+-------------------------+----
+//     block b:    | mask 8 | popcount(mask) values   | mask 8 | popcount(mask) values   | ...
+//                 +--------+-------------------------+--------+-------------------------+----
+//                 ^ payload + offset of the block's first cell with details
+//
+//     One mask and its values per cell with details, in cell order. Mask bit i: detail i
+//     is stored (kernels.h gives the order), its value at rank popcount(mask & ((1 << i) - 1)).
+//     Each block's payload is rounded up to whole words, and each chunk's is followed by
+//     kArenaPadWords zero words, so load_any may read 8 bytes from any value.
+//
+// blocks (16 B a block) stays in L2; cells and payloads are on huge pages, where random
+// access rarely misses the TLB, which on a VM (nested page tables) costs as much as the
+// memory access itself.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +41,7 @@
 
 #include "buffer.h"
 #include "layout.h"
+#include "wvol/block_grid.h"
 #include "wvol/wvol.h"
 
 namespace wvol::detail {
@@ -70,20 +94,15 @@ public:
     VolumeInfo info;
     Transform transform = Transform::kHaarAverage;
     float step_avg = 1, step_l2 = 1, step_l1 = 1;
-    uint32_t nbx = 0, nby = 0, nbz = 0;
-    HugeBuffer<CellEntry> cells;      // 64 per block, block-major
+    BlockGrid grid;
+    HugeBuffer<CellEntry> cells;
     std::vector<BlockRef> blocks;
-    std::vector<uint8_t> block_code;  // per block: kValueWidthMask | kLiftingBlock
+    std::vector<uint8_t> block_code;
     std::vector<float> block_min, block_max;
-    std::vector<float> cell_min, cell_max;       // per cell, decoded, in-volume voxels only
-    // All payloads, on huge pages: random access then rarely misses the TLB, which on a
-    // VM (nested page tables) costs as much as the memory access itself.
+    std::vector<float> cell_min, cell_max;  // in-volume voxels only
     HugeBuffer<uint64_t> payloads;
 
     bool lossless() const { return transform == Transform::kHaarLifting; }
-    uint64_t block_id(uint32_t bx, uint32_t by, uint32_t bz) const {
-        return (uint64_t(bz) * nby + by) * nbx + bx;
-    }
 };
 
 }  // namespace wvol::detail

@@ -56,6 +56,12 @@ struct BlockGrid {
         const GridCoord o = origin(b);
         return {std::min(kBlockEdge, dims.x - o.x), std::min(kBlockEdge, dims.y - o.y), std::min(kBlockEdge, dims.z - o.z)};
     }
+    // Voxels of cell (cx, cy, cz) (cell units, inside the cell grid) inside the volume
+    // along each axis (1..4; less than 4 at the far edges).
+    Dims cell_extent(uint32_t cx, uint32_t cy, uint32_t cz) const {
+        return {std::min(kCellEdge, dims.x - kCellEdge * cx), std::min(kCellEdge, dims.y - kCellEdge * cy),
+                std::min(kCellEdge, dims.z - kCellEdge * cz)};
+    }
     // The global index of cell (cx, cy, cz) (cell units): its block's id times 64 plus its
     // place in the block.
     uint64_t cell_id(uint32_t cx, uint32_t cy, uint32_t cz) const {

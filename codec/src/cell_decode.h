@@ -1,0 +1,183 @@
+// Decoding one cell of the random-access form (volume_impl.h): the arithmetic of the two
+// transforms, and the traversal they share. Every access (access.cpp, block_decode.h)
+// ends here; the reader's parsing (open.cpp) never does.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <type_traits>
+
+#include "kernels.h"
+#include "volume_impl.h"
+
+namespace wvol::detail {
+
+// The two transforms differ only in arithmetic; the traversal of a cell is shared.
+struct LossyArith {
+    using A = float;
+    float s2, s1;
+    A average(const CellEntry& e) const { return e.avg_f; }
+    A level2(int64_t q) const { return dequantize(q, s2); }
+    A level1(int64_t q) const { return dequantize(q, s1); }
+    static void inverse(A* v) { wht8(v); }
+    static A inverse_at(const A* v, int p) { return wht8_at(v, p); }
+    template <class T>
+    static T out(A v) {
+        return to_voxel<T>(v);
+    }
+};
+
+struct LosslessArith {
+    using A = int64_t;
+    A average(const CellEntry& e) const { return e.avg_i; }
+    A level2(int64_t q) const { return q; }
+    A level1(int64_t q) const { return q; }
+    static void inverse(A* v) { lift_inverse8(v); }
+    static A inverse_at(const A* v, int p) { return lift_inverse8_at(v, p); }
+    template <class T>
+    static T out(A v) {
+        if constexpr (std::is_same_v<T, float>) {
+            uint32_t bits = ordered_to_float_bits(v);
+            float f;
+            std::memcpy(&f, &bits, 4);
+            return f;
+        } else {
+            // Clamped only for crafted files: an encoder's output is always in range.
+            constexpr int64_t lo = std::numeric_limits<T>::min(), hi = std::numeric_limits<T>::max();
+            return T(v < lo ? lo : (v > hi ? hi : v));
+        }
+    }
+};
+
+// Writes cell `e` at `level` into out with strides (1, sy, sz): 4^3 values at level 0,
+// 2^3 (group averages) at level 1, 1 (the cell average) at level 2.
+// The level is a template parameter so that loop bounds are constants the compiler can
+// unroll and vectorize.
+template <int level, class T, class V, class Ar>
+inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, T* out, size_t sy,
+                        size_t sz) {
+    using A = typename Ar::A;
+    const A avg = ar.average(e);
+    if constexpr (level == 2) {
+        out[0] = Ar::template out<T>(avg);
+        return;
+    }
+    constexpr int n = level == 0 ? 4 : 2;
+    if (e.offset == kNoDetails) {
+        const T v = Ar::template out<T>(avg);
+        for (int z = 0; z < n; ++z)
+            for (int y = 0; y < n; ++y)
+                for (int x = 0; x < n; ++x) out[x + sy * y + sz * z] = v;
+        return;
+    }
+    const uint8_t* p = payload + e.offset;
+    const uint64_t m = load_mask(p);
+    const uint8_t* vals = p + 8;
+    uint32_t vi = 0;
+    A a[8];
+    a[0] = avg;
+    // Branch-free gathers (the arena's padding makes the speculative load safe).
+    for (int k = 1; k < 8; ++k) {
+        const uint32_t bit = uint32_t(m >> k) & 1;
+        const A v = ar.level2(load_value<V>(vals, vi));
+        a[k] = bit ? v : A(0);
+        vi += bit;
+    }
+    Ar::inverse(a);  // a[g]: the level-1 averages
+    if constexpr (level == 1) {
+        for (int g = 0; g < 8; ++g)
+            out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = Ar::template out<T>(a[g]);
+        return;
+    }
+    for (int g = 0; g < 8; ++g) {
+        T* o = out + 2 * (g & 1) + 2 * sy * ((g >> 1) & 1) + 2 * sz * (g >> 2);
+        const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
+        if (!gm) {
+            const T v = Ar::template out<T>(a[g]);
+            o[0] = o[1] = o[sy] = o[sy + 1] = o[sz] = o[sz + 1] = o[sz + sy] = o[sz + sy + 1] = v;
+            continue;
+        }
+        A t[8];
+        t[0] = a[g];
+        for (int k = 1; k < 8; ++k) {
+            const uint32_t bit = (gm >> (k - 1)) & 1;
+            const A v = ar.level1(load_value<V>(vals, vi));
+            t[k] = bit ? v : A(0);
+            vi += bit;
+        }
+        Ar::inverse(t);
+        o[0] = Ar::template out<T>(t[0]);
+        o[1] = Ar::template out<T>(t[1]);
+        o[sy] = Ar::template out<T>(t[2]);
+        o[sy + 1] = Ar::template out<T>(t[3]);
+        o[sz] = Ar::template out<T>(t[4]);
+        o[sz + 1] = Ar::template out<T>(t[5]);
+        o[sz + sy] = Ar::template out<T>(t[6]);
+        o[sz + sy + 1] = Ar::template out<T>(t[7]);
+    }
+}
+
+// One value at `level` from at most 15 coefficients. Branch-free where the data decides
+// (which details exist, how wide the block's values are): on random access those
+// branches would mispredict, and a mispredict costs more than the arithmetic.
+template <class T, class Ar>
+inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, int wl, int level, int g,
+                       int pos) {
+    using A = typename Ar::A;
+    const A avg = ar.average(e);
+    if (level == 2 || e.offset == kNoDetails) return Ar::template out<T>(avg);
+    const uint8_t* p = payload + e.offset;
+    const uint64_t m = load_mask(p);
+    const uint8_t* vals = p + 8;
+    A a[8];
+    a[0] = avg;
+    uint32_t vi = 0;
+    for (int k = 1; k < 8; ++k) {
+        const uint32_t bit = uint32_t(m >> k) & 1;
+        const A v = ar.level2(load_any(vals, vi, wl));
+        a[k] = bit ? v : A(0);
+        vi += bit;
+    }
+    const A ag = Ar::inverse_at(a, g);
+    if (level == 1) return Ar::template out<T>(ag);
+    const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
+    uint32_t gi = uint32_t(__builtin_popcountll(m & ((uint64_t(1) << (8 + 7 * g)) - 1)));
+    A t[8];
+    t[0] = ag;
+    for (int k = 1; k < 8; ++k) {
+        const uint32_t bit = (gm >> (k - 1)) & 1;
+        const A v = ar.level1(load_any(vals, gi, wl));
+        t[k] = bit ? v : A(0);
+        gi += bit;
+    }
+    return Ar::template out<T>(Ar::inverse_at(t, pos));
+}
+
+// Calls fn(arith, value-type tag) for the volume's transform and a block's value width.
+template <class Fn>
+inline auto with_arith(const VolumeImpl& vol, uint8_t code, Fn&& fn) {
+    const int wl = code & kValueWidthMask;
+    auto by_width = [&](const auto& ar) {
+        switch (wl) {
+            case 0: return fn(ar, int8_t{});
+            case 1: return fn(ar, int16_t{});
+            case 2: return fn(ar, int32_t{});
+            default: return fn(ar, int64_t{});
+        }
+    };
+    if (vol.lossless() || (code & kLiftingBlock)) return by_width(LosslessArith{});
+    return by_width(LossyArith{vol.step_l2, vol.step_l1});
+}
+
+// Calls fn(std::integral_constant<int, level>) for a runtime level in 0..2.
+template <class Fn>
+inline void with_level(int level, Fn&& fn) {
+    switch (level) {
+        case 0: fn(std::integral_constant<int, 0>{}); break;
+        case 1: fn(std::integral_constant<int, 1>{}); break;
+        default: fn(std::integral_constant<int, 2>{}); break;
+    }
+}
+
+}  // namespace wvol::detail

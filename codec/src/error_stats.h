@@ -1,0 +1,71 @@
+// Encoder: the error of a decoded volume against its original (wvol.h, ErrorStats),
+// for EncodeStats and compare_volumes.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <type_traits>
+#include <vector>
+
+#include "parallel.h"
+#include "wvol/wvol.h"
+
+namespace wvol::detail {
+
+// Original-volume statistics for PSNR and SNR, over the finite voxels; returns their count.
+template <class T>
+uint64_t original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
+    const uint64_t kGrain = 1 << 20;
+    uint64_t parts = (n + kGrain - 1) / kGrain;
+    std::vector<double> sums(parts), sq(parts), mins(parts), maxs(parts), shifts(parts);
+    std::vector<uint64_t> counts(parts);
+    parallel_for(parts, threads, 1, [&](uint64_t p, int) {
+        uint64_t begin = p * kGrain, end = std::min(n, begin + kGrain), count = 0;
+        double shift = 0, s = 0, s2 = 0, mn = INFINITY, mx = -INFINITY;
+        for (uint64_t i = begin; i < end; ++i) {
+            double x = double(v[i]);
+            if constexpr (std::is_same_v<T, float>)
+                if (!std::isfinite(x)) continue;
+            if (count++ == 0) shift = x;
+            double dx = x - shift;
+            s += dx;
+            s2 += dx * dx;
+            mn = std::min(mn, x);
+            mx = std::max(mx, x);
+        }
+        // Sums about the chunk's first value, to merge without cancellation.
+        sums[p] = s;
+        sq[p] = s2;
+        mins[p] = mn;
+        maxs[p] = mx;
+        shifts[p] = shift;
+        counts[p] = count;
+    });
+    // Merge with Chan's parallel variance formula.
+    double count = 0, mean = 0, m2 = 0;
+    e.original_min = INFINITY;
+    e.original_max = -INFINITY;
+    for (uint64_t p = 0; p < parts; ++p) {
+        if (!counts[p]) continue;
+        double nb = double(counts[p]);
+        double mb = shifts[p] + sums[p] / nb;
+        double m2b = sq[p] - sums[p] * sums[p] / nb;
+        double delta = mb - mean;
+        double tot = count + nb;
+        mean += delta * nb / tot;
+        m2 += m2b + delta * delta * count * nb / tot;
+        count = tot;
+        e.original_min = std::min(e.original_min, mins[p]);
+        e.original_max = std::max(e.original_max, maxs[p]);
+    }
+    if (count == 0) e.original_min = e.original_max = 0;
+    e.original_variance = count > 0 ? std::max(0.0, m2 / count) : 0;
+    return uint64_t(count);
+}
+
+// The error measures from the summed squared error and the largest error over n voxels,
+// and the original's range and variance already in `e`.
+void finish_error_stats(ErrorStats& e, double sum_sq, double max_err, uint64_t n);
+
+}  // namespace wvol::detail

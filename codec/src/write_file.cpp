@@ -1,0 +1,173 @@
+// Encoder: the file (encoder.h, write_file; formats/wvol.md, "File layout"): the blocks'
+// records gathered into chunks and compressed in parallel, then the header, the block
+// index, the chunk table and the chunks, and last the index checksum, which covers the
+// header's geometry and scene too.
+#include <xxhash.h>
+#include <zstd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstring>
+#include <limits>
+#include <new>
+
+#include "encoder.h"
+#include "layout.h"
+#include "parallel.h"
+#include "scene_encode.h"
+
+namespace wvol::detail {
+namespace {
+
+struct Chunk {
+    std::vector<uint8_t> stored;  // the bytes in the file
+    uint32_t raw_size = 0;
+    ChunkCodec codec = ChunkCodec::kZstd;
+    uint64_t hash = 0;
+};
+
+// The records of blocks_per_chunk blocks at a time, concatenated and compressed; each
+// record's offset in its chunk goes to rec_offset.
+Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions& opt,
+                       std::vector<Chunk>& chunks, std::vector<uint32_t>& rec_offset) {
+    const uint64_t nblocks = blocks.size();
+    const uint32_t bpc = opt.blocks_per_chunk;
+    std::atomic<bool> failed{false};
+    const int workers = resolve_threads(opt.threads);
+    std::vector<ZSTD_CCtx*> ctx(size_t(workers), nullptr);
+    parallel_for(chunks.size(), workers, 1, [&](uint64_t ci, int w) {
+        const uint64_t b0 = ci * bpc, b1 = std::min(nblocks, b0 + bpc);
+        std::vector<uint8_t> raw;
+        for (uint64_t b = b0; b < b1; ++b) {
+            rec_offset[b] = uint32_t(raw.size());
+            raw.insert(raw.end(), blocks[b].record.begin(), blocks[b].record.end());
+        }
+        Chunk& ch = chunks[ci];
+        ch.raw_size = uint32_t(raw.size());
+        ZSTD_CCtx*& cctx = ctx[size_t(w)];
+        if (!cctx) cctx = ZSTD_createCCtx();
+        std::vector<uint8_t> z(ZSTD_compressBound(raw.size()));
+        const size_t zn =
+            cctx ? ZSTD_compressCCtx(cctx, z.data(), z.size(), raw.data(), raw.size(), opt.zstd_level)
+                 : size_t(-1);
+        if (ZSTD_isError(zn)) {
+            failed = true;
+            return;
+        }
+        if (zn < raw.size()) {
+            z.resize(zn);
+            ch.stored = std::move(z);
+            ch.codec = ChunkCodec::kZstd;
+        } else {
+            // Incompressible (noise): store as is, so the file never grows past the raw records.
+            ch.stored = std::move(raw);
+            ch.codec = ChunkCodec::kStored;
+        }
+        ch.hash = XXH64(ch.stored.data(), ch.stored.size(), 0);
+    });
+    for (auto* c : ctx) ZSTD_freeCCtx(c);
+    if (failed) return Status(ErrorCode::kOutOfMemory, "zstd compression failed");
+    return Status::Ok();
+}
+
+// What the header says of the blocks and chunks.
+struct Totals {
+    bool any_exact = false;  // major 2 then, else 1
+    uint64_t kept = 0;
+    uint32_t chunks = 0;
+    uint64_t payload_bytes = 0, file_bytes = 0;
+};
+
+// The header at h, all but the index checksum: fields, geometry (minor 1) and scene (minor 2).
+void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt, const Totals& totals,
+                  uint8_t* h) {
+    std::memcpy(h, kMagic, 8);
+    put_u16(h + hdr::kMajor, totals.any_exact ? kMajorVersion : kOldestMajorVersion);
+    put_u16(h + hdr::kMinor, plan.minor);
+    put_u32(h + hdr::kHeaderSize, plan.header_bytes);
+    put_u32(h + hdr::kDimX, plan.grid.dims.x);
+    put_u32(h + hdr::kDimY, plan.grid.dims.y);
+    put_u32(h + hdr::kDimZ, plan.grid.dims.z);
+    h[hdr::kVoxelType] = uint8_t(plan.type);
+    h[hdr::kTransform] = uint8_t(plan.transform);
+    h[hdr::kBlockLog2Off] = kBlockLog2;
+    for (int i = 0; i < 3; ++i) put_f64(h + hdr::kSpacing + 8 * i, vol.spacing[i]);
+    put_f32(h + hdr::kStepAverage, plan.step_avg);
+    put_f32(h + hdr::kStepLevel2, plan.step_l2);
+    put_f32(h + hdr::kStepLevel1, plan.step_l1);
+    put_f32(h + hdr::kKeepPercent, plan.keep);
+    put_u64(h + hdr::kKeptDetails, totals.kept);
+    put_u32(h + hdr::kBlocksPerChunk, opt.blocks_per_chunk);
+    put_u32(h + hdr::kChunkCount, totals.chunks);
+    put_u64(h + hdr::kPayloadBytes, totals.payload_bytes);
+    put_u64(h + hdr::kFileBytes, totals.file_bytes);
+    if (plan.minor >= 1) {
+        for (int i = 0; i < 3; ++i) put_f64(h + hdr::kOrigin + 8 * i, vol.origin[i]);
+        for (int i = 0; i < 9; ++i) put_f64(h + hdr::kDirection + 8 * i, vol.direction[i]);
+    }
+    if (plan.minor >= 2) write_scene(opt.scene, plan.header_bytes, h);
+}
+
+// The block index and the chunk table after the header, the chunks after them.
+void write_tables(const Plan& plan, const std::vector<BlockOut>& blocks, const std::vector<Chunk>& chunks,
+                  const std::vector<uint32_t>& rec_offset, uint64_t table_end, uint8_t* file) {
+    uint8_t* index = file + plan.header_bytes;
+    for (uint64_t b = 0; b < blocks.size(); ++b) {
+        uint8_t* e = index + b * kIndexEntryBytes;
+        put_u32(e, rec_offset[b]);
+        put_u32(e + 4, uint32_t(blocks[b].record.size()));
+        put_f32(e + 8, blocks[b].min);
+        put_f32(e + 12, blocks[b].max);
+    }
+    uint8_t* table = index + blocks.size() * kIndexEntryBytes;
+    uint64_t at = table_end + kChecksumBytes;
+    for (uint64_t ci = 0; ci < chunks.size(); ++ci) {
+        uint8_t* e = table + ci * kChunkEntryBytes;
+        put_u64(e, at);
+        put_u32(e + 8, uint32_t(chunks[ci].stored.size()));
+        put_u32(e + 12, chunks[ci].raw_size);
+        put_u64(e + 16, chunks[ci].hash);
+        e[24] = uint8_t(chunks[ci].codec);
+        std::memcpy(file + at, chunks[ci].stored.data(), chunks[ci].stored.size());
+        at += chunks[ci].stored.size();
+    }
+}
+
+}  // namespace
+
+Result<std::vector<uint8_t>> write_file(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt,
+                                        const std::vector<BlockOut>& blocks, EncodeStats& stats) {
+    const uint64_t nblocks = blocks.size();
+    const uint64_t nchunks = (nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
+    if (nchunks > std::numeric_limits<uint32_t>::max())
+        return Status(ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
+    std::vector<Chunk> chunks(nchunks);
+    std::vector<uint32_t> rec_offset(nblocks);
+    WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, chunks, rec_offset));
+
+    const uint64_t table_end = plan.header_bytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
+    Totals totals;
+    totals.chunks = uint32_t(nchunks);
+    totals.file_bytes = table_end + kChecksumBytes;
+    for (const Chunk& ch : chunks) {
+        totals.file_bytes += ch.stored.size();
+        totals.payload_bytes += ch.raw_size;
+    }
+    for (const BlockOut& b : blocks) {
+        totals.any_exact |= b.exact;
+        totals.kept += b.kept;
+    }
+    stats.kept_details = totals.kept;
+    std::vector<uint8_t> out;
+    try {
+        out.assign(totals.file_bytes, 0);
+    } catch (const std::bad_alloc&) {
+        return Status(ErrorCode::kOutOfMemory, "cannot allocate the output file");
+    }
+    write_header(plan, vol, opt, totals, out.data());
+    write_tables(plan, blocks, chunks, rec_offset, table_end, out.data());
+    put_u64(out.data() + table_end, XXH64(out.data(), table_end, 0));
+    return out;
+}
+
+}  // namespace wvol::detail
