@@ -82,15 +82,16 @@ void for_each_block_row(const T* src, const Dims& d, GridCoord o, const Dims& ex
 // both stay infinite when every voxel is NaN.
 template <class T>
 void block_voxel_range(const T* src, const Dims& d, GridCoord o, const Dims& ext, float& mn, float& mx) {
-    mn = std::numeric_limits<float>::infinity();
-    mx = -mn;
+    float lo = std::numeric_limits<float>::infinity(), hi = -lo;  // locals: float voxels may alias mn, mx
     for_each_block_row(src, d, o, ext, [&](const T* row) {
         for (uint32_t x = 0; x < ext.x; ++x) {
             const float f = float(row[x]);  // NaN compares false: left out
-            if (f < mn) mn = f;
-            if (f > mx) mx = f;
+            if (f < lo) lo = f;
+            if (f > hi) hi = f;
         }
     });
+    mn = lo;
+    mx = hi;
 }
 
 // The part of cell c (of the block at `o`) that lies inside the volume.

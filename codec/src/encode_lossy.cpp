@@ -33,6 +33,13 @@ struct Transformed {
     uint32_t smallest_bits = UINT32_MAX;  // the smallest nonzero weighted magnitude's bits
 };
 
+// Cell c of the block at `o` as floats, kept out of line: inlined into transform_block, its
+// only caller, it made the transform pass about 7% slower (GCC 12, cthead).
+template <class T>
+[[gnu::noinline]] void gather_floats(const T* src, const Dims& d, GridCoord o, uint32_t c, float* v) {
+    gather_cell(src, d, o, c, v, [](T x) { return float(x); });
+}
+
 // Pass 1 for block b: its coefficients into blk, those wholly in the padding set to 0,
 // their maxima into ma, and their weighted magnitudes into the histograms h (and hv).
 template <class T>
@@ -43,7 +50,7 @@ void transform_block(const T* src, const BlockGrid& grid, uint64_t b, float* blk
     float v[64];
     for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
         float* cc = blk + c * kCoefsPerCell;
-        gather_cell(src, grid.dims, o, c, v, [](T x) { return float(x); });
+        gather_floats(src, grid.dims, o, c, v);
         forward_average_cell(v, cc);
         sup.drop_padding(c, cc);
         ma[0] = std::max(ma[0], std::fabs(cc[0]));
@@ -148,22 +155,25 @@ void choose_steps(const Transformed& t, uint64_t nblocks, const Threshold& th, b
 }
 
 // Pass 4 for one cell's 64 coefficients `cc`: quantized into avg_q and cq, and `deq` the
-// values the decoder will see. A hidden block (`drop`) gives up what it would keep, ties
-// included, so that every other block keeps exactly what a normal encode keeps there.
-// Returns whether any detail is kept.
+// values the decoder will see; `tie_index` counts the ties met so far. A hidden block
+// (`drop`) gives up what it would keep, ties included, so that every other block keeps
+// exactly what a normal encode keeps there; `dropped` counts them. Returns whether any
+// detail is kept.
 bool quantize_cell(const float* cc, const Plan& plan, const Threshold& th, bool drop, uint64_t& tie_index,
                    int64_t& avg_q, int64_t* cq, float* deq, uint64_t& dropped) {
     const double a = std::nearbyint(double(cc[0]) / plan.step_avg);
     avg_q = int64_t(std::clamp(a, -2147483647.0, 2147483647.0));
     deq[0] = dequantize(avg_q, plan.step_avg);
     cq[0] = 0;
+    // The counters in locals: stores through cq could alias them.
+    uint64_t ties = tie_index, gave_up = dropped;
     bool any_detail = false;
     for (int i = 1; i < kCoefsPerCell; ++i) {
         const uint32_t bits = float_bits(weighted(cc, i));
         bool keep = bits > th.bits && bits != 0;
-        if (bits == th.bits && th.ties_needed) keep = tie_index++ < th.ties_needed;
+        if (bits == th.bits && th.ties_needed) keep = ties++ < th.ties_needed;
         if (keep && drop) {
-            ++dropped;
+            ++gave_up;
             keep = false;
         }
         if (!keep) {
@@ -179,6 +189,8 @@ bool quantize_cell(const float* cc, const Plan& plan, const Threshold& th, bool 
         deq[i] = dequantize(cq[i], step);
         any_detail = true;
     }
+    tie_index = ties;
+    dropped = gave_up;
     return any_detail;
 }
 
@@ -194,6 +206,7 @@ void measure_cell(const T* src, const Dims& d, GridCoord o, uint32_t c, const fl
         for (float& r : rec) r = deq[0];
     }
     const CellExtent ext(d, o, c);
+    float lo = mn, hi = mx;  // locals: float voxels may alias mn, mx
     double sse = 0, emax = 0;
     for (uint32_t z = 0; z < ext.nz; ++z)
         for (uint32_t y = 0; y < ext.ny; ++y) {
@@ -202,13 +215,15 @@ void measure_cell(const T* src, const Dims& d, GridCoord o, uint32_t c, const fl
             for (uint32_t x = 0; x < ext.nx; ++x) {
                 const T dv = to_voxel<T>(r[x]);
                 const float f = float(dv);
-                mn = std::min(mn, f);
-                mx = std::max(mx, f);
+                lo = std::min(lo, f);
+                hi = std::max(hi, f);
                 const double e = double(dv) - double(row[x]);
                 sse += e * e;
                 emax = std::max(emax, std::fabs(e));
             }
         }
+    mn = lo;
+    mx = hi;
     bo.sum_sq_err += sse;
     bo.max_err = std::max(bo.max_err, emax);
 }
