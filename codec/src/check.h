@@ -14,13 +14,15 @@
 
 namespace wvol::detail {
 
-inline void append_piece(std::string& out, std::string_view text) {
-    out += text;
-}
-// Integers in decimal, exactly as std::to_string writes them (uint8_t as a number).
+inline void append_piece(std::string& out, std::string_view text) { out += text; }
+
+// Integers, written in decimal exactly as std::to_string writes them (uint8_t as a number);
+// bool and char are left out, as a piece of either is more likely a slip than meant.
 template <class T>
-requires std::is_integral_v<T> &&
-    (!std::is_same_v<T, bool>)&&(!std::is_same_v<T, char>)void append_piece(std::string& out, T value) {
+concept Number = std::is_integral_v<T> && !std::is_same_v<T, bool> && !std::is_same_v<T, char>;
+
+template <Number T>
+void append_piece(std::string& out, T value) {
     out += std::to_string(value);
 }
 
