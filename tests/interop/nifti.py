@@ -9,60 +9,30 @@ nibabel's RAS (wvol's LPS with x and y negated).
 """
 import gzip
 import os
-import subprocess
 import sys
 import tempfile
 
 try:
     import numpy as np
     import nibabel as nib
+
+    from interop_common import data_files, read_nrrd_numpy, script_context, write_nrrd
 except ImportError as e:
     print(f"interop nifti: skipped: cannot import {e.name} ({e})")
     sys.exit(77)
 
-TOOLS, DATA = sys.argv[1], sys.argv[2]
-failures = []
+TOOLS, DATA, fail, run = script_context("nifti", sys.argv)
 
 
-def fail(message):
-    failures.append(message)
-    print("FAIL: " + message)
-
-
-def run(*args):
-    """Runs a wvol tool; a failure ends the case with the tool's message."""
-    tool = os.path.join(TOOLS, args[0])
-    p = subprocess.run([tool, *args[1:], "-q"], capture_output=True, text=True)
-    if p.returncode != 0:
-        raise RuntimeError(f"{args[0]} {' '.join(args[1:])}: exit {p.returncode}: {p.stderr.strip()}")
-
-
-def read_nrrd_numpy(path):
+def read_nrrd_xyz(path):
     """The source voxels by numpy, independent of wvol: (array x,y,z, spacing)."""
-    with open(path, "rb") as f:
-        blob = f.read()
-    head, _, body = blob.partition(b"\n\n")
-    fields = dict(line.split(": ", 1) for line in head.decode().splitlines()[1:] if ": " in line)
-    dtype = {"short": "<i2", "unsigned short": "<u2", "ushort": "<u2", "uchar": "u1", "float": "<f4"}[fields["type"]]
-    if "data file" in fields:
-        with open(os.path.join(os.path.dirname(path), fields["data file"]), "rb") as f:
-            body = f.read()
-    if fields["encoding"] == "gzip":
-        body = gzip.decompress(body)
-    sizes = [int(s) for s in fields["sizes"].split()]
-    spacing = tuple(float(s) for s in fields["spacings"].split())
-    a = np.frombuffer(body, dtype=dtype, count=int(np.prod(sizes))).reshape(sizes[::-1])
+    a, spacing = read_nrrd_numpy(path)
     return a.transpose(2, 1, 0), spacing
 
 
-def write_nrrd(path, array, spacing):
+def write_nrrd_xyz(path, array, spacing):
     """array x,y,z as an attached little-endian NRRD."""
-    x, y, z = array.shape
-    kind = {np.dtype("<i2"): "short", np.dtype("<u2"): "unsigned short"}[array.dtype]
-    header = (f"NRRD0004\ntype: {kind}\ndimension: 3\nsizes: {x} {y} {z}\n"
-              f"spacings: {' '.join(map(repr, spacing))}\nendian: little\nencoding: raw\n\n")
-    with open(path, "wb") as f:
-        f.write(header.encode() + np.ascontiguousarray(array.transpose(2, 1, 0)).tobytes())
+    write_nrrd(path, array.transpose(2, 1, 0), spacing)
 
 
 def source_affine(img):
@@ -171,7 +141,7 @@ def same_as_nrrd_path(tmp, headsq):
     for w in (a, b):
         out = w + ".nrrd"
         run("wvol-decode", w, "-o", out)
-        outs.append(read_nrrd_numpy(out))
+        outs.append(read_nrrd_xyz(out))
     (x, sx), (y, sy) = outs
     diff = int(np.max(np.abs(x.astype(np.int64) - y.astype(np.int64))))
     ok = x.shape == y.shape and diff == 0 and np.allclose(sx, sy, rtol=1e-6)
@@ -182,12 +152,7 @@ def same_as_nrrd_path(tmp, headsq):
 
 
 def main():
-    headsq = os.path.join(DATA, "headsq.nrrd")
-    cthead = os.path.join(DATA, "cthead.nhdr")
-    for p in (headsq, cthead):
-        if not os.path.exists(p):
-            print(f"interop nifti: skipped: {p} is missing")
-            sys.exit(77)
+    headsq, cthead = data_files("nifti", DATA, "headsq.nrrd", "cthead.nhdr")
     rng = np.random.default_rng(8)
     with tempfile.TemporaryDirectory(prefix="wvol_interop_nifti.") as tmp:
         cases = []
@@ -195,12 +160,12 @@ def main():
         def case(fn, *args):
             cases.append((fn, args))
 
-        head, head_spacing = read_nrrd_numpy(headsq)
+        head, head_spacing = read_nrrd_xyz(headsq)
         case(wvol_to_nibabel, tmp, "headsq", headsq, head, head_spacing)
-        ct, ct_spacing = read_nrrd_numpy(cthead)
+        ct, ct_spacing = read_nrrd_xyz(cthead)
         crop = np.ascontiguousarray(ct[80:176, 70:166, 40:72])
         crop_path = os.path.join(tmp, "cthead_crop.nrrd")
-        write_nrrd(crop_path, crop, ct_spacing)
+        write_nrrd_xyz(crop_path, crop, ct_spacing)
         case(wvol_to_nibabel, tmp, "cthead_crop", crop_path, crop, ct_spacing)
 
         shape = (40, 36, 20)
@@ -251,11 +216,7 @@ def main():
                 fn(*args)
             except Exception as e:  # a tool failed or a file did not load: report and go on
                 fail(f"{fn.__name__} {args[1] if len(args) > 1 else ''}: {e}")
-    if failures:
-        print(f"interop nifti: {len(failures)} failure(s)")
-        return 1
-    print("interop nifti: all cases passed")
-    return 0
+    return fail.summary()
 
 
 if __name__ == "__main__":

@@ -7,10 +7,8 @@ vtk, numpy or a data file is missing. VTK 9.1's MetaImage reader ignores Transfo
 so directions are checked in the header text wvol writes, against a hand-written
 ITK-style header.
 """
-import gzip
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 
@@ -19,51 +17,13 @@ try:
     from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
     from vtkmodules.vtkCommonDataModel import vtkImageData
     from vtkmodules.vtkIOImage import vtkMetaImageReader, vtkMetaImageWriter, vtkNrrdReader
+
+    from interop_common import data_files, read_nrrd_numpy, script_context, write_nrrd
 except ImportError as e:
     print(f"interop vtk: skipped: cannot import {e.name} ({e})")
     sys.exit(77)
 
-TOOLS, DATA = sys.argv[1], sys.argv[2]
-failures = []
-
-
-def fail(message):
-    failures.append(message)
-    print("FAIL: " + message)
-
-
-def run(*args):
-    """Runs a wvol tool; a failure ends the case with the tool's message."""
-    tool = os.path.join(TOOLS, args[0])
-    p = subprocess.run([tool, *args[1:], "-q"], capture_output=True, text=True)
-    if p.returncode != 0:
-        raise RuntimeError(f"{args[0]} {' '.join(args[1:])}: exit {p.returncode}: {p.stderr.strip()}")
-
-
-def read_nrrd_numpy(path):
-    """The source voxels by numpy, independent of both VTK and wvol: (array z,y,x, spacing)."""
-    with open(path, "rb") as f:
-        blob = f.read()
-    head, sep, body = blob.partition(b"\n\n")
-    fields = dict(line.split(": ", 1) for line in head.decode().splitlines()[1:] if ": " in line)
-    dtype = {"short": "<i2", "unsigned short": "<u2", "ushort": "<u2", "uchar": "u1"}[fields["type"]]
-    if "data file" in fields:
-        with open(os.path.join(os.path.dirname(path), fields["data file"]), "rb") as f:
-            body = f.read()
-    if fields["encoding"] == "gzip":
-        body = gzip.decompress(body)
-    sizes = [int(s) for s in fields["sizes"].split()]
-    spacing = tuple(float(s) for s in fields["spacings"].split())
-    return np.frombuffer(body, dtype=dtype, count=int(np.prod(sizes))).reshape(sizes[::-1]), spacing
-
-
-def write_nrrd(path, array, spacing):
-    z, y, x = array.shape
-    kind = {np.dtype("<i2"): "short", np.dtype("<u2"): "unsigned short"}[array.dtype]
-    header = (f"NRRD0004\ntype: {kind}\ndimension: 3\nsizes: {x} {y} {z}\n"
-              f"spacings: {' '.join(map(repr, spacing))}\nendian: little\nencoding: raw\n\n")
-    with open(path, "wb") as f:
-        f.write(header.encode() + np.ascontiguousarray(array).tobytes())
+TOOLS, DATA, fail, run = script_context("vtk", sys.argv)
 
 
 def vtk_read(reader_class, path):
@@ -99,17 +59,13 @@ def compare(case, got, want, spacing=None, want_spacing=None, origin=None, want_
         return
     diff = int(np.max(np.abs(got.astype(np.int64) - want.astype(np.int64)))) if got.size else 0
     geometry = []
-    if spacing is not None:
-        ds = max(abs(a - b) for a, b in zip(spacing, want_spacing))
-        geometry.append(f"spacing {tuple(spacing)} (|d| {ds:.3g})")
-        if ds > 1e-9:
-            fail(f"{case}: spacing {tuple(spacing)}, expected {tuple(want_spacing)}")
-            ok = False
-    if origin is not None:
-        do = max(abs(a - b) for a, b in zip(origin, want_origin))
-        geometry.append(f"origin {tuple(origin)} (|d| {do:.3g})")
-        if do > 1e-9:
-            fail(f"{case}: origin {tuple(origin)}, expected {tuple(want_origin)}")
+    for what, value, want_value in (("spacing", spacing, want_spacing), ("origin", origin, want_origin)):
+        if value is None:
+            continue
+        d = max(abs(a - b) for a, b in zip(value, want_value))
+        geometry.append(f"{what} {tuple(value)} (|d| {d:.3g})")
+        if d > 1e-9:
+            fail(f"{case}: {what} {tuple(value)}, expected {tuple(want_value)}")
             ok = False
     if diff != 0:
         fail(f"{case}: voxels differ, max |difference| {diff}")
@@ -205,12 +161,7 @@ def itk_direction(tmp, array):
 
 
 def main():
-    headsq = os.path.join(DATA, "headsq.nrrd")
-    cthead = os.path.join(DATA, "cthead.nhdr")
-    for path in (headsq, cthead):
-        if not os.path.exists(path):
-            print(f"interop vtk: skipped: {path} not found")
-            return 77
+    headsq, cthead = data_files("vtk", DATA, "headsq.nrrd", "cthead.nhdr")
     tmp = tempfile.mkdtemp(prefix="wvol-interop-vtk.")
     try:
         head, head_spacing = read_nrrd_numpy(headsq)
@@ -246,11 +197,7 @@ def main():
                 fail(str(e))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    if failures:
-        print(f"interop vtk: {len(failures)} failure(s)")
-        return 1
-    print("interop vtk: all cases passed")
-    return 0
+    return fail.summary()
 
 
 if __name__ == "__main__":
