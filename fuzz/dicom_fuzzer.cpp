@@ -8,8 +8,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "fuzz_util.h"
-#include "wvol/volume_io.h"
+#include "volume_checks.h"
 
 namespace {
 
@@ -43,10 +42,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     wvol::io::DicomReport report;
     auto v = wvol::io::read_dicom_series(scratch_dir(), {}, lim, &report);
     if (v.ok()) {
-        wvol::fuzz::accepted();
-        WVOL_FUZZ_CHECK(v->dims.count() <= lim.max_voxels);
+        wvol::fuzz::check_volume(*v, lim);
         WVOL_FUZZ_CHECK(v->dims.z == 1 && report.slices == 1);
-        WVOL_FUZZ_CHECK(v->data.size() == size_t(v->dims.count()) * wvol::voxel_size(v->type));
         WVOL_FUZZ_CHECK(v->type == wvol::VoxelType::kI16 || v->type == wvol::VoxelType::kF32);
     }
     return 0;

@@ -1,9 +1,6 @@
 // The NIfTI reader on arbitrary bytes (NIfTI-1 or NIfTI-2, plain or gzip): a clean error
 // or a volume whose size matches its header, under a voxel limit, with usable geometry.
-#include <cmath>
-
-#include "fuzz_util.h"
-#include "wvol/volume_io.h"
+#include "volume_checks.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     // The reader goes by content; the name only mirrors what a user would have.
@@ -13,13 +10,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     lim.max_voxels = uint64_t(1) << 22;
     auto v = wvol::io::read_nifti(path, lim);
     if (v.ok()) {
-        wvol::fuzz::accepted();
-        WVOL_FUZZ_CHECK(v->dims.count() <= lim.max_voxels);
-        WVOL_FUZZ_CHECK(v->data.size() == size_t(v->dims.count()) * wvol::voxel_size(v->type));
-        // What the writers and the codec require of geometry.
-        for (double s : v->spacing) WVOL_FUZZ_CHECK(std::isfinite(s) && s > 0);
-        for (double o : v->origin) WVOL_FUZZ_CHECK(std::isfinite(o));
-        for (double d : v->direction) WVOL_FUZZ_CHECK(std::isfinite(d));
+        wvol::fuzz::check_volume(*v, lim);
+        wvol::fuzz::check_geometry(*v);
     }
     return 0;
 }

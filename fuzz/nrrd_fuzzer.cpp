@@ -1,17 +1,12 @@
 // The NRRD reader on arbitrary bytes (attached header and payload, raw or gzip): a clean
 // error or a volume whose size matches its header, under a voxel limit.
-#include "fuzz_util.h"
-#include "wvol/volume_io.h"
+#include "volume_checks.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::string path = wvol::fuzz::scratch_file(data, size, ".nrrd");
     wvol::io::ReadLimits lim;
     lim.max_voxels = uint64_t(1) << 22;
     auto v = wvol::io::read_nrrd(path, lim);
-    if (v.ok()) {
-        wvol::fuzz::accepted();
-        WVOL_FUZZ_CHECK(v->dims.count() <= lim.max_voxels);
-        WVOL_FUZZ_CHECK(v->data.size() == size_t(v->dims.count()) * wvol::voxel_size(v->type));
-    }
+    if (v.ok()) wvol::fuzz::check_volume(*v, lim);
     return 0;
 }
