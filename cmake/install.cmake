@@ -26,6 +26,7 @@ endfunction()
 # The codec's headers are installed by codec/CMakeLists.txt, the whole of include/wvol.
 wvol_install_part(codec wvol_codec)
 if(TARGET wvol_formats)
+  install(FILES ${PROJECT_SOURCE_DIR}/cmake/wvol_niftiio.cmake DESTINATION ${WVOL_CMAKE_DIR})
   wvol_install_part(formats wvol_formats
     ${PROJECT_SOURCE_DIR}/formats/io/include/wvol/volume_io.h ${PROJECT_SOURCE_DIR}/formats/io/include/wvol/image_io.h)
 endif()

@@ -1,22 +1,14 @@
 # What wvol::formats links: zlib, libpng, OpenEXR, niftiio and, when it was built with
-# it, GDCM. Debian 12's NIFTIConfig.cmake names files outside the multiarch directory, so
-# niftiio is found by hand, as the build does (formats/CMakeLists.txt).
+# it, GDCM.
 include(CMakeFindDependencyMacro)
 find_dependency(ZLIB)
 find_dependency(PNG)
 find_dependency(OpenEXR CONFIG)
-if(NOT TARGET wvol_niftiio)
-  find_path(WVOL_NIFTI_INCLUDE_DIR nifti2_io.h PATH_SUFFIXES nifti)
-  find_library(WVOL_NIFTI2_LIBRARY nifti2)
-  find_library(WVOL_ZNZ_LIBRARY znz)
-  if(NOT WVOL_NIFTI_INCLUDE_DIR OR NOT WVOL_NIFTI2_LIBRARY OR NOT WVOL_ZNZ_LIBRARY)
-    set(wvol_FOUND FALSE)
-    set(wvol_NOT_FOUND_MESSAGE "wvol::formats needs niftiio (libnifti2-dev)")
-    return()
-  endif()
-  add_library(wvol_niftiio INTERFACE IMPORTED)
-  target_include_directories(wvol_niftiio INTERFACE ${WVOL_NIFTI_INCLUDE_DIR})
-  target_link_libraries(wvol_niftiio INTERFACE ${WVOL_NIFTI2_LIBRARY} ${WVOL_ZNZ_LIBRARY} ZLIB::ZLIB m)
+include("${CMAKE_CURRENT_LIST_DIR}/wvol_niftiio.cmake")
+if(NOT WVOL_NIFTIIO_FOUND)
+  set(wvol_FOUND FALSE)
+  set(wvol_NOT_FOUND_MESSAGE "wvol::formats needs niftiio (libnifti2-dev)")
+  return()
 endif()
 if(@WVOL_WITH_GDCM@)
   find_dependency(GDCM CONFIG)

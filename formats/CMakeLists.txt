@@ -3,19 +3,10 @@ find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 
-# NIfTI through niftiio (libnifti2-dev). Debian 12's NIFTIConfig.cmake names files under
-# /usr/lib instead of the multiarch directory, so find_package(NIFTI) fails there: find the
-# library and header directly.
-find_path(WVOL_NIFTI_INCLUDE_DIR nifti2_io.h PATH_SUFFIXES nifti)
-find_library(WVOL_NIFTI2_LIBRARY nifti2)
-find_library(WVOL_ZNZ_LIBRARY znz)
-if(NOT WVOL_NIFTI_INCLUDE_DIR OR NOT WVOL_NIFTI2_LIBRARY OR NOT WVOL_ZNZ_LIBRARY)
+include(${PROJECT_SOURCE_DIR}/cmake/wvol_niftiio.cmake)
+if(NOT WVOL_NIFTIIO_FOUND)
   message(FATAL_ERROR "niftiio not found: install libnifti2-dev (scripts/install-deps.sh core)")
 endif()
-add_library(wvol_niftiio INTERFACE IMPORTED)
-target_include_directories(wvol_niftiio INTERFACE ${WVOL_NIFTI_INCLUDE_DIR})
-target_link_libraries(wvol_niftiio INTERFACE ${WVOL_NIFTI2_LIBRARY} ${WVOL_ZNZ_LIBRARY} ZLIB::ZLIB m)
-target_compile_definitions(wvol_niftiio INTERFACE HAVE_ZLIB)
 
 # DICOM series through GDCM (libgdcm-dev): optional, on when found.
 find_package(GDCM CONFIG QUIET)
