@@ -4,15 +4,32 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "cell_decode.h"
 #include "parallel.h"
 #include "volume_impl.h"
 
 namespace wvol::detail {
+
+// sum + v in binary64, with the NaN bits formats/wvol.md makes normative ("Exact blocks of
+// a transform-1 file") written out rather than left to the order in which the compiler
+// hands the operands to the FPU: the first NaN voxel, quieted, stays; inf - inf is
+// 0xFFC00000.
+template <class T>
+double add_voxel(double sum, T v) {
+    if constexpr (std::is_same_v<T, float>) {
+        if (std::isnan(sum)) return sum;
+        if (std::isnan(v)) return double(std::bit_cast<float>(std::bit_cast<uint32_t>(v) | 0x00400000u));
+        if (std::isinf(sum) && std::isinf(v) && (sum > 0) != (v > 0))
+            return double(std::bit_cast<float>(0xFFC00000u));
+    }
+    return sum + double(v);
+}
 
 // Exact blocks of a lossy file keep the lossy meaning of levels 1 and 2, the mean of the
 // decoded voxels, rather than the lifting transform's nested floor means: `in` holds a
@@ -31,8 +48,8 @@ void mean_down(const T* in, int n, const Dims& inside, int level, T* out) {
                 for (int k = 0; k < f; ++k)
                     for (int j = 0; j < f; ++j)
                         for (int i = 0; i < f; ++i)
-                            sum += double(in[(at(z * f + k, inside.z) * n + at(y * f + j, inside.y)) * n +
-                                             at(x * f + i, inside.x)]);
+                            sum = add_voxel(sum, in[(at(z * f + k, inside.z) * n + at(y * f + j, inside.y)) * n +
+                                                    at(x * f + i, inside.x)]);
                 out[(size_t(z) * m + y) * m + x] = to_voxel<T>(float(sum / double(f * f * f)));
             }
 }

@@ -214,7 +214,8 @@ public:
 
     // Cell (cx, cy, cz) (cell units: 4 voxels) into `out`: 64 values at level 0 (4^3, x
     // fastest), 8 at level 1, 1 at level 2. Cells at the volume's edge include padding.
-    // Coordinates must be inside the cell grid; no checks on this hot path.
+    // Coordinates must be inside the volume's cell grid, ceil(dim / 4) cells along each axis
+    // (a cell wholly in an edge block's padding is outside it); no checks on this hot path.
     void cell(uint32_t cx, uint32_t cy, uint32_t cz, void* out, int level = 0) const;
 
     // Unit block (bx, by, bz): 16^3, 8^3 or 4^3 values, x fastest, padding included.
