@@ -93,11 +93,19 @@ std::vector<bool> hidden_blocks(const std::vector<uint8_t>& voxels, wvol::VoxelT
     return hidden;
 }
 
-}  // namespace
+// One fuzz input: the volume and how to code it.
+struct Case {
+    wvol::VoxelType type;
+    wvol::Dims dims;
+    uint8_t keep_byte, scene_byte;
+    uint16_t picks[4] = {};
+    std::vector<uint8_t> voxels;
+};
 
-extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+Case read_case(const uint8_t* data, size_t size) {
     wvol::fuzz::Input in(data, size);
-    const auto type = static_cast<wvol::VoxelType>(1 + in.take<uint8_t>() % 4);  // kU8 .. kF32
+    Case c;
+    c.type = static_cast<wvol::VoxelType>(1 + in.take<uint8_t>() % 4);  // kU8 .. kF32
     // Any size up to 40, but mostly up to 17 (one block, or one plus a sliver), where a run
     // costs a few blocks rather than 27: three quarters of the byte values map there.
     auto extent = [&in] {
@@ -105,74 +113,45 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         return b < 192 ? 1u + b % 17u : 1u + b % 40u;
     };
     const uint32_t dx = extent(), dy = extent(), dz = extent();
-    const wvol::Dims d{dx, dy, dz};
-    const uint8_t keep_byte = in.take<uint8_t>();
+    c.dims = {dx, dy, dz};
+    c.keep_byte = in.take<uint8_t>();
     // A scene from bit 7: one interval, or two (bit 0), between voxels the next bytes pick;
     // bit 1 spends the details on the visible blocks.
-    const uint8_t scene_byte = in.take<uint8_t>();
-    uint16_t picks[4] = {};
-    if (scene_byte & 0x80)
-        for (int k = 0; k < 2 + 2 * (scene_byte & 1); ++k) picks[k] = in.take<uint16_t>();
-    const size_t vs = wvol::voxel_size(type);
-    std::vector<uint8_t> voxels(size_t(d.count()) * vs);
+    c.scene_byte = in.take<uint8_t>();
+    if (c.scene_byte & 0x80)
+        for (int k = 0; k < 2 + 2 * (c.scene_byte & 1); ++k) c.picks[k] = in.take<uint16_t>();
+    c.voxels.resize(size_t(c.dims.count()) * wvol::voxel_size(c.type));
     // The voxels: the rest of the input, repeated; zeros when there is none.
-    for (size_t i = 0; i < voxels.size() && in.rest_size(); ++i) voxels[i] = in.rest()[i % in.rest_size()];
+    for (size_t i = 0; i < c.voxels.size() && in.rest_size(); ++i) c.voxels[i] = in.rest()[i % in.rest_size()];
+    return c;
+}
 
-    wvol::VolumeView view;
-    view.data = voxels.data();
-    view.type = type;
-    view.dims = d;
-    wvol::EncodeOptions eo;
-    eo.lossless = keep_byte >= 200;
-    eo.keep_percent = 1 + keep_byte % 100;  // 1 .. 100
-    eo.blocks_per_chunk = 1 + keep_byte % 7;
-    eo.threads = 1;
+// Encodes on `threads` and on the other count (the bytes must match), validates and opens.
+wvol::Result<wvol::CompressedVolume> encode_twice(const wvol::VolumeView& view, wvol::EncodeOptions eo,
+                                                 std::vector<uint8_t>& bytes, wvol::EncodeStats* stats) {
     auto a = wvol::encode(view, eo);
-    if (!a.ok()) return 0;  // e.g. refused input; never a crash
-    wvol::fuzz::accepted();
-    eo.threads = 2;
+    if (!a.ok()) return a.status();
+    eo.threads = eo.threads == 1 ? 2 : 1;
     auto b = wvol::encode(view, eo);
-    WVOL_FUZZ_CHECK(b.ok());
-    WVOL_FUZZ_CHECK(a->bytes == b->bytes);
-
+    WVOL_FUZZ_CHECK(b.ok() && a->bytes == b->bytes);
+    bytes = std::move(a->bytes);
+    if (stats) *stats = a->stats;
     wvol::OpenOptions o;
     o.threads = 1;
-    WVOL_FUZZ_CHECK(wvol::validate(a->bytes.data(), a->bytes.size(), o).ok());
-    auto v = wvol::CompressedVolume::from_bytes(a->bytes.data(), a->bytes.size(), o);
+    WVOL_FUZZ_CHECK(wvol::validate(bytes.data(), bytes.size(), o).ok());
+    auto v = wvol::CompressedVolume::from_bytes(bytes.data(), bytes.size(), o);
     WVOL_FUZZ_CHECK(v.ok());
-    std::vector<uint8_t> out(voxels.size());
-    WVOL_FUZZ_CHECK(v->decode(out.data(), out.size(), 1).ok());
-    if (eo.lossless) {
-        WVOL_FUZZ_CHECK(out == voxels);
-        return 0;
-    }
-    check_lossy(voxels, out, type, d, *v);
-    if (!(scene_byte & 0x80)) return 0;
+    return v;
+}
 
-    wvol::EncodeOptions so = eo;
-    for (int k = 0; k < 1 + (scene_byte & 1); ++k) {
-        const double p = get(voxels, type, picks[2 * k] % d.count()), q = get(voxels, type, picks[2 * k + 1] % d.count());
-        if (std::isnan(p) || std::isnan(q)) return 0;
-        so.scene.visible.push_back({std::min(p, q), std::max(p, q)});
-    }
-    so.spend_on_visible = scene_byte & 2;
-    auto sa = wvol::encode(view, so);
-    WVOL_FUZZ_CHECK(sa.ok());
-    so.threads = 1;
-    auto sb = wvol::encode(view, so);
-    WVOL_FUZZ_CHECK(sb.ok() && sa->bytes == sb->bytes);
-    WVOL_FUZZ_CHECK(wvol::validate(sa->bytes.data(), sa->bytes.size(), o).ok());
-    auto sv = wvol::CompressedVolume::from_bytes(sa->bytes.data(), sa->bytes.size(), o);
-    WVOL_FUZZ_CHECK(sv.ok());
-    WVOL_FUZZ_CHECK(sv->info().scene_visible.size() == so.scene.visible.size());
-    std::vector<uint8_t> sout(voxels.size());
-    WVOL_FUZZ_CHECK(sv->decode(sout.data(), sout.size(), 1).ok());
-    check_lossy(voxels, sout, type, d, *sv);
-    const std::vector<bool> hidden = hidden_blocks(voxels, type, d, so.scene.visible);
-    WVOL_FUZZ_CHECK(sa->stats.hidden_blocks <= uint64_t(std::count(hidden.begin(), hidden.end(), true)));
-    // Blocks not hidden decode as without the scene (unless the details were spent on them).
-    // A hidden block keeps only its cell averages, so each of its cells is one value, or it
-    // is exact (a block that needs to be, e.g. with NaN, stays so).
+// Blocks not hidden decode as without the scene (unless the details were spent on them).
+// A hidden block keeps only its cell averages, so each of its cells is one value, or it is
+// exact (a block that needs to be, e.g. with NaN, stays so). Returns, per block, whether it
+// was lossy without the scene.
+std::vector<uint8_t> check_hidden_blocks(const Case& c, const std::vector<bool>& hidden, const std::vector<uint8_t>& out,
+                                         const std::vector<uint8_t>& sout, bool spend_on_visible) {
+    const wvol::Dims& d = c.dims;
+    const size_t vs = wvol::voxel_size(c.type);
     const wvol::BlockGrid grid(d);
     std::vector<uint8_t> exact(hidden.size(), 1), flat(hidden.size(), 1), lossy_before(hidden.size(), 0);
     for (uint64_t i = 0; i < d.count(); ++i) {
@@ -180,28 +159,86 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         const uint64_t b = block_of(grid, x, y, z);
         const uint8_t* got = &sout[i * vs];
         if (!hidden[b]) {
-            if (!so.spend_on_visible) WVOL_FUZZ_CHECK(std::memcmp(&out[i * vs], got, vs) == 0);
+            if (!spend_on_visible) WVOL_FUZZ_CHECK(std::memcmp(&out[i * vs], got, vs) == 0);
             continue;
         }
         const uint64_t corner = (uint64_t(z & ~3u) * d.y + (y & ~3u)) * d.x + (x & ~3u);  // of its cell
-        exact[b] &= std::memcmp(got, &voxels[i * vs], vs) == 0;
+        exact[b] &= std::memcmp(got, &c.voxels[i * vs], vs) == 0;
         flat[b] &= std::memcmp(got, &sout[corner * vs], vs) == 0;
-        lossy_before[b] |= std::memcmp(&out[i * vs], &voxels[i * vs], vs) != 0;
+        lossy_before[b] |= std::memcmp(&out[i * vs], &c.voxels[i * vs], vs) != 0;
     }
     for (size_t b = 0; b < hidden.size(); ++b)
         if (hidden[b]) WVOL_FUZZ_CHECK(exact[b] || flat[b]);
-    if (so.spend_on_visible) return 0;
-    // And the averages it keeps are those of its lossy record without the scene. (A block
-    // coded exactly without the scene, its record being longer than its voxels, has a
-    // short record once hidden: its level 2 then comes from other numbers.)
-    const wvol::Dims cells = v->dims_at_level(2);
+    return lossy_before;
+}
+
+// The averages a hidden block keeps are those of its lossy record without the scene. (A
+// block coded exactly without the scene, its record being longer than its voxels, has a
+// short record once hidden: its level 2 then comes from other numbers.)
+void check_hidden_averages(const Case& c, const std::vector<bool>& hidden, const std::vector<uint8_t>& lossy_before,
+                           const wvol::CompressedVolume& v, const wvol::CompressedVolume& sv) {
+    const size_t vs = wvol::voxel_size(c.type);
+    const wvol::BlockGrid grid(c.dims);
+    const wvol::Dims cells = v.dims_at_level(2);
     const size_t avg_bytes = size_t(cells.count()) * vs;
     std::vector<uint8_t> avg(avg_bytes), savg(avg_bytes);
-    WVOL_FUZZ_CHECK(v->decode(avg.data(), avg_bytes, 1, 2).ok() && sv->decode(savg.data(), avg_bytes, 1, 2).ok());
-    for (uint64_t c = 0; c < cells.count(); ++c) {
-        const auto [x, y, z] = coords(c, cells);
+    WVOL_FUZZ_CHECK(v.decode(avg.data(), avg_bytes, 1, 2).ok() && sv.decode(savg.data(), avg_bytes, 1, 2).ok());
+    for (uint64_t k = 0; k < cells.count(); ++k) {
+        const auto [x, y, z] = coords(k, cells);
         const uint64_t b = block_of(grid, wvol::kCellEdge * x, wvol::kCellEdge * y, wvol::kCellEdge * z);
-        if (!hidden[b] || lossy_before[b]) WVOL_FUZZ_CHECK(std::memcmp(&avg[c * vs], &savg[c * vs], vs) == 0);
+        if (!hidden[b] || lossy_before[b]) WVOL_FUZZ_CHECK(std::memcmp(&avg[k * vs], &savg[k * vs], vs) == 0);
     }
+}
+
+// The lossy case once more with a scene taken from its own voxels.
+void check_scene(const Case& c, const wvol::VolumeView& view, wvol::EncodeOptions so, const std::vector<uint8_t>& out,
+                 const wvol::CompressedVolume& v) {
+    const uint64_t n = c.dims.count();
+    for (int k = 0; k < 1 + (c.scene_byte & 1); ++k) {
+        const double p = get(c.voxels, c.type, c.picks[2 * k] % n), q = get(c.voxels, c.type, c.picks[2 * k + 1] % n);
+        if (std::isnan(p) || std::isnan(q)) return;
+        so.scene.visible.push_back({std::min(p, q), std::max(p, q)});
+    }
+    so.spend_on_visible = c.scene_byte & 2;
+    so.threads = 2;
+    std::vector<uint8_t> bytes;
+    wvol::EncodeStats stats;
+    auto sv = encode_twice(view, so, bytes, &stats);
+    WVOL_FUZZ_CHECK(sv.ok());
+    WVOL_FUZZ_CHECK(sv->info().scene_visible.size() == so.scene.visible.size());
+    std::vector<uint8_t> sout(c.voxels.size());
+    WVOL_FUZZ_CHECK(sv->decode(sout.data(), sout.size(), 1).ok());
+    check_lossy(c.voxels, sout, c.type, c.dims, *sv);
+    const std::vector<bool> hidden = hidden_blocks(c.voxels, c.type, c.dims, so.scene.visible);
+    WVOL_FUZZ_CHECK(stats.hidden_blocks <= uint64_t(std::count(hidden.begin(), hidden.end(), true)));
+    const std::vector<uint8_t> lossy_before = check_hidden_blocks(c, hidden, out, sout, so.spend_on_visible);
+    if (!so.spend_on_visible) check_hidden_averages(c, hidden, lossy_before, v, *sv);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+    const Case c = read_case(data, size);
+    wvol::VolumeView view;
+    view.data = c.voxels.data();
+    view.type = c.type;
+    view.dims = c.dims;
+    wvol::EncodeOptions eo;
+    eo.lossless = c.keep_byte >= 200;
+    eo.keep_percent = 1 + c.keep_byte % 100;  // 1 .. 100
+    eo.blocks_per_chunk = 1 + c.keep_byte % 7;
+    eo.threads = 1;
+    std::vector<uint8_t> bytes;
+    auto v = encode_twice(view, eo, bytes, nullptr);
+    if (!v.ok()) return 0;  // e.g. refused input; never a crash
+    wvol::fuzz::accepted();
+    std::vector<uint8_t> out(c.voxels.size());
+    WVOL_FUZZ_CHECK(v->decode(out.data(), out.size(), 1).ok());
+    if (eo.lossless) {
+        WVOL_FUZZ_CHECK(out == c.voxels);
+        return 0;
+    }
+    check_lossy(c.voxels, out, c.type, c.dims, *v);
+    if (c.scene_byte & 0x80) check_scene(c, view, eo, out, *v);
     return 0;
 }
