@@ -15,15 +15,16 @@ CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -D
   -DWVOL_BUILD_FUZZERS=OFF -DWVOL_WITH_MPI=OFF "-DCMAKE_C_FLAGS=$flags" "-DCMAKE_CXX_FLAGS=$flags" \
   "-DCMAKE_EXE_LINKER_FLAGS=-fprofile-instr-generate" > "$build.configure.log" 2>&1 \
   || { cat "$build.configure.log"; exit 1; }
+reader="codec/src/read_header.cpp codec/src/read_tables.cpp codec/src/open.cpp codec/src/expand_record.cpp"
 declare -A sources=(
-  [decode_fuzzer]="codec/src/decode.cpp"
-  [access_fuzzer]="codec/src/decode.cpp"
-  [roundtrip_fuzzer]="codec/src/encode.cpp codec/src/decode.cpp"
-  [nrrd_fuzzer]="formats/io/src/nrrd.cpp"
-  [tf_fuzzer]="render/src/transfer_function.cpp"
-  [metaimage_fuzzer]="formats/io/src/metaimage.cpp"
-  [nifti_fuzzer]="formats/io/src/nifti.cpp"
-  [dicom_fuzzer]="formats/io/src/dicom.cpp"
+  [decode_fuzzer]="$reader"
+  [access_fuzzer]="$reader codec/src/access.cpp"
+  [roundtrip_fuzzer]="codec/src/encode.cpp codec/src/encode_lossy.cpp codec/src/threshold.cpp codec/src/scene_encode.cpp codec/src/write_record.cpp $reader"
+  [nrrd_fuzzer]="formats/io/src/nrrd.cpp formats/io/src/inflate.cpp"
+  [tf_fuzzer]="render/src/transfer_function.cpp render/src/tf_paraview.cpp render/src/tf_slicer.cpp render/src/tf_table.cpp render/src/tf_util.cpp render/src/vtk_curve.cpp"
+  [metaimage_fuzzer]="formats/io/src/metaimage.cpp formats/io/src/inflate.cpp"
+  [nifti_fuzzer]="formats/io/src/nifti.cpp formats/io/src/inflate.cpp"
+  [dicom_fuzzer]="formats/io/src/dicom.cpp formats/io/src/dicom_structure.cpp formats/io/src/dicom_slice.cpp formats/io/src/dicom_arrange.cpp formats/io/src/dicom_pixels.cpp"
 )
 for t in ${TARGETS:-decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer metaimage_fuzzer nifti_fuzzer dicom_fuzzer}; do
   cmake --build "$build" -j"$(nproc)" --target "${t}_replay" -- --no-print-directory > /dev/null
