@@ -40,6 +40,7 @@
 
 #include "layout.h"
 #include "block_gather.h"
+#include "dispatch.h"
 #include "digest.h"
 // test_util.h checks with doctest; this generator is no doctest binary.
 #define DOCTEST_CONFIG_DISABLE
@@ -1168,17 +1169,6 @@ Bytes model_level(const Bytes& file, const Bytes& voxels, const Dims& d, int lev
     return out;
 }
 
-template <class Fn>
-auto with_type(VoxelType type, Fn&& fn) {
-    switch (type) {
-        case VoxelType::kU8: return fn(uint8_t{});
-        case VoxelType::kI16: return fn(int16_t{});
-        case VoxelType::kU16: return fn(uint16_t{});
-        case VoxelType::kF32: break;
-    }
-    return fn(float{});
-}
-
 // The levels.txt row of a golden, "<type> <x> <y> <z> <xxh64>" for level 1 then level 2,
 // once decode() at either thread count reproduces the model at both levels.
 std::string level_row(const std::string& name, const Bytes& file) {
@@ -1194,7 +1184,7 @@ std::string level_row(const std::string& name, const Bytes& file) {
             !cv->decode(again.data(), again.size(), 4, level).ok())
             die(name + ": decode at level " + std::to_string(level) + " failed");
         if (again != got) die(name + ": level " + std::to_string(level) + " depends on the thread count");
-        const Bytes want = with_type(
+        const Bytes want = L::by_type(
             info.type, [&](auto tag) { return model_level<decltype(tag)>(file, voxels, info.dims, level); });
         const auto diff = std::mismatch(got.begin(), got.end(), want.begin());
         if (diff.first != got.end()) {
