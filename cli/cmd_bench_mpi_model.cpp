@@ -1,6 +1,7 @@
 // `wvol bench mpi-model RUN.json...`: the tile-pool model of wvol/eval/bench_mpi_model.h,
 // its CSVs and charts. Each RUN.json is `wvol render --json` of one process (one thread
 // gives single-core tile times).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -30,7 +31,10 @@ int cmd_bench_mpi_model(int argc, char** argv) {
     app.add_option("--ranks", ranks_arg, "rank counts (default 1,2,4,...,1024)");
     app.add_option("--latency-us", latency_us, "one-way latency in microseconds (with --bandwidth-mbps)");
     app.add_option("--bandwidth-mbps", bandwidth_mbps, "bandwidth in MB/s");
-    app.add_option("--tiles-at", tiles_at, "rank count whose tiles per rank are listed (default 64)");
+    CLI::Option* tiles_opt = app.add_option(
+        "--tiles-at", tiles_at,
+        "rank count, one of --ranks, whose tiles per rank are listed (default 64, or the largest of "
+        "--ranks)");
     app.add_option("--out", out_dir,
                    "folder for mpi-model.csv and mpi-model-tiles.csv (default bench/results)");
     app.add_option("--charts", charts_dir, "folder for the charts (default bench/charts; '' for none)");
@@ -47,6 +51,12 @@ int cmd_bench_mpi_model(int argc, char** argv) {
         if (!(r >= 1 && r <= 1 << 20 && r == std::floor(r)))
             return report_error(tool, "", "--ranks: counts must be whole numbers from 1 to 2^20"), kExitUsage;
         ranks.push_back(int(r));
+    }
+    // The tiles chart draws the listed count: one the model has not run draws nothing.
+    if (std::find(ranks.begin(), ranks.end(), tiles_at) == ranks.end()) {
+        if (tiles_opt->count() > 0)
+            return report_error(tool, "", "--tiles-at must be one of the --ranks counts"), kExitUsage;
+        tiles_at = *std::max_element(ranks.begin(), ranks.end());
     }
     std::vector<eval::Network> nets = eval::default_networks();
     if (latency_us >= 0 || bandwidth_mbps > 0) {

@@ -30,7 +30,8 @@ bool ends_with(const std::string& s, const char* suffix) {
 
 void add_render_flags(CLI::App& app, RenderArgs& a) {
     app.add_option("INPUT", a.input,
-                   ".wvol file, or an original volume (.nrrd, .nhdr, raw with --dims/--type)")
+                   ".wvol file, or an original volume: .nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz, a directory "
+                   "of DICOM slices, or raw with --dims and --type")
         ->required();
     app.add_option("-o,--output", a.output, "image: .png (sRGB, 8-bit) or .exr (linear, premultiplied)")
         ->required();

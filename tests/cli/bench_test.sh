@@ -54,6 +54,12 @@ expect_ok "bench mpi-model" "$bin/wvol" bench mpi-model run16.json run32.json --
   --charts charts --script "$src/bench/mpi_model.gp"
 all_files "bench mpi-model CSV and charts" mpi/mpi-model.csv mpi/mpi-model-tiles.csv charts/mpi-model-speedup.png \
   charts/mpi-model-efficiency.svg charts/mpi-model-time.png charts/mpi-model-tiles.svg
+# Without --tiles-at, the tiles chart lists the largest count of --ranks (the default, 64, is not there).
+expect_ok "bench mpi-model, tiles at the largest rank count" "$bin/wvol" bench mpi-model run16.json --ranks 1,2 \
+  --out mpi2 --charts charts2 --script "$src/bench/mpi_model.gp"
+all_files "bench mpi-model tiles chart without --tiles-at" charts2/mpi-model-tiles.svg
+expect_fail "bench mpi-model --tiles-at not in --ranks" 2 "tiles-at must be one of" "$bin/wvol" bench mpi-model \
+  run16.json --ranks 1,2 --tiles-at 3 --out mpi3 --charts ''
 
 # The sweep's charts come from the script built into the binary (bench/charts.gp).
 expect_ok "report --sweep with charts" "$bin/wvol" report head.nrrd --sweep 3,7 --out sweep --repeat 1 -q
