@@ -33,8 +33,7 @@ int cmd_bench_render(int argc, char** argv) {
     app.add_flag("-f,--force", force, "overwrite images");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
 
-    char xc;  // any separator: "512x1024", "512,1024"
-    if (std::sscanf(size.c_str(), "%u%c%u", &o.render.width, &xc, &o.render.height) != 3)
+    if (!parse_size(size, o.render.width, o.render.height) || o.render.width == 0 || o.render.height == 0)
         return report_error(tool, "", "--size takes WIDTHxHEIGHT"), kExitUsage;
     o.render.threads = threads;
     o.render.tile = tile;

@@ -36,6 +36,7 @@ expect_ok "bench render (with VTK)" "$bin/wvol" bench render head.nrrd --keep 7 
 json_ok out.txt && [[ $(grep -c '"name"' out.txt) -eq 5 ]] && grep -q '"VTK' out.txt &&
   ok "bench render: five contenders, VTK among them" || bad "bench render JSON" "$(grep '"name"' out.txt)"
 all_files "bench render images" images/reference-skin.png images/raw-skin.png images/keep7-skin.png images/vtk-skin.png
+expect_fail "bench render --size takes WIDTHxHEIGHT" 2 "WIDTHxHEIGHT" "$bin/wvol" bench render head.nrrd --size 32,48
 
 expect_ok "bench lod" "$bin/wvol" bench lod head.nrrd --sizes 32x32,48x48 --frames 1 -T 1 --csv lod.csv --charts charts \
   --script "$src/bench/lod.gp" --title head
