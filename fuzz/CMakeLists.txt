@@ -19,7 +19,8 @@ set(WVOL_FUZZ_LIBS_dicom_fuzzer wvol_formats)
 # Seeds read from elsewhere in the tree (not copied into fuzz/corpus).
 set(WVOL_FUZZ_SEEDS_decode_fuzzer ${PROJECT_SOURCE_DIR}/formats/testvectors/v1.0
   ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.0 ${PROJECT_SOURCE_DIR}/formats/testvectors/v1.1
-  ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.1 ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.2 ${PROJECT_SOURCE_DIR}/formats/testvectors/must-fail)
+  ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.1 ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.2
+  ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.9 ${PROJECT_SOURCE_DIR}/formats/testvectors/must-fail)
 
 include(CheckCXXSourceCompiles)
 set(CMAKE_REQUIRED_FLAGS "-fsanitize=fuzzer")

@@ -1779,6 +1779,88 @@ std::vector<MustFail> make_must_fail_minor2(const std::map<std::string, Bytes>& 
     return out;
 }
 
+// ---------------------------------------------------------------------------------
+// A file of a later minor
+// ---------------------------------------------------------------------------------
+// The minor of the later-minor golden: high enough that the format will not reach it soon.
+// A reader that comes to know it must move the golden (its fields would then be checked).
+constexpr uint16_t kLaterMinor = 9;
+
+// The scene golden as a writer of a later minor might write it: every field reserved at
+// minor 2 set, 8 unknown bytes in the scene section after its own, and 16 unknown header
+// bytes after the scene. formats/wvol.md, Versioning: a reader of an older minor ignores
+// all of them, so it decodes the same voxels, levels and scene as the 2.2 golden.
+Bytes later_minor(const Bytes& base) {
+    namespace H = L::hdr;
+    const uint32_t header_size = L::get_u32(base.data() + H::kHeaderSize);
+    const uint32_t scene_size = L::get_u32(base.data() + H::kSceneSize);
+    const uint32_t n = L::get_u32(base.data() + H::kScene);
+    const uint32_t text_bytes = L::get_u32(base.data() + H::kScene + 8 + 16 * n);
+    const size_t scene_end = L::scene_content_bytes(n, text_bytes);
+    if (header_size != L::kHeaderBytesMinor2 + scene_size || scene_end >= scene_size)
+        die("the later-minor base has changed: it needs a minor-2 header with scene padding");
+    constexpr uint32_t kSceneTail = 8, kHeaderTail = 16, kGrow = kSceneTail + kHeaderTail;
+    Bytes f(base.begin(), base.begin() + header_size);
+    f.insert(f.end(), kSceneTail, 0xA5);
+    f.insert(f.end(), kHeaderTail, 0x5A);
+    f.insert(f.end(), base.begin() + header_size, base.end());
+    uint8_t* h = f.data();
+    L::put_u16(h + H::kMinor, kLaterMinor);
+    L::put_u32(h + H::kHeaderSize, header_size + kGrow);
+    L::put_u32(h + H::kSceneSize, scene_size + kSceneTail);
+    L::put_u64(h + H::kFileBytes, f.size());
+    h[H::kReserved31] = 0x11;
+    L::put_u32(h + H::kFlags, 0xDEADBEEFu);
+    std::memset(h + H::kReservedTail, 0x33, H::kOrigin - H::kReservedTail);
+    L::put_u32(h + H::kSceneReserved, 7);
+    L::put_u32(h + H::kScene + 4, 9);
+    std::memset(h + H::kScene + scene_end, 0x44, scene_size - scene_end);  // the minor-2 padding
+    const Layout l = layout_of(f);
+    for (uint32_t ci = 0; ci < l.nchunks; ++ci) {
+        uint8_t* e = f.data() + l.chunk_entry(ci);
+        L::put_u64(e, L::get_u64(e) + kGrow);
+        std::memset(e + 25, 0x66, L::kChunkEntryBytes - 25);
+    }
+    fix_header_checksum(f, l);
+    return f;
+}
+
+// Adds the later-minor golden to `files` and to its folder's digests.txt, after checking
+// that it decodes exactly as its base and carries the same scene.
+void add_later_minor(const fs::path& root, std::map<std::string, Bytes>& files) {
+    auto it = files.find(kSceneBase);
+    if (it == files.end()) die(std::string("the later-minor base ") + kSceneBase + " is not among the goldens");
+    const Bytes& base = it->second;
+    const Bytes f = later_minor(base);
+    const std::string version = version_of(f);
+    const std::string name = version + "-f32-lossy-keep10-scene-later-minor-96x16x8.wvol";
+    auto a = CompressedVolume::from_bytes(base.data(), base.size());
+    auto b = CompressedVolume::from_bytes(f.data(), f.size());
+    if (!b.ok()) die(name + ": the reader refuses it: " + b.status().message());
+    if (!validate(f.data(), f.size()).ok()) die(name + ": validate() refuses it");
+    const VolumeInfo& ia = a->info();
+    const VolumeInfo& ib = b->info();
+    if (ib.version_minor != kLaterMinor || ib.scene_visible.size() != ia.scene_visible.size() ||
+        ib.scene_description != ia.scene_description)
+        die(name + ": its scene does not read as its base's");
+    const Bytes decoded = decode_bytes(*b, 1);
+    if (decoded != decode_bytes(*a, 1)) die(name + ": it decodes differently from its base");
+    const Dims& d = ib.dims;
+    std::error_code ec;
+    fs::create_directories(root / version, ec);
+    if (ec) die("cannot create " + (root / version).string() + ": " + ec.message());
+    merge_list(root / version / "digests.txt",
+               "# " + version + " golden files (see ../README.md). Columns:\n"
+               "# file dim_x dim_y dim_z type xxh64(decoded voxels, little-endian, x fastest) mode\n",
+               {{name, std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) + " " +
+                           voxel_type_name(ib.type) + " " +
+                           wvol::test::hex64(wvol::test::digest_le(decoded, ib.type)) + " lossy"}});
+    std::printf("  %-48s %6zu bytes  minor %u, every reserved field set, unknown header and scene bytes\n",
+                name.c_str(), f.size(), unsigned(kLaterMinor));
+    write_golden(root / version / name, f);
+    files[name] = f;
+}
+
 // The 1.0 must-fail files are derived from this golden (after the version prefix).
 const char* const kMustFailBase = "-i16-lossy-keep100-17x17x1.wvol";
 
@@ -1914,6 +1996,7 @@ int main(int argc, char** argv) {
 
     std::printf("%s:\n", root.string().c_str());
     auto files = make_goldens(root);
+    add_later_minor(root, files);
     write_level_digests(root, files);
     // The 1.0 cases come from the released 1.0 file (frozen: read back, not re-encoded).
     const std::string base_name = std::string("v1.0") + kMustFailBase;
