@@ -289,6 +289,10 @@ TEST_CASE("a constant volume compresses to almost nothing and decodes exactly") 
         CHECK(wvol::test::decode_all(cv).bytes == v.bytes);
         CHECK(e.bytes.size() < 1200);
         CHECK(cv.info().constant_blocks == cv.info().blocks);
+        // Constant records: a kind byte and one average each, no cell mask. zstd hides a
+        // general record's 64 averages from the file size, not from these counts.
+        CHECK(cv.info().record_bytes.averages <= 4 * cv.info().blocks);
+        CHECK(cv.info().record_bytes.significance == 0);
         CHECK(e.stats.error.rmse == 0);
     }
 }
