@@ -293,6 +293,11 @@ TEST_CASE("visible() and max_opacity() never miss opacity of the continuous TF")
                 const float looked_up = tr->at(v).a;
                 if (looked_up > 0) REQUIRE(tr->visible(a, b));
                 REQUIRE(tr->max_opacity(a, b) >= looked_up);
+                // The renderer's lookup blends the entry below v too: the widened range
+                // must hold it, or a block whose samples show is skipped.
+                const float blended = tr->at_linear(v).a;
+                if (blended > 0) REQUIRE(tr->visible(a, b));
+                REQUIRE(tr->max_opacity(a, b) >= blended);
             }
         }
     }
