@@ -608,6 +608,10 @@ TEST_CASE("NRRD input that must fail") {
               ErrorCode::kCorrupt);
         CHECK(attached(header("ushort", "6 5 4", "raw", "little", "this is no field\n") + "\n" + data).code() ==
               ErrorCode::kCorrupt);
+        CHECK(attached(header("ushort", "6 5 4", "raw", "little", "line skip: -1\n") + "\n" + data).code() ==
+              ErrorCode::kCorrupt);
+        CHECK(attached(header("ushort", "6 5 4", "raw", "little", "byte skip: -2\n") + "\n" + data).code() ==
+              ErrorCode::kCorrupt);
         CHECK(attached("NRRD0004\ntype: ushort\nsizes: 6 5 4\nendian: little\nencoding: raw\n\n" + data).code() ==
               ErrorCode::kCorrupt);
     }
@@ -672,6 +676,11 @@ TEST_CASE("atomic writes") {
         CHECK(st.code() == ErrorCode::kIo);
         CHECK(st.message() == "already exists (use -f to overwrite)");
         CHECK(get(path) == "first");
+        CHECK(dir.names() == std::vector<std::string>{"out.bin"});
+        // open() refuses already, before the caller encodes anything or a temporary exists;
+        // the rename at commit() would refuse too, but only after all the work.
+        AtomicFile early;
+        CHECK(early.open(path).code() == ErrorCode::kIo);
         CHECK(dir.names() == std::vector<std::string>{"out.bin"});
         WriteOptions force;
         force.overwrite = true;
