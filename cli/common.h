@@ -7,7 +7,7 @@
 
 #include "wvol/eval/files.h"
 #include "wvol/eval/format.h"
-#include "wvol/eval/signals.h"
+#include "wvol/signals.h"
 #include "wvol/status.h"
 
 namespace wvol::cli {
@@ -22,11 +22,11 @@ int report_error(const std::string& tool, const std::string& file, const Status&
 int report_error(const std::string& tool, const std::string& file, const std::string& message);
 
 using eval::human_bytes;
-using eval::install_signal_handlers;
+using io::install_signal_handlers;
 using eval::is_directory;
 using eval::json_number;
 using eval::path_exists;
-using eval::register_temp_file;
+using io::register_temp_file;
 
 // Whether stderr is a terminal (for progress bars).
 bool stderr_is_tty();

@@ -4,7 +4,7 @@
 find_package(nlohmann_json REQUIRED)
 
 add_library(wvol_eval STATIC
-  src/format.cpp src/timing.cpp src/log.cpp src/files.cpp src/signals.cpp
+  src/format.cpp src/timing.cpp src/log.cpp src/files.cpp
   src/quality.cpp src/report.cpp src/slices.cpp src/peers.cpp
   src/sweep.cpp src/sweep_zfp.cpp src/sweep_output.cpp
   src/stability.cpp src/stability_suite.cpp src/phantom.cpp src/gnuplot.cpp

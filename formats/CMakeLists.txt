@@ -17,6 +17,7 @@ endif()
 
 add_library(wvol_formats
   io/src/file.cpp
+  io/src/signals.cpp
   io/src/inflate.cpp
   io/src/voxel_data.cpp
   io/src/nrrd.cpp

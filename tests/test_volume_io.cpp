@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "wvol/image_io.h"
-#include "wvol/eval/signals.h"  // the tools' signal handlers
+#include "wvol/signals.h"  // the tools' signal handlers
 #include "temp_dir.h"
 #include "wvol/volume_io.h"
 
@@ -816,12 +816,12 @@ TEST_CASE("atomic writes") {
         const pid_t pid = ::fork();
         REQUIRE(pid >= 0);
         if (pid == 0) {
-            wvol::eval::install_signal_handlers();
+            wvol::io::install_signal_handlers();
             AtomicFile f;
             WriteOptions force;
             force.overwrite = true;
             if (!f.open(path, force).ok() || !f.write("half of the new", 15).ok()) ::_exit(1);
-            wvol::eval::register_temp_file(f.temp_path());
+            wvol::io::register_temp_file(f.temp_path());
             ::raise(SIGINT);
             ::_exit(2);
         }

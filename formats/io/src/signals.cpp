@@ -1,11 +1,11 @@
-#include "wvol/eval/signals.h"
+#include "wvol/signals.h"
 
 #include <signal.h>
 #include <unistd.h>
 
 #include <cstring>
 
-namespace wvol::eval {
+namespace wvol::io {
 namespace {
 
 // A fixed buffer: the handler may only touch async-signal-safe state.
@@ -32,4 +32,4 @@ void register_temp_file(const std::string& path) {
     g_have_temp = 1;
 }
 
-}  // namespace wvol::eval
+}  // namespace wvol::io
