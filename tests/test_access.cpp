@@ -340,10 +340,13 @@ TEST_CASE("cell min-max bound every decoded voxel of the cell, exactly") {
 TEST_CASE("region arguments are checked") {
     TestVolume v = wvol::test::make_volume(VoxelType::kU8, {20, 20, 20}, 1);
     CompressedVolume cv = encode_open(v, false, 5);
-    std::vector<uint8_t> buf(8000);
+    // Room for every box asked for, so that a check that lets one through fails here
+    // rather than writing past the buffer.
+    std::vector<uint8_t> buf(21 * 400);
     CHECK(cv.region(Box{0, 0, 0, 21, 20, 20}, buf.data(), 21 * 400, 0).code() == ErrorCode::kInvalidArgument);
     CHECK(cv.region(Box{5, 0, 0, 5, 20, 20}, buf.data(), 0, 0).code() == ErrorCode::kInvalidArgument);
     CHECK(cv.region(Box{0, 0, 0, 10, 10, 10}, buf.data(), 999, 0).code() == ErrorCode::kInvalidArgument);
+    CHECK(cv.region(Box{0, 0, 0, 10, 10, 10}, buf.data(), 1001, 0).code() == ErrorCode::kInvalidArgument);
     CHECK(cv.region(Box{0, 0, 0, 10, 10, 10}, buf.data(), 1000, 3).code() == ErrorCode::kInvalidArgument);
     CHECK(cv.region(Box{0, 0, 0, 11, 10, 10}, buf.data(), 1100, 1).code() == ErrorCode::kInvalidArgument);
     CHECK(cv.region(Box{0, 0, 0, 10, 10, 10}, buf.data(), 1000, 1).ok());
