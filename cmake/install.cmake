@@ -28,7 +28,8 @@ wvol_install_part(codec wvol_codec)
 if(TARGET wvol_formats)
   install(FILES ${PROJECT_SOURCE_DIR}/cmake/wvol_niftiio.cmake DESTINATION ${WVOL_CMAKE_DIR})
   wvol_install_part(formats wvol_formats
-    ${PROJECT_SOURCE_DIR}/formats/io/include/wvol/volume_io.h ${PROJECT_SOURCE_DIR}/formats/io/include/wvol/image_io.h)
+    ${PROJECT_SOURCE_DIR}/formats/io/include/wvol/volume_io.h ${PROJECT_SOURCE_DIR}/formats/io/include/wvol/image_io.h
+    ${PROJECT_SOURCE_DIR}/formats/io/include/wvol/signals.h)
 endif()
 if(TARGET wvol_render)
   wvol_install_part(render wvol_render
