@@ -1211,6 +1211,24 @@ std::string level_row(const std::string& name, const Bytes& file) {
 // Encodes and checks every golden and queues the files of those not frozen, each in the
 // folder of its version; returns every golden file by name (the released bytes for the
 // frozen ones).
+// A digests.txt row after the file name: "dim_x dim_y dim_z type xxh64 mode".
+std::string digest_row(const Dims& d, VoxelType type, const Bytes& decoded, bool lossless) {
+    return std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) + " " +
+           voxel_type_name(type) + " " + wvol::test::hex64(wvol::test::digest_le(decoded, type)) + " " +
+           (lossless ? "lossless" : "lossy");
+}
+
+// Queues `rows` (file -> row) into the digests.txt of `version`'s folder, creating it.
+void merge_digests(const fs::path& root, const std::string& version, const std::map<std::string, std::string>& rows) {
+    std::error_code ec;
+    fs::create_directories(root / version, ec);
+    if (ec) die("cannot create " + (root / version).string() + ": " + ec.message());
+    merge_list(root / version / "digests.txt",
+               "# " + version + " golden files (see ../README.md). Columns:\n"
+               "# file dim_x dim_y dim_z type xxh64(decoded voxels, little-endian, x fastest) mode\n",
+               rows);
+}
+
 std::map<std::string, Bytes> make_goldens(const fs::path& root) {
     std::map<std::string, Bytes> files;
     std::map<std::string, std::map<std::string, std::string>> digests;  // version -> file -> row
@@ -1280,10 +1298,7 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
         const Dims& d = g.volume.dims;
         auto cv = CompressedVolume::from_bytes(file.data(), file.size());
         const Bytes decoded = decode_bytes(*cv, 1);
-        digests[version][name] = std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) + " " +
-                                 voxel_type_name(g.volume.type) + " " +
-                                 wvol::test::hex64(wvol::test::digest_le(decoded, g.volume.type)) + " " +
-                                 (g.lossless ? "lossless" : "lossy");
+        digests[version][name] = digest_row(d, g.volume.type, decoded, g.lossless);
         write_golden(root / version / name, file);
         files[name] = file;
     }
@@ -1297,15 +1312,7 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
             "and several chunks mixing four kinds");
     if (lossy_exact_partial_axes != 7)
         die("the goldens no longer cover lossy files' exact blocks ending inside a cell along x, y and z");
-    for (const auto& [version, rows] : digests) {
-        std::error_code ec;
-        fs::create_directories(root / version, ec);
-        if (ec) die("cannot create " + (root / version).string() + ": " + ec.message());
-        merge_list(root / version / "digests.txt",
-                   "# " + version + " golden files (see ../README.md). Columns:\n"
-                   "# file dim_x dim_y dim_z type xxh64(decoded voxels, little-endian, x fastest) mode\n",
-                   rows);
-    }
+    for (const auto& [version, rows] : digests) merge_digests(root, version, rows);
     std::printf("  %zu bytes of golden files written\n", total);
     return files;
 }
@@ -1845,16 +1852,7 @@ void add_later_minor(const fs::path& root, std::map<std::string, Bytes>& files) 
         die(name + ": its scene does not read as its base's");
     const Bytes decoded = decode_bytes(*b, 1);
     if (decoded != decode_bytes(*a, 1)) die(name + ": it decodes differently from its base");
-    const Dims& d = ib.dims;
-    std::error_code ec;
-    fs::create_directories(root / version, ec);
-    if (ec) die("cannot create " + (root / version).string() + ": " + ec.message());
-    merge_list(root / version / "digests.txt",
-               "# " + version + " golden files (see ../README.md). Columns:\n"
-               "# file dim_x dim_y dim_z type xxh64(decoded voxels, little-endian, x fastest) mode\n",
-               {{name, std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) + " " +
-                           voxel_type_name(ib.type) + " " +
-                           wvol::test::hex64(wvol::test::digest_le(decoded, ib.type)) + " lossy"}});
+    merge_digests(root, version, {{name, digest_row(ib.dims, ib.type, decoded, false)}});
     std::printf("  %-48s %6zu bytes  minor %u, every reserved field set, unknown header and scene bytes\n",
                 name.c_str(), f.size(), unsigned(kLaterMinor));
     write_golden(root / version / name, f);
