@@ -87,6 +87,11 @@ TEST_SUITE("data") {
         MESSAGE("keep 7: ratio " << k7.info.ratio() << ", PSNR " << k7.enc.stats.error.psnr_db << " dB");
         CHECK(k7.enc.stats.error.psnr_db >= 58);
         CHECK(k7.info.ratio() >= 18);
+        // The aims above sit far below what this encoder reaches (62.85 dB at 24.86:1,
+        // bench/RESULTS.md), so they would let a real loss through (doubling the step gives
+        // 61.2 dB and passes them). A change that moves this point must say so here.
+        CHECK(k7.enc.stats.error.psnr_db >= 62.5);
+        CHECK(k7.info.ratio() >= 24.5);
 
         RoundTrip ll = round_trip(v, lossless());
         CHECK(ll.decoded == v.data);
