@@ -1859,6 +1859,74 @@ void add_later_minor(const fs::path& root, std::map<std::string, Bytes>& files) 
     files[name] = f;
 }
 
+// ---------------------------------------------------------------------------------
+// Steps that overflow
+// ---------------------------------------------------------------------------------
+// Sets each block's min-max header to the min and max of what the reference decodes inside
+// the volume (formats/wvol.md, check 46), for a file whose decoded values a test changed.
+void fix_block_headers(Bytes& f) {
+    auto cv = CompressedVolume::from_bytes(f.data(), f.size());
+    if (!cv.ok()) die("fix_block_headers: " + cv.status().message());
+    const VolumeInfo& info = cv->info();
+    const Dims d = info.dims;
+    const BlockGrid grid(d);
+    std::vector<double> voxels(size_t(d.count()));
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x) voxels[(size_t(z) * d.y + y) * d.x + x] = cv->voxel(x, y, z);
+    const Layout l = layout_of(f);
+    for (uint64_t b = 0; b < grid.count(); ++b) {
+        const GridCoord o = grid.origin(b);
+        const Dims e = grid.extent(b);
+        double lo = NAN, hi = NAN;
+        for (uint32_t z = o.z; z < o.z + e.z; ++z)
+            for (uint32_t y = o.y; y < o.y + e.y; ++y)
+                for (uint32_t x = o.x; x < o.x + e.x; ++x) {
+                    const double v = voxels[(size_t(z) * d.y + y) * d.x + x];
+                    if (std::isnan(v)) continue;
+                    lo = std::isnan(lo) ? v : std::min(lo, v);
+                    hi = std::isnan(hi) ? v : std::max(hi, v);
+                }
+        L::put_f32(f.data() + l.index_entry(b) + 8, float(lo));
+        L::put_f32(f.data() + l.index_entry(b) + 12, float(hi));
+    }
+    fix_header_checksum(f, l);
+}
+
+// The 1.0 i16 keep-7 golden with its detail steps raised so that transform 1's binary32
+// arithmetic leaves the type's range: step_level2 x 1000 (level-1 values and voxels far
+// outside int16: to_voxel clamps them), step_level1 = 3e38 (q = +-1 gives +-3e38, |q| >= 2
+// gives +-inf, and a butterfly of +inf and -inf gives NaN, which to_voxel makes -32768).
+// Conforming encoders never write such steps; the rules still decide every voxel
+// (formats/wvol.md, "to_voxel"), and this file pins them.
+void add_step_overflow(const fs::path& root, std::map<std::string, Bytes>& files) {
+    const std::string base_name = "v1.0-i16-lossy-keep7-33x17x20.wvol";
+    auto it = files.find(base_name);
+    if (it == files.end()) die("the step-overflow base " + base_name + " is not among the goldens");
+    Bytes f = it->second;
+    namespace H = L::hdr;
+    L::put_f32(f.data() + H::kStepLevel2, L::get_f32(f.data() + H::kStepLevel2) * 1000.0f);
+    L::put_f32(f.data() + H::kStepLevel1, 3e38f);
+    fix_header_checksum(f, layout_of(f));
+    fix_block_headers(f);
+    const std::string name = "v1.0-i16-lossy-keep7-steps-overflow-33x17x20.wvol";
+    if (Status s = validate(f.data(), f.size()); !s.ok()) die(name + ": validate() refuses it: " + s.message());
+    auto cv = CompressedVolume::from_bytes(f.data(), f.size());
+    const Bytes decoded = decode_bytes(*cv, 1);
+    // What the file is for: voxels at both ends of the range, from NaN among them.
+    size_t at_lo = 0, at_hi = 0;
+    for (size_t i = 0; i + 1 < decoded.size(); i += 2) {
+        const int16_t v = int16_t(decoded[i] | decoded[i + 1] << 8);
+        at_lo += v == -32768;
+        at_hi += v == 32767;
+    }
+    if (at_lo == 0 || at_hi == 0) die(name + ": no voxel reaches the ends of the int16 range");
+    merge_digests(root, "v1.0", {{name, digest_row(cv->info().dims, VoxelType::kI16, decoded, false)}});
+    std::printf("  %-48s %6zu bytes  %zu voxels at -32768, %zu at 32767\n", name.c_str(), f.size(), at_lo, at_hi);
+    write_golden(root / "v1.0" / name, f);
+    files[name] = f;
+}
+
 // The 1.0 must-fail files are derived from this golden (after the version prefix).
 const char* const kMustFailBase = "-i16-lossy-keep100-17x17x1.wvol";
 
@@ -1995,6 +2063,7 @@ int main(int argc, char** argv) {
     std::printf("%s:\n", root.string().c_str());
     auto files = make_goldens(root);
     add_later_minor(root, files);
+    add_step_overflow(root, files);
     write_level_digests(root, files);
     // The 1.0 cases come from the released 1.0 file (frozen: read back, not re-encoded).
     const std::string base_name = std::string("v1.0") + kMustFailBase;

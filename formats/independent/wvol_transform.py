@@ -45,17 +45,19 @@ def lift_fwd8(v):
 
 def haar_pyramid(coef, steps, level):
     """Transform 1 for coef [..., cell, 64]: returns the level's binary32 values, shaped
-    [..., cell] (level 2), [..., cell, g] (level 1) or [..., cell, g, p] (level 0)."""
+    [..., cell] (level 2), [..., cell, g] (level 1) or [..., cell, g, p] (level 0).
+    Overflow to +-inf and inf - inf = NaN are part of the format (to_voxel decides them)."""
     q = coef.astype(np.float32)  # f32(q): round to nearest, ties to even
     step_average, step_level2, step_level1 = (np.float32(s) for s in steps)
-    averages = q[..., 0] * step_average
-    if level == 2:
-        return averages
-    groups = wht8(np.concatenate([averages[..., None], q[..., 1:8] * step_level2], axis=-1))
-    if level == 1:
-        return groups
-    level1 = q[..., 8:].reshape(q.shape[:-1] + (8, 7)) * step_level1
-    return wht8(np.concatenate([groups[..., None], level1], axis=-1))
+    with np.errstate(over="ignore", invalid="ignore"):
+        averages = q[..., 0] * step_average
+        if level == 2:
+            return averages
+        groups = wht8(np.concatenate([averages[..., None], q[..., 1:8] * step_level2], axis=-1))
+        if level == 1:
+            return groups
+        level1 = q[..., 8:].reshape(q.shape[:-1] + (8, 7)) * step_level1
+        return wht8(np.concatenate([groups[..., None], level1], axis=-1))
 
 
 def lift_pyramid(coef, level):
