@@ -14,7 +14,8 @@
 // opens a scope first: lines accessed in the current scope are never claimed for another
 // key, else a hit on the oldest line followed by a miss would hand that line over while
 // it is still being read. A scope may hold up to lines() - 1 keys; a cache with as many
-// lines as keys never claims a held line at all.
+// lines as keys never claims a held line at all. A cache whose caller never opens a scope
+// is plain first in, first out.
 #pragma once
 
 #include <algorithm>
@@ -50,7 +51,10 @@ public:
         bool claimed;  // the key was not held: its line is new to it, with a reset Tag
     };
     // Lines accessed from here on stay with their keys until the next begin_scope().
-    void begin_scope() { ++scope_; }
+    void begin_scope() {
+        ++scope_;
+        scoped_ = true;
+    }
 
     // The line holding `key`; when none does, the oldest line not used in this scope is
     // taken from its key.
@@ -61,7 +65,8 @@ public:
             return {l, false};
         }
         uint32_t l = next_;
-        for (uint32_t tries = 1; scope_of_[l] == scope_ && tries < lines(); ++tries) l = (l + 1) % lines();
+        for (uint32_t tries = 1; scoped_ && scope_of_[l] == scope_ && tries < lines(); ++tries)
+            l = (l + 1) % lines();
         next_ = (l + 1) % lines();
         if (key_in_[l] >= 0) line_of_[size_t(key_in_[l])] = -1;
         key_in_[l] = int64_t(key);
@@ -93,6 +98,7 @@ private:
     PageBuffer pages_;
     uint32_t next_ = 0;   // the line claimed next
     uint32_t scope_ = 1;  // the current scope (0: no line accessed yet)
+    bool scoped_ = false; // whether the caller opens scopes (until then, no line is held)
 };
 
 }  // namespace wvol::render::detail
