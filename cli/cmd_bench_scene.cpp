@@ -32,8 +32,9 @@ int cmd_bench_scene(int argc, char** argv) {
 
     auto vol = io::read_volume(input, std::nullopt);
     if (!vol.ok()) return report_error(tool, input, vol.status());
+    const std::vector<std::string> scene_names = split_list(scene_tfs);
     std::vector<render::TransferFunction> scene_list;
-    for (const std::string& n : split_list(scene_tfs)) {
+    for (const std::string& n : scene_names) {
         auto tf = render::resolve_transfer_function(n);
         if (!tf.ok()) return report_error(tool, n, tf.status());
         scene_list.push_back(std::move(tf).value());
@@ -41,7 +42,6 @@ int cmd_bench_scene(int argc, char** argv) {
     auto bench = eval::SceneBench::open(*vol, input, keep, render::make_scene(scene_list));
     if (!bench.ok()) return report_error(tool, "", bench.status());
     print_now(bench->summary(scene_tfs));
-    const std::vector<std::string> scene_names = split_list(scene_tfs);
     for (const std::string& n : split_list(render_tfs)) {
         auto tf = render::resolve_transfer_function(n);
         if (!tf.ok()) return report_error(tool, n, tf.status());

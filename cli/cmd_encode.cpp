@@ -1,7 +1,6 @@
 // `wvol encode IN -o OUT.wvol` (also `wvol-encode`): any volume file, a DICOM series or raw
 // voxels into a .wvol, lossy or lossless, optionally for a scene.
 #include <cctype>
-#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -10,6 +9,7 @@
 #include "commands.h"
 #include "progress.h"
 #include "wvol/eval/quality.h"
+#include "wvol/eval/timing.h"
 #include "wvol/scene.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
@@ -204,7 +204,7 @@ int cmd_encode(int argc, char** argv) {
         return report_error(a.tool, a.output, "already exists (use -f to overwrite)");
     install_signal_handlers();
 
-    auto t_read = std::chrono::steady_clock::now();
+    const auto t_read = eval::now();
     const bool dicom = is_directory(a.input) || (!raw && io::is_dicom_file(a.input));
     if (!a.series.empty() && !dicom)
         return report_error(a.tool, a.input, "--series applies to a directory of DICOM slices only"),
@@ -221,7 +221,7 @@ int cmd_encode(int argc, char** argv) {
         std::fprintf(stderr, "%s: %s: DICOM series %s, %zu slices, gaps %g to %g mm\n", a.tool.c_str(),
                      a.input.c_str(), dicom_report.series_uid.c_str(), dicom_report.slices,
                      dicom_report.min_gap, dicom_report.max_gap);
-    double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_read).count();
+    const double read_seconds = eval::seconds_since(t_read);
 
     EncodeOptions opt;
     opt.keep_percent = a.keep;

@@ -35,8 +35,7 @@ for t in ${TARGETS:-decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_
     cp "$corpus_root/$t"/* "$build/snapshot-$t/" 2> /dev/null || true
     dirs+=("$build/snapshot-$t")
   fi
-  [[ $t == decode_fuzzer ]] && dirs+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/v1.1
-    formats/testvectors/v2.1 formats/testvectors/v2.2 formats/testvectors/v2.9 formats/testvectors/must-fail)
+  [[ $t == decode_fuzzer ]] && dirs+=(formats/testvectors/v[0-9]* formats/testvectors/must-fail)
   rm -f "$build/$t.profraw"
   LLVM_PROFILE_FILE="$build/$t.profraw" "$build/fuzz/${t}_replay" "${dirs[@]}" > /dev/null
   "$llvm_profdata" merge -sparse "$build/$t.profraw" -o "$build/$t.profdata"

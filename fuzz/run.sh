@@ -20,8 +20,7 @@ run_one() {  # TARGET: fuzz it, then write its summary line to BUILD/fuzz-TARGET
   local t=$1
   mkdir -p "$build/corpus/$t" "fuzz/crashes/$t"
   local seeds=(fuzz/corpus/$t)
-  [[ $t == decode_fuzzer ]] && seeds+=(formats/testvectors/v1.0 formats/testvectors/v2.0 formats/testvectors/v1.1
-    formats/testvectors/v2.1 formats/testvectors/v2.2 formats/testvectors/v2.9 formats/testvectors/must-fail)
+  [[ $t == decode_fuzzer ]] && seeds+=(formats/testvectors/v[0-9]* formats/testvectors/must-fail)
   local log=$build/fuzz-$t.log
   # GDCM's own codecs leak on damaged streams (fuzz/lsan-gdcm.supp).
   [[ $t == dicom_fuzzer ]] && export LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan-gdcm.supp

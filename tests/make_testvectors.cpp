@@ -1208,9 +1208,6 @@ std::string level_row(const std::string& name, const Bytes& file) {
     return row;
 }
 
-// Encodes and checks every golden and queues the files of those not frozen, each in the
-// folder of its version; returns every golden file by name (the released bytes for the
-// frozen ones).
 // A digests.txt row after the file name: "dim_x dim_y dim_z type xxh64 mode".
 std::string digest_row(const Dims& d, VoxelType type, const Bytes& decoded, bool lossless) {
     return std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) + " " +
@@ -1229,6 +1226,9 @@ void merge_digests(const fs::path& root, const std::string& version, const std::
                rows);
 }
 
+// Encodes and checks every golden and queues the files of those not frozen, each in the
+// folder of its version; returns every golden file by name (the released bytes for the
+// frozen ones).
 std::map<std::string, Bytes> make_goldens(const fs::path& root) {
     std::map<std::string, Bytes> files;
     std::map<std::string, std::map<std::string, std::string>> digests;  // version -> file -> row
@@ -1870,10 +1870,6 @@ void fix_block_headers(Bytes& f) {
     const VolumeInfo& info = cv->info();
     const Dims d = info.dims;
     const BlockGrid grid(d);
-    std::vector<double> voxels(size_t(d.count()));
-    for (uint32_t z = 0; z < d.z; ++z)
-        for (uint32_t y = 0; y < d.y; ++y)
-            for (uint32_t x = 0; x < d.x; ++x) voxels[(size_t(z) * d.y + y) * d.x + x] = cv->voxel(x, y, z);
     const Layout l = layout_of(f);
     for (uint64_t b = 0; b < grid.count(); ++b) {
         const GridCoord o = grid.origin(b);
@@ -1882,7 +1878,7 @@ void fix_block_headers(Bytes& f) {
         for (uint32_t z = o.z; z < o.z + e.z; ++z)
             for (uint32_t y = o.y; y < o.y + e.y; ++y)
                 for (uint32_t x = o.x; x < o.x + e.x; ++x) {
-                    const double v = voxels[(size_t(z) * d.y + y) * d.x + x];
+                    const double v = cv->voxel(x, y, z);
                     if (std::isnan(v)) continue;
                     lo = std::isnan(lo) ? v : std::min(lo, v);
                     hi = std::isnan(hi) ? v : std::max(hi, v);
@@ -1916,7 +1912,7 @@ void add_step_overflow(const fs::path& root, std::map<std::string, Bytes>& files
     // What the file is for: voxels at both ends of the range, from NaN among them.
     size_t at_lo = 0, at_hi = 0;
     for (size_t i = 0; i + 1 < decoded.size(); i += 2) {
-        const int16_t v = int16_t(decoded[i] | decoded[i + 1] << 8);
+        const int16_t v = int16_t(L::get_u16(&decoded[i]));
         at_lo += v == -32768;
         at_hi += v == 32767;
     }

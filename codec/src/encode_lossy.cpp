@@ -278,10 +278,7 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
         // Noise at a high keep can cost more than the voxels: then exact is also smaller.
         // (A hidden block's record is never longer than its normal one, so it only turns
         // exact where the normal encode does too.)
-        if (bo.record.size() > 1 + grid.extent(b).count() * sizeof(T)) {
-            encode_exact(src, grid, b, true, bo);
-            bo.dropped = 0;
-        }
+        if (bo.record.size() > 1 + grid.extent(b).count() * sizeof(T)) encode_exact(src, grid, b, true, bo);
         bo.hidden = drop && !bo.exact;
         const uint64_t d = ++done;
         if (worker == 0 && opt.progress && (d & 255) == 0)

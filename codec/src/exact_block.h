@@ -78,6 +78,7 @@ void encode_exact(const T* src, const BlockGrid& grid, uint64_t b, bool lossy_fi
     if (bo.min > bo.max) bo.min = bo.max = std::numeric_limits<float>::quiet_NaN();  // all NaN
     bo.sum_sq_err = 0;
     bo.max_err = 0;
+    bo.dropped = 0;
 }
 
 }  // namespace wvol::detail

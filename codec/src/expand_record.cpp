@@ -8,6 +8,7 @@
 
 #include "block_gather.h"
 #include "check.h"
+#include "dispatch.h"
 #include "kernels.h"
 #include "layout.h"
 
@@ -75,12 +76,7 @@ Status derive_stored(const uint8_t* rec, size_t size, const RecordContext& ctx, 
     WVOL_CORRUPT_IF(size != want, "stored record has ", size, " bytes, not ", want);
     thread_local std::vector<int64_t> lifted(kBlockVoxels);
     int64_t* q = lifted.data();
-    switch (ctx.type) {
-        case VoxelType::kU8: lift_stored<uint8_t>(rec + 1, ctx.extent, p.avg_q, q); break;
-        case VoxelType::kI16: lift_stored<int16_t>(rec + 1, ctx.extent, p.avg_q, q); break;
-        case VoxelType::kU16: lift_stored<uint16_t>(rec + 1, ctx.extent, p.avg_q, q); break;
-        case VoxelType::kF32: lift_stored<float>(rec + 1, ctx.extent, p.avg_q, q); break;
-    }
+    by_type(ctx.type, [&](auto t) { lift_stored<decltype(t)>(rec + 1, ctx.extent, p.avg_q, q); });
     for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
         uint64_t m = 0;
         for (int i = 1; i < kCoefsPerCell; ++i)

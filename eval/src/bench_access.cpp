@@ -340,8 +340,8 @@ std::string access_bench_table(const AccessBench& b) {
     const double raw_random = median(b.raw_random_s), raw_all = median(b.raw_all_s),
                  raw_skin = median(b.raw_skin_s);
     std::string o =
-        strf("%s: %ux%ux%u %s; medians of %d runs; %llu random fetches; %llu cells, %llu crossing %g\n\n",
-             b.input.c_str(), b.dims.x, b.dims.y, b.dims.z, voxel_type_name(b.type), b.options.repeat,
+        strf("%s: %s; medians of %d runs; %llu random fetches; %llu cells, %llu crossing %g\n\n",
+             b.input.c_str(), volume_shape(b.dims, b.type).c_str(), b.options.repeat,
              (unsigned long long)b.options.fetches, (unsigned long long)b.cells_all,
              (unsigned long long)b.cells_skin, b.options.iso);
     o += "| | uncompressed |";

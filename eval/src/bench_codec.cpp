@@ -110,8 +110,8 @@ nlohmann::json codec_bench_json(const CodecBench& b) {
 std::string codec_bench_table(const CodecBench& b) {
     const double mb = double(b.original_bytes) / 1e6;
     std::string o =
-        strf("%s: %ux%ux%u %s, %.2f MB; medians of %d runs; speeds in MB/s of original voxels\n\n",
-             b.input.c_str(), b.dims.x, b.dims.y, b.dims.z, voxel_type_name(b.type), mb, b.options.repeat);
+        strf("%s: %s, %.2f MB; medians of %d runs; speeds in MB/s of original voxels\n\n",
+             b.input.c_str(), volume_shape(b.dims, b.type).c_str(), mb, b.options.repeat);
     o += "| mode | bytes | ratio | bits/voxel | SNR dB | PSNR dB | RMSE | max err |";
     for (int t : b.options.threads) o += strf(" encode %dT | open+decode %dT | decode %dT |", t, t, t);
     o += "\n|---|---:|---:|---:|---:|---:|---:|---:|";

@@ -98,8 +98,7 @@ struct LodBench::State {
     // The original at the image size, and rendered at k times the size (up to 16.8 M pixels)
     // and box-filtered down; k = 1 leaves the supersampled column out.
     Status references(const render::TransferFunction& tf, const render::RenderOptions& o, References& refs) {
-        render::RenderStats rs;
-        auto full = raw.render(cam, tf, o, &rs);
+        auto full = raw.render(cam, tf, o);
         if (!full.ok()) return full.status();
         refs.full = std::move(full).value();
         while (refs.k > 1 && uint64_t(o.width) * refs.k * o.height * refs.k > (uint64_t(1) << 24))

@@ -16,6 +16,8 @@
 #include <thread>
 #include <vector>
 
+#include "wvol/eval/timing.h"
+
 namespace wvol::eval {
 namespace {
 
@@ -442,8 +444,7 @@ io::Volume make_head_phantom(const PhantomOptions& options) {
     if (n == 0) return vol;
 
     const Head head(n);
-    const uint32_t threads =
-        std::clamp<uint32_t>(std::thread::hardware_concurrency(), 1, n);
+    const uint32_t threads = std::min<uint32_t>(uint32_t(resolve_threads(0)), n);
     std::vector<std::thread> pool;
     uint32_t inline_from = threads;  // slabs that could not get a thread run here
     for (uint32_t t = 1; t < threads; ++t) {

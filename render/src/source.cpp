@@ -26,11 +26,12 @@ size_t level1_index(int c, int k) {
                   (k & 1));
 }
 
-// Cell c of block b in cell units.
-GridCoord cell_coords(const BlockGrid& grid, uint64_t b, int c) {
-    const GridCoord o = grid.coords(b), q = cell_in_block(uint32_t(c));
+// Cell c, in cell units, of the block at block coordinates o.
+GridCoord cell_coords(const GridCoord& o, int c) {
+    const GridCoord q = cell_in_block(uint32_t(c));
     return {4 * o.x + q.x, 4 * o.y + q.y, 4 * o.z + q.z};
 }
+GridCoord cell_coords(const BlockGrid& grid, uint64_t b, int c) { return cell_coords(grid.coords(b), c); }
 
 class CompressedSource final : public Source {
 public:
@@ -51,10 +52,9 @@ public:
         for (uint64_t b = 0; b < blocks(); ++b) {
             const GridCoord o = grid.coords(b);
             for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
-                const GridCoord q = cell_in_block(c);
-                const uint32_t cx = 4 * o.x + q.x, cy = 4 * o.y + q.y, cz = 4 * o.z + q.z;
-                cmin[b * kCellsPerBlock + c] = cv.cell_min(cx, cy, cz);
-                cmax[b * kCellsPerBlock + c] = cv.cell_max(cx, cy, cz);
+                const GridCoord k = cell_coords(o, int(c));
+                cmin[b * kCellsPerBlock + c] = cv.cell_min(k.x, k.y, k.z);
+                cmax[b * kCellsPerBlock + c] = cv.cell_max(k.x, k.y, k.z);
             }
         }
     }

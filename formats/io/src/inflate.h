@@ -41,7 +41,7 @@ public:
 
     Status start();
 
-    // Up to n bytes; fewer only where the data end (see ended() and cut_short()).
+    // Up to n bytes; fewer only where the data end (see ended()).
     Result<size_t> read(void* out, size_t n);
     // Drops up to n bytes; returns how many were dropped, fewer only where the data end.
     Result<uint64_t> skip(uint64_t n);
@@ -54,9 +54,8 @@ public:
     enum class End { kTrailer, kMoreData, kCutShort };
     Result<End> finish(bool errors_first = false);
 
-    // The last member reached its trailer; the input ended within a member.
+    // The last member reached its trailer.
     bool ended() const { return member_ended_; }
-    bool cut_short() const { return cut_short_; }
 
 private:
     Status refill();
