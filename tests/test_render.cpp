@@ -427,5 +427,17 @@ TEST_CASE("render cache: a line used in the current scope is never handed to ano
     CHECK(cache.lookup(0) == -1);
 }
 
+TEST_CASE("render cache: a cache that never opens a scope is first in, first out") {
+    // The brick cache: no caller holds its lines, so each miss takes the oldest.
+    render::detail::FifoCache<OneFloat, int> cache(10, 3);
+    for (uint64_t k = 0; k < 3; ++k) cache.access(k);
+    cache.access(3);
+    CHECK(cache.lookup(0) == -1);
+    CHECK(cache.lookup(2) >= 0);
+    cache.access(4);
+    CHECK(cache.lookup(1) == -1);
+    CHECK(cache.lookup(3) >= 0);
+}
+
 }  // namespace
 }  // namespace wvol::test
