@@ -121,6 +121,7 @@ void sum_over_ranks(render::Distributed& dist, render::RenderStats& st) {
     for (int l = 0; l < 3; ++l) {
         st.cells_at_level[l] = total(st.cells_at_level[l]);
         st.blocks_at_level[l] = total(st.blocks_at_level[l]);
+        st.samples_at_level[l] = total(st.samples_at_level[l]);
     }
     double fp = 0;
     for (double x : dist.gather(st.lod_footprint_px)) fp = std::max(fp, x);
@@ -205,6 +206,9 @@ int cmd_render(int argc, char** argv) {
 
     render::RenderOptions ro;
     if (int rc = render_options(a, ro); rc >= 0) return rc;
+    // Each rank would coarsen by its own clock, and ranks must sample one field.
+    if (ro.budget_ms > 0 && dist.size() > 1)
+        return report_error(tool, "", "--budget-ms is for one process (not under mpirun)"), kExitUsage;
     if (!ends_with(a.output, ".png") && !ends_with(a.output, ".exr"))
         return report_error(tool, a.output, "output must end in .png or .exr");
     // Rank 0 writes the image, so its view of the output decides, for every rank.

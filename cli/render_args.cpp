@@ -57,11 +57,15 @@ void add_render_flags(CLI::App& app, RenderArgs& a) {
     app.add_option(
            "--lod", a.lod,
            "level of detail: 0 (voxels), 1 (2^3 averages), 2 (4^3 cell averages), or auto: per block the\n"
-           "level 2 where its 4-voxel averages stay within --lod-error pixels on screen, else 0 (default 0)")
+           "coarsest level whose averaged voxel stays within --lod-error pixels on screen (default 0)")
         ->check(CLI::IsMember({"0", "1", "2", "auto"}));
     app.add_option("--lod-error", a.lod_error,
                    "--lod auto: largest on-screen size of an averaged voxel, pixels (default 1)")
         ->check(CLI::Range(1e-6, 1e6));
+    app.add_option("--budget-ms", a.budget_ms,
+                   "--lod auto over --frames: a frame time to keep within; later frames coarsen (the\n"
+                   "smallest blocks on screen first) while frames run over it (default 0: none)")
+        ->check(CLI::Range(0.0, 1e7));
     app.add_option("--frames", a.frames,
                    "render N more frames with the same renderer and report their median time")
         ->check(CLI::Range(0, 1000));
@@ -88,6 +92,9 @@ int render_options(const RenderArgs& a, render::RenderOptions& ro) {
     ro.method = a.method == "ray" ? render::Method::kRayOrder : render::Method::kObjectOrder;
     ro.lod = a.lod == "auto" ? render::kLodAuto : std::stoi(a.lod);
     ro.lod_error = a.lod_error;
+    ro.budget_ms = a.budget_ms;
+    if (ro.budget_ms > 0 && ro.lod != render::kLodAuto)
+        return report_error(a.tool, "", "--budget-ms needs --lod auto"), kExitUsage;
     if (ro.lod != 0 && ro.method == render::Method::kRayOrder)
         return report_error(a.tool, "",
                             "--lod needs --method object (the ray-order reference renders voxels only)"),
@@ -135,7 +142,8 @@ void print_parameters(const RenderArgs& a, int ranks, const Dims& dims, const do
                  vec3_text(cam.at).c_str(), vec3_text(cam.up).c_str(),
                  cam.orthographic ? "ortho half height" : "fov",
                  cam.orthographic ? cam.ortho_half_height : cam.fov_deg, ro.step, ro.ert_threshold);
-    std::fprintf(stderr, "%s: lod %s, lod error %g px\n", t, a.lod.c_str(), a.lod_error);
+    std::fprintf(stderr, "%s: lod %s, lod error %g px, budget %g ms\n", t, a.lod.c_str(), a.lod_error,
+                 a.budget_ms);
 }
 
 }  // namespace wvol::cli

@@ -12,7 +12,7 @@ struct RenderArgs {
     std::string tool, input, output, tf_arg = "skin", tf_name, size = "512x1024", view = "front", eye_s, at_s,
                                      up_s, shading = "on", method = "object", replicate = "broadcast",
                                      lod = "0";
-    double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99, lod_error = 1;
+    double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99, lod_error = 1, budget_ms = 0;
     bool ortho = false, stats = false, json = false, verbose = false, force = false, exr_float = false;
     uint32_t tile = 32;
     int threads = 0, frames = 0;

@@ -61,12 +61,14 @@ void print_render_json(const RenderReport& r) {
     j["blocks_decoded"] = st.blocks_decoded;
     j["cells_decoded"] = st.cells_decoded;
     j["lod"] = r.lod;
-    j["lod_error_px"] = r.options.lod_error;
+    j["lod_error_px"] = r.options.lod != 0 ? st.lod_error_px : r.options.lod_error;
+    if (r.options.budget_ms > 0) j["budget_ms"] = r.options.budget_ms;
     j["cells_at_level"] = {st.cells_at_level[0], st.cells_at_level[1], st.cells_at_level[2]};
     j["blocks_at_level"] = {st.blocks_at_level[0], st.blocks_at_level[1], st.blocks_at_level[2]};
     j["lod_footprint_px"] = st.lod_footprint_px;
     j["coefficients_decoded"] = st.coefficients_decoded;
     j["samples"] = st.samples;
+    j["samples_at_level"] = {st.samples_at_level[0], st.samples_at_level[1], st.samples_at_level[2]};
     j["rays_terminated"] = st.rays_terminated;
     j["tiles_stopped_opaque"] = st.tiles_stopped_opaque;
     j["tile_seconds"] = tile_seconds(r);
@@ -91,12 +93,14 @@ void print_render_stats(const RenderReport& r) {
                 (unsigned long long)st.coefficients_decoded);
     if (r.options.lod != 0)
         std::printf(
-            "lod:          %s: blocks at levels 0/1/2: %llu/%llu/%llu, cells %llu/%llu/%llu; "
-            "largest averaged voxel %.2f px\n",
+            "lod:          %s: blocks at levels 0/1/2: %llu/%llu/%llu, cells %llu/%llu/%llu, samples "
+            "%llu/%llu/%llu; largest averaged voxel %.2f px (budget %.2f px)\n",
             r.lod.c_str(), (unsigned long long)st.blocks_at_level[0],
             (unsigned long long)st.blocks_at_level[1], (unsigned long long)st.blocks_at_level[2],
             (unsigned long long)st.cells_at_level[0], (unsigned long long)st.cells_at_level[1],
-            (unsigned long long)st.cells_at_level[2], st.lod_footprint_px);
+            (unsigned long long)st.cells_at_level[2], (unsigned long long)st.samples_at_level[0],
+            (unsigned long long)st.samples_at_level[1], (unsigned long long)st.samples_at_level[2],
+            st.lod_footprint_px, st.lod_error_px);
     std::printf("samples:      %llu, %llu rays terminated early, %llu tiles stopped opaque\n",
                 (unsigned long long)st.samples, (unsigned long long)st.rays_terminated,
                 (unsigned long long)st.tiles_stopped_opaque);

@@ -19,6 +19,8 @@ add_library(wvol_render
   src/page_buffer.cpp
   src/worker.cpp
   src/lod.cpp
+  src/level_grid.cpp
+  src/coarse_brick.cpp
   src/block_voxels.cpp
   src/brick.cpp
   src/block_list.cpp

@@ -3,10 +3,20 @@
 // decodes less on small images within its budget, and mixed levels leave no cracks.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "test_util.h"
+#include "wvol/block_grid.h"
+#include "wvol/image_io.h"
 #include "wvol/render.h"
 #include "wvol/wvol.h"
 
@@ -204,6 +214,170 @@ TEST_CASE("lod: blocks at different levels leave no cracks") {
         }
     CHECK(interior > 1000);
     CHECK(cracks == 0);
+}
+
+// A ball with a sharp surface (a 1-voxel tanh edge, 1000 inside, 0 outside): coarse levels
+// blur it, so a level change at a block face moves the surface, and the shading shows it.
+TestVolume sharp_ball(Dims d, double r) {
+    TestVolume t = blank(VoxelType::kF32, d);
+    uint64_t i = 0;
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x, ++i) {
+                const double dx = x - (d.x - 1) / 2.0, dy = y - (d.y - 1) / 2.0, dz = z - (d.z - 1) / 2.0;
+                t.set<float>(i, float(500 - 500 * std::tanh(std::sqrt(dx * dx + dy * dy + dz * dz) - r)));
+            }
+    return t;
+}
+
+// The largest difference (any of r, g, b) between horizontal or vertical neighbours among
+// pixels whose 9x9 neighbourhood is opaque in both images: steps inside the ball's disc,
+// where a seam shows as a line, away from its silhouette (which coarse levels move).
+double max_interior_step(const Image& im, const Image& mask) {
+    constexpr int kMargin = 4;
+    const uint32_t w = im.width, h = im.height;
+    auto opaque = [&](uint32_t x, uint32_t y) {
+        for (int dy = -kMargin; dy <= kMargin; ++dy)
+            for (int dx = -kMargin; dx <= kMargin; ++dx) {
+                const size_t i = (size_t(y + dy) * w + x + dx) * 4 + 3;
+                if (mask.rgba[i] < 0.98f || im.rgba[i] < 0.98f) return false;
+            }
+        return true;
+    };
+    double worst = 0;
+    for (uint32_t y = kMargin; y + kMargin + 1 < h; ++y)
+        for (uint32_t x = kMargin; x + kMargin + 1 < w; ++x) {
+            if (!opaque(x, y) || !opaque(x + 1, y) || !opaque(x, y + 1)) continue;
+            const float* p = &im.rgba[(size_t(y) * w + x) * 4];
+            for (int c = 0; c < 3; ++c)
+                worst = std::max({worst, double(std::fabs(p[c] - p[4 + c])),
+                                  double(std::fabs(p[c] - p[size_t(w) * 4 + c]))});
+        }
+    return worst;
+}
+
+// With WVOL_TEST_IMAGES set to a folder, `im` as a PNG there (for looking at a seam).
+void keep_image(const std::string& name, const Image& im) {
+    const char* dir = std::getenv("WVOL_TEST_IMAGES");
+    if (!dir || !*dir) return;
+    const Status st = io::write_rgba_image(std::string(dir) + "/" + name + ".png", im.width, im.height,
+                                           im.rgba.data(), true);
+    CHECK_MESSAGE(st.ok(), st.message());
+}
+
+TEST_CASE("lod: blocks forced to alternate levels leave no seam at their faces") {
+    // A 3D checkerboard of two levels: every face of the ball's blocks joins them. Each level
+    // alone renders a smooth disc; a seam is a step in the shading where the levels meet,
+    // larger than any step either level's image has alone (the design before the join had
+    // 0.34 against 0.14 at levels 0 and 2).
+    const Dims d{64, 64, 64};
+    const TestVolume v = sharp_ball(d, 26);
+    const double sp[3] = {1, 1, 1};
+    const Camera cam = render::camera_orbit(d, sp, 30, 20);
+    TransferFunction tf;
+    tf.name = "ball";
+    tf.color = {{0, 0.9, 0.8, 0.7}, {1000, 0.9, 0.8, 0.7}};
+    tf.opacity = {{400, 0}, {600, 1}};
+    RenderOptions o;
+    o.width = o.height = 160;
+    o.tile = 16;
+    const BlockGrid g(d);
+    auto render_at = [&](auto level_of) {
+        RenderOptions lo = o;
+        lo.lod_blocks.resize(g.count());
+        for (uint64_t b = 0; b < g.count(); ++b) lo.lod_blocks[b] = uint8_t(level_of(g.coords(b)));
+        return must(render::render(v.view(), cam, tf, lo));
+    };
+    const Image level0 = must(render::render(v.view(), cam, tf, o));
+    double alone[3];
+    for (int l = 0; l < 3; ++l) {
+        const Image im = render_at([&](GridCoord) { return l; });
+        alone[l] = max_interior_step(im, level0);
+        keep_image("seam-level" + std::to_string(l), im);
+    }
+    for (const auto& [fine, coarse] : {std::pair{0, 1}, std::pair{0, 2}, std::pair{1, 2}}) {
+        const Image mixed = render_at([&](GridCoord c) { return (c.x + c.y + c.z) % 2 ? coarse : fine; });
+        keep_image("seam-levels" + std::to_string(fine) + std::to_string(coarse), mixed);
+        const double step = max_interior_step(mixed, level0), smooth = std::max(alone[fine], alone[coarse]);
+        INFO("levels ", fine, " and ", coarse, ": largest step ", step, " against ", smooth, " alone");
+        CHECK(step <= 1.15 * smooth);
+    }
+}
+
+TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
+    // Close up in perspective, so blocks' footprints spread over a range: the budget can
+    // coarsen some and keep others.
+    const Dims d{128, 128, 128};
+    const CompressedVolume cv = compress(soft_ball(d, 60), 10);
+    Camera cam;
+    cam.eye = {63.5, -110, 120};
+    cam.at = {63.5, 63.5, 63.5};
+    cam.up = {0, 0, 1};
+    cam.fov_deg = 40;
+    // Translucent: rays cross the whole ball, so a frame's time is its samples'.
+    TransferFunction tf = surface_tf(100);
+    tf.opacity = {{0, 0}, {1000, 0.03}};
+    render::VolumeRenderer r(cv);
+    RenderOptions o;
+    o.width = o.height = 160;
+    o.tile = 16;
+    o.threads = 2;
+    auto frame_s = [&](const RenderOptions& fo, RenderStats* st = nullptr) {
+        const auto t0 = std::chrono::steady_clock::now();
+        must(r.render(cam, tf, fo, st));
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    auto median_s = [&](const RenderOptions& fo) {
+        std::vector<double> t;
+        for (int i = 0; i < 3; ++i) t.push_back(frame_s(fo));
+        std::sort(t.begin(), t.end());
+        return t[1];
+    };
+    // Every frame is timed while another thread keeps a core busy.
+    std::atomic<bool> stop{false};
+    std::thread load([&] {
+        volatile double x = 1;
+        while (!stop.load(std::memory_order_relaxed)) x = x * 1.0000001 + 1e-9;
+    });
+    RenderOptions coarse = o;
+    coarse.lod = 2;
+    const double fine_s = median_s(o), coarse_s = median_s(coarse);
+    INFO("level 0 ", fine_s, " s, level 2 ", coarse_s, " s");
+    if (!(fine_s > 1.2 * coarse_s)) stop = true, load.join();
+    REQUIRE(fine_s > 1.2 * coarse_s);  // else no budget between them tests the control
+    // A budget between the two, which the finest plan (every block at level 0) exceeds.
+    RenderOptions budgeted = o;
+    budgeted.lod = render::kLodAuto;
+    budgeted.lod_error = 1e-3;
+    budgeted.budget_ms = 1000 * std::sqrt(fine_s * coarse_s);
+    std::vector<double> times;
+    RenderStats first, last;
+    bool all_coarsest = true;  // every settled frame at level 2 everywhere: as fast as it gets
+    for (int i = 0; i < 20; ++i) {
+        times.push_back(frame_s(budgeted, i == 0 ? &first : &last));
+        if (i >= 10) all_coarsest = all_coarsest && last.blocks_at_level[0] + last.blocks_at_level[1] == 0;
+    }
+    // Then a budget every plan meets: the blocks refine back to lod_error itself.
+    RenderOptions generous = budgeted;
+    generous.budget_ms = 10000 * fine_s;
+    RenderStats relaxed;
+    for (int i = 0; i < 8; ++i) frame_s(generous, &relaxed);
+    stop = true;
+    load.join();
+    std::vector<double> settled(times.begin() + 10, times.end());
+    std::sort(settled.begin(), settled.end());
+    const double med = settled[settled.size() / 2];
+    INFO("budget ", budgeted.budget_ms, " ms: settled median ", 1000 * med, " ms, pixel budget ", last.lod_error_px,
+         ", blocks at levels 0/1/2: ", last.blocks_at_level[0], "/", last.blocks_at_level[1], "/",
+         last.blocks_at_level[2]);
+    CHECK(first.lod_error_px == budgeted.lod_error);  // the first frame at lod_error, over budget
+    CHECK(last.lod_error_px > budgeted.lod_error);    // so the later ones coarsened
+    CHECK(last.blocks_at_level[2] > 0);
+    // Within 20% of the budget, unless nothing could be coarser (a loaded machine can make
+    // even that over budget); that the controller does not simply sit there is checked next.
+    CHECK((med <= 1.2 * budgeted.budget_ms / 1000 || all_coarsest));
+    CHECK(relaxed.lod_error_px == budgeted.lod_error);
+    CHECK(relaxed.blocks_at_level[1] + relaxed.blocks_at_level[2] == 0);
 }
 
 TEST_CASE("lod: bad level-of-detail options are errors") {

@@ -135,6 +135,7 @@ uint32_t make_brick(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b, u
     decode_neighbours(f, lod, w, g.coords(b), NeededCells(visible), blocks);
     assemble(ApronMap(g.origin(b), g.dims), blocks, brick);
     w.bricks.tag(line).shows = cells_that_show(f.lut, brick, visible);
+    if (lod.level) join_corner_gradients(f, lod, w, b, line);
     return line;
 }
 

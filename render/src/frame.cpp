@@ -1,5 +1,6 @@
 #include "frame.h"
 
+#include <algorithm>
 #include <numbers>
 
 namespace wvol::render::detail {
@@ -35,10 +36,19 @@ Status check_frame(const RenderOptions& o, const Camera& c, const TransferFuncti
     if (!(dot(side, side) > 0)) return invalid("camera up is parallel to the view direction");
     if (o.lod != kLodAuto && (o.lod < 0 || o.lod > 2))
         return invalid("level of detail must be 0, 1, 2 or auto");
-    if (o.lod != 0 && o.method == Method::kRayOrder)
+    if (!o.lod_blocks.empty()) {
+        if (o.lod_blocks.size() != BlockGrid(d).count())
+            return invalid("per-block levels of detail must give one level per block");
+        if (std::any_of(o.lod_blocks.begin(), o.lod_blocks.end(), [](uint8_t l) { return l > 2; }))
+            return invalid("per-block levels of detail must be 0, 1 or 2");
+    }
+    if ((o.lod != 0 || !o.lod_blocks.empty()) && o.method == Method::kRayOrder)
         return invalid("levels of detail need the object-order renderer (the ray-order reference has none)");
     if (o.lod == kLodAuto && !(o.lod_error > 0 && o.lod_error <= 1e6))
         return invalid("level-of-detail error must be in (0, 1e6] pixels");
+    if (!(o.budget_ms >= 0 && o.budget_ms <= 1e7)) return invalid("frame time budget must be in [0, 1e7] ms");
+    if (o.budget_ms > 0 && (o.lod != kLodAuto || !o.lod_blocks.empty()))
+        return invalid("a frame time budget needs the automatic level of detail");
     if (tf.color.empty() || tf.opacity.empty()) return invalid("transfer function has no points");
     if (d.x < 2 || d.y < 2 || d.z < 2) return invalid("volume must be at least 2 voxels on each axis");
     return Status::Ok();

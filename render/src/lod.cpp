@@ -1,34 +1,10 @@
 #include "lod.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 
 namespace wvol::render::detail {
 namespace {
-
-// Level-of-detail expansion, per axis: voxel i of a block at level l lies at (i + 0.5) / 2^l
-// - 0.5 in the grid of its level's averages (their centres), between -0.375 and n - 0.625
-// for n = 16 >> l. In the padded grid it blends entries i0 and i0 + 1 with weight f on the
-// second.
-struct LodAxis {
-    uint8_t i0[kBlockEdge];
-    float f[kBlockEdge];
-};
-
-const LodAxis& lod_axis(int level) {
-    static const std::array<LodAxis, 2> axes = [] {
-        std::array<LodAxis, 2> a{};
-        for (int l = 1; l <= 2; ++l)
-            for (uint32_t i = 0; i < kBlockEdge; ++i) {
-                const float u = (float(i) + 0.5f) / float(1 << l) + 0.5f;  // padded coordinate
-                a[size_t(l - 1)].i0[i] = uint8_t(u);
-                a[size_t(l - 1)].f[i] = u - float(int(u));
-            }
-        return a;
-    }();
-    return axes[size_t(level - 1)];
-}
 
 // Cells' widened range: cells (cx, cy, cz) +-1 (cell units), clipped to the grid.
 void widened_range(const Source& s, int64_t cx, int64_t cy, int64_t cz, float& mn, float& mx) {
@@ -46,41 +22,21 @@ void widened_range(const Source& s, int64_t cx, int64_t cy, int64_t cz, float& m
 
 }  // namespace
 
-void expand_block(const float* padded, int level, float* block_out) {
-    constexpr int e = int(kBlockEdge);
-    const LodAxis& ax = lod_axis(level);
-    const int m = (e >> level) + 2;
-    float along_x[10 * 10 * e], along_xy[10 * e * e];
-    for (int r = 0; r < m * m; ++r) {
-        const float* row = padded + r * m;
-        for (int x = 0; x < e; ++x) {
-            const int i = ax.i0[x];
-            along_x[r * e + x] = row[i] + ax.f[x] * (row[i + 1] - row[i]);
-        }
-    }
-    for (int z = 0; z < m; ++z)
-        for (int y = 0; y < e; ++y) {
-            const float* a = along_x + (z * m + ax.i0[y]) * e;
-            const float* b = a + e;
-            float* o = along_xy + (z * e + y) * e;
-            for (int x = 0; x < e; ++x) o[x] = a[x] + ax.f[y] * (b[x] - a[x]);
-        }
-    for (int z = 0; z < e; ++z) {
-        const float* a = along_xy + ax.i0[z] * e * e;
-        const float* b = a + e * e;
-        float* o = block_out + z * e * e;
-        for (int k = 0; k < e * e; ++k) o[k] = a[k] + ax.f[z] * (b[k] - a[k]);
-    }
-}
-
 bool LodState::plan(const Frame& f) {
     const Source& s = f.src;
     const RenderOptions& opt = f.opt;
-    level.assign(s.blocks(), uint8_t(opt.lod > 0 ? opt.lod : 0));
+    if (!opt.lod_blocks.empty())
+        level = opt.lod_blocks;
+    else
+        level.assign(s.blocks(), uint8_t(opt.lod > 0 ? opt.lod : 0));
     voxel_px.assign(s.blocks(), 0.0f);
     const double voxel_mm = std::max({s.spacing[0], s.spacing[1], s.spacing[2]});
     // Pixels per mm at unit depth (perspective) or everywhere (orthographic).
     const double px_per_mm = double(opt.height) / (2 * double(f.half_h));
+    const bool choose = opt.lod == kLodAuto && opt.lod_blocks.empty();
+    if (!choose || opt.budget_ms <= 0) bias = 1;
+    error_px = opt.lod_error * bias;
+    double largest = 0, smallest = INFINITY;
     for (uint64_t b = 0; b < s.blocks(); ++b) {
         V3 lo, hi;
         f.block_box(s.grid.coords(b), lo, hi);
@@ -98,11 +54,25 @@ bool LodState::plan(const Frame& f) {
             px = voxel_mm * px_per_mm / depth;
         }
         voxel_px[b] = float(std::min(px, 1e30));
-        // Level 1 is skipped: its averages cost more to decode and expand than the voxels
-        // they replace (bench/RESULTS.md, "Levels of detail": 1.1-1.4x level 0's frame time).
-        if (opt.lod == kLodAuto) level[b] = px * 4 <= opt.lod_error ? 2 : 0;
+        if (std::isfinite(px)) largest = std::max(largest, px), smallest = std::min(smallest, px);
+        // The coarsest level whose averaged voxel (2^l voxels) stays within the budget.
+        if (choose) level[b] = px * 4 <= error_px ? 2 : px * 2 <= error_px ? 1 : 0;
     }
+    // Past this bias every block that can be is at level 2: coarsening further buys nothing.
+    max_bias = std::max(1.0, 4 * largest / opt.lod_error * 1.01);
+    // Below this bias no block is coarse: coarsening starts from here.
+    min_bias = std::clamp(2 * smallest / opt.lod_error, 1.0, max_bias);
     return std::any_of(level.begin(), level.end(), [](uint8_t l) { return l > 0; });
+}
+
+void LodState::frame_took(const RenderOptions& opt, double seconds) {
+    if (opt.lod != kLodAuto || !opt.lod_blocks.empty() || opt.budget_ms <= 0) return;
+    // Aim a little under the budget, and leave the bias alone near the aim, so that the
+    // plan does not flip between two frames' worth of blocks; a frame's cost falls about
+    // as the bias rises (fewer fine blocks), so one multiplicative step lands close.
+    const double aim = 0.85 * opt.budget_ms / 1000, r = seconds / aim;
+    if (r > 1.15 || r < 0.8) bias = std::clamp(bias * std::clamp(r, 0.25, 4.0), 1.0, max_bias);
+    if (r > 1.15) bias = std::max(bias, min_bias);
 }
 
 void LodState::build_ranges(const Source& s) {

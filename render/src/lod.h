@@ -1,6 +1,6 @@
 // Levels of detail (internal to wvol_render; RenderOptions::lod): which level each block
-// is rendered at this frame, the widened ranges culling needs while any block is coarse,
-// and the expansion of a coarse block's averages back to 16^3 voxels.
+// is rendered at this frame, under a time budget how far to coarsen, and the widened
+// ranges culling needs while any block is coarse (level_grid.h joins the levels).
 #pragma once
 
 #include <cstdint>
@@ -31,20 +31,23 @@ struct LodState {
     std::vector<float> cmin, cmax;
     MinMaxOctree tree;
 
+    // Under a time budget: the factor on lod_error the last frames settled on, the factor
+    // below which no block is coarse, and the one past which nothing more can coarsen.
+    double bias = 1, min_bias = 1, max_bias = 1;
+    double error_px = 1;  // this frame's pixel budget: lod_error * bias
+
     // Per block: the footprint in pixels of one voxel (its largest side) at the block's
-    // nearest depth, and the level: forced, or under kLodAuto the coarsest whose
-    // 2^l-voxel average stays within the budget. Blocks reaching to or behind the eye stay
-    // at level 0. True when any block is coarse.
+    // nearest depth, and the level: given per block, forced, or under kLodAuto the
+    // coarsest whose 2^l-voxel average stays within error_px. Blocks reaching to or behind
+    // the eye stay at level 0. True when any block is coarse.
     bool plan(const Frame& f);
+    // After a frame of `seconds` under options.budget_ms: the bias for the next one,
+    // coarsening (the smallest on screen first) while frames run over the budget and
+    // refining, down to lod_error itself, while they run well under it.
+    void frame_took(const RenderOptions& options, double seconds);
     // The widened ranges and their octree, once.
     void build_ranges(const Source& s);
     LodPlan view() const { return {level.data(), voxel_px.data(), cmin.data(), cmax.data()}; }
 };
-
-// A level-l block's 16^3 voxels from its (n + 2)^3 averages, n = 16 >> l, padded by one
-// average on each side (the neighbours' at the same level or, at the volume's edge, the
-// edge's own): the trilinear blend at each voxel's place among the averages' centres, one
-// axis at a time (x, then y, then z: lerp3's order).
-void expand_block(const float* padded, int level, float* block_out);
 
 }  // namespace wvol::render::detail

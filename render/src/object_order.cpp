@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <cstdlib>
 
 #include "block_list.h"
 #include "brick.h"
@@ -97,25 +98,6 @@ WVOL_LOOP_STEP uint64_t visible_cells(const Frame& f, const LodPlan& lod, Worker
     return visible;
 }
 
-// Central differences at the 5^3 corners the samples of cell c use (block voxels
-// 4c .. 4c + 4), the same differences gradient_c() takes.
-WVOL_LOOP_STEP void fill_cell_corners(const float* brick, float* corners, int c) {
-    const GridCoord q = cell_in_block(uint32_t(c));
-    const int cx = 4 * int(q.x), cy = 4 * int(q.y), cz = 4 * int(q.z);
-    constexpr ptrdiff_t sy = kBrick, sz = ptrdiff_t(kBrick) * kBrick;
-    for (int z = cz; z <= cz + 4; ++z)
-        for (int y = cy; y <= cy + 4; ++y) {
-            const float* v = brick + ((z + kApronLo) * sz + (y + kApronLo) * sy + kApronLo);
-            float* g = corners + (size_t(z) * kCornerSide + y) * kCornerSide * 4;
-            for (int x = cx; x <= cx + 4; ++x) {
-                g[4 * x + 0] = v[x + 1] - v[x - 1];
-                g[4 * x + 1] = v[x + sy] - v[x - sy];
-                g[4 * x + 2] = v[x + sz] - v[x - sz];
-                g[4 * x + 3] = v[x];
-            }
-        }
-}
-
 // trilinear_c() and gradient_c() from the cached corners: the same blend, four lanes at once.
 WVOL_LOOP_STEP F4 blend_corners(const float* corners, int lx, int ly, int lz, float a, float b, float c) {
     constexpr size_t sy = size_t(kCornerSide) * 4, sz = size_t(kCornerSide) * kCornerSide * 4;
@@ -173,6 +155,123 @@ WVOL_LOOP_STEP void march(const Frame& f, Worker& w, uint64_t b, uint32_t line) 
         w.pixels[lr.pixel] = px;
     }
     w.stats.samples += samples;
+    w.stats.samples_at_level[0] += samples;
+}
+
+// A coarse sample at (u, v, t) (entry coordinates, >= 1): the trilinear value of the
+// eight entries around it and the central differences at them, blended alike, in lanes
+// (dx, dy, dz, value), as gradient_c() takes them from voxels.
+WVOL_LOOP_STEP F4 coarse_sample(const float* e, int side, float u, float v, float t) {
+    const int iu = int(u), iv = int(v), it = int(t);
+    const float a = u - float(iu), b = v - float(iv), c = t - float(it);
+    const ptrdiff_t sy = side, sz = ptrdiff_t(side) * side;
+    const float* p = e + it * sz + iv * sy + iu;
+    auto corner = [&](ptrdiff_t o) {
+        const float* q = p + o;
+        return F4{q[1] - q[-1], q[sy] - q[-sy], q[sz] - q[-sz], q[0]};
+    };
+    const F4 x00 = lerp4(corner(0), corner(1), a), x10 = lerp4(corner(sy), corner(sy + 1), a);
+    const F4 x01 = lerp4(corner(sz), corner(sz + 1), a), x11 = lerp4(corner(sz + sy), corner(sz + sy + 1), a);
+    return lerp4(lerp4(x00, x10, b), lerp4(x01, x11, b), c);
+}
+
+// 1 - (1 - a)^n: the opacity of n steps' length of a sample of opacity a.
+WVOL_LOOP_STEP float opacity_over(float a, int64_t n) {
+    const float t = 1 - a;
+    float p = t;
+    for (int64_t i = 1; i < n; ++i) p *= t;
+    return 1 - p;
+}
+
+// Below this change of any TF lane (colour or opacity) over a coarse segment, one
+// classification stands for its steps.
+inline constexpr float kSmoothTf = 1.0f / 64;
+
+// march() for a block at `level` (1 or 2), from its coarse brick. The field is
+// reconstructed (value and gradient) where a ray enters the block, at each multiple of
+// 2^level of its global sample sequence, and where it leaves; between two such points
+// value and gradient are taken as linear along the ray. Where the transfer function
+// changes over a segment, each of its steps is classified and composited (pre-integration
+// by steps, after Engel et al. 2001), so a sharp surface is found where level 0 finds it;
+// elsewhere one classification with its opacity over the segment's length
+// (opacity_unit_distance) stands for all of them. A coarse block costs a reconstruction
+// per 2^level steps, and a composite per 2^level steps where the classification is smooth.
+WVOL_LOOP_STEP void march_coarse(const Frame& f, Worker& w, uint64_t b, uint32_t line, int level) {
+    const uint32_t T = f.opt.tile;
+    const float ert = float(f.opt.ert_threshold);
+    const float* entries = w.bricks.line(line).voxels;
+    const int stride = 1 << level, side = coarse_side(level);
+    const float inv = 1.0f / float(stride), top = float(side) - 2.001f;
+    const GridCoord o = f.src.grid.origin(b);
+    // Centre j of the level is entry j + 2; a ray's last point lies just past the block.
+    const float x0 = float(o.x) - 0.5f, y0 = float(o.y) - 0.5f, z0 = float(o.z) - 0.5f;
+    auto sample_at = [&](const Ray& ray, int64_t k) {
+        const V3 s = f.at(ray, k);
+        return coarse_sample(entries, side, std::min((s.x - x0) * inv + 1.5f, top),
+                             std::min((s.y - y0) * inv + 1.5f, top), std::min((s.z - z0) * inv + 1.5f, top));
+    };
+    const uint64_t shows = w.bricks.tag(line).shows;
+    // The cell of sample k (clamped: a ray's last point lies just past the block).
+    auto cell_of = [&](const Ray& ray, int64_t k) {
+        const V3 s = f.at(ray, k);
+        auto c = [](float v, float o) { return std::clamp(int(v - o - 0.5f) >> 2, 0, 3); };
+        return c(s.x, x0) | c(s.y, y0) << 2 | c(s.z, z0) << 4;
+    };
+    uint64_t samples = 0;
+    for (const Worker::LiveRay& lr : w.live) {
+        const Ray& ray = w.rays[lr.pixel];
+        Pixel px = w.pixels[lr.pixel];
+        F4 vp{}, ep{};
+        bool have_p = false, opaque = false;
+        for (int64_t p = lr.k0; p < lr.k1 && !opaque;) {
+            const int64_t q = std::min((p & ~int64_t(stride - 1)) + stride, lr.k1);
+            // A segment whose end and middle cells the transfer function hides is skipped:
+            // it spans at most two cells.
+            const int cp = cell_of(ray, p), cq = cell_of(ray, q), cm = cell_of(ray, (p + q) / 2);
+            if (!((shows >> cp | shows >> cq | shows >> cm) & 1)) {
+                have_p = false;
+                p = q;
+                continue;
+            }
+            if (!have_p) vp = sample_at(ray, p), ep = f.lut.at_linear4(vp[3]), ++samples;
+            const F4 vq = sample_at(ray, q), eq = f.lut.at_linear4(vq[3]);
+            ++samples;
+            const int64_t n = q - p;
+            const F4 de = eq - ep;
+            if (n == 1 || std::max({std::fabs(de[0]), std::fabs(de[1]), std::fabs(de[2]), std::fabs(de[3])}) <
+                              kSmoothTf) {
+                // The transfer function barely changes over the segment: one classification,
+                // its opacity over the segment's length.
+                F4 e = lerp4(ep, eq, 0.5f);
+                if (e[3] > 0) {
+                    const F4 vg = lerp4(vp, vq, 0.5f);
+                    e[3] = opacity_over(e[3], n);
+                    shade_composite(e, f.shading, {vg[0], vg[1], vg[2]}, f.inv_sp, ray.view, px);
+                }
+                opaque = px[3] >= ert;
+            } else {
+                const float step = 1.0f / float(n);
+                for (int64_t k = p; k < q && !opaque; ++k) {
+                    const F4 vg = lerp4(vp, vq, float(k - p) * step);
+                    const F4 e = f.lut.at_linear4(vg[3]);
+                    if (e[3] > 0) shade_composite(e, f.shading, {vg[0], vg[1], vg[2]}, f.inv_sp, ray.view, px);
+                    opaque = px[3] >= ert;
+                }
+            }
+            if (opaque) {
+                w.done[lr.pixel] = 1;
+                w.quad.set(lr.pixel % T, lr.pixel / T);
+                ++w.stats.rays_terminated;
+            }
+            p = q;
+            vp = vq;
+            ep = eq;
+            have_p = true;
+        }
+        w.pixels[lr.pixel] = px;
+    }
+    w.stats.samples += samples;
+    w.stats.samples_at_level[level] += samples;
 }
 
 // One listed block: skipped when its footprint is opaque or misses every live ray, or when
@@ -200,8 +299,13 @@ WVOL_LOOP_STEP void render_block(const Frame& f, const LodPlan& lod, Worker& w, 
         ++w.stats.blocks_skipped_tf;
         return;
     }
-    // Assemble the block's brick from decoded cells, and march the live rays through it.
-    march(f, w, b, make_brick(f, lod, w, b, cells));
+    // Assemble the block's brick from decoded cells (or its level's averages), and march
+    // the live rays through it.
+    const int level = lod.level ? lod.level[b] : 0;
+    if (level > 0)
+        march_coarse(f, w, b, make_coarse_brick(f, lod, w, b, cells), level);
+    else
+        march(f, w, b, make_brick(f, lod, w, b, cells));
 }
 
 // The tile's composited pixels into the image.

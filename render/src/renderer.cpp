@@ -105,7 +105,7 @@ void plan_culling(State& state, const Frame& f, const MinMaxOctree*& tree, LodPl
         state.tree.build(src);
         state.tree_built = true;
     }
-    if (f.opt.lod != 0 && state.lod.plan(f)) {
+    if ((f.opt.lod != 0 || !f.opt.lod_blocks.empty()) && state.lod.plan(f)) {
         state.lod.build_ranges(src);
         lod = state.lod.view();
         tree = &state.lod.tree;
@@ -186,6 +186,7 @@ void add_stats(const RenderStats& s, RenderStats& total) {
     for (int l = 0; l < 3; ++l) {
         total.cells_at_level[l] += s.cells_at_level[l];
         total.blocks_at_level[l] += s.blocks_at_level[l];
+        total.samples_at_level[l] += s.samples_at_level[l];
     }
     total.lod_footprint_px = std::max(total.lod_footprint_px, s.lod_footprint_px);
     total.coefficients_decoded += s.coefficients_decoded;
@@ -209,6 +210,7 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     const MinMaxOctree* tree;
     LodPlan lod;
     plan_culling(state, frame, tree, lod);
+    const double frame_error_px = state.lod.error_px;
     RenderStats stats;
     stats.seconds_octree = since(t0);
 
@@ -231,7 +233,9 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     run_threads({state, frame, object_order, shared_pool ? *shared_pool : local_pool, order, ntx, ntiles,
                  threads, img, per});
     stats.seconds_render = since(t1);
+    state.lod.frame_took(opt, since(t0));
     for (const RenderStats& s : per) add_stats(s, stats);
+    if (opt.lod == kLodAuto) stats.lod_error_px = frame_error_px;
     if (stats_out) *stats_out = std::move(stats);
     return img;
 }

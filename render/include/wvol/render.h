@@ -94,15 +94,15 @@ enum class Method : uint8_t {
 };
 
 // Level of detail per unit block: 0 renders the voxels, 1 the 8^3 level-1 averages, 2 the
-// 4^3 cell averages (CompressedVolume's levels), each decoding only the coefficients of
-// its level. kLodAuto picks, per block and frame, level 2 where its averaged voxel (4 voxels
-// wide) projects to at most `lod_error` pixels at the block's nearest depth, else level 0
-// (level 1 is left out: decoding and expanding its averages costs more than the voxels do).
-// A coarse block is expanded back to 16^3 voxels by trilinear interpolation of its
-// averages (at the groups' centres, clamped at the block's faces), so each voxel's value
-// depends on its own block alone: every tile, thread and rank sees one voxel grid, and
-// samples interpolate across faces between blocks of different levels without cracks or
-// seams (the field is continuous; only its detail changes).
+// 4^3 cell averages (CompressedVolume's levels), each decoding only its level's
+// coefficients. A coarse block is sampled from its own grid of averages, at 2^level times
+// the step along the ray, each sample's opacity corrected for the length it stands for
+// (TransferFunction::opacity_unit_distance), so it costs fewer samples as well as less
+// decoding. Where levels meet, the finer block blends towards the coarser one's averages
+// over a few voxels from their shared face (render/src/level_grid.h): every tile, thread
+// and rank samples one continuous field, with no crack or step at the face. kLodAuto
+// picks, per block and frame, the coarsest level whose averaged voxel (2^level voxels)
+// projects to at most `lod_error` pixels at the block's nearest depth.
 inline constexpr int kLodAuto = -1;
 
 struct RenderOptions {
@@ -114,6 +114,15 @@ struct RenderOptions {
     Method method = Method::kObjectOrder;
     int lod = 0;                          // 0, 1, 2 or kLodAuto (object order only)
     double lod_error = 1;                 // kLodAuto: pixel budget of an averaged voxel's footprint
+    // Per block (BlockGrid id order), the level each block renders at, overriding `lod`:
+    // for callers with a plan of their own (a region of interest kept fine) and for tests.
+    // Empty: `lod` decides. Else exactly one entry of 0, 1 or 2 per block.
+    std::vector<uint8_t> lod_blocks;
+    // kLodAuto with a VolumeRenderer: a frame time to stay within, in milliseconds (0: none).
+    // Each frame's time sets the next one's pixel budget (RenderStats::lod_error_px,
+    // never below lod_error): over the budget, blocks coarsen, the smallest on screen
+    // first; well under it, they refine again. The first frame uses lod_error.
+    double budget_ms = 0;
 };
 
 struct RenderStats {
@@ -133,7 +142,10 @@ struct RenderStats {
     // The largest on-screen footprint (pixels) of an averaged voxel among the decoded blocks
     // rendered at level 1 or 2; 0 when none was. Under kLodAuto it is <= lod_error.
     double lod_footprint_px = 0;
+    // The pixel budget kLodAuto used this frame: lod_error, or more under budget_ms.
+    double lod_error_px = 0;
     uint64_t samples = 0;                // trilinear samples taken
+    uint64_t samples_at_level[3] = {0, 0, 0};  // samples by the level of the block they lie in
     uint64_t rays_terminated = 0;        // rays stopped by early ray termination
     uint64_t tiles_stopped_opaque = 0;   // tiles whose block list stopped at an opaque root
     // Every tile this call rendered (index: row-major over the image's tiles), with its time,
