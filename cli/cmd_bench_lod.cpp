@@ -1,5 +1,6 @@
 // `wvol bench lod`: the level-of-detail benchmark of wvol/eval/bench_lod.h, its CSV and charts.
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "app.h"
@@ -26,7 +27,8 @@ int cmd_bench_lod(int argc, char** argv) {
     app.add_option("--tf", tfs, "transfer functions, comma-separated (default skin,bone)");
     app.add_option("--sizes", sizes,
                    "image sizes WxH, comma-separated (default 128x128,256x256,512x1024,2048x2048)");
-    app.add_option("--lod-error", o.lod_error, "budget of --lod auto in pixels (default 1)");
+    std::string errors = "1,2";
+    app.add_option("--lod-error", errors, "pixel budgets of --lod auto, a row each, comma-separated (default 1,2)");
     app.add_option("--frames", o.frames, "frames per contender after the first; medians (default 5)")
         ->check(CLI::Range(1, 100));
     app.add_option("-T,--threads", o.threads, "render threads (default 2)")->check(CLI::Range(1, 1024));
@@ -34,8 +36,19 @@ int cmd_bench_lod(int argc, char** argv) {
     app.add_option("--charts", charts_dir, "folder for the charts (default bench/charts; '' for none)");
     app.add_option("--script", script, "gnuplot script (default bench/lod.gp)");
     app.add_option("--title", title, "data set name in the charts (default vhm_head)");
+    std::string old_csv = "bench/results/lod-vhm_head-expanded.csv";
+    app.add_option("--old", old_csv,
+                   "CSV of an earlier design to chart beside (default bench/results/lod-vhm_head-expanded.csv)");
     app.add_flag("-f,--force", force, "overwrite the CSV");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    o.lod_errors.clear();
+    for (const std::string& e : split_list(errors)) {
+        char* end = nullptr;
+        const double v = std::strtod(e.c_str(), &end);
+        if (e.empty() || *end != '\0' || !(v > 0 && v <= 1e6))
+            return report_error(tool, e, "--lod-error takes pixel budgets in (0, 1e6]"), kExitUsage;
+        o.lod_errors.push_back(v);
+    }
     if (!force && path_exists(csv_path))
         return report_error(tool, csv_path, "already exists (use -f to overwrite)");
 
@@ -70,7 +83,8 @@ int cmd_bench_lod(int argc, char** argv) {
     const std::string vars = "csv=" + eval::gnuplot_quote(csv_path) +
                              "; outdir=" + eval::gnuplot_quote(charts_dir) +
                              "; dataset=" + eval::gnuplot_quote(title) +
-                             "; keep=" + eval::gnuplot_quote(eval::format_number(keep));
+                             "; keep=" + eval::gnuplot_quote(eval::format_number(keep)) +
+                             (path_exists(old_csv) ? "; old=" + eval::gnuplot_quote(old_csv) : std::string());
     Status cs = eval::draw_charts(script, charts_dir, vars, stderr_log(tool));
     return cs.ok() ? kExitOk : report_error(tool, "", cs);
 }

@@ -169,6 +169,7 @@ TEST_CASE("lod: auto on a tiny image decodes less and stays within its budget") 
     const Camera cam = render::camera_orbit(d, sp, 30, 20);
     RenderOptions o;
     o.width = o.height = 160;
+    o.ert_threshold = 2;  // no early termination: every step of every ray
     const Image ref = must(render::render(cv, cam, tf, o));
     o.lod = render::kLodAuto;
     const double auto_psnr = render::image_psnr(ref, must(render::render(cv, cam, tf, o)));
@@ -280,6 +281,7 @@ TEST_CASE("lod: blocks forced to alternate levels leave no seam at their faces")
     tf.opacity = {{400, 0}, {600, 1}};
     RenderOptions o;
     o.width = o.height = 160;
+    o.ert_threshold = 2;  // no early termination: every step of every ray
     o.tile = 16;
     const BlockGrid g(d);
     auto render_at = [&](auto level_of) {
@@ -320,6 +322,7 @@ TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
     render::VolumeRenderer r(cv);
     RenderOptions o;
     o.width = o.height = 160;
+    o.ert_threshold = 2;  // no early termination: every step of every ray
     o.tile = 16;
     o.threads = 2;
     auto frame_s = [&](const RenderOptions& fo, RenderStats* st = nullptr) {
@@ -327,11 +330,14 @@ TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
         must(r.render(cam, tf, fo, st));
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     };
-    auto median_s = [&](const RenderOptions& fo) {
-        std::vector<double> t;
-        for (int i = 0; i < 3; ++i) t.push_back(frame_s(fo));
-        std::sort(t.begin(), t.end());
-        return t[1];
+    // Medians of frames taken in turns, so that a change of load hits both alike.
+    auto medians = [&](const RenderOptions& a, const RenderOptions& b, double& ma, double& mb) {
+        std::vector<double> ta, tb;
+        for (int i = 0; i < 5; ++i) ta.push_back(frame_s(a)), tb.push_back(frame_s(b));
+        std::sort(ta.begin(), ta.end());
+        std::sort(tb.begin(), tb.end());
+        ma = ta[2];
+        mb = tb[2];
     };
     // Every frame is timed while another thread keeps a core busy.
     std::atomic<bool> stop{false};
@@ -341,7 +347,8 @@ TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
     });
     RenderOptions coarse = o;
     coarse.lod = 2;
-    const double fine_s = median_s(o), coarse_s = median_s(coarse);
+    double fine_s = 0, coarse_s = 0;
+    medians(o, coarse, fine_s, coarse_s);
     INFO("level 0 ", fine_s, " s, level 2 ", coarse_s, " s");
     if (!(fine_s > 1.2 * coarse_s)) stop = true, load.join();
     REQUIRE(fine_s > 1.2 * coarse_s);  // else no budget between them tests the control

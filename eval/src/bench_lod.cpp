@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "wvol/eval/format.h"
 #include "wvol/eval/timing.h"
@@ -12,12 +15,13 @@ namespace {
 
 constexpr const char* kCsvHeader =
     "tf,width,height,lod,frame_s,psnr_db,psnr_vs_level0_db,cells0,cells1,cells2,coefficients,"
-    "blocks0,blocks1,blocks2,footprint_px,psnr_supersampled_db,supersample\n";
+    "blocks0,blocks1,blocks2,footprint_px,psnr_supersampled_db,supersample,lod_error_px,samples0,samples1,"
+    "samples2\n";
 
 constexpr const char* kTableHeader =
     "| tf | size | lod | frame s | vs level 0 | image PSNR dB | PSNR against level 0 dB | PSNR against "
-    "supersampled dB | blocks at 0/1/2 | cells decoded at 0/1/2 | coefficients |\n"
-    "|---|---|---|---:|---:|---:|---:|---:|---|---|---:|\n";
+    "supersampled dB | blocks at 0/1/2 | samples at 0/1/2 | cells decoded at 0/1/2 | coefficients |\n"
+    "|---|---|---|---:|---:|---:|---:|---:|---|---|---|---:|\n";
 
 std::string num(double v) {
     return format_cell(v, "%.2f");
@@ -66,25 +70,29 @@ struct References {
     double level0_s = 0;
 };
 
-std::string csv_line(const std::string& tfn, const render::RenderOptions& o, const char* lod, double frame_s,
-                     double psnr, double vs0, double vss, uint32_t k, const render::RenderStats& st) {
-    return strf("%s,%u,%u,%s,%.6f,%.4f,%.4f,%llu,%llu,%llu,%llu,%llu,%llu,%llu,%.4f,%.4f,%u\n", tfn.c_str(),
-                o.width, o.height, lod, frame_s, std::isinf(psnr) ? 999.0 : psnr,
+std::string csv_line(const std::string& tfn, const render::RenderOptions& o, const std::string& lod,
+                     double frame_s, double psnr, double vs0, double vss, uint32_t k, const render::RenderStats& st) {
+    return strf("%s,%u,%u,%s,%.6f,%.4f,%.4f,%llu,%llu,%llu,%llu,%llu,%llu,%llu,%.4f,%.4f,%u,%.4f,%llu,%llu,%llu\n",
+                tfn.c_str(),
+                o.width, o.height, lod.c_str(), frame_s, std::isinf(psnr) ? 999.0 : psnr,
                 std::isinf(vs0) ? 999.0 : vs0, (unsigned long long)st.cells_at_level[0],
                 (unsigned long long)st.cells_at_level[1], (unsigned long long)st.cells_at_level[2],
                 (unsigned long long)st.coefficients_decoded, (unsigned long long)st.blocks_at_level[0],
                 (unsigned long long)st.blocks_at_level[1], (unsigned long long)st.blocks_at_level[2],
-                st.lod_footprint_px, vss, k);
+                st.lod_footprint_px, vss, k, st.lod_error_px, (unsigned long long)st.samples_at_level[0],
+                (unsigned long long)st.samples_at_level[1], (unsigned long long)st.samples_at_level[2]);
 }
 
-std::string table_row(const std::string& tfn, const std::string& size, const char* lod, double frame_s,
+std::string table_row(const std::string& tfn, const std::string& size, const std::string& lod, double frame_s,
                       const References& refs, double psnr, double vs0, double vss,
                       const render::RenderStats& st) {
-    return strf("| %s | %s | %s | %.4f | %.2f× | %s | %s | %s | %s/%s/%s | %s/%s/%s | %s |\n", tfn.c_str(),
-                size.c_str(), lod, frame_s, frame_s / refs.level0_s, num(psnr).c_str(), num(vs0).c_str(),
-                refs.fine ? (num(vss) + " (" + std::to_string(refs.k) + "×)").c_str() : "-",
+    return strf("| %s | %s | %s | %.4f | %.2f× | %s | %s | %s | %s/%s/%s | %s/%s/%s | %s/%s/%s | %s |\n",
+                tfn.c_str(), size.c_str(), lod.c_str(), frame_s, frame_s / refs.level0_s, num(psnr).c_str(),
+                num(vs0).c_str(), refs.fine ? (num(vss) + " (" + std::to_string(refs.k) + "×)").c_str() : "-",
                 with_commas(st.blocks_at_level[0]).c_str(), with_commas(st.blocks_at_level[1]).c_str(),
-                with_commas(st.blocks_at_level[2]).c_str(), with_commas(st.cells_at_level[0]).c_str(),
+                with_commas(st.blocks_at_level[2]).c_str(), with_commas(st.samples_at_level[0]).c_str(),
+                with_commas(st.samples_at_level[1]).c_str(), with_commas(st.samples_at_level[2]).c_str(),
+                with_commas(st.cells_at_level[0]).c_str(),
                 with_commas(st.cells_at_level[1]).c_str(), with_commas(st.cells_at_level[2]).c_str(),
                 with_commas(st.coefficients_decoded).c_str());
 }
@@ -154,10 +162,14 @@ Status LodBench::run(const NamedTransferFunction& tf, const ImageSize& size, con
     if (opt.log) opt.log(tf.first + " " + size.text);
     References refs;
     if (Status st = s.references(tf.second, o, refs); !st.ok()) return with_subject(s.input, st);
-    for (const char* lod : {"0", "1", "2", "auto"}) {
+    // Levels 0, 1 and 2, then auto at each pixel budget ("auto" at 1, "auto@E" else).
+    std::vector<std::pair<std::string, double>> contenders = {{"0", 1}, {"1", 1}, {"2", 1}};
+    for (double e : opt.lod_errors)
+        contenders.emplace_back(e == 1 ? std::string("auto") : "auto@" + format_number(e), e);
+    for (const auto& [lod, error] : contenders) {
         render::RenderOptions lo = o;
-        lo.lod = std::string(lod) == "auto" ? render::kLodAuto : std::stoi(lod);
-        lo.lod_error = opt.lod_error;
+        lo.lod = lod[0] == 'a' ? render::kLodAuto : std::stoi(lod);
+        lo.lod_error = error;
         double frame_s = 0;
         render::RenderStats st;
         auto im = timed(s.wvol, s.cam, tf.second, lo, opt.frames, frame_s, st);

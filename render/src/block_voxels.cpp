@@ -22,9 +22,10 @@ void join_coarser(const Source& s, Worker& w, uint64_t b, const Neighbourhood& a
     constexpr int e = int(kBlockEdge);
     float field[kBlockVoxels], weight[kBlockVoxels];
     for (int m = around.own + 1; m <= around.coarsest; ++m) {
-        if (!around.voxel_weights(m, weight)) continue;
+        const uint64_t near = cells & around.cells_within(m);
+        if (!near || !around.weights(m, int(kBlockEdge), weight)) continue;
         expand(s, w, b, m, field);
-        for (uint64_t c = cells; c; c &= c - 1) {
+        for (uint64_t c = near; c; c &= c - 1) {
             const GridCoord q = cell_in_block(uint32_t(std::countr_zero(c)));
             for (uint32_t z = 4 * q.z; z < 4 * q.z + 4; ++z)
                 for (uint32_t y = 4 * q.y; y < 4 * q.y + 4; ++y)

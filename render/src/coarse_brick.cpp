@@ -76,18 +76,16 @@ void join_corner_gradients(const Frame& f, const LodPlan& lod, Worker& w, uint64
     tag.corners_ready = tag.shows;
     constexpr int cs = kCornerSide;
     constexpr size_t plane = size_t(cs) * cs * cs;
-    static thread_local float field[3 * plane];
+    static thread_local float field[3 * plane], weight[plane];
     for (int m = 1; m <= around.coarsest; ++m) {
+        if (!around.weights(m, cs, weight)) continue;
         level_gradient_at_corners(f.src, w, b, m, field);
-        for (int z = 0; z < cs; ++z)
-            for (int y = 0; y < cs; ++y)
-                for (int x = 0; x < cs; ++x) {
-                    const float wt = around.weight(m, float(x), float(y), float(z));
-                    if (wt <= 0) continue;
-                    const size_t i = (size_t(z) * cs + y) * cs + x;
-                    float* g = brick.corners + i * 4;
-                    for (int a = 0; a < 3; ++a) g[a] += wt * (field[size_t(a) * plane + i] - g[a]);
-                }
+        for (size_t i = 0; i < plane; ++i) {
+            const float wt = weight[i];
+            if (wt <= 0) continue;
+            float* g = brick.corners + i * 4;
+            for (int a = 0; a < 3; ++a) g[a] += wt * (field[size_t(a) * plane + i] - g[a]);
+        }
     }
 }
 

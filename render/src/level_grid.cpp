@@ -152,35 +152,60 @@ float Neighbourhood::weight(int m, float x, float y, float z) const {
     return ramp(m, d);
 }
 
-bool Neighbourhood::voxel_weights(int m, float* w) const {
-    constexpr int e = int(kBlockEdge);
-    if (own >= m) {
-        std::fill(w, w + kBlockVoxels, 1.0f);
-        return true;
-    }
-    if (coarsest < m) return false;
-    std::fill(w, w + kBlockVoxels, 0.0f);
+uint64_t Neighbourhood::cells_within(int m) const {
+    if (own >= m) return ~uint64_t(0);
+    if (coarsest < m) return 0;
     const float reach = kPlateau[m] + kRamp[m];
+    uint64_t cells = 0;
     for (int i = 0; i < 27; ++i) {
         if (level[i] < m) continue;
         const int o[3] = {i % 3 - 1, i / 3 % 3 - 1, i / 9 - 1};
-        // Per axis the voxels within reach of the neighbour's box, and their distances.
+        for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
+            const GridCoord q = cell_in_block(c);
+            const int v[3] = {int(q.x), int(q.y), int(q.z)};
+            float d = 0;  // from the cell's nearest voxel
+            for (int a = 0; a < 3; ++a)
+                d = std::max(d, o[a] < 0 ? float(4 * v[a]) : o[a] > 0 ? float(13 - 4 * v[a]) : 0.0f);
+            if (d < reach) cells |= uint64_t(1) << c;
+        }
+    }
+    return cells;
+}
+
+bool Neighbourhood::weights(int m, int count, float* w) const {
+    const size_t total = size_t(count) * count * count;
+    if (own >= m) {
+        std::fill(w, w + total, 1.0f);
+        return true;
+    }
+    if (coarsest < m) return false;
+    // At integer points the distances are integers: the ramp as a table over them.
+    constexpr int e = int(kBlockEdge);
+    float ramp_at[e + 2];
+    for (int d = 0; d <= e + 1; ++d) ramp_at[d] = ramp(m, float(d));
+    const int reach = int(std::ceil(kPlateau[m] + kRamp[m]));
+    std::fill(w, w + total, 0.0f);
+    for (int i = 0; i < 27; ++i) {
+        if (level[i] < m) continue;
+        const int o[3] = {i % 3 - 1, i / 3 % 3 - 1, i / 9 - 1};
+        // Per axis the points within reach of the neighbour's box, and their distances.
         int lo[3], hi[3];
-        float dist[3][kBlockEdge];
+        uint8_t dist[3][kBlockEdge + 1];
         for (int a = 0; a < 3; ++a) {
-            lo[a] = e;
+            lo[a] = count;
             hi[a] = 0;
-            for (int v = 0; v < e; ++v) {
-                dist[a][v] = axis_distance(o[a], float(v));
-                if (dist[a][v] < reach) lo[a] = std::min(lo[a], v), hi[a] = v + 1;
+            for (int v = 0; v < count; ++v) {
+                const int d = o[a] < 0 ? v : o[a] > 0 ? std::max(0, e - v) : std::max(0, v - e);
+                dist[a][v] = uint8_t(std::min(d, e + 1));
+                if (d < reach) lo[a] = std::min(lo[a], v), hi[a] = v + 1;
             }
         }
         for (int z = lo[2]; z < hi[2]; ++z)
-            for (int y = lo[1]; y < hi[1]; ++y)
-                for (int x = lo[0]; x < hi[0]; ++x) {
-                    float& out = w[(size_t(z) * e + y) * e + x];
-                    out = std::max(out, ramp(m, std::max({dist[0][x], dist[1][y], dist[2][z]})));
-                }
+            for (int y = lo[1]; y < hi[1]; ++y) {
+                const int dzy = std::max(dist[2][z], dist[1][y]);
+                float* row = w + (size_t(z) * count + y) * count;
+                for (int x = lo[0]; x < hi[0]; ++x) row[x] = std::max(row[x], ramp_at[std::max(dzy, int(dist[0][x]))]);
+            }
     }
     return true;
 }

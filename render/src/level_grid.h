@@ -38,8 +38,11 @@ struct Neighbourhood {
     Neighbourhood(const Source& s, const LodPlan& lod, uint64_t b);
     // W_m at block-local voxel coordinates (x, y, z).
     float weight(int m, float x, float y, float z) const;
-    // W_m at the block's 16^3 voxels into `w`; false (and `w` untouched) when all are 0.
-    bool voxel_weights(int m, float* w) const;
+    // The cells with a voxel where W_m > 0.
+    uint64_t cells_within(int m) const;
+    // W_m at the count^3 points of integer block-local coordinates 0 .. count - 1 (16: the
+    // voxels, 17: a brick's corners) into `w`; false (and `w` untouched) when all are 0.
+    bool weights(int m, int count, float* w) const;
 };
 
 // Decode work: n cells at `level`, of 64, 8 or 1 coefficients each.

@@ -41,7 +41,7 @@ expect_fail "bench render --size takes WIDTHxHEIGHT" 2 "WIDTHxHEIGHT" "$bin/wvol
 expect_ok "bench lod" "$bin/wvol" bench lod head.nrrd --sizes 32x32,48x48 --frames 1 -T 1 --csv lod.csv --charts charts \
   --script "$src/bench/lod.gp" --title head
 all_files "bench lod CSV and charts" lod.csv charts/lod-head-skin.png charts/lod-head-bone.svg charts/lod-cells-head.png \
-  charts/lod-coefficients-head.svg
+  charts/lod-coefficients-head.svg charts/lod-samples-head.png
 
 expect_ok "bench scene" "$bin/wvol" bench scene head.nrrd --size 32x48 -T 1
 grep -q '| skin | yes |' out.txt && grep -q '| bone | yes |' out.txt && ok "bench scene: a row per transfer function" ||

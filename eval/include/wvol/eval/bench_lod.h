@@ -1,6 +1,7 @@
 // wvol eval: the level-of-detail benchmark (`wvol bench lod`), the third principle (model
 // no more than a scene needs) measured side by side in one run: per transfer function and
-// image size, render time and image PSNR of levels 0, 1, 2 and auto from one .wvol, against
+// image size, render time and image PSNR of levels 0, 1, 2 and auto (at each pixel budget)
+// from one .wvol, against
 // the full-resolution reference (level 0 of the original volume), against level 0, and
 // against the original rendered larger and box-filtered down, with the decode work.
 #pragma once
@@ -9,6 +10,7 @@
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "wvol/eval/log.h"
 #include "wvol/render.h"
@@ -25,7 +27,7 @@ struct ImageSize {
 };
 
 struct LodBenchOptions {
-    double lod_error = 1;  // budget of --lod auto, pixels
+    std::vector<double> lod_errors = {1, 2};  // pixel budgets of --lod auto, a row each
     int frames = 5;        // frames per contender after the first; medians
     int threads = 2;
     Log log;  // a progress line per transfer function and size
@@ -44,7 +46,7 @@ public:
     static const char* table_header();  // the Markdown table's header and rule
     static const char* csv_header();    // the CSV's first line, for bench/lod.gp
 
-    // Levels 0, 1, 2 and auto at one transfer function and size: a CSV line each appended
+    // Levels 0, 1, 2 and auto (per budget) at one transfer function and size: a CSV line each appended
     // to `csv`, a table row each to options.out. Errors name the input.
     Status run(const NamedTransferFunction& tf, const ImageSize& size, const LodBenchOptions& options,
                std::string& csv);
