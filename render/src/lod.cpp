@@ -88,6 +88,31 @@ void LodState::build_ranges(const Source& s) {
         }
     }
     tree.build(s, 1);
+    join_cell_ranges(s.grid, cmin, cmax, jmin, jmax);
+}
+
+void join_cell_ranges(const BlockGrid& g, const std::vector<float>& cmin, const std::vector<float>& cmax,
+                      std::vector<float>& jmin, std::vector<float>& jmax) {
+    jmin.resize(cmin.size());
+    jmax.resize(cmax.size());
+    const uint32_t ncx = g.nx * 4, ncy = g.ny * 4, ncz = g.nz * 4;
+    for (uint64_t b = 0; b < g.count(); ++b) {
+        const GridCoord o = g.coords(b);
+        for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
+            const GridCoord q = cell_in_block(c);
+            const uint32_t cx = 4 * o.x + q.x, cy = 4 * o.y + q.y, cz = 4 * o.z + q.z;
+            float mn = INFINITY, mx = -INFINITY;
+            for (uint32_t z = cz; z < std::min(cz + 2, ncz); ++z)
+                for (uint32_t y = cy; y < std::min(cy + 2, ncy); ++y)
+                    for (uint32_t x = cx; x < std::min(cx + 2, ncx); ++x) {
+                        const size_t i = size_t(g.cell_id(x, y, z));
+                        mn = std::min(mn, cmin[i]);
+                        mx = std::max(mx, cmax[i]);
+                    }
+            jmin[b * kCellsPerBlock + c] = mn;
+            jmax[b * kCellsPerBlock + c] = mx;
+        }
+    }
 }
 
 }  // namespace wvol::render::detail

@@ -13,13 +13,18 @@
 namespace wvol::render::detail {
 
 // What a frame's level of detail gives the tiles: each block's level, its voxel footprint in
-// pixels, and the cell ranges to cull with.
+// pixels, and the ranges to cull with: per cell c (index 64 b + c) the joined range of the
+// cells c .. c + 1 on each axis, what a sample in cell c can read.
 struct LodPlan {
     const uint8_t* level = nullptr;  // null: every block at level 0
     const float* voxel_px = nullptr;
-    const float* cmin = nullptr;
-    const float* cmax = nullptr;
+    const float* jmin = nullptr;
+    const float* jmax = nullptr;
 };
+
+// The joined ranges of LodPlan from per-cell ranges `cmin`, `cmax`.
+void join_cell_ranges(const BlockGrid& g, const std::vector<float>& cmin, const std::vector<float>& cmax,
+                      std::vector<float>& jmin, std::vector<float>& jmax);
 
 // Kept by the VolumeRenderer between frames.
 struct LodState {
@@ -28,7 +33,7 @@ struct LodState {
     // Per cell the range of the cells +-1 around it (a coarse voxel blends those cells'
     // averages), and an octree over the blocks' whole 27-neighbourhoods: built at the
     // first frame that uses levels.
-    std::vector<float> cmin, cmax;
+    std::vector<float> cmin, cmax, jmin, jmax;
     MinMaxOctree tree;
 
     // Under a time budget: the factor on lod_error the last frames settled on, the factor
@@ -47,7 +52,7 @@ struct LodState {
     void frame_took(const RenderOptions& options, double seconds);
     // The widened ranges and their octree, once.
     void build_ranges(const Source& s);
-    LodPlan view() const { return {level.data(), voxel_px.data(), cmin.data(), cmax.data()}; }
+    LodPlan view() const { return {level.data(), voxel_px.data(), jmin.data(), jmax.data()}; }
 };
 
 }  // namespace wvol::render::detail

@@ -72,27 +72,15 @@ WVOL_LOOP_STEP void live_rays(const Frame& f, Worker& w, Footprint fp, V3 lo, V3
 
 // Bit c: a sample in cell c of block b may show. Such a sample interpolates voxels
 // [4c, 4c + 5) of its block, inside cells c .. c + 1 on each axis, so the TF is asked
-// about the joined ranges of those cells (from the cell ranges: nothing is decoded).
+// about the joined ranges of those cells (LodPlan's, joined once: nothing is decoded).
 // It depends on the block and the TF alone: computed once per frame and thread.
 WVOL_LOOP_STEP uint64_t visible_cells(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b) {
     if (w.cells_frame[b] == w.frame) return w.cells_of[b];
-    const BlockGrid& g = f.src.grid;
-    const GridCoord o = g.coords(b);
-    const uint32_t ncx = g.nx * 4, ncy = g.ny * 4, ncz = g.nz * 4;
+    const float* mn = lod.jmin + b * kCellsPerBlock;
+    const float* mx = lod.jmax + b * kCellsPerBlock;
     uint64_t visible = 0;
-    for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
-        const GridCoord q = cell_in_block(c);
-        const uint32_t cx = 4 * o.x + q.x, cy = 4 * o.y + q.y, cz = 4 * o.z + q.z;
-        float mn = INFINITY, mx = -INFINITY;
-        for (uint32_t z = cz; z < std::min(cz + 2, ncz); ++z)
-            for (uint32_t y = cy; y < std::min(cy + 2, ncy); ++y)
-                for (uint32_t x = cx; x < std::min(cx + 2, ncx); ++x) {
-                    const size_t i = size_t(g.cell_id(x, y, z));
-                    mn = std::min(mn, lod.cmin[i]);
-                    mx = std::max(mx, lod.cmax[i]);
-                }
-        if (mn <= mx && f.lut.visible(mn, mx)) visible |= uint64_t(1) << c;
-    }
+    for (uint32_t c = 0; c < kCellsPerBlock; ++c)
+        if (mn[c] <= mx[c] && f.lut.visible(mn[c], mx[c])) visible |= uint64_t(1) << c;
     w.cells_of[b] = visible;
     w.cells_frame[b] = w.frame;
     return visible;

@@ -36,6 +36,7 @@ struct State {
     std::unique_ptr<Source> src;
     MinMaxOctree tree;
     bool tree_built = false;
+    std::vector<float> jmin, jmax;  // the source's joined cell ranges (LodPlan)
     std::vector<std::unique_ptr<Worker>> workers;
     // The last frame's table and what it was built from: an unchanged TF and step reuse it
     // (building one evaluates the TF's exact maxima for 4096 bins, milliseconds a frame).
@@ -99,12 +100,13 @@ Status update_table(State& state, const TransferFunction& tf, double dt_mm) {
 void plan_culling(State& state, const Frame& f, const MinMaxOctree*& tree, LodPlan& lod) {
     const Source& src = *state.src;
     tree = &state.tree;
-    lod = {nullptr, nullptr, src.cmin.data(), src.cmax.data()};
     if (f.opt.method != Method::kObjectOrder) return;
     if (!state.tree_built) {
         state.tree.build(src);
+        join_cell_ranges(src.grid, src.cmin, src.cmax, state.jmin, state.jmax);
         state.tree_built = true;
     }
+    lod = {nullptr, nullptr, state.jmin.data(), state.jmax.data()};
     if ((f.opt.lod != 0 || !f.opt.lod_blocks.empty()) && state.lod.plan(f)) {
         state.lod.build_ranges(src);
         lod = state.lod.view();
