@@ -118,14 +118,29 @@ TEST_CASE("lod: coarse levels reproduce a linear field exactly, across block fac
     o.width = o.height = 40;
     o.tile = 16;
     o.ert_threshold = 2;
-    const Image ref = must(render::render(v.view(), cam, tf, o));
-    for (int level : {1, 2}) {
-        o.lod = level;
-        RenderStats st;
-        const Image im = must(render::render(v.view(), cam, tf, o, &st));
-        CHECK(st.blocks_at_level[level] > 0);
-        CHECK(render::image_psnr(ref, im) >= 70);
+    // Values and gradients are linear between a coarse block's reconstructions; where the
+    // TF is smooth one classification stands for a segment's steps, which differs from
+    // compositing them one by one by a few 1e-3 at most (at step 1 along the grid, where the
+    // segments fall alike, not at all). Askew views and longer steps cut segments at faces.
+    for (const double step : {1.0, 2.5}) {
+        for (const bool askew : {false, true}) {
+            Camera c = cam;
+            if (askew) c.eye = {25, 38, -100};
+            o.step = step;
+            o.lod = 0;
+            const Image ref = must(render::render(v.view(), c, tf, o));
+            for (int level : {1, 2}) {
+                o.lod = level;
+                RenderStats st;
+                const Image im = must(render::render(v.view(), c, tf, o, &st));
+                INFO("step ", step, ", askew ", askew, ", level ", level);
+                CHECK(st.blocks_at_level[level] > 0);
+                CHECK(st.samples_at_level[level] > 0);
+                CHECK(render::image_psnr(ref, im) >= (step == 1 && !askew ? 70 : 50));
+            }
+        }
     }
+    o.step = 1;
     // The check can fail: a non-linear field is not reproduced.
     TestVolume bumpy = soft_ball(d, 25);
     o.lod = 0;

@@ -191,12 +191,14 @@ WVOL_LOOP_STEP void march_coarse(const Frame& f, Worker& w, uint64_t b, uint32_t
     const int stride = 1 << level, side = coarse_side(level);
     const float inv = 1.0f / float(stride), top = float(side) - 2.001f;
     const GridCoord o = f.src.grid.origin(b);
-    // Centre j of the level is entry j + 2; a ray's last point lies just past the block.
+    // Centre j of the level is entry j + 2; a ray's last point lies just past the block (the
+    // entries' rows beyond each face hold it; clamped for long steps).
     const float x0 = float(o.x) - 0.5f, y0 = float(o.y) - 0.5f, z0 = float(o.z) - 0.5f;
     auto sample_at = [&](const Ray& ray, int64_t k) {
         const V3 s = f.at(ray, k);
-        return coarse_sample(entries, side, std::min((s.x - x0) * inv + 1.5f, top),
-                             std::min((s.y - y0) * inv + 1.5f, top), std::min((s.z - z0) * inv + 1.5f, top));
+        return coarse_sample(entries, side, std::clamp((s.x - x0) * inv + 1.5f, 1.0f, top),
+                             std::clamp((s.y - y0) * inv + 1.5f, 1.0f, top),
+                             std::clamp((s.z - z0) * inv + 1.5f, 1.0f, top));
     };
     const uint64_t shows = w.bricks.tag(line).shows;
     // The cell of sample k (clamped: a ray's last point lies just past the block).
