@@ -87,8 +87,8 @@ void LodState::build_ranges(const Source& s) {
                           cmin[b * kCellsPerBlock + c], cmax[b * kCellsPerBlock + c]);
         }
     }
-    tree.build(s, 1);
     join_cell_ranges(s.grid, cmin, cmax, jmin, jmax);
+    tree.build(s.grid, jmin, jmax);
 }
 
 void join_cell_ranges(const BlockGrid& g, const std::vector<float>& cmin, const std::vector<float>& cmax,

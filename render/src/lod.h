@@ -30,9 +30,9 @@ void join_cell_ranges(const BlockGrid& g, const std::vector<float>& cmin, const 
 struct LodState {
     std::vector<uint8_t> level;   // per block, this frame's
     std::vector<float> voxel_px;  // per block, this frame's
-    // Per cell the range of the cells +-1 around it (a coarse voxel blends those cells'
-    // averages), and an octree over the blocks' whole 27-neighbourhoods: built at the
-    // first frame that uses levels.
+    // Per cell the range of the cells +-1 around it (a coarse sample blends those cells'
+    // averages), those joined as LodPlan's, and the octree over them: built at the first
+    // frame that uses levels.
     std::vector<float> cmin, cmax, jmin, jmax;
     MinMaxOctree tree;
 

@@ -5,36 +5,23 @@
 
 namespace wvol::render::detail {
 
-void MinMaxOctree::build(const Source& s, uint32_t below) {
-    sample_ranges(s, below);
-    const BlockGrid& g = s.grid;
+void MinMaxOctree::build(const BlockGrid& g, const std::vector<float>& jmin, const std::vector<float>& jmax) {
+    sample_ranges(g, jmin, jmax);
     uint32_t size = 1;
     while (size < std::max({g.nx, g.ny, g.nz})) size *= 2;
     nodes.clear();
     make(g, 0, 0, 0, size);
 }
 
-void MinMaxOctree::sample_ranges(const Source& s, uint32_t below) {
-    const BlockGrid& g = s.grid;
-    smin.resize(s.blocks());
-    smax.resize(s.blocks());
-    for (uint32_t z = 0; z < g.nz; ++z)
-        for (uint32_t y = 0; y < g.ny; ++y)
-            for (uint32_t x = 0; x < g.nx; ++x) {
-                float mn = INFINITY, mx = -INFINITY;
-                for (uint32_t dz = 0; dz < 2 + below; ++dz)
-                    for (uint32_t dy = 0; dy < 2 + below; ++dy)
-                        for (uint32_t dx = 0; dx < 2 + below; ++dx) {
-                            // Unsigned wrap-around sends x - 1 at x = 0 beyond nx.
-                            const uint32_t xx = x + dx - below, yy = y + dy - below, zz = z + dz - below;
-                            if (xx >= g.nx || yy >= g.ny || zz >= g.nz) continue;
-                            const uint64_t b = g.id(xx, yy, zz);
-                            if (s.bmin[b] < mn) mn = s.bmin[b];
-                            if (s.bmax[b] > mx) mx = s.bmax[b];
-                        }
-                smin[g.id(x, y, z)] = mn;
-                smax[g.id(x, y, z)] = mx;
-            }
+void MinMaxOctree::sample_ranges(const BlockGrid& g, const std::vector<float>& jmin,
+                                 const std::vector<float>& jmax) {
+    smin.assign(g.count(), INFINITY);
+    smax.assign(g.count(), -INFINITY);
+    for (uint64_t b = 0; b < g.count(); ++b)
+        for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
+            smin[b] = std::min(smin[b], jmin[b * kCellsPerBlock + c]);
+            smax[b] = std::max(smax[b], jmax[b * kCellsPerBlock + c]);
+        }
 }
 
 int32_t MinMaxOctree::make(const BlockGrid& g, uint32_t x0, uint32_t y0, uint32_t z0, uint32_t size) {

@@ -10,9 +10,10 @@
 
 namespace wvol::render::detail {
 
-// Node ranges cover what the samples inside a block can interpolate: the block's own
-// range joined with its upper neighbours' (a sample near the +x face reads the next
-// block's first voxels), so skipping a node never drops a visible sample.
+// Node ranges cover what the samples inside a block can interpolate: the joined ranges of
+// its cells (LodPlan's jmin/jmax: a cell's own and its upper neighbours', so a sample near
+// the +x face counts the next block's first voxels), so skipping a node never drops a
+// visible sample.
 class MinMaxOctree {
 public:
     struct Node {
@@ -23,12 +24,11 @@ public:
     std::vector<Node> nodes;        // nodes[0] is the root (none for an empty grid)
     std::vector<float> smin, smax;  // per block: the sample range
 
-    // `below` 1 joins the lower neighbours too: under levels of detail a voxel blends the
-    // averages of the cells around it, in the blocks on every side.
-    void build(const Source& s, uint32_t below = 0);
+    // From the joined cell ranges (64 per block, index 64 b + c).
+    void build(const BlockGrid& g, const std::vector<float>& jmin, const std::vector<float>& jmax);
 
 private:
-    void sample_ranges(const Source& s, uint32_t below);
+    void sample_ranges(const BlockGrid& g, const std::vector<float>& jmin, const std::vector<float>& jmax);
     int32_t make(const BlockGrid& g, uint32_t x0, uint32_t y0, uint32_t z0, uint32_t size);
 };
 

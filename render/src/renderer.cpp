@@ -102,8 +102,8 @@ void plan_culling(State& state, const Frame& f, const MinMaxOctree*& tree, LodPl
     tree = &state.tree;
     if (f.opt.method != Method::kObjectOrder) return;
     if (!state.tree_built) {
-        state.tree.build(src);
         join_cell_ranges(src.grid, src.cmin, src.cmax, state.jmin, state.jmax);
+        state.tree.build(src.grid, state.jmin, state.jmax);
         state.tree_built = true;
     }
     lod = {nullptr, nullptr, state.jmin.data(), state.jmax.data()};
