@@ -231,10 +231,12 @@ WVOL_LOOP_STEP void march_coarse(const Frame& f, Worker& w, uint64_t b, uint32_t
             if (n == 1 || std::max({std::fabs(de[0]), std::fabs(de[1]), std::fabs(de[2]), std::fabs(de[3])}) <
                               kSmoothTf) {
                 // The transfer function barely changes over the segment: one classification,
-                // its opacity over the segment's length.
-                F4 e = lerp4(ep, eq, 0.5f);
+                // its opacity over the segment's length, at the middle of the steps p .. q - 1
+                // it stands for.
+                const float mid = 0.5f - 0.5f / float(n);
+                F4 e = lerp4(ep, eq, mid);
                 if (e[3] > 0) {
-                    const F4 vg = lerp4(vp, vq, 0.5f);
+                    const F4 vg = lerp4(vp, vq, mid);
                     e[3] = opacity_over(e[3], n);
                     shade_composite(e, f.shading, {vg[0], vg[1], vg[2]}, f.inv_sp, ray.view, px);
                 }
