@@ -26,24 +26,40 @@ void join_level2(const Source& s, const LodPlan& lod, Worker& w, uint64_t b, flo
             }
 }
 
-// The visible cells whose samples' entries (the level's centres around the cell, the
-// brick's indices per + 1 .. 2 per + 1 on each axis) the transfer function can show: the
-// cell ranges over-cover what coarse samples read.
+// The visible cells whose samples' values (the entries per q + 1 .. per q + per + 2 on each
+// axis around cell q) the transfer function can show: the cell ranges over-cover what
+// coarse samples read. Window minima and maxima are taken along x, then y, then z.
 uint64_t coarse_cells_that_show(const TfTable& lut, const float* e, int level, uint64_t visible) {
-    const int side = coarse_side(level), per = 4 >> level;
+    const int side = coarse_side(level), per = 4 >> level, len = per + 2;
+    float mn_x[12 * 12 * 4], mx_x[12 * 12 * 4], mn_y[12 * 4 * 4], mx_y[12 * 4 * 4];
+    for (int r = 0; r < side * side; ++r)
+        for (int q = 0; q < 4; ++q) {
+            const float* v = e + r * side + per * q + 1;
+            float mn = v[0], mx = v[0];
+            for (int i = 1; i < len; ++i) mn = std::min(mn, v[i]), mx = std::max(mx, v[i]);
+            mn_x[r * 4 + q] = mn;
+            mx_x[r * 4 + q] = mx;
+        }
+    for (int z = 0; z < side; ++z)
+        for (int qy = 0; qy < 4; ++qy)
+            for (int qx = 0; qx < 4; ++qx) {
+                float mn = INFINITY, mx = -INFINITY;
+                for (int y = per * qy + 1; y < per * qy + 1 + len; ++y) {
+                    mn = std::min(mn, mn_x[(z * side + y) * 4 + qx]);
+                    mx = std::max(mx, mx_x[(z * side + y) * 4 + qx]);
+                }
+                mn_y[(z * 4 + qy) * 4 + qx] = mn;
+                mx_y[(z * 4 + qy) * 4 + qx] = mx;
+            }
     uint64_t shows = 0;
     for (uint64_t v = visible; v; v &= v - 1) {
         const int c = std::countr_zero(v);
         const GridCoord q = cell_in_block(uint32_t(c));
-        const int x0 = int(q.x) * per + 1, y0 = int(q.y) * per + 1, z0 = int(q.z) * per + 1;
         float mn = INFINITY, mx = -INFINITY;
-        for (int z = z0; z <= z0 + per; ++z)
-            for (int y = y0; y <= y0 + per; ++y)
-                for (int x = x0; x <= x0 + per; ++x) {
-                    const float val = e[(size_t(z) * side + y) * side + x];
-                    mn = std::min(mn, val);
-                    mx = std::max(mx, val);
-                }
+        for (int z = per * int(q.z) + 1; z < per * int(q.z) + 1 + len; ++z) {
+            mn = std::min(mn, mn_y[(z * 4 + int(q.y)) * 4 + int(q.x)]);
+            mx = std::max(mx, mx_y[(z * 4 + int(q.y)) * 4 + int(q.x)]);
+        }
         if (lut.visible(mn, mx)) shows |= uint64_t(1) << c;
     }
     return shows;
@@ -59,7 +75,9 @@ uint32_t make_coarse_brick(const Frame& f, const LodPlan& lod, Worker& w, uint64
     ++w.stats.blocks_at_level[level];
     w.stats.lod_footprint_px = std::max(w.stats.lod_footprint_px, double(lod.voxel_px[b]) * (1 << level));
     float* e = w.bricks.line(line).voxels;
-    gather_level_grid(f.src, w, b, level, 2, e);
+    // At steps over a voxel a ray's last point can lie a coarse voxel past a face: then
+    // every neighbour is read.
+    gather_level_grid(f.src, w, b, level, 2, e, f.opt.step <= 1 ? visible : ~uint64_t(0));
     if (level == 1) join_level2(f.src, lod, w, b, e);
     BrickTag& tag = w.bricks.tag(line);
     tag.corners_ready = 0;

@@ -210,7 +210,27 @@ bool Neighbourhood::weights(int m, int count, float* w) const {
     return true;
 }
 
-void gather_level_grid(const Source& s, Worker& w, uint64_t b, int level, int pad, float* out) {
+// Which neighbours' averages the samples in `cells` read (offset index + 1 per axis): a cell
+// reads the entries per q .. per q + per + 3 around it (level_grid.h's coarse sample, with
+// its gradient), so only cells at a face reach across it.
+void neighbours_read(uint64_t cells, int level, int pad, bool (&read)[3][3][3]) {
+    const int per = 4 >> level, n = int(kBlockEdge >> level);
+    for (uint64_t c = cells; c; c &= c - 1) {
+        const GridCoord q = cell_in_block(uint32_t(std::countr_zero(c)));
+        const int v[3] = {int(q.x), int(q.y), int(q.z)};
+        bool side[3][3];
+        for (int a = 0; a < 3; ++a) {
+            side[a][0] = per * v[a] < pad;
+            side[a][1] = true;
+            side[a][2] = per * v[a] + per + 3 >= pad + n;
+        }
+        for (int z = 0; z < 3; ++z)
+            for (int y = 0; y < 3; ++y)
+                for (int x = 0; x < 3; ++x) read[z][y][x] = read[z][y][x] || (side[2][z] && side[1][y] && side[0][x]);
+    }
+}
+
+void gather_level_grid(const Source& s, Worker& w, uint64_t b, int level, int pad, float* out, uint64_t cells) {
     const int n = int(kBlockEdge >> level), side = n + 2 * pad, shift = 2 - level;
     const GridCoord g = s.grid.coords(b);
     const uint32_t bc[3] = {g.x, g.y, g.z}, nbk[3] = {s.grid.nx, s.grid.ny, s.grid.nz};
@@ -229,12 +249,20 @@ void gather_level_grid(const Source& s, Worker& w, uint64_t b, int level, int pa
             cell_hi[a][o] = std::max(cell_hi[a][o], cell);
         }
     }
+    bool read[3][3][3] = {};
+    neighbours_read(cells, level, pad, read);
+    read[1][1][1] = true;
     const float* around[3][3][3] = {};
     w.averages.begin_scope();  // the pointers below are read together
+    const float* own = averages(s, w, b, level, ~uint64_t(0));
     for (int oz = 0; oz < 3; ++oz)
         for (int oy = 0; oy < 3; ++oy)
             for (int ox = 0; ox < 3; ++ox) {
                 if (cell_hi[0][ox] < 0 || cell_hi[1][oy] < 0 || cell_hi[2][oz] < 0) continue;
+                // A neighbour no sample reads lends the block's own averages: defined values
+                // for a ray's last point past a face, never decoded for.
+                around[oz][oy][ox] = own;
+                if (!read[oz][oy][ox]) continue;
                 uint64_t need = 0;
                 for (int z = cell_lo[2][oz]; z <= cell_hi[2][oz]; ++z)
                     for (int y = cell_lo[1][oy]; y <= cell_hi[1][oy]; ++y)

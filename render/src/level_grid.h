@@ -50,8 +50,11 @@ void count_decoded_cells(RenderStats& st, int level, uint64_t n);
 
 // Block b's level-l averages padded by `pad` entries on each side (the neighbours' beyond
 // its faces, the edge's own repeated past the volume), side n + 2 pad, x fastest. Decodes
-// into w.averages what is missing; pad <= n.
-void gather_level_grid(const Source& s, Worker& w, uint64_t b, int level, int pad, float* out);
+// into w.averages what is missing; pad <= n. With `cells`, only the neighbours that coarse
+// samples in those cells read are decoded (pad 2); the others' entries hold the block's
+// own averages.
+void gather_level_grid(const Source& s, Worker& w, uint64_t b, int level, int pad, float* out,
+                       uint64_t cells = ~uint64_t(0));
 
 // F_level at the block's 16^3 voxels, from the level's grid padded by one.
 void expand_block(const float* padded1, int level, float* block_out);
