@@ -230,6 +230,22 @@ TEST_CASE("lod: blocks at different levels leave no cracks") {
         }
     CHECK(interior > 1000);
     CHECK(cracks == 0);
+    // Nor do coarse levels alone: their cell culling must keep every cell a sample reads.
+    for (int level : {1, 2}) {
+        o.lod = level;
+        const Image coarse = must(render::render(cv, cam, tf, o));
+        uint64_t holes = 0;
+        for (uint32_t y = 1; y + 1 < o.height; ++y)
+            for (uint32_t x = 1; x + 1 < o.width; ++x) {
+                bool inside = true;
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx)
+                        inside = inside && ref.rgba[(size_t(y + dy) * o.width + x + dx) * 4 + 3] > 0.98f;
+                holes += inside && coarse.rgba[(size_t(y) * o.width + x) * 4 + 3] < 0.9f;
+            }
+        INFO("level ", level);
+        CHECK(holes == 0);
+    }
 }
 
 // A ball with a sharp surface (a 1-voxel tanh edge, 1000 inside, 0 outside): coarse levels
