@@ -27,22 +27,33 @@ std::string num(double v) {
     return format_cell(v, "%.2f");
 }
 
-// Renders `frames` frames after a first one with one renderer; the median frame time.
-Result<render::Image> timed(render::VolumeRenderer& r, const render::Camera& cam,
-                            const render::TransferFunction& tf, const render::RenderOptions& o, int frames,
-                            double& median_s, render::RenderStats& st) {
-    auto first = r.render(cam, tf, o, &st);
-    if (!first.ok()) return first;
-    std::vector<double> t;
-    for (int i = 0; i < frames; ++i) {
-        render::RenderStats s;
-        const auto t0 = now();
-        auto im = r.render(cam, tf, o, &s);
-        if (!im.ok()) return im;
-        t.push_back(seconds_since(t0));
+// One row of the table: a level (or auto at a pixel budget), its first frame's image and
+// counters, and the times of the frames after it.
+struct Contender {
+    std::string lod;
+    render::RenderOptions options;
+    render::Image image;
+    render::RenderStats stats;
+    std::vector<double> seconds;
+};
+
+// Each contender's first frame, then `frames` rounds of one frame each, in turns: a change
+// of load or clock during the run hits all of them alike.
+Status time_in_turns(render::VolumeRenderer& r, const render::Camera& cam, const render::TransferFunction& tf,
+                     int frames, std::vector<Contender>& all) {
+    for (Contender& c : all) {
+        auto im = r.render(cam, tf, c.options, &c.stats);
+        if (!im.ok()) return im.status();
+        c.image = std::move(im).value();
     }
-    median_s = median(t);
-    return first;
+    for (int i = 0; i < frames; ++i)
+        for (Contender& c : all) {
+            const auto t0 = now();
+            auto im = r.render(cam, tf, c.options);
+            if (!im.ok()) return im.status();
+            c.seconds.push_back(seconds_since(t0));
+        }
+    return Status::Ok();
 }
 
 // The mean of each k x k block of pixels (premultiplied RGBA): an image rendered at k times
@@ -163,22 +174,27 @@ Status LodBench::run(const NamedTransferFunction& tf, const ImageSize& size, con
     References refs;
     if (Status st = s.references(tf.second, o, refs); !st.ok()) return with_subject(s.input, st);
     // Levels 0, 1 and 2, then auto at each pixel budget ("auto" at 1, "auto@E" else).
-    std::vector<std::pair<std::string, double>> contenders = {{"0", 1}, {"1", 1}, {"2", 1}};
-    for (double e : opt.lod_errors)
-        contenders.emplace_back(e == 1 ? std::string("auto") : "auto@" + format_number(e), e);
-    for (const auto& [lod, error] : contenders) {
-        render::RenderOptions lo = o;
-        lo.lod = lod[0] == 'a' ? render::kLodAuto : std::stoi(lod);
-        lo.lod_error = error;
-        double frame_s = 0;
-        render::RenderStats st;
-        auto im = timed(s.wvol, s.cam, tf.second, lo, opt.frames, frame_s, st);
-        if (!im.ok()) return with_subject(s.input, im.status());
-        if (!refs.level0) refs.level0 = *im, refs.level0_s = frame_s;
-        const double psnr = render::image_psnr(refs.full, *im), vs0 = render::image_psnr(*refs.level0, *im);
-        const double vss = refs.fine ? render::image_psnr(*refs.fine, *im) : NAN;
-        csv += csv_line(tf.first, o, lod, frame_s, psnr, vs0, vss, refs.k, st);
-        if (opt.out) opt.out(table_row(tf.first, size.text, lod, frame_s, refs, psnr, vs0, vss, st));
+    std::vector<Contender> all;
+    auto add = [&](std::string lod, int level, double error) {
+        Contender c;
+        c.lod = std::move(lod);
+        c.options = o;
+        c.options.lod = level;
+        c.options.lod_error = error;
+        all.push_back(std::move(c));
+    };
+    for (int l = 0; l <= 2; ++l) add(std::to_string(l), l, 1);
+    for (double e : opt.lod_errors) add(e == 1 ? std::string("auto") : "auto@" + format_number(e), render::kLodAuto, e);
+    if (Status st = time_in_turns(s.wvol, s.cam, tf.second, opt.frames, all); !st.ok())
+        return with_subject(s.input, st);
+    refs.level0 = all[0].image;
+    refs.level0_s = median(all[0].seconds);
+    for (const Contender& c : all) {
+        const double frame_s = median(c.seconds);
+        const double psnr = render::image_psnr(refs.full, c.image), vs0 = render::image_psnr(*refs.level0, c.image);
+        const double vss = refs.fine ? render::image_psnr(*refs.fine, c.image) : NAN;
+        csv += csv_line(tf.first, o, c.lod, frame_s, psnr, vs0, vss, refs.k, c.stats);
+        if (opt.out) opt.out(table_row(tf.first, size.text, c.lod, frame_s, refs, psnr, vs0, vss, c.stats));
     }
     return Status::Ok();
 }

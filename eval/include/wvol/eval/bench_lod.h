@@ -28,7 +28,7 @@ struct ImageSize {
 
 struct LodBenchOptions {
     std::vector<double> lod_errors = {1, 2};  // pixel budgets of --lod auto, a row each
-    int frames = 5;        // frames per contender after the first; medians
+    int frames = 5;        // frames per contender after the first, in turns; medians
     int threads = 2;
     Log log;  // a progress line per transfer function and size
     Log out;  // the Markdown table's rows, as measured
