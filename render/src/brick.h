@@ -47,8 +47,7 @@ void join_corner_gradients(const Frame& f, const LodPlan& lod, Worker& w, uint64
 // A block at level 1 or 2: the entries side^3 of its level's grid (its averages and two
 // rows of its neighbours' beyond each face, level_grid.h's V) in the line's voxels; no
 // corners (a coarse sample blends its eight entries and their differences: few samples
-// land in a coarse block, fewer than it has corners). `shows`: the cells of `visible` whose
-// samples' entries can show.
+// land in a coarse block, fewer than it has corners). `shows` is `visible`.
 inline constexpr int coarse_side(int level) { return int(kBlockEdge >> level) + 4; }
 uint32_t make_coarse_brick(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b, uint64_t visible);
 

@@ -2,7 +2,6 @@
 // each side (level_grid.h says which field they hold).
 #include <algorithm>
 #include <bit>
-#include <cmath>
 
 #include "brick.h"
 #include "level_grid.h"
@@ -26,45 +25,6 @@ void join_level2(const Source& s, const LodPlan& lod, Worker& w, uint64_t b, flo
             }
 }
 
-// The visible cells whose samples' values (the entries per q + 1 .. per q + per + 2 on each
-// axis around cell q) the transfer function can show: the cell ranges over-cover what
-// coarse samples read. Window minima and maxima are taken along x, then y, then z.
-uint64_t coarse_cells_that_show(const TfTable& lut, const float* e, int level, uint64_t visible) {
-    const int side = coarse_side(level), per = 4 >> level, len = per + 2;
-    float mn_x[12 * 12 * 4], mx_x[12 * 12 * 4], mn_y[12 * 4 * 4], mx_y[12 * 4 * 4];
-    for (int r = 0; r < side * side; ++r)
-        for (int q = 0; q < 4; ++q) {
-            const float* v = e + r * side + per * q + 1;
-            float mn = v[0], mx = v[0];
-            for (int i = 1; i < len; ++i) mn = std::min(mn, v[i]), mx = std::max(mx, v[i]);
-            mn_x[r * 4 + q] = mn;
-            mx_x[r * 4 + q] = mx;
-        }
-    for (int z = 0; z < side; ++z)
-        for (int qy = 0; qy < 4; ++qy)
-            for (int qx = 0; qx < 4; ++qx) {
-                float mn = INFINITY, mx = -INFINITY;
-                for (int y = per * qy + 1; y < per * qy + 1 + len; ++y) {
-                    mn = std::min(mn, mn_x[(z * side + y) * 4 + qx]);
-                    mx = std::max(mx, mx_x[(z * side + y) * 4 + qx]);
-                }
-                mn_y[(z * 4 + qy) * 4 + qx] = mn;
-                mx_y[(z * 4 + qy) * 4 + qx] = mx;
-            }
-    uint64_t shows = 0;
-    for (uint64_t v = visible; v; v &= v - 1) {
-        const int c = std::countr_zero(v);
-        const GridCoord q = cell_in_block(uint32_t(c));
-        float mn = INFINITY, mx = -INFINITY;
-        for (int z = per * int(q.z) + 1; z < per * int(q.z) + 1 + len; ++z) {
-            mn = std::min(mn, mn_y[(z * 4 + int(q.y)) * 4 + int(q.x)]);
-            mx = std::max(mx, mx_y[(z * 4 + int(q.y)) * 4 + int(q.x)]);
-        }
-        if (lut.visible(mn, mx)) shows |= uint64_t(1) << c;
-    }
-    return shows;
-}
-
 }  // namespace
 
 uint32_t make_coarse_brick(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b, uint64_t visible) {
@@ -81,7 +41,9 @@ uint32_t make_coarse_brick(const Frame& f, const LodPlan& lod, Worker& w, uint64
     if (level == 1) join_level2(f.src, lod, w, b, e);
     BrickTag& tag = w.bricks.tag(line);
     tag.corners_ready = 0;
-    tag.shows = coarse_cells_that_show(f.lut, e, level, visible);
+    // No refinement from the entries, as level-0 bricks do from their voxels: it cost more
+    // than the segments it saved (128² and 256², skin and bone).
+    tag.shows = visible;
     return line;
 }
 

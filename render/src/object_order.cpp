@@ -204,7 +204,7 @@ WVOL_LOOP_STEP void march_coarse(const Frame& f, Worker& w, uint64_t b, uint32_t
     // The cell of sample k (clamped: a ray's last point lies just past the block).
     auto cell_of = [&](const Ray& ray, int64_t k) {
         const V3 s = f.at(ray, k);
-        auto c = [](float v, float o) { return std::clamp(int(v - o - 0.5f) >> 2, 0, 3); };
+        auto c = [](float v, float from) { return std::clamp(int(v - from - 0.5f) >> 2, 0, 3); };
         return c(s.x, x0) | c(s.y, y0) << 2 | c(s.z, z0) << 4;
     };
     uint64_t samples = 0;
