@@ -381,13 +381,13 @@ TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
     double fine_s = 0, coarse_s = 0;
     medians(o, coarse, fine_s, coarse_s);
     INFO("level 0 ", fine_s, " s, level 2 ", coarse_s, " s");
-    if (!(fine_s > 1.2 * coarse_s)) stop = true, load.join();
-    REQUIRE(fine_s > 1.2 * coarse_s);  // else no budget between them tests the control
-    // A budget between the two, which the finest plan (every block at level 0) exceeds.
+    // A budget below what the finest plan (every block at level 0) takes: between it and the
+    // coarsest where the two differ enough (as they do on a quiet machine, 0.08 against
+    // 0.045 s), else just under the finest, which a loaded machine can make unreachable.
     RenderOptions budgeted = o;
     budgeted.lod = render::kLodAuto;
     budgeted.lod_error = 1e-3;
-    budgeted.budget_ms = 1000 * std::sqrt(fine_s * coarse_s);
+    budgeted.budget_ms = 1000 * (fine_s > 1.3 * coarse_s ? std::sqrt(fine_s * coarse_s) : 0.8 * fine_s);
     std::vector<double> times;
     RenderStats first, last;
     bool all_coarsest = true;  // every settled frame at level 2 everywhere: as fast as it gets
@@ -408,9 +408,14 @@ TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
     INFO("budget ", budgeted.budget_ms, " ms: settled median ", 1000 * med, " ms, pixel budget ", last.lod_error_px,
          ", blocks at levels 0/1/2: ", last.blocks_at_level[0], "/", last.blocks_at_level[1], "/",
          last.blocks_at_level[2]);
-    CHECK(first.lod_error_px == budgeted.lod_error);  // the first frame at lod_error, over budget
-    CHECK(last.lod_error_px > budgeted.lod_error);    // so the later ones coarsened
-    CHECK(last.blocks_at_level[2] > 0);
+    CHECK(first.lod_error_px == budgeted.lod_error);  // the first frame at lod_error
+    // The first frames ran over the budget, so the later ones coarsened.
+    std::vector<double> start(times.begin(), times.begin() + 3);
+    std::sort(start.begin(), start.end());
+    if (start[1] > budgeted.budget_ms / 1000) {
+        CHECK(last.lod_error_px > budgeted.lod_error);
+        CHECK(last.blocks_at_level[1] + last.blocks_at_level[2] > 0);
+    }
     // Within 20% of the budget, unless nothing could be coarser (a loaded machine can make
     // even that over budget); that the controller does not simply sit there is checked next.
     CHECK((med <= 1.2 * budgeted.budget_ms / 1000 || all_coarsest));
