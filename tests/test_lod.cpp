@@ -29,19 +29,25 @@ using render::RenderOptions;
 using render::RenderStats;
 using render::TransferFunction;
 
-// A ball of radius `r` voxels with a smooth radial falloff (1000 at the centre, 0 at the
-// surface, negative outside), the kind of field coarse levels can approximate.
-TestVolume soft_ball(Dims d, double r) {
-    TestVolume t = blank(VoxelType::kI16, d);
+// A volume whose voxel at distance s from the centre holds value(s), of type T.
+template <class T, class Value>
+TestVolume radial(VoxelType type, Dims d, Value value) {
+    TestVolume t = blank(type, d);
     uint64_t i = 0;
     for (uint32_t z = 0; z < d.z; ++z)
         for (uint32_t y = 0; y < d.y; ++y)
             for (uint32_t x = 0; x < d.x; ++x, ++i) {
                 const double dx = x - (d.x - 1) / 2.0, dy = y - (d.y - 1) / 2.0, dz = z - (d.z - 1) / 2.0;
-                const double v = 1000 * (1 - std::sqrt(dx * dx + dy * dy + dz * dz) / r);
-                t.set<int16_t>(i, int16_t(std::clamp(v, -1000.0, 1000.0)));
+                t.set<T>(i, value(std::sqrt(dx * dx + dy * dy + dz * dz)));
             }
     return t;
+}
+
+// A ball of radius `r` voxels with a smooth radial falloff (1000 at the centre, 0 at the
+// surface, negative outside), the kind of field coarse levels can approximate.
+TestVolume soft_ball(Dims d, double r) {
+    return radial<int16_t>(VoxelType::kI16, d,
+                           [&](double s) { return int16_t(std::clamp(1000 * (1 - s / r), -1000.0, 1000.0)); });
 }
 
 TransferFunction surface_tf(double from) {
@@ -217,32 +223,31 @@ TEST_CASE("lod: blocks at different levels leave no cracks") {
     const Image im = must(render::render(cv, cam, tf, o, &st));
     INFO("blocks at levels 0/1/2: ", st.blocks_at_level[0], "/", st.blocks_at_level[1], "/", st.blocks_at_level[2]);
     CHECK(int(st.blocks_at_level[0] > 0) + int(st.blocks_at_level[1] > 0) + int(st.blocks_at_level[2] > 0) >= 2);
-    uint64_t interior = 0, cracks = 0;
-    for (uint32_t y = 1; y + 1 < o.height; ++y)
-        for (uint32_t x = 1; x + 1 < o.width; ++x) {
-            bool inside = true;
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx)
-                    inside = inside && ref.rgba[(size_t(y + dy) * o.width + x + dx) * 4 + 3] > 0.98f;
-            if (!inside) continue;
-            ++interior;
-            cracks += im.rgba[(size_t(y) * o.width + x) * 4 + 3] < 0.9f;
-        }
-    CHECK(interior > 1000);
-    CHECK(cracks == 0);
-    // Nor do coarse levels alone: their cell culling must keep every cell a sample reads.
-    for (int level : {1, 2}) {
-        o.lod = level;
-        const Image coarse = must(render::render(cv, cam, tf, o));
-        uint64_t holes = 0;
+    // Pixels opaque in `ref` with all their neighbours, and how many of those `im` leaves
+    // less than opaque.
+    auto cracks_in = [&](const Image& im, uint64_t& interior) {
+        uint64_t cracks = 0;
+        interior = 0;
         for (uint32_t y = 1; y + 1 < o.height; ++y)
             for (uint32_t x = 1; x + 1 < o.width; ++x) {
                 bool inside = true;
                 for (int dy = -1; dy <= 1; ++dy)
                     for (int dx = -1; dx <= 1; ++dx)
                         inside = inside && ref.rgba[(size_t(y + dy) * o.width + x + dx) * 4 + 3] > 0.98f;
-                holes += inside && coarse.rgba[(size_t(y) * o.width + x) * 4 + 3] < 0.9f;
+                if (!inside) continue;
+                ++interior;
+                cracks += im.rgba[(size_t(y) * o.width + x) * 4 + 3] < 0.9f;
             }
+        return cracks;
+    };
+    uint64_t interior = 0;
+    CHECK(cracks_in(im, interior) == 0);
+    CHECK(interior > 1000);
+    // Nor do coarse levels alone: their cell culling must keep every cell a sample reads.
+    for (int level : {1, 2}) {
+        o.lod = level;
+        const Image coarse = must(render::render(cv, cam, tf, o));
+        const uint64_t holes = cracks_in(coarse, interior);
         INFO("level ", level);
         CHECK(holes == 0);
     }
@@ -251,15 +256,7 @@ TEST_CASE("lod: blocks at different levels leave no cracks") {
 // A ball with a sharp surface (a 1-voxel tanh edge, 1000 inside, 0 outside): coarse levels
 // blur it, so a level change at a block face moves the surface, and the shading shows it.
 TestVolume sharp_ball(Dims d, double r) {
-    TestVolume t = blank(VoxelType::kF32, d);
-    uint64_t i = 0;
-    for (uint32_t z = 0; z < d.z; ++z)
-        for (uint32_t y = 0; y < d.y; ++y)
-            for (uint32_t x = 0; x < d.x; ++x, ++i) {
-                const double dx = x - (d.x - 1) / 2.0, dy = y - (d.y - 1) / 2.0, dz = z - (d.z - 1) / 2.0;
-                t.set<float>(i, float(500 - 500 * std::tanh(std::sqrt(dx * dx + dy * dy + dz * dz) - r)));
-            }
-    return t;
+    return radial<float>(VoxelType::kF32, d, [&](double s) { return float(500 - 500 * std::tanh(s - r)); });
 }
 
 // The largest difference (any of r, g, b) between horizontal or vertical neighbours among
