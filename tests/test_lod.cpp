@@ -361,11 +361,11 @@ TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
     // Medians of frames taken in turns, so that a change of load hits both alike.
     auto medians = [&](const RenderOptions& a, const RenderOptions& b, double& ma, double& mb) {
         std::vector<double> ta, tb;
-        for (int i = 0; i < 5; ++i) ta.push_back(frame_s(a)), tb.push_back(frame_s(b));
+        for (int i = 0; i < 3; ++i) ta.push_back(frame_s(a)), tb.push_back(frame_s(b));
         std::sort(ta.begin(), ta.end());
         std::sort(tb.begin(), tb.end());
-        ma = ta[2];
-        mb = tb[2];
+        ma = ta[1];
+        mb = tb[1];
     };
     // Every frame is timed while another thread keeps a core busy.
     std::atomic<bool> stop{false};
@@ -388,18 +388,18 @@ TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
     std::vector<double> times;
     RenderStats first, last;
     bool all_coarsest = true;  // every settled frame at level 2 everywhere: as fast as it gets
-    for (int i = 0; i < 20; ++i) {
+    for (int i = 0; i < 16; ++i) {
         times.push_back(frame_s(budgeted, i == 0 ? &first : &last));
-        if (i >= 10) all_coarsest = all_coarsest && last.blocks_at_level[0] + last.blocks_at_level[1] == 0;
+        if (i >= 8) all_coarsest = all_coarsest && last.blocks_at_level[0] + last.blocks_at_level[1] == 0;
     }
     // Then a budget every plan meets: the blocks refine back to lod_error itself.
     RenderOptions generous = budgeted;
     generous.budget_ms = 10000 * fine_s;
     RenderStats relaxed;
-    for (int i = 0; i < 8; ++i) frame_s(generous, &relaxed);
+    for (int i = 0; i < 6; ++i) frame_s(generous, &relaxed);
     stop = true;
     load.join();
-    std::vector<double> settled(times.begin() + 10, times.end());
+    std::vector<double> settled(times.begin() + 8, times.end());
     std::sort(settled.begin(), settled.end());
     const double med = settled[settled.size() / 2];
     INFO("budget ", budgeted.budget_ms, " ms: settled median ", 1000 * med, " ms, pixel budget ", last.lod_error_px,

@@ -72,7 +72,10 @@ void LodState::frame_took(const RenderOptions& opt, double seconds) {
     // as the bias rises (fewer fine blocks), so one multiplicative step lands close.
     const double aim = 0.85 * opt.budget_ms / 1000, r = seconds / aim;
     if (r > 1.15 || r < 0.8) bias = std::clamp(bias * std::clamp(r, 0.25, 4.0), 1.0, max_bias);
+    // Below min_bias every block is at level 0, as at 1: coarsening starts at min_bias, and
+    // refining past it lands on lod_error itself.
     if (r > 1.15) bias = std::max(bias, min_bias);
+    if (r < 0.8 && bias < min_bias) bias = 1;
 }
 
 void LodState::build_ranges(const Source& s) {
