@@ -2,7 +2,7 @@
 # - TARGET_replay (any compiler): runs the target over fuzz/corpus/TARGET and
 #   fuzz/crashes/TARGET; ctest runs these on every build;
 # - TARGET (clang with libFuzzer, WVOL_BUILD_FUZZERS): the fuzzer itself, with ASan and
-#   UBSan. `make fuzz` uses build-asan, clang with every library instrumented too.
+#   UBSan. `make fuzz` uses build-asan, clang with the libraries it links instrumented too.
 set(WVOL_FUZZ_TARGETS decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer
   metaimage_fuzzer nifti_fuzzer)
 if(WVOL_WITH_GDCM)
