@@ -23,9 +23,11 @@ test: build
 	@cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
 # Sanitizers and fuzzing share one clang build, build-asan: AddressSanitizer and
-# UndefinedBehaviorSanitizer, every library instrumented for libFuzzer's coverage, and the
-# fuzz targets beside the tests. `make test-sanitize` runs the whole ctest in it and `make
-# fuzz` fuzzes from it, so CI compiles the sanitized tree once. -O1 with line tables
+# UndefinedBehaviorSanitizer everywhere, the libraries the fuzz targets link (codec,
+# formats, render) instrumented for libFuzzer's coverage, and the fuzz targets beside the
+# tests. `make test-sanitize` runs the ctest in it but for the tests labelled release-only
+# (tests/CMakeLists.txt: the big-volume guard, which `make test` runs), and `make fuzz`
+# fuzzes from it, so CI compiles the sanitized tree once. -O1 with line tables
 # only: reports still name file and line, and the build takes half the time of -O2 -g.
 SANITIZE_FLAGS = -O1 -g1
 build-asan/CMakeCache.txt: | deps
@@ -39,7 +41,7 @@ build-sanitize: deps build-asan/CMakeCache.txt
 	@cmake --build build-asan -j$(JOBS) -- --no-print-directory
 
 test-sanitize: build-sanitize
-	@cd build-asan && ctest --output-on-failure -j$(JOBS)
+	@cd build-asan && ctest --output-on-failure -j$(JOBS) -LE release-only
 
 # The concurrent-reader and multi-threaded codec tests under ThreadSanitizer.
 TSAN_TESTS = *eight threads*,*thread count*,*any thread count*,*1 and 2 threads*

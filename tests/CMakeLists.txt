@@ -60,6 +60,13 @@ set_tests_properties(data data_vhm_head peers dicom memory_limits PROPERTIES SKI
 # The DICOM tests feed GDCM damaged streams, on which its codecs leak (fuzz/lsan-gdcm.supp).
 set_tests_properties(unit dicom PROPERTIES
   ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/fuzz/lsan-gdcm.supp")
+# Label release-only: the Release ctest (`make test`) runs it, `make test-sanitize` leaves it
+# out (ctest -LE release-only). data_vhm_head is the codec's compression and PSNR guard on
+# the one 512x512x245 volume; the code it runs is run under ASan and UBSan by unit,
+# corruption and data (tooth16, headsq, cthead) and the fuzz replays. Under ASan it alone
+# took 54 s and 72 s of CPU on 2 cores, and beside the rest at -j2 120 s: without it the
+# sanitizer ctest went from 145 s to 40 s.
+set_tests_properties(data_vhm_head PROPERTIES LABELS release-only)
 
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE_DIR:wvol>
   ${PROJECT_SOURCE_DIR}/formats/testvectors)
