@@ -15,6 +15,12 @@ target_link_libraries(wvol PRIVATE wvol_eval wvol_codec wvol_formats wvol_render
 target_compile_options(wvol PRIVATE ${WVOL_WARNINGS})
 # Every command parses CLI11 and nlohmann/json, about 5 s of each file's compile: parse once.
 target_precompile_headers(wvol PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
+# Sanitizer builds: the tools are glue over the libraries, which keep their -O1. At -O0,
+# still under ASan and UBSan, the command files (CLI11 and json templates) took 72 s of
+# clang in build-asan instead of 263 s, and the tests that run the tools 5 s more CPU.
+if(WVOL_SANITIZE)
+  target_compile_options(wvol PRIVATE -O0)
+endif()
 
 # wvol-encode and wvol-decode are the same program under other names.
 foreach(alias wvol-encode wvol-decode)
