@@ -78,7 +78,7 @@ Status inflate_chunk(const uint8_t* stored, const ChunkEntry& c, uint64_t ci, ZS
                     frame.windowSize, " bytes, above the limit of ", kMaxZstdWindow);
     raw.resize(c.raw);
     if (!dctx) dctx = ZSTD_createDCtx();
-    WVOL_ERROR_IF(!dctx, ErrorCode::kOutOfMemory, "cannot create a zstd context");
+    WVOL_ERROR_IF(!dctx, ErrorCode::kOutOfMemory, "out of memory for a zstd context");
     const size_t n = ZSTD_decompressDCtx(dctx, raw.data(), raw.size(), stored, c.stored);
     WVOL_CORRUPT_IF(ZSTD_isError(n) || n != c.raw, "chunk ", ci, " does not decompress");
     return Status::Ok();

@@ -66,7 +66,7 @@ Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions&
         ch.hash = XXH64(ch.stored.data(), ch.stored.size(), 0);
     });
     for (auto* c : ctx) ZSTD_freeCCtx(c);
-    if (failed) return Status(ErrorCode::kOutOfMemory, "zstd compression failed");
+    if (failed) return Status(ErrorCode::kOutOfMemory, "zstd compression failed (out of memory)");
     return Status::Ok();
 }
 
