@@ -325,7 +325,8 @@ TEST_CASE("lod: blocks forced to alternate levels leave no seam at their faces")
         alone[l] = max_interior_step(im, level0);
         keep_image("seam-level" + std::to_string(l), im);
     }
-    for (const auto& [fine, coarse] : {std::pair{0, 1}, std::pair{0, 2}, std::pair{1, 2}}) {
+    for (const auto& levels : {std::pair{0, 1}, std::pair{0, 2}, std::pair{1, 2}}) {
+        const int fine = levels.first, coarse = levels.second;  // not bindings: clang 14 cannot capture those
         const Image mixed = render_at([&](GridCoord c) { return (c.x + c.y + c.z) % 2 ? coarse : fine; });
         keep_image("seam-levels" + std::to_string(fine) + std::to_string(coarse), mixed);
         const double step = max_interior_step(mixed, level0), smooth = std::max(alone[fine], alone[coarse]);
