@@ -47,6 +47,13 @@ expect_ok "bench scene" "$bin/wvol" bench scene head.nrrd --size 32x48 -T 1
 grep -q '| skin | yes |' out.txt && grep -q '| bone | yes |' out.txt && ok "bench scene: a row per transfer function" ||
   bad "bench scene table" "$(cat out.txt)"
 
+expect_fail "bench lod --lod-error takes pixel budgets" 2 "pixel budgets" "$bin/wvol" bench lod head.nrrd --lod-error 1,x \
+  --csv lod2.csv --charts ''
+expect_fail "render --budget-ms needs --lod auto" 2 "needs --lod auto" "$bin/wvol" render head.wvol -o b.png --budget-ms 50
+expect_ok "render --lod auto --budget-ms over frames" "$bin/wvol" render head.wvol -o b.png --size 48x48 --lod auto \
+  --budget-ms 50 --frames 3 --json
+grep -q '"samples_at_level"' out.txt && grep -q '"budget_ms": 50' out.txt && ok "render --json: samples per level and the budget" ||
+  bad "render --json LOD fields" "$(head -c 400 out.txt)"
 expect_ok "render --json at tile 16" "$bin/wvol" render head.wvol -o r16.png --size 64x64 --tile 16 --json
 mv out.txt run16.json
 expect_ok "render --json at tile 32" "$bin/wvol" render head.wvol -o r32.png --size 64x64 --tile 32 --json
