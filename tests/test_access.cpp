@@ -118,6 +118,12 @@ void check_all_paths(const CompressedVolume& cv) {
             {std::min(d.x - 1, 3u), std::min(d.y - 1, 5u), 0, d.x, std::min(d.y, 21u), std::min(d.z, 2u)},
             {d.x / 2, d.y / 3, d.z / 2, d.x / 2 + 1, d.y / 3 + 1, d.z / 2 + 1},
             {d.x > 17 ? 15u : 0u, 0, d.z > 17 ? 14u : 0u, std::min(d.x, 18u), d.y, std::min(d.z, 33u)},
+            // Slices, as a viewer takes them (decoded cell by cell), and the last plane of each axis.
+            {0, 0, d.z / 2, d.x, d.y, d.z / 2 + 1},
+            {0, d.y / 3, 0, d.x, d.y / 3 + 1, d.z},
+            {d.x - 1, 0, 0, d.x, d.y, d.z},
+            {0, d.y - 1, 0, d.x, d.y, d.z},
+            {0, 0, d.z - 1, d.x, d.y, d.z},
         };
         for (const Box& box : boxes) {
             uint64_t n = uint64_t(box.x1 - box.x0) * (box.y1 - box.y0) * (box.z1 - box.z0);

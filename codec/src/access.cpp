@@ -20,25 +20,46 @@ using namespace detail;
 // Decodes `box` (level coordinates, half-open) into out, x fastest, by whole blocks.
 template <class T>
 void decode_box(const VolumeImpl& vol, const Box& box, int level, T* out, int threads) {
-    const uint32_t edge = kBlockEdge >> level;
+    const uint32_t edge = kBlockEdge >> level, cedge = kCellEdge >> level;
     const uint32_t bx0 = box.x0 / edge, bx1 = (box.x1 + edge - 1) / edge;
     const uint32_t by0 = box.y0 / edge, by1 = (box.y1 + edge - 1) / edge;
     const uint32_t bz0 = box.z0 / edge, bz1 = (box.z1 + edge - 1) / edge;
     const uint64_t nx = bx1 - bx0, ny = by1 - by0, nz = bz1 - bz0;
     const uint64_t ox = box.x1 - box.x0, oy = box.y1 - box.y0;
     parallel_for(nx * ny * nz, threads, 8, [&](uint64_t i, int) {
-        alignas(64) T buf[kBlockVoxels];
         const uint32_t bx = bx0 + uint32_t(i % nx), by = by0 + uint32_t((i / nx) % ny),
                        bz = bz0 + uint32_t(i / (nx * ny));
-        decode_block(vol, vol.grid.id(bx, by, bz), level, buf);
         const uint32_t x0 = std::max(box.x0, bx * edge), x1 = std::min(box.x1, (bx + 1) * edge);
         const uint32_t y0 = std::max(box.y0, by * edge), y1 = std::min(box.y1, (by + 1) * edge);
         const uint32_t z0 = std::max(box.z0, bz * edge), z1 = std::min(box.z1, (bz + 1) * edge);
-        for (uint32_t z = z0; z < z1; ++z)
-            for (uint32_t y = y0; y < y1; ++y)
-                std::memcpy(out + ((z - box.z0) * oy + (y - box.y0)) * ox + (x0 - box.x0),
-                            buf + (size_t(z - bz * edge) * edge + (y - by * edge)) * edge + (x0 - bx * edge),
-                            (x1 - x0) * sizeof(T));
+        // The block's part of the box [cx0, cx1) x [cy0, cy1) x [cz0, cz1) from a decoded run of edge
+        // e whose first value is at (ex, ey, ez).
+        auto copy = [&](const T* buf, uint32_t e, uint32_t ex, uint32_t ey, uint32_t ez, uint32_t cx0, uint32_t cx1,
+                        uint32_t cy0, uint32_t cy1, uint32_t cz0, uint32_t cz1) {
+            for (uint32_t z = cz0; z < cz1; ++z)
+                for (uint32_t y = cy0; y < cy1; ++y)
+                    std::memcpy(out + ((z - box.z0) * oy + (y - box.y0)) * ox + (cx0 - box.x0),
+                                buf + (size_t(z - ez) * e + (y - ey)) * e + (cx0 - ex), (cx1 - cx0) * sizeof(T));
+        };
+        // A box that misses some of the block's cells (a slice, a small region) decodes only
+        // the cells it touches: a plane costs a quarter of its blocks' work, not all of it.
+        const uint32_t ncells = ((x1 - 1) / cedge - x0 / cedge + 1) * ((y1 - 1) / cedge - y0 / cedge + 1) *
+                                ((z1 - 1) / cedge - z0 / cedge + 1);
+        if (ncells < kCellsPerBlock) {
+            T cell[64];
+            for (uint32_t cz = z0 / cedge; cz <= (z1 - 1) / cedge; ++cz)
+                for (uint32_t cy = y0 / cedge; cy <= (y1 - 1) / cedge; ++cy)
+                    for (uint32_t cx = x0 / cedge; cx <= (x1 - 1) / cedge; ++cx) {
+                        decode_cell_at(vol, cx, cy, cz, level, cell);
+                        const uint32_t ex = cx * cedge, ey = cy * cedge, ez = cz * cedge;
+                        copy(cell, cedge, ex, ey, ez, std::max(x0, ex), std::min(x1, ex + cedge), std::max(y0, ey),
+                             std::min(y1, ey + cedge), std::max(z0, ez), std::min(z1, ez + cedge));
+                    }
+            return;
+        }
+        alignas(64) T buf[kBlockVoxels];
+        decode_block(vol, vol.grid.id(bx, by, bz), level, buf);
+        copy(buf, edge, bx * edge, by * edge, bz * edge, x0, x1, y0, y1, z0, z1);
     });
 }
 
