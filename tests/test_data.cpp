@@ -5,8 +5,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include "budget_check.h"
 #include "data_files.h"
 #include "test_util.h"
+#include "wvol/render.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -77,6 +79,28 @@ TEST_SUITE("data") {
                 prev = s.rmse;
             }
         }
+    }
+
+    TEST_CASE("vhm_head: a frame time budget is kept within 20% on a loaded run") {
+        // Where levels of detail pay (bench/RESULTS.md: level 2 at 128² takes a fifth of
+        // level 0's time), so a budget between the two is within reach.
+        auto path = test::data_file("vhm_head.nhdr");
+        if (!path) return;
+        io::Volume v = load(*path);
+        EncodeOptions eo;
+        eo.keep_percent = 7;
+        auto enc = encode(v.view(), eo);
+        REQUIRE(enc.ok());
+        auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
+        REQUIRE(cv.ok());
+        auto cam = render::camera_view(v.dims, v.spacing, "front");
+        auto tf = render::transfer_function_preset("bone");
+        REQUIRE((cam.ok() && tf.ok()));
+        render::VolumeRenderer r(*cv);
+        render::RenderOptions o;
+        o.width = o.height = 128;
+        o.threads = 2;
+        CHECK(test::check_frame_budget(r, *cam, *tf, o));  // the timing was checked
     }
 
     TEST_CASE("vhm_head: keep 7 reaches PSNR 58 dB at ratio 18; lossless beats zstd -19") {

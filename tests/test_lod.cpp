@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "budget_check.h"
 #include "test_util.h"
 #include "wvol/block_grid.h"
 #include "wvol/image_io.h"
@@ -335,7 +336,7 @@ TEST_CASE("lod: blocks forced to alternate levels leave no seam at their faces")
     }
 }
 
-TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
+TEST_CASE("lod: a frame time budget coarsens while frames run over it and refines when they fit") {
     // Close up in perspective, so blocks' footprints spread over a range: the budget can
     // coarsen some and keep others.
     const Dims d{128, 128, 128};
@@ -354,71 +355,7 @@ TEST_CASE("lod: a frame time budget is kept within 20% on a loaded run") {
     o.ert_threshold = 2;  // no early termination: every step of every ray
     o.tile = 16;
     o.threads = 2;
-    auto frame_s = [&](const RenderOptions& fo, RenderStats* st = nullptr) {
-        const auto t0 = std::chrono::steady_clock::now();
-        must(r.render(cam, tf, fo, st));
-        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    };
-    // Medians of frames taken in turns, so that a change of load hits both alike.
-    auto medians = [&](const RenderOptions& a, const RenderOptions& b, double& ma, double& mb) {
-        std::vector<double> ta, tb;
-        for (int i = 0; i < 3; ++i) ta.push_back(frame_s(a)), tb.push_back(frame_s(b));
-        std::sort(ta.begin(), ta.end());
-        std::sort(tb.begin(), tb.end());
-        ma = ta[1];
-        mb = tb[1];
-    };
-    // Every frame is timed while another thread keeps a core busy.
-    std::atomic<bool> stop{false};
-    std::thread load([&] {
-        volatile double x = 1;
-        while (!stop.load(std::memory_order_relaxed)) x = x * 1.0000001 + 1e-9;
-    });
-    RenderOptions coarse = o;
-    coarse.lod = 2;
-    double fine_s = 0, coarse_s = 0;
-    medians(o, coarse, fine_s, coarse_s);
-    INFO("level 0 ", fine_s, " s, level 2 ", coarse_s, " s");
-    // A budget below what the finest plan (every block at level 0) takes: between it and the
-    // coarsest where the two differ enough (as they do on a quiet machine, 0.08 against
-    // 0.045 s), else just under the finest, which a loaded machine can make unreachable.
-    RenderOptions budgeted = o;
-    budgeted.lod = render::kLodAuto;
-    budgeted.lod_error = 1e-3;
-    budgeted.budget_ms = 1000 * (fine_s > 1.3 * coarse_s ? std::sqrt(fine_s * coarse_s) : 0.8 * fine_s);
-    std::vector<double> times;
-    RenderStats first, last;
-    bool all_coarsest = true;  // every settled frame at level 2 everywhere: as fast as it gets
-    for (int i = 0; i < 16; ++i) {
-        times.push_back(frame_s(budgeted, i == 0 ? &first : &last));
-        if (i >= 8) all_coarsest = all_coarsest && last.blocks_at_level[0] + last.blocks_at_level[1] == 0;
-    }
-    // Then a budget every plan meets: the blocks refine back to lod_error itself.
-    RenderOptions generous = budgeted;
-    generous.budget_ms = 10000 * fine_s;
-    RenderStats relaxed;
-    for (int i = 0; i < 6; ++i) frame_s(generous, &relaxed);
-    stop = true;
-    load.join();
-    std::vector<double> settled(times.begin() + 8, times.end());
-    std::sort(settled.begin(), settled.end());
-    const double med = settled[settled.size() / 2];
-    INFO("budget ", budgeted.budget_ms, " ms: settled median ", 1000 * med, " ms, pixel budget ", last.lod_error_px,
-         ", blocks at levels 0/1/2: ", last.blocks_at_level[0], "/", last.blocks_at_level[1], "/",
-         last.blocks_at_level[2]);
-    CHECK(first.lod_error_px == budgeted.lod_error);  // the first frame at lod_error
-    // The first frames ran over the budget, so the later ones coarsened.
-    std::vector<double> start(times.begin(), times.begin() + 3);
-    std::sort(start.begin(), start.end());
-    if (start[1] > budgeted.budget_ms / 1000) {
-        CHECK(last.lod_error_px > budgeted.lod_error);
-        CHECK(last.blocks_at_level[1] + last.blocks_at_level[2] > 0);
-    }
-    // Within 20% of the budget, unless nothing could be coarser (a loaded machine can make
-    // even that over budget); that the controller does not simply sit there is checked next.
-    CHECK((med <= 1.2 * budgeted.budget_ms / 1000 || all_coarsest));
-    CHECK(relaxed.lod_error_px == budgeted.lod_error);
-    CHECK(relaxed.blocks_at_level[1] + relaxed.blocks_at_level[2] == 0);
+    check_frame_budget(r, cam, tf, o);
 }
 
 TEST_CASE("lod: bad level-of-detail options are errors") {

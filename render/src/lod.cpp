@@ -34,7 +34,7 @@ bool LodState::plan(const Frame& f) {
     // Pixels per mm at unit depth (perspective) or everywhere (orthographic).
     const double px_per_mm = double(opt.height) / (2 * double(f.half_h));
     const bool choose = opt.lod == kLodAuto && opt.lod_blocks.empty();
-    if (!choose || opt.budget_ms <= 0) bias = 1;
+    if (!choose || opt.budget_ms <= 0) bias = 1, gain = 1, last_dir = 0;
     error_px = opt.lod_error * bias;
     double largest = 0, smallest = INFINITY;
     for (uint64_t b = 0; b < s.blocks(); ++b) {
@@ -67,15 +67,21 @@ bool LodState::plan(const Frame& f) {
 
 void LodState::frame_took(const RenderOptions& opt, double seconds) {
     if (opt.lod != kLodAuto || !opt.lod_blocks.empty() || opt.budget_ms <= 0) return;
-    // Aim a little under the budget, and leave the bias alone near the aim, so that the
-    // plan does not flip between two frames' worth of blocks; a frame's cost falls about
-    // as the bias rises (fewer fine blocks), so one multiplicative step lands close.
+    // Aim a little under the budget and leave the bias alone over a wide band below the aim:
+    // where blocks' footprints are alike (a front view) the plan changes for most of them at
+    // once, and a narrow band would flip it between a frame too slow and one too fast.
     const double aim = 0.85 * opt.budget_ms / 1000, r = seconds / aim;
-    if (r > 1.15 || r < 0.8) bias = std::clamp(bias * std::clamp(r, 0.25, 4.0), 1.0, max_bias);
+    const int dir = r > 1.15 ? 1 : r < 0.6 ? -1 : 0;
+    if (dir == 0) return;
+    // A multiplicative step, its exponent halved each time the direction turns (a
+    // bisection in log bias) and grown back while it holds.
+    gain = dir == -last_dir ? std::max(gain / 2, 0.125) : std::min(gain * 1.5, 1.0);
+    last_dir = dir;
+    bias = std::clamp(bias * std::pow(std::clamp(r, 0.25, 4.0), gain), 1.0, max_bias);
     // Below min_bias every block is at level 0, as at 1: coarsening starts at min_bias, and
     // refining past it lands on lod_error itself.
-    if (r > 1.15) bias = std::max(bias, min_bias);
-    if (r < 0.8 && bias < min_bias) bias = 1;
+    if (dir > 0) bias = std::max(bias, min_bias);
+    if (dir < 0 && bias < min_bias) bias = 1;
 }
 
 void LodState::build_ranges(const Source& s) {

@@ -39,6 +39,8 @@ struct LodState {
     // Under a time budget: the factor on lod_error the last frames settled on, the factor
     // below which no block is coarse, and the one past which nothing more can coarsen.
     double bias = 1, min_bias = 1, max_bias = 1;
+    double gain = 1;   // the exponent of the next step
+    int last_dir = 0;  // +1 coarsened, -1 refined, at the last step
     double error_px = 1;  // this frame's pixel budget: lod_error * bias
 
     // Per block: the footprint in pixels of one voxel (its largest side) at the block's
