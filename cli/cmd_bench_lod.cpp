@@ -1,6 +1,6 @@
 // `wvol bench lod`: the level-of-detail benchmark of wvol/eval/bench_lod.h, its CSV and charts.
+#include <algorithm>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 
 #include "app.h"
@@ -41,14 +41,11 @@ int cmd_bench_lod(int argc, char** argv) {
                    "CSV of an earlier design to chart beside (default bench/results/lod-vhm_head-expanded.csv)");
     app.add_flag("-f,--force", force, "overwrite the CSV");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
-    o.lod_errors.clear();
-    for (const std::string& e : split_list(errors)) {
-        char* end = nullptr;
-        const double v = std::strtod(e.c_str(), &end);
-        if (e.empty() || *end != '\0' || !(v > 0 && v <= 1e6))
-            return report_error(tool, e, "--lod-error takes pixel budgets in (0, 1e6]"), kExitUsage;
-        o.lod_errors.push_back(v);
-    }
+    const auto budgets = parse_number_list(errors);
+    if (!budgets || budgets->empty() ||
+        std::any_of(budgets->begin(), budgets->end(), [](double v) { return !(v > 0 && v <= 1e6); }))
+        return report_error(tool, errors, "--lod-error takes pixel budgets in (0, 1e6]"), kExitUsage;
+    o.lod_errors = *budgets;
     if (!force && path_exists(csv_path))
         return report_error(tool, csv_path, "already exists (use -f to overwrite)");
 

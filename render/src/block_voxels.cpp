@@ -51,18 +51,6 @@ const float* block_voxels(const Frame& f, const LodPlan& lod, Worker& w, uint64_
     uint64_t& have = w.voxels.tag(line);
     uint64_t missing = need & ~have;
     if (!missing) return dst;
-    if (!lod.level) {  // every block at level 0: the voxels as decoded
-        if (claimed && s.bmin[b] == s.bmax[b]) {
-            std::fill(dst, dst + kBlockVoxels, s.bmin[b]);
-            have = ~uint64_t(0);
-            return dst;
-        }
-        if (have == 0) count_block(w);
-        count_decoded_cells(w.stats, 0, uint64_t(std::popcount(missing)));
-        have |= missing;
-        for (; missing; missing &= missing - 1) s.cell(b, std::countr_zero(missing), dst);
-        return dst;
-    }
     const Neighbourhood around(s, lod, b);
     if (around.own > 0) {
         // A coarse block lends its voxels to finer neighbours' bricks: V at its voxels

@@ -126,8 +126,8 @@ void count_decoded_cells(RenderStats& st, int level, uint64_t n) {
 
 Neighbourhood::Neighbourhood(const Source& s, const LodPlan& lod, uint64_t b) {
     const GridCoord c = s.grid.coords(b);
-    own = lod.level ? lod.level[b] : 0;
-    coarsest = own;
+    if (!lod.level) return;  // every block at level 0
+    own = coarsest = lod.level[b];
     for (int oz = -1; oz <= 1; ++oz)
         for (int oy = -1; oy <= 1; ++oy)
             for (int ox = -1; ox <= 1; ++ox) {
@@ -135,7 +135,7 @@ Neighbourhood::Neighbourhood(const Source& s, const LodPlan& lod, uint64_t b) {
                 int8_t& l = level[(oz + 1) * 9 + (oy + 1) * 3 + ox + 1];
                 l = -1;
                 if (x < 0 || y < 0 || z < 0 || x >= s.grid.nx || y >= s.grid.ny || z >= s.grid.nz) continue;
-                l = int8_t(lod.level ? lod.level[s.grid.id(uint32_t(x), uint32_t(y), uint32_t(z))] : 0);
+                l = int8_t(lod.level[s.grid.id(uint32_t(x), uint32_t(y), uint32_t(z))]);
                 coarsest = std::max(coarsest, int(l));
             }
 }
@@ -165,7 +165,7 @@ uint64_t Neighbourhood::cells_within(int m) const {
             const int v[3] = {int(q.x), int(q.y), int(q.z)};
             float d = 0;  // from the cell's nearest voxel
             for (int a = 0; a < 3; ++a)
-                d = std::max(d, o[a] < 0 ? float(4 * v[a]) : o[a] > 0 ? float(13 - 4 * v[a]) : 0.0f);
+                d = std::max(d, std::min(axis_distance(o[a], float(4 * v[a])), axis_distance(o[a], float(4 * v[a] + 3))));
             if (d < reach) cells |= uint64_t(1) << c;
         }
     }
@@ -195,7 +195,7 @@ bool Neighbourhood::weights(int m, int count, float* w) const {
             lo[a] = count;
             hi[a] = 0;
             for (int v = 0; v < count; ++v) {
-                const int d = o[a] < 0 ? v : o[a] > 0 ? std::max(0, e - v) : std::max(0, v - e);
+                const int d = int(axis_distance(o[a], float(v)));
                 dist[a][v] = uint8_t(std::min(d, e + 1));
                 if (d < reach) lo[a] = std::min(lo[a], v), hi[a] = v + 1;
             }
@@ -251,7 +251,6 @@ void gather_level_grid(const Source& s, Worker& w, uint64_t b, int level, int pa
     }
     bool read[3][3][3] = {};
     neighbours_read(cells, level, pad, read);
-    read[1][1][1] = true;
     const float* around[3][3][3] = {};
     w.averages.begin_scope();  // the pointers below are read together
     const float* own = averages(s, w, b, level, ~uint64_t(0));
@@ -262,7 +261,7 @@ void gather_level_grid(const Source& s, Worker& w, uint64_t b, int level, int pa
                 // A neighbour no sample reads lends the block's own averages: defined values
                 // for a ray's last point past a face, never decoded for.
                 around[oz][oy][ox] = own;
-                if (!read[oz][oy][ox]) continue;
+                if (!read[oz][oy][ox] || (ox == 1 && oy == 1 && oz == 1)) continue;
                 uint64_t need = 0;
                 for (int z = cell_lo[2][oz]; z <= cell_hi[2][oz]; ++z)
                     for (int y = cell_lo[1][oy]; y <= cell_hi[1][oy]; ++y)

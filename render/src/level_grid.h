@@ -32,7 +32,7 @@ inline constexpr float kRamp[3] = {0, 3, 6};            // voxels: 1.5 coarse vo
 // The levels of the 27 blocks around a block, index (oz + 1) * 9 + (oy + 1) * 3 + ox + 1;
 // -1 beyond the volume.
 struct Neighbourhood {
-    int8_t level[27];
+    int8_t level[27] = {};
     int own = 0, coarsest = 0;  // the block's level and the coarsest around it
 
     Neighbourhood(const Source& s, const LodPlan& lod, uint64_t b);

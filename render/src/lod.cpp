@@ -85,9 +85,8 @@ void LodState::frame_took(const RenderOptions& opt, double seconds) {
 }
 
 void LodState::build_ranges(const Source& s) {
-    if (!cmin.empty() || s.blocks() == 0) return;
-    cmin.resize(s.cmin.size());
-    cmax.resize(s.cmax.size());
+    if (!jmin.empty() || s.blocks() == 0) return;
+    std::vector<float> cmin(s.cmin.size()), cmax(s.cmax.size());
     for (uint64_t b = 0; b < s.blocks(); ++b) {
         const GridCoord o = s.grid.coords(b);
         for (uint32_t c = 0; c < kCellsPerBlock; ++c) {

@@ -30,10 +30,10 @@ void join_cell_ranges(const BlockGrid& g, const std::vector<float>& cmin, const 
 struct LodState {
     std::vector<uint8_t> level;   // per block, this frame's
     std::vector<float> voxel_px;  // per block, this frame's
-    // Per cell the range of the cells +-1 around it (a coarse sample blends those cells'
-    // averages), those joined as LodPlan's, and the octree over them: built at the first
+    // LodPlan's joined ranges from per-cell ranges widened to the cells +-1 around (a coarse
+    // sample blends those cells' averages), and the octree over them: built at the first
     // frame that uses levels.
-    std::vector<float> cmin, cmax, jmin, jmax;
+    std::vector<float> jmin, jmax;
     MinMaxOctree tree;
 
     // Under a time budget: the factor on lod_error the last frames settled on, the factor
