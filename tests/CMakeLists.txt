@@ -94,6 +94,21 @@ add_test(NAME interop_independent_decoder COMMAND /usr/bin/python3
   ${PROJECT_SOURCE_DIR}/formats/independent/run_testvectors.py ${PROJECT_SOURCE_DIR}/formats/testvectors)
 set_tests_properties(interop_independent_decoder PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 
+# The browser viewer end to end (tests/e2e/): headless Chromium, driven over the DevTools
+# pipe, orbits, zooms, pans and steps slices in `wvol view` on a 96^3 phantom; the displayed
+# still must match `wvol render` of the page's own command (PSNR >= 40 dB). Latencies are
+# printed, only loosely asserted (bench/viewer_latency.sh measures them against the targets).
+# browser_harness checks the harness itself (PNG decoder, DevTools client, and the test
+# against tests/e2e/mock_viewer.py, with faults it must catch). Debian's /usr/bin/python3
+# (numpy); 77 (skipped) when chromium is missing or will not start headless.
+add_test(NAME viewer_e2e COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/viewer_e2e.py
+  $<TARGET_FILE:wvol>)
+add_test(NAME browser_harness COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/harness_selftest.py
+  $<TARGET_FILE:wvol>)
+# Chromium and the server take both cores of a small machine while they run.
+set_tests_properties(viewer_e2e browser_harness PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+  LABELS browser PROCESSORS 2)
+
 # Distributed rendering: 1, 2 and 4 ranks through mpiexec, images against the threaded render.
 if(WVOL_WITH_MPI)
   add_test(NAME mpi COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi_test.sh $<TARGET_FILE_DIR:wvol> ${MPIEXEC_EXECUTABLE})
