@@ -22,6 +22,7 @@ import tempfile
 import threading
 import urllib.parse
 
+sys.dont_write_bytecode = True   # no __pycache__ in the source tree
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np  # noqa: E402
 
