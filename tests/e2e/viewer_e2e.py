@@ -6,7 +6,8 @@ Usage:
   viewer_e2e.py WVOL --volume F [--keep K] any volume (encoded once into --cache) or .wvol
   viewer_e2e.py WVOL --volume F --bench    more orbits and slice steps per --tf, a markdown
                                            table of the latency figures against the targets
-  viewer_e2e.py WVOL --volume F --screenshot DIR   DIR/viewer-3d.png after the flow
+  viewer_e2e.py WVOL --screenshot DIR      DIR/viewer-3d.png after the flow (vhm_head
+                                           from ../shared/data unless --volume says)
 
 WVOL is the `wvol` binary (wvol-encode is looked for beside it). The flow: start
 `wvol view FILE --port 0 --no-browser`, open its URL (&size=N) in a 1400x1000 page, wait for
@@ -35,6 +36,7 @@ import threading
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
 sys.dont_write_bytecode = True   # no __pycache__ in the source tree
 sys.path.insert(0, HERE)
 
@@ -637,12 +639,16 @@ def parse_args(argv):
     p.add_argument("--orbits", type=int, default=None, help="orbits per run (default 1; --bench 10)")
     p.add_argument("--slice-steps", type=int, default=None,
                    help="wheel steps per slice (default 3 on axial; --bench 10 on each axis)")
-    p.add_argument("--screenshot", metavar="DIR", help="write DIR/viewer-3d.png (whole page) after the flow")
+    p.add_argument("--screenshot", metavar="DIR",
+                   help="write DIR/viewer-3d.png (whole page) after the flow; --volume defaults to "
+                        "../shared/data/vhm_head.nhdr")
     p.add_argument("--timeout", type=float, default=None, help="overall deadline, s (default 240; --bench 900)")
     p.add_argument("--server-cmd", help="argv prefix that replaces `WVOL view` (a stand-in server)")
     p.add_argument("--keep-failed", metavar="DIR", help="keep the temporary directory here on failure")
     p.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     a = p.parse_args(argv)
+    if a.screenshot and not a.volume:   # the README's pictures are of the real head
+        a.volume = os.path.join(REPO, "..", "shared", "data", "vhm_head.nhdr")
     a.orbits = a.orbits if a.orbits is not None else (10 if a.bench else 1)
     a.slice_steps = a.slice_steps if a.slice_steps is not None else (10 if a.bench else 3)
     a.timeout = a.timeout if a.timeout is not None else (900 if a.bench else 240)
