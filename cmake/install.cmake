@@ -33,7 +33,8 @@ if(TARGET wvol_formats)
 endif()
 if(TARGET wvol_render)
   wvol_install_part(render wvol_render
-    ${PROJECT_SOURCE_DIR}/render/include/wvol/render.h ${PROJECT_SOURCE_DIR}/render/include/wvol/scene.h)
+    ${PROJECT_SOURCE_DIR}/render/include/wvol/render.h ${PROJECT_SOURCE_DIR}/render/include/wvol/scene.h
+    ${PROJECT_SOURCE_DIR}/render/include/wvol/slice.h)
 endif()
 
 get_property(WVOL_INSTALLED_PARTS GLOBAL PROPERTY WVOL_INSTALLED_PARTS)

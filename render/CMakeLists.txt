@@ -28,6 +28,12 @@ add_library(wvol_render
   src/ray_order.cpp
   src/tile_pool.cpp
   src/renderer.cpp
+  src/slice.cpp
+  src/slice_geometry.cpp
+  src/slice_exact.cpp
+  src/slice_resample.cpp
+  src/slice_cells.cpp
+  src/slice_histogram.cpp
 )
 target_include_directories(wvol_render PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
