@@ -4,6 +4,7 @@ pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET GLOBAL tinyxml2)
 
 add_library(wvol_render
   src/transfer_function.cpp
+  src/tf_parse.cpp
   src/tf_util.cpp
   src/vtk_curve.cpp
   src/tf_presets.cpp

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -534,6 +535,11 @@ TEST_CASE("transfer function files that must fail") {
         INFO(r.status().message());
         CHECK((r.status().code() == ErrorCode::kCorrupt || r.status().code() == ErrorCode::kTooLarge));
         CHECK(r.status().message().find(c.in_message) != std::string::npos);
+        // The text itself, in memory: the same refusal.
+        auto t = wvol::render::parse_transfer_function(c.text);
+        REQUIRE(!t.ok());
+        CHECK(t.status().code() == r.status().code());
+        CHECK(t.status().message() == r.status().message());
     }
 
     // Unknown preset name in a good file is kInvalidArgument (above); I/O failures are kIo.
@@ -546,6 +552,119 @@ TEST_CASE("transfer function files that must fail") {
     fs::resize_file(big, (size_t(16) << 20) + 1);
     auto too_big = wvol::render::load_transfer_function(big);
     CHECK(too_big.status().code() == ErrorCode::kTooLarge);
+}
+
+namespace {
+
+// `tf`'s points as a ParaView JSON preset, every number exact (shortest round trip).
+std::string paraview_text(const TransferFunction& tf) {
+    auto n = [](double v) {
+        char b[32];
+        const auto r = std::to_chars(b, b + sizeof b, v);
+        return std::string(b, r.ptr);
+    };
+    std::string rgb, a;
+    for (const auto& p : tf.color)
+        rgb += (rgb.empty() ? "" : ", ") + n(p.x) + ", " + n(p.r) + ", " + n(p.g) + ", " + n(p.b);
+    for (const auto& p : tf.opacity) a += (a.empty() ? "" : ", ") + n(p.x) + ", " + n(p.a) + ", 0.5, 0";
+    // A byte order mark and white space first, as an editor may leave them.
+    return "\xEF\xBB\xBF\n  {\"Name\": \"" + tf.name + "\", \"RGBPoints\": [" + rgb + "], \"Points\": [" + a +
+           "]}";
+}
+
+}  // namespace
+
+TEST_CASE("parse_transfer_function: a preset written out as text reads back the same") {
+    for (const char* name : {"skin", "bone", "muscle"}) {
+        INFO(name);
+        const TransferFunction tf = preset(name);
+        const std::string text = paraview_text(tf);
+        auto back = wvol::render::parse_transfer_function(text);
+        REQUIRE_MESSAGE(back.ok(), back.status().message());
+        CHECK(back->name == tf.name);
+        REQUIRE(back->color.size() == tf.color.size());
+        REQUIRE(back->opacity.size() == tf.opacity.size());
+        for (size_t i = 0; i < tf.color.size(); ++i) {
+            CHECK(back->color[i].x == tf.color[i].x);
+            CHECK(back->color[i].r == tf.color[i].r);
+            CHECK(back->color[i].g == tf.color[i].g);
+            CHECK(back->color[i].b == tf.color[i].b);
+        }
+        for (size_t i = 0; i < tf.opacity.size(); ++i) {
+            CHECK(back->opacity[i].x == tf.opacity[i].x);
+            CHECK(back->opacity[i].a == tf.opacity[i].a);
+        }
+        // As a file, the same text gives the same function.
+        TempDir dir;
+        auto file = wvol::render::load_transfer_function(dir.write("tf.json", text));
+        REQUIRE(file.ok());
+        CHECK(file->opacity.size() == back->opacity.size());
+        CHECK(tf_opacity(*file, 300) == tf_opacity(*back, 300));
+    }
+    // XML text too, and a preset picked by name.
+    const std::string xml = R"(<MRML>
+        <VolumeProperty name="A" scalarOpacity="2 0 1" colorTransfer="4 0 1 1 1"/>
+        <VolumeProperty name="B" scalarOpacity="4 0 0 100 0.5" colorTransfer="4 0 1 0 0" shade="0"/></MRML>)";
+    auto b = wvol::render::parse_transfer_function(xml, "B");
+    REQUIRE(b.ok());
+    CHECK(b->name == "B");
+    CHECK(!b->shade);
+    CHECK(tf_opacity(*b, 50) == doctest::Approx(0.25));
+}
+
+TEST_CASE("parse_transfer_function: text that must fail, whatever the bytes") {
+    using wvol::render::parse_transfer_function;
+    const std::string good = R"({"Name": "A", "RGBPoints": [0, 1, 1, 1]})";
+    REQUIRE(parse_transfer_function(good).ok());
+    // Nothing, too much, or a name the text does not hold: the caller's mistake.
+    CHECK(parse_transfer_function("").status().code() == ErrorCode::kInvalidArgument);
+    CHECK(parse_transfer_function(std::string_view()).status().code() == ErrorCode::kInvalidArgument);
+    const std::string padded = good + std::string((size_t(1) << 20) + 1 - good.size(), ' ');
+    auto huge = parse_transfer_function(padded);
+    CHECK(huge.status().code() == ErrorCode::kInvalidArgument);
+    CHECK(huge.status().message().find("1 MiB") != std::string::npos);
+    CHECK(parse_transfer_function(padded.substr(0, size_t(1) << 20)).ok());  // exactly 1 MiB is fine
+    CHECK(parse_transfer_function(good, "B").status().code() == ErrorCode::kInvalidArgument);
+    // Damaged text: a clean kCorrupt, never a crash.
+    const std::string corrupt[] = {
+        " \t\n",
+        std::string("\0\0\0", 3),
+        [] {
+            std::string nul = R"({"Name": "A", "RGB#Points": [0, 1, 1, 1]})";
+            nul[nul.find('#')] = '\0';
+            return nul;
+        }(),
+        std::string(200000, '<'),
+        [] {
+            std::string deep;
+            for (int i = 0; i < 20000; ++i) deep += "<a>";
+            return deep;
+        }(),
+        std::string(300000, '{'),
+        "[" + std::string(500000, '"'),
+        good.substr(0, good.size() / 2),
+        // Entities are not expanded (tinyxml2 has no DTD), so no billion laughs.
+        R"(<?xml version="1.0"?><!DOCTYPE x [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;">]><x>&b;</x>)",
+    };
+    for (const std::string& text : corrupt) {
+        INFO(text.substr(0, 40));
+        auto r = parse_transfer_function(text);
+        REQUIRE(!r.ok());
+        CHECK(r.status().code() == ErrorCode::kCorrupt);
+    }
+    // Random bytes behind each format's first character: any answer but a crash.
+    std::mt19937 rng(7);
+    int refused = 0;
+    for (int n = 0; n < 3000; ++n) {
+        std::string text(1, "{[<"[n % 3]);
+        const size_t len = rng() % 200;
+        const std::string alphabet =
+            "{}[]<>/=\",:0123456789.-e \n\"RGBPointsNamescalarOpacitycolorTransferVolumeProperty";
+        for (size_t i = 0; i < len; ++i)
+            text += (rng() % 4 == 0) ? char(rng() % 256) : alphabet[rng() % alphabet.size()];
+        refused += !parse_transfer_function(text).ok();
+    }
+    CHECK(refused > 0);
 }
 
 }  // TEST_SUITE

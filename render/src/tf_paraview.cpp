@@ -1,6 +1,7 @@
 // ParaView JSON presets: RGBPoints, and opacity Points with VTK's midpoint and sharpness.
 #include <exception>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -73,7 +74,7 @@ std::string json_error(const std::exception& e) {
 // become 16 million nested arrays (about a gigabyte) before the parser gives up.
 constexpr int kMaxJsonDepth = 32;
 
-bool json_too_deep(const std::string& text) {
+bool json_too_deep(std::string_view text) {
     int depth = 0;
     bool in_string = false;
     for (size_t i = 0; i < text.size(); ++i) {
@@ -97,7 +98,7 @@ bool json_too_deep(const std::string& text) {
 
 }  // namespace
 
-Result<TransferFunction> load_paraview(const std::string& text, const std::string& name) {
+Result<TransferFunction> load_paraview(std::string_view text, const std::string& name) {
     if (json_too_deep(text)) {
         return Status::Corrupt("JSON is nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
     }

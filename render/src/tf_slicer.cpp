@@ -114,7 +114,7 @@ Result<TransferFunction> slicer_preset(const tinyxml2::XMLElement& e, size_t ind
 
 }  // namespace
 
-Result<TransferFunction> load_slicer(const std::string& text, const std::string& name) {
+Result<TransferFunction> load_slicer(std::string_view text, const std::string& name) {
     tinyxml2::XMLDocument doc;
     if (doc.Parse(text.data(), text.size()) != tinyxml2::XML_SUCCESS) {
         return Status::Corrupt("invalid XML at line " + std::to_string(doc.ErrorLineNum()) + " (" +

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "vtk_curve.h"
@@ -59,7 +60,11 @@ Status check_transfer_function(const TransferFunction& tf);
 Result<TransferFunction> finish(TransferFunction tf, const std::string& where);
 
 // The readers, on a file's whole text; `name` as for load_transfer_function().
-Result<TransferFunction> load_paraview(const std::string& text, const std::string& name);
-Result<TransferFunction> load_slicer(const std::string& text, const std::string& name);
+Result<TransferFunction> load_paraview(std::string_view text, const std::string& name);
+Result<TransferFunction> load_slicer(std::string_view text, const std::string& name);
+// The reader the text's first character (past a UTF-8 byte order mark and white space)
+// names, without parse_transfer_function()'s limits on the size: load_transfer_function()
+// has its own for files.
+Result<TransferFunction> parse_any(std::string_view text, const std::string& name);
 
 }  // namespace wvol::render::detail

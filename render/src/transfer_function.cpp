@@ -1,5 +1,5 @@
-// The TransferFunction itself: reading one from a file (the format told by its first
-// character), its checks, and its exact evaluation (tf_table.h).
+// The TransferFunction itself: reading one from a file (tf_parse.cpp tells the format),
+// its checks, and its exact evaluation (tf_table.h).
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -17,8 +17,6 @@
 
 namespace wvol::render {
 namespace {
-
-using detail::is_space;
 
 constexpr size_t kMaxFileBytes = size_t(16) << 20;
 
@@ -64,22 +62,7 @@ auto interpolate(const std::vector<P>& p, double v, F value) {
 Result<TransferFunction> load_transfer_function(const std::string& path, const std::string& name) {
     auto text = read_file_capped(path);
     if (!text.ok()) return text.status();
-    const std::string& s = *text;
-    size_t i = 0;
-    if (s.compare(0, 3, "\xEF\xBB\xBF") == 0) i = 3;  // UTF-8 byte order mark
-    while (i < s.size() && is_space(s[i])) ++i;
-    if (i == s.size()) return Status::Corrupt("transfer function file is empty");
-    if (s[i] == '<') return detail::load_slicer(s, name);
-    if (s[i] == '[' || s[i] == '{') return detail::load_paraview(s, name);
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    char shown[16];
-    if (c >= 0x20 && c < 0x7f) {
-        std::snprintf(shown, sizeof shown, "'%c'", c);
-    } else {
-        std::snprintf(shown, sizeof shown, "byte 0x%02x", c);
-    }
-    return Status::Corrupt(
-        std::string("not a ParaView JSON preset nor a 3D Slicer presets.xml (it starts with ") + shown + ")");
+    return detail::parse_any(*text, name);
 }
 
 namespace detail {

@@ -61,6 +61,13 @@ Result<TransferFunction> transfer_function_preset(std::string_view name);
 // (empty: the first). Errors name the problem (kInvalidArgument / kIo / kCorrupt).
 Result<TransferFunction> load_transfer_function(const std::string& path, const std::string& name = "");
 
+// The same from text in memory, e.g. a file dropped into a viewer, with the format told
+// by the first character past a UTF-8 byte order mark and white space ('{' or '[' JSON,
+// '<' XML), as load_transfer_function() tells a file's. For bytes nobody vetted: empty
+// text, text over 1 MiB and a `name` it does not hold are kInvalidArgument; anything else
+// that is not a good preset is kCorrupt (kTooLarge past 65536 points), never a crash.
+Result<TransferFunction> parse_transfer_function(std::string_view text, const std::string& name = "");
+
 // Names of the built-in presets, for --help.
 std::vector<std::string> transfer_function_preset_names();
 
