@@ -2,9 +2,11 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
-#include <mutex>
 #include <cstring>
+#include <mutex>
+#include <thread>
 #include <vector>
 
 #include "fifo_cache.h"
@@ -396,6 +398,102 @@ TEST_CASE("render: bad options are errors, not crashes") {
     c.up = {0, 1, 0};  // parallel to the front view's direction
     CHECK(!render::render(v.view(), c, ramp_tf(0, 1), o).ok());
 }
+
+// The local pool's order, one tile a run, counting what it hands out; from its
+// `pause_at`th take on, each take waits until `resume` is set (by another thread) before
+// handing its tile out.
+class CountingPool final : public render::TilePool {
+public:
+    explicit CountingPool(uint64_t pause_at = 0, const std::atomic<bool>* resume = nullptr)
+        : pause_at_(pause_at), resume_(resume) {}
+    bool take(uint64_t tiles, uint64_t, int, uint64_t& first, uint64_t& count) override {
+        const uint64_t k = taken.fetch_add(1);
+        if (k >= tiles) return false;
+        if (pause_at_ && k + 1 >= pause_at_) {
+            paused.store(true);
+            while (!resume_->load()) std::this_thread::yield();
+        }
+        first = k;
+        count = 1;
+        return true;
+    }
+    std::atomic<uint64_t> taken{0};
+    std::atomic<bool> paused{false};
+
+private:
+    uint64_t pause_at_;
+    const std::atomic<bool>* resume_;
+};
+
+TEST_CASE("render: a cancel flag set before the call renders nothing and says kCancelled") {
+    const Dims d{40, 40, 40};
+    TestVolume v = phantom_like(d);
+    const double sp[3] = {1, 1, 1};
+    const Camera cam = render::camera_orbit(d, sp, 20, 10);
+    TransferFunction tf = ramp_tf(5000, 0.1);
+    std::atomic<bool> cancel{true};
+    RenderOptions o;
+    o.width = o.height = 64;
+    o.tile = 16;
+    o.cancel = &cancel;
+    render::VolumeRenderer renderer(v.view());
+    for (auto method : {render::Method::kObjectOrder, render::Method::kRayOrder}) {
+        o.method = method;
+        CountingPool pool;
+        auto im = renderer.render(cam, tf, o, nullptr, &pool);
+        REQUIRE(!im.ok());
+        CHECK(im.status().code() == ErrorCode::kCancelled);
+        CHECK(pool.taken == 0);  // no tile was even asked for
+    }
+    // A flag that stays down changes nothing, and the renderer is whole after a cancel.
+    cancel = false;
+    o.method = render::Method::kObjectOrder;
+    auto again = renderer.render(cam, tf, o);
+    REQUIRE(again.ok());
+    o.cancel = nullptr;
+    const Image plain = must_render(v.view(), cam, tf, o);
+    CHECK(std::memcmp(again->rgba.data(), plain.rgba.data(), plain.rgba.size() * sizeof(float)) == 0);
+}
+
+TEST_CASE("render: a cancel from another thread mid-frame stops the frame") {
+    const Dims d{40, 40, 40};
+    TestVolume v = phantom_like(d);
+    const double sp[3] = {1, 1, 1};
+    const Camera cam = render::camera_orbit(d, sp, 20, 10);
+    TransferFunction tf = ramp_tf(5000, 0.1);
+    tf.shade = true;
+    RenderOptions o;
+    o.width = o.height = 128;
+    o.tile = 16;  // 64 tiles
+    o.threads = 2;
+    for (auto method : {render::Method::kObjectOrder, render::Method::kRayOrder}) {
+        o.method = method;
+        std::atomic<bool> cancel{false};
+        o.cancel = &cancel;
+        // The pool holds the frame from its 5th tile until the other thread has cancelled
+        // it: the frame is surely mid-way, whatever the machine's speed.
+        CountingPool pool(5, &cancel);
+        std::thread canceller([&] {
+            while (!pool.paused.load()) std::this_thread::yield();
+            cancel.store(true);
+        });
+        render::VolumeRenderer renderer(v.view());
+        auto im = renderer.render(cam, tf, o, nullptr, &pool);
+        canceller.join();
+        REQUIRE(!im.ok());
+        CHECK(im.status().code() == ErrorCode::kCancelled);
+        // Tiles 5 and 6 went to the two threads, each of which then saw the flag before
+        // rendering it, and asked for no more.
+        CHECK(pool.taken <= 6);
+        // The same renderer then renders the whole frame.
+        o.cancel = nullptr;
+        auto whole = renderer.render(cam, tf, o);
+        REQUIRE(whole.ok());
+        const Image plain = must_render(v.view(), cam, tf, o);
+        CHECK(std::memcmp(whole->rgba.data(), plain.rgba.data(), plain.rgba.size() * sizeof(float)) == 0);
+    }
+}
+
 
 }  // namespace
 }  // namespace wvol::test

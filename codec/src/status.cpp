@@ -17,6 +17,7 @@ const char* error_code_name(ErrorCode code) {
         case ErrorCode::kNonFinite: return "non-finite";
         case ErrorCode::kOutOfMemory: return "out-of-memory";
         case ErrorCode::kNoSpace: return "no-space";
+        case ErrorCode::kCancelled: return "cancelled";
     }
     return "unknown";
 }

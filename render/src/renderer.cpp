@@ -2,6 +2,7 @@
 // octree and the level-of-detail plan, then the threads taking tiles from a pool, and
 // their stats summed. VolumeRenderer keeps what does not change between frames.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -126,7 +127,12 @@ struct TileJob {
     int threads;
     Image& img;
     std::vector<RenderStats>& per_thread;
+    std::atomic<bool>& stopped;  // a thread left tiles untaken: RenderOptions::cancel was set
 };
+
+bool cancel_requested(const RenderOptions& opt) {
+    return opt.cancel && opt.cancel->load(std::memory_order_relaxed);
+}
 
 // Thread t's share of the frame: runs of tiles from the pool until none are left.
 void take_tiles(const TileJob& job, int t) {
@@ -142,8 +148,17 @@ void take_tiles(const TileJob& job, int t) {
     RenderStats& st = w ? w->stats : job.per_thread[size_t(t)];
     uint64_t mine = 0;
     std::vector<RenderStats::TileTime> times;
-    for (uint64_t first, n; job.pool.take(job.tiles, job.tiles_x, job.threads, first, n);) {
+    // Cancelled: the tiles of a run already taken are dropped with the rest of the frame.
+    auto take = [&](uint64_t& first, uint64_t& n) {
+        return !job.stopped.load(std::memory_order_relaxed) &&
+               job.pool.take(job.tiles, job.tiles_x, job.threads, first, n);
+    };
+    for (uint64_t first, n; take(first, n);) {
         for (uint64_t k = first; k < std::min(first + n, job.tiles); ++k) {
+            if (cancel_requested(opt)) {
+                job.stopped.store(true, std::memory_order_relaxed);
+                break;
+            }
             const auto tt = Clock::now();
             const uint32_t i = job.order[k];
             const uint32_t tx0 = i % job.tiles_x * opt.tile, ty0 = i / job.tiles_x * opt.tile;
@@ -203,6 +218,8 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     const Source& src = *state.src;
     WVOL_RETURN_IF_ERROR(check_frame(opt, cam, tf, src.grid.dims));
     WVOL_RETURN_IF_ERROR(validate_transfer_function(tf));
+    const Status cancelled(ErrorCode::kCancelled, "the frame was cancelled");
+    if (cancel_requested(opt)) return cancelled;
     const auto t0 = Clock::now();
     // Look the transfer function up in a table for the step's opacity.
     const double dt_mm = opt.step * std::min({src.spacing[0], src.spacing[1], src.spacing[2]});
@@ -232,8 +249,12 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     const ObjectOrder object_order(frame, *tree, lod);
     if (opt.method == Method::kObjectOrder && state.workers.size() < size_t(threads))
         state.workers.resize(size_t(threads));
+    std::atomic<bool> stopped{false};
     run_threads({state, frame, object_order, shared_pool ? *shared_pool : local_pool, order, ntx, ntiles,
-                 threads, img, per});
+                 threads, img, per, stopped});
+    // A frame whose every tile was rendered before the flag was set is whole: kept. A
+    // cancelled one's time says nothing of the frame time: budget_ms's control never sees it.
+    if (stopped.load()) return cancelled;
     stats.seconds_render = since(t1);
     state.lod.frame_took(opt, since(t0));
     for (const RenderStats& s : per) add_stats(s, stats);

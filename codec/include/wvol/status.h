@@ -26,6 +26,7 @@ enum class ErrorCode : int {
     kNonFinite = 10,          // NaN or Inf where a finite value is required
     kOutOfMemory = 11,        // an allocation failed
     kNoSpace = 12,            // the device is full or a file-size limit was hit
+    kCancelled = 13,          // the caller cancelled the call (wvol::render::RenderOptions::cancel)
 };
 
 // Short stable name of a code, e.g. "checksum-mismatch".

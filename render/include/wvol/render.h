@@ -12,6 +12,7 @@
 // index axes as the patient's LPS axes, which holds for axial CT without gantry tilt.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -130,6 +131,12 @@ struct RenderOptions {
     // never below lod_error): over the budget, blocks coarsen, the smallest on screen
     // first; well under it, they refine again. The first frame uses lod_error.
     double budget_ms = 0;
+    // A caller's way to stop a frame in flight (a viewer whose camera has moved on): read
+    // by each render thread before it takes each tile. Once it reads true, the threads
+    // take no more tiles and render() returns ErrorCode::kCancelled, no image and no
+    // stats; set before the call, nothing is rendered. Under a shared TilePool only this
+    // process stops. Null: never cancelled. Must outlive the call.
+    const std::atomic<bool>* cancel = nullptr;
 };
 
 struct RenderStats {
