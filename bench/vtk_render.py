@@ -11,9 +11,11 @@ Usage:
 Needs python3-vtk9 and, with an X11 build of VTK (Debian's), xvfb: the script re-runs itself
 under `xvfb-run -a` when DISPLAY is unset (scripts/install-deps.sh vtk installs both).
 
-World space (the same as render/include/wvol/render.h): millimetres, voxel (i, j, k) at
-(i*sx, j*sy, k*sz); the VTK image's origin is forced to 0 whatever the header says. Axes are
-read as DICOM LPS: +x patient's left, +y posterior, +z superior.
+World space: millimetres, voxel (i, j, k) at (i*sx, j*sy, k*sz); the VTK image's origin is
+forced to 0 whatever the header says. Axes are read as DICOM LPS: +x patient's left, +y
+posterior, +z superior. This is wvol's patient frame (render/include/wvol/render.h) for a
+volume at the default placement (origin 0, identity direction), as the benchmark volumes
+are; wvol applies a header's origin and direction, this script does not.
 
 Camera rule (perspective, VTK's ViewAngle = vertical field of view `fov`, default 30 deg):
   c   = (dims - 1) * spacing / 2                  the centre of the voxel-centre box

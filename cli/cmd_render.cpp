@@ -51,8 +51,7 @@ private:
 struct Input {
     std::optional<CompressedVolume> cv;
     io::Volume raw;
-    Dims dims;
-    double spacing[3] = {1, 1, 1};
+    render::VolumeGeometry geometry;  // the patient frame the camera is given in
     double open_s = 0, replicate_s = 0;
 };
 
@@ -77,8 +76,7 @@ bool open_wvol(const RenderArgs& a, render::Distributed& dist, QuietStderr& quie
     if (!dist.agree(v.ok(), v.ok() ? "" : a.tool + ": " + a.input + ": " + v.status().message()))
         return false;
     in.cv.emplace(std::move(v).value());
-    in.dims = in.cv->info().dims;
-    std::copy(in.cv->info().spacing, in.cv->info().spacing + 3, in.spacing);
+    in.geometry = in.cv->info();
     return true;
 }
 
@@ -101,8 +99,7 @@ int open_input(const RenderArgs& a, render::Distributed& dist, QuietStderr& quie
         if (!dist.agree(v.ok(), v.ok() ? "" : a.tool + ": " + a.input + ": " + v.status().message()))
             return kExitData;
         in.raw = std::move(v).value();
-        in.dims = in.raw.dims;
-        std::copy(in.raw.spacing, in.raw.spacing + 3, in.spacing);
+        in.geometry = in.raw.view();
     }
     in.open_s = seconds_since(t_open);
     return -1;
@@ -224,8 +221,8 @@ int cmd_render(int argc, char** argv) {
     Input in;
     if (int rc = open_input(a, dist, quiet, tf, in); rc >= 0) return rc;
     render::Camera cam;
-    if (int rc = make_camera(a, app, in.dims, in.spacing, cam); rc >= 0) return rc;
-    if (a.verbose && dist.rank() == 0) print_parameters(a, dist.size(), in.dims, in.spacing, tf, ro, cam);
+    if (int rc = make_camera(a, app, in.geometry, cam); rc >= 0) return rc;
+    if (a.verbose && dist.rank() == 0) print_parameters(a, dist.size(), in.geometry, tf, ro, cam);
 
     install_signal_handlers();
     auto renderer = in.cv ? render::VolumeRenderer(*in.cv) : render::VolumeRenderer(in.raw.view());

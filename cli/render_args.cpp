@@ -1,5 +1,6 @@
 #include "render_args.h"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -17,9 +18,14 @@ std::optional<render::Vec3> parse_vec3(const std::string& s) {
     return v;
 }
 
-std::string vec3_text(const render::Vec3& v) {
-    return eval::strf("%g,%g,%g", v.x, v.y, v.z);
+// The shortest text that reads back as the same double.
+std::string exact(double v) {
+    char b[32];
+    const auto r = std::to_chars(b, b + sizeof b, v);
+    return std::string(b, r.ptr);
 }
+
+std::string vec3_text(const render::Vec3& v) { return exact(v.x) + "," + exact(v.y) + "," + exact(v.z); }
 
 }  // namespace
 
@@ -42,11 +48,17 @@ void add_render_flags(CLI::App& app, RenderArgs& a) {
     app.add_option("--view", a.view, "front, back, left, right, top, bottom (default front)");
     app.add_option("--azimuth", a.azimuth, "orbit from the front view about +z, degrees");
     app.add_option("--elevation", a.elevation, "orbit: tilt towards +z, degrees");
-    app.add_option("--eye", a.eye_s, "camera position X,Y,Z in mm (with --at and --up)");
-    app.add_option("--at", a.at_s, "camera target X,Y,Z in mm");
-    app.add_option("--up", a.up_s, "camera up vector X,Y,Z");
+    app.add_option("--eye", a.eye_s,
+                   "camera position X,Y,Z in mm, in the patient frame (LPS, as the file's origin and\n"
+                   "direction place the volume), with --at and --up");
+    app.add_option("--at", a.at_s, "camera target X,Y,Z in mm (patient frame)");
+    app.add_option("--up", a.up_s, "camera up vector X,Y,Z (patient frame)");
     app.add_option("--fov", a.fov, "vertical field of view, degrees (default 30)");
     app.add_flag("--ortho", a.ortho, "orthographic projection");
+    app.add_option("--ortho-scale", a.ortho_scale,
+                   "--ortho: half the view's height in mm (VTK's ParallelScale; default: the radius\n"
+                   "of the volume's bounding sphere, as the named views use)")
+        ->check(CLI::Range(1e-9, 1e12));
     app.add_option("--step", a.step, "sample distance in voxels (default 1)");
     app.add_option("--shading", a.shading, "on|off (default on)")->check(CLI::IsMember({"on", "off"}));
     app.add_option("--ert", a.ert, "early ray termination opacity (default 0.99; 1 disables)");
@@ -102,8 +114,10 @@ int render_options(const RenderArgs& a, render::RenderOptions& ro) {
     return -1;
 }
 
-int make_camera(const RenderArgs& a, const CLI::App& app, const Dims& dims, const double spacing[3],
+int make_camera(const RenderArgs& a, const CLI::App& app, const render::VolumeGeometry& geometry,
                 render::Camera& cam) {
+    if (app.count("--ortho-scale") && !a.ortho)
+        return report_error(a.tool, "", "--ortho-scale needs --ortho"), kExitUsage;
     if (!a.eye_s.empty() || !a.at_s.empty() || !a.up_s.empty()) {
         auto e = parse_vec3(a.eye_s), at = parse_vec3(a.at_s), u = parse_vec3(a.up_s);
         if (!e || !at || !u)
@@ -115,33 +129,41 @@ int make_camera(const RenderArgs& a, const CLI::App& app, const Dims& dims, cons
         cam.orthographic = a.ortho;
         // Frame the volume as the named views do.
         if (a.ortho)
-            cam.ortho_half_height =
-                render::camera_view(dims, spacing, "front", a.fov, true)->ortho_half_height;
+            cam.ortho_half_height = render::camera_view(geometry, "front", a.fov, true)->ortho_half_height;
     } else if (app.count("--azimuth") || app.count("--elevation")) {
-        cam = render::camera_orbit(dims, spacing, a.azimuth, a.elevation, a.fov, a.ortho);
+        cam = render::camera_orbit(geometry, a.azimuth, a.elevation, a.fov, a.ortho);
     } else {
-        auto c = render::camera_view(dims, spacing, a.view, a.fov, a.ortho);
+        auto c = render::camera_view(geometry, a.view, a.fov, a.ortho);
         if (!c.ok()) return report_error(a.tool, "", c.status().message()), kExitUsage;
         cam = *c;
     }
+    if (app.count("--ortho-scale")) cam.ortho_half_height = a.ortho_scale;
     return -1;
 }
 
-void print_parameters(const RenderArgs& a, int ranks, const Dims& dims, const double spacing[3],
+void print_parameters(const RenderArgs& a, int ranks, const render::VolumeGeometry& g,
                       const render::TransferFunction& tf, const render::RenderOptions& ro,
                       const render::Camera& cam) {
     const char* t = a.tool.c_str();
     if (ranks > 1) std::fprintf(stderr, "%s: %d ranks, replicate %s\n", t, ranks, a.replicate.c_str());
+    std::string placement;  // only where the file places the volume
+    if (!is_default_placement(g.origin, g.direction)) {
+        const double* d = g.direction;
+        placement = eval::strf(", origin %g %g %g, direction %g %g %g %g %g %g %g %g %g", g.origin[0],
+                               g.origin[1], g.origin[2], d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7],
+                               d[8]);
+    }
     std::fprintf(stderr,
-                 "%s: input %s (%ux%ux%u, spacing %g %g %g), output %s\n"
+                 "%s: input %s (%ux%ux%u, spacing %g %g %g%s), output %s\n"
                  "%s: tf %s (shading %s, unit distance %g), size %ux%u, tile %u, threads %d, method %s\n"
-                 "%s: camera eye %s at %s up %s, %s %g, step %g voxels, ert %g\n",
-                 t, a.input.c_str(), dims.x, dims.y, dims.z, spacing[0], spacing[1], spacing[2],
-                 a.output.c_str(), t, tf.name.c_str(), tf.shade ? "on" : "off", tf.opacity_unit_distance,
-                 ro.width, ro.height, ro.tile, ro.threads, a.method.c_str(), t, vec3_text(cam.eye).c_str(),
-                 vec3_text(cam.at).c_str(), vec3_text(cam.up).c_str(),
+                 "%s: camera eye %s at %s up %s, %s %s, step %g voxels, ert %g\n",
+                 t, a.input.c_str(), g.dims.x, g.dims.y, g.dims.z, g.spacing[0], g.spacing[1], g.spacing[2],
+                 placement.c_str(), a.output.c_str(), t, tf.name.c_str(), tf.shade ? "on" : "off",
+                 tf.opacity_unit_distance, ro.width, ro.height, ro.tile, ro.threads, a.method.c_str(), t,
+                 vec3_text(cam.eye).c_str(), vec3_text(cam.at).c_str(), vec3_text(cam.up).c_str(),
                  cam.orthographic ? "ortho half height" : "fov",
-                 cam.orthographic ? cam.ortho_half_height : cam.fov_deg, ro.step, ro.ert_threshold);
+                 exact(cam.orthographic ? cam.ortho_half_height : cam.fov_deg).c_str(), ro.step,
+                 ro.ert_threshold);
     std::fprintf(stderr, "%s: lod %s, lod error %g px, budget %g ms\n", t, a.lod.c_str(), a.lod_error,
                  a.budget_ms);
 }

@@ -13,6 +13,7 @@ struct RenderArgs {
                                      up_s, shading = "on", method = "object", replicate = "broadcast",
                                      lod = "0";
     double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99, lod_error = 1, budget_ms = 0;
+    double ortho_scale = 0;  // --ortho-scale; 0: the named views' half height
     bool ortho = false, stats = false, json = false, verbose = false, force = false, exr_float = false;
     uint32_t tile = 32;
     int threads = 0, frames = 0;
@@ -27,13 +28,14 @@ int render_options(const RenderArgs& a, render::RenderOptions& ro);
 
 bool ends_with(const std::string& s, const char* suffix);
 
-// -1 with the camera of --eye/--at/--up, --azimuth/--elevation or --view for a volume of
-// `dims` and `spacing`, else the exit code.
-int make_camera(const RenderArgs& a, const CLI::App& app, const Dims& dims, const double spacing[3],
+// -1 with the camera of --eye/--at/--up, --azimuth/--elevation or --view (and
+// --ortho-scale) for a volume placed as `geometry`, in its patient frame, else the exit code.
+int make_camera(const RenderArgs& a, const CLI::App& app, const render::VolumeGeometry& geometry,
                 render::Camera& cam);
 
-// -v: every effective parameter on stderr (`ranks` > 1 under mpirun).
-void print_parameters(const RenderArgs& a, int ranks, const Dims& dims, const double spacing[3],
+// -v: every effective parameter on stderr (`ranks` > 1 under mpirun); the camera's numbers
+// exactly (shortest round-trip), so --eye --at --up --fov or --ortho-scale repeat it.
+void print_parameters(const RenderArgs& a, int ranks, const render::VolumeGeometry& geometry,
                       const render::TransferFunction& tf, const render::RenderOptions& ro,
                       const render::Camera& cam);
 

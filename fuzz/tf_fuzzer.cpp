@@ -33,7 +33,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     ro.width = ro.height = 4;
     ro.tile = 16;
     ro.threads = 1;
-    auto cam = wvol::render::camera_view(view.dims, view.spacing, "front");
+    auto cam = wvol::render::camera_view(view, "front");
     WVOL_FUZZ_CHECK(cam.ok());
     auto im = wvol::render::render(view, *cam, *tf, ro);
     WVOL_FUZZ_CHECK(im.ok());

@@ -11,6 +11,7 @@ add_library(wvol_render
   src/tf_paraview.cpp
   src/tf_slicer.cpp
   src/tf_table.cpp
+  src/placement.cpp
   src/camera.cpp
   src/scene.cpp
   src/source.cpp

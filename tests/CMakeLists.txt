@@ -23,6 +23,7 @@ add_executable(wvol_tests
   test_peers.cpp
   test_transfer_function.cpp
   test_render.cpp
+  test_geometry.cpp
   test_lod.cpp
   test_scene.cpp
 )

@@ -93,7 +93,7 @@ TEST_SUITE("data") {
         REQUIRE(enc.ok());
         auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
         REQUIRE(cv.ok());
-        auto cam = render::camera_view(v.dims, v.spacing, "front");
+        auto cam = render::camera_view(v.view(), "front");
         auto tf = render::transfer_function_preset("bone");
         REQUIRE((cam.ok() && tf.ok()));
         render::VolumeRenderer r(*cv);

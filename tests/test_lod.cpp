@@ -79,7 +79,7 @@ TEST_CASE("lod: level 0 through the level-of-detail path equals the plain render
     const Dims d{70, 50, 45};
     const CompressedVolume cv = compress(soft_ball(d, 20), 7);
     const double sp[3] = {1, 1, 1};
-    const Camera cam = render::camera_orbit(d, sp, 25, 15);
+    const Camera cam = render::camera_orbit({d, sp}, 25, 15);
     RenderOptions o;
     o.width = 80;
     o.height = 60;
@@ -162,7 +162,7 @@ TEST_CASE("lod: auto on a tiny image decodes less and stays within its budget") 
     const double sp[3] = {1, 1, 1};
     const TransferFunction tf = surface_tf(200);
     for (uint32_t size : {24u, 40u}) {
-        const Camera cam = render::camera_orbit(d, sp, 30, 20);
+        const Camera cam = render::camera_orbit({d, sp}, 30, 20);
         RenderOptions o;
         o.width = o.height = size;
         o.tile = 16;
@@ -188,7 +188,7 @@ TEST_CASE("lod: auto on a tiny image decodes less and stays within its budget") 
         CHECK(render::image_psnr(ref, im) >= 30);
     }
     // Over budget, forcing level 2 on a larger image costs accuracy that auto keeps.
-    const Camera cam = render::camera_orbit(d, sp, 30, 20);
+    const Camera cam = render::camera_orbit({d, sp}, 30, 20);
     RenderOptions o;
     o.width = o.height = 160;
     o.ert_threshold = 2;  // no early termination: every step of every ray
@@ -303,7 +303,7 @@ TEST_CASE("lod: blocks forced to alternate levels leave no seam at their faces")
     const Dims d{64, 64, 64};
     const TestVolume v = sharp_ball(d, 26);
     const double sp[3] = {1, 1, 1};
-    const Camera cam = render::camera_orbit(d, sp, 30, 20);
+    const Camera cam = render::camera_orbit({d, sp}, 30, 20);
     TransferFunction tf;
     tf.name = "ball";
     tf.color = {{0, 0.9, 0.8, 0.7}, {1000, 0.9, 0.8, 0.7}};
@@ -362,7 +362,7 @@ TEST_CASE("lod: bad level-of-detail options are errors") {
     const Dims d{20, 20, 20};
     const CompressedVolume cv = compress(soft_ball(d, 8), 7);
     const double sp[3] = {1, 1, 1};
-    const Camera cam = render::camera_orbit(d, sp, 0, 0);
+    const Camera cam = render::camera_orbit({d, sp}, 0, 0);
     RenderOptions o;
     o.width = o.height = 16;
     o.lod = 3;

@@ -122,26 +122,26 @@ TEST_CASE("render: camera conventions: front view shows +x on the right and +z a
     double cx, cy;
     // Blob at high x, high z.
     TestVolume v = blob_volume(d, 38, 24, 38);
-    auto front = render::camera_view(d, sp, "front");
+    auto front = render::camera_view({d, sp}, "front");
     REQUIRE(front.ok());
     auto im = render::render(v.view(), *front, ramp_tf(500, 0.5), o);
     REQUIRE(im.ok());
     centroid(*im, cx, cy);
     CHECK(cx > 0.55);  // patient's left (+x) on the image's right, as seen from the front
     CHECK(cy < 0.45);  // superior (+z) up
-    auto back = render::camera_view(d, sp, "back");
+    auto back = render::camera_view({d, sp}, "back");
     im = render::render(v.view(), *back, ramp_tf(500, 0.5), o);
     REQUIRE(im.ok());
     centroid(*im, cx, cy);
     CHECK(cx < 0.45);  // from the back, +x is on the left
     CHECK(cy < 0.45);
-    auto top = render::camera_view(d, sp, "top");
+    auto top = render::camera_view({d, sp}, "top");
     TestVolume w = blob_volume(d, 24, 10, 24);  // anterior (low y)
     im = render::render(w.view(), *top, ramp_tf(500, 0.5), o);
     REQUIRE(im.ok());
     centroid(*im, cx, cy);
     CHECK(cy < 0.45);  // from the top, the face (anterior) is at the image top
-    CHECK(!render::camera_view(d, sp, "sideways").ok());
+    CHECK(!render::camera_view({d, sp}, "sideways").ok());
 }
 
 TestVolume phantom_like(Dims d) {
@@ -186,12 +186,12 @@ TEST_CASE("render: spacing gives the aspect: a ball sampled 1:1:2 looks round, n
     o.tile = 16;
     VolumeView view = v.view();
     view.spacing[2] = 2;
-    auto cam = render::camera_view(d, view.spacing, "front", 30, true);
+    auto cam = render::camera_view({d, view.spacing}, "front", 30, true);
     REQUIRE(cam.ok());
     CHECK(opaque_aspect(must_render(view, *cam, ramp_tf(500, 0.9), o)) == doctest::Approx(1).epsilon(0.08));
     // The same voxels taken as 1:1:1 are twice as wide as tall: the check can fail.
     view.spacing[2] = 1;
-    cam = render::camera_view(d, view.spacing, "front", 30, true);
+    cam = render::camera_view({d, view.spacing}, "front", 30, true);
     REQUIRE(cam.ok());
     CHECK(opaque_aspect(must_render(view, *cam, ramp_tf(500, 0.9), o)) == doctest::Approx(2).epsilon(0.1));
 }
@@ -200,7 +200,7 @@ TEST_CASE("render: tiles 16 and 32, 1 and 2 threads give identical images") {
     const Dims d{50, 37, 45};
     TestVolume v = phantom_like(d);
     const double sp[3] = {1, 1, 1};
-    Camera cam = render::camera_orbit(d, sp, 30, 20);
+    Camera cam = render::camera_orbit({d, sp}, 30, 20);
     TransferFunction tf = ramp_tf(5000, 0.08);
     tf.shade = true;
     RenderOptions o;
@@ -261,7 +261,7 @@ TEST_CASE("render: a shared tile pool renders only its tiles, and disjoint pools
     const Dims d{40, 33, 30};
     TestVolume v = phantom_like(d);
     const double sp[3] = {1, 1, 1};
-    const Camera cam = render::camera_orbit(d, sp, 20, 10);
+    const Camera cam = render::camera_orbit({d, sp}, 20, 10);
     TransferFunction tf = ramp_tf(5000, 0.1);
     tf.shade = true;
     RenderOptions o;
@@ -307,7 +307,7 @@ TEST_CASE("render: object-order and ray-order renderers agree") {
     tf.opacity = {{-5000, 0}, {15000, 0.3}};
     tf.shade = true;
     for (bool ortho : {false, true}) {
-        Camera cam = render::camera_orbit(d, sp, -40, 25, 35, ortho);
+        Camera cam = render::camera_orbit({d, sp}, -40, 25, 35, ortho);
         RenderOptions o;
         o.width = 64;
         o.height = 48;
@@ -326,7 +326,7 @@ TEST_CASE("render: object-order and ray-order renderers agree") {
     REQUIRE(enc.ok());
     auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
     REQUIRE(cv.ok());
-    Camera cam = render::camera_orbit(d, sp, 10, 10);
+    Camera cam = render::camera_orbit({d, sp}, 10, 10);
     RenderOptions o;
     o.width = o.height = 48;
     o.tile = 16;
@@ -345,7 +345,7 @@ TEST_CASE("render: an opaque front stops the tile's block list") {
         for (uint32_t y = 0; y < d.y; ++y)
             for (uint32_t x = 0; x < d.x; ++x, ++i) v.set<int16_t>(i, int16_t(y < 36 || (y >= 52 && x % 7 == 0) ? 1000 : 0));
     const double sp[3] = {1, 1, 1};
-    Camera cam = render::camera_view(d, sp, "front", 30, true).value();
+    Camera cam = render::camera_view({d, sp}, "front", 30, true).value();
     cam.ortho_half_height = 10;  // inside the slab's face: every ray hits it
     RenderOptions o;
     o.width = o.height = 32;
@@ -375,7 +375,7 @@ TEST_CASE("render: a fully transparent transfer function gives an empty image an
     o.width = o.height = 32;
     o.tile = 16;
     RenderStats st;
-    auto im = render::render(*cv, render::camera_view(d, sp, "front").value(), tf, o, &st);
+    auto im = render::render(*cv, render::camera_view({d, sp}, "front").value(), tf, o, &st);
     REQUIRE(im.ok());
     for (float f : im->rgba) CHECK(f == 0);
     CHECK(st.cells_decoded == 0);
@@ -387,7 +387,7 @@ TEST_CASE("render: bad options are errors, not crashes") {
     const Dims d{8, 8, 8};
     TestVolume v = constant_volume(d, 1);
     const double sp[3] = {1, 1, 1};
-    Camera c = render::camera_view(d, sp, "front").value();
+    Camera c = render::camera_view({d, sp}, "front").value();
     RenderOptions o;
     o.tile = 24;
     CHECK(!render::render(v.view(), c, ramp_tf(0, 1), o).ok());
@@ -429,7 +429,7 @@ TEST_CASE("render: a cancel flag set before the call renders nothing and says kC
     const Dims d{40, 40, 40};
     TestVolume v = phantom_like(d);
     const double sp[3] = {1, 1, 1};
-    const Camera cam = render::camera_orbit(d, sp, 20, 10);
+    const Camera cam = render::camera_orbit({d, sp}, 20, 10);
     TransferFunction tf = ramp_tf(5000, 0.1);
     std::atomic<bool> cancel{true};
     RenderOptions o;
@@ -459,7 +459,7 @@ TEST_CASE("render: a cancel from another thread mid-frame stops the frame") {
     const Dims d{40, 40, 40};
     TestVolume v = phantom_like(d);
     const double sp[3] = {1, 1, 1};
-    const Camera cam = render::camera_orbit(d, sp, 20, 10);
+    const Camera cam = render::camera_orbit({d, sp}, 20, 10);
     TransferFunction tf = ramp_tf(5000, 0.1);
     tf.shade = true;
     RenderOptions o;
@@ -493,7 +493,6 @@ TEST_CASE("render: a cancel from another thread mid-frame stops the frame") {
         CHECK(std::memcmp(whole->rgba.data(), plain.rgba.data(), plain.rgba.size() * sizeof(float)) == 0);
     }
 }
-
 
 }  // namespace
 }  // namespace wvol::test

@@ -425,7 +425,7 @@ TEST_CASE("scene: rendered with its transfer functions, the scene file is no lar
     render::RenderOptions ro;
     ro.width = ro.height = 96;
     ro.tile = 16;
-    const render::Camera cam = render::camera_orbit(t.dims, sp, 20, 15);
+    const render::Camera cam = render::camera_orbit({t.dims, sp}, 20, 15);
     for (const render::TransferFunction* tf : {&*skin, &*bone}) {
         auto ref = render::render(t.view(), cam, *tf, ro);
         auto ip = render::render(*cp, cam, *tf, ro);

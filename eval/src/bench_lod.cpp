@@ -150,7 +150,7 @@ Result<LodBench> LodBench::open(const io::Volume& volume, const std::string& inp
     if (!enc.ok()) return with_subject(input, enc.status());
     auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
     if (!cv.ok()) return with_subject(input, cv.status());
-    auto cam = render::camera_view(volume.dims, volume.spacing, "front");
+    auto cam = render::camera_view(volume.view(), "front");
     if (!cam.ok()) return with_subject(input, cam.status());
     return LodBench(std::make_unique<State>(volume, std::move(cv).value(), *cam, input));
 }

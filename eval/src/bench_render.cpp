@@ -200,7 +200,7 @@ Status Bench::write_csv(const std::vector<Entry>& entries) const {
 }
 
 Status Bench::run(std::vector<Entry>& entries) {
-    auto cam = render::camera_view(vol_.dims, vol_.spacing, "front");
+    auto cam = render::camera_view(vol_.view(), "front");
     if (!cam.ok()) return with_subject(o_.input, cam.status());
     cam_ = *cam;
     WVOL_RETURN_IF_ERROR(write_files());

@@ -55,7 +55,7 @@ Result<SceneBench> SceneBench::open(const io::Volume& vol, const std::string& in
     auto cn = open_bytes(s->normal), ca = open_bytes(s->aware), cs = open_bytes(s->spent);
     if (!cn.ok() || !ca.ok() || !cs.ok())
         return Status(ErrorCode::kCorrupt, input + ": a file written here does not open");
-    auto cam = render::camera_view(vol.dims, vol.spacing, "front");
+    auto cam = render::camera_view(vol.view(), "front");
     if (!cam.ok()) return with_subject(input, cam.status());
     s->cam = *cam;
     s->cn.emplace(std::move(cn).value());

@@ -74,6 +74,8 @@ void sort_front_to_back(const Frame& f, Worker& w) {
         const V3 c{(float(b.x) + 0.5f) * kBlockEdge * float(s.spacing[0]),
                    (float(b.y) + 0.5f) * kBlockEdge * float(s.spacing[1]),
                    (float(b.z) + 0.5f) * kBlockEdge * float(s.spacing[2])};
+        // In the volume frame, where the grid is axis-aligned and the rays are straight
+        // lines along f.fwd: the order holds there whatever the direction matrix.
         const V3 rel = c - f.eye;
         w.keys[i] = {f.ortho ? dot(rel, f.fwd) : dot(rel, rel), w.list[i]};
     }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <numbers>
 
+#include "placement.h"
+
 namespace wvol::render::detail {
 
 Frame::Frame(const Source& source, const Camera& cam, const TransferFunction& tf,
@@ -10,10 +12,21 @@ Frame::Frame(const Source& source, const Camera& cam, const TransferFunction& tf
     : src(source), opt(options), dt_mm(step_mm), lut(table) {
     for (int k = 0; k < 3; ++k) inv_sp[k] = float(1 / src.spacing[k]);
     shading = Shading(tf.shade, tf.ambient, tf.diffuse, tf.specular, tf.specular_power);
-    eye = to_v3(cam.eye);
-    fwd = normalize(to_v3(cam.at) - eye);
-    right = normalize(cross(fwd, to_v3(cam.up)));
-    up = cross(right, fwd);
+    // The basis is made in the patient frame, where `up` and the handedness of
+    // forward x up are the caller's, and then mapped: built in the volume frame, a
+    // mirrored direction (det < 0) would mirror the image.
+    const Placement place(src.origin, src.direction);
+    const V3 eye_p = to_v3(cam.eye);
+    const V3 fwd_p = normalize(to_v3(cam.at) - eye_p);
+    const V3 right_p = normalize(cross(fwd_p, to_v3(cam.up)));
+    const V3 up_p = cross(right_p, fwd_p);
+    eye = place.point(cam.eye);
+    fwd = place.vector(fwd_p);
+    right = place.vector(right_p);
+    up = place.vector(up_p);
+    depth_axis = place.dual(fwd_p);
+    x_axis = place.dual(right_p);
+    y_axis = place.dual(up_p);
     ortho = cam.orthographic;
     half_h =
         ortho ? float(cam.ortho_half_height) : float(std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180));
@@ -21,8 +34,9 @@ Frame::Frame(const Source& source, const Camera& cam, const TransferFunction& tf
     lim = {float(src.grid.dims.x) - 1, float(src.grid.dims.y) - 1, float(src.grid.dims.z) - 1};
 }
 
-Status check_frame(const RenderOptions& o, const Camera& c, const TransferFunction& tf, const Dims& d) {
+Status check_frame(const RenderOptions& o, const Camera& c, const TransferFunction& tf, const Source& s) {
     auto invalid = [](const char* message) { return Status(ErrorCode::kInvalidArgument, message); };
+    const Dims& d = s.grid.dims;
     if (o.width < 1 || o.height < 1 || o.width > 16384 || o.height > 16384)
         return invalid("image size must be 1..16384 on each side");
     if (o.tile != 16 && o.tile != 32) return invalid("tile size must be 16 or 32");
@@ -51,6 +65,8 @@ Status check_frame(const RenderOptions& o, const Camera& c, const TransferFuncti
         return invalid("a frame time budget needs the automatic level of detail");
     if (tf.color.empty() || tf.opacity.empty()) return invalid("transfer function has no points");
     if (d.x < 2 || d.y < 2 || d.z < 2) return invalid("volume must be at least 2 voxels on each axis");
+    if (!Placement(s.origin, s.direction).valid())
+        return invalid("volume origin and direction must be finite, the direction non-singular");
     return Status::Ok();
 }
 

@@ -1,10 +1,10 @@
 // One frame as its tiles see it (internal to wvol_render): the volume, the options, the
-// transfer function's table and the shading, and the camera as a basis in world mm,
-// from which the pixels' rays come.
+// transfer function's table and the shading, and the camera as a basis in the volume's
+// frame (mm, placement.h), from which the pixels' rays come.
 //
-// Rays and boxes are in voxel units (world / spacing), t along a ray in mm. Sample k of a
-// ray lies at t = k * dt_mm and belongs to the block whose half-open box contains it
-// (block_box, clipped to the sampled domain [0, dim - 1)); span() finds a box's samples
+// Rays and boxes are in voxel units (volume frame / spacing), t along a ray in mm. Sample
+// k of a ray lies at t = k * dt_mm and belongs to the block whose half-open box contains
+// it (block_box, clipped to the sampled domain [0, dim - 1)); span() finds a box's samples
 // with the box planes as given, so adjacent boxes agree on their shared faces to the bit.
 #pragma once
 
@@ -21,8 +21,8 @@
 namespace wvol::render::detail {
 
 struct Ray {
-    V3 o, d, inv;  // in voxel coordinates (world / spacing)
-    V3 view;       // unit direction in world mm, for shading
+    V3 o, d, inv;  // in voxel coordinates (volume frame / spacing)
+    V3 view;       // unit direction in the volume frame (mm), for shading
 };
 
 struct Frame {
@@ -101,8 +101,8 @@ struct Frame {
             const V3 p{pv.x * float(src.spacing[0]), pv.y * float(src.spacing[1]),
                        pv.z * float(src.spacing[2])};
             const V3 rel = p - eye;
-            const float depth = dot(rel, fwd);
-            float sx = dot(rel, right), sy = dot(rel, up);
+            const float depth = dot(rel, depth_axis);
+            float sx = dot(rel, x_axis), sy = dot(rel, y_axis);
             if (!ortho) {
                 if (depth <= 1e-6f) return false;
                 sx /= depth;
@@ -124,13 +124,19 @@ struct Frame {
     double dt_mm;
     const TfTable& lut;
     Shading shading;
-    V3 eye, fwd, right, up;  // camera basis, world mm
+    // The camera in the volume frame: the eye, and the patient-frame basis mapped as
+    // vectors (D^-1), which the rays are made of.
+    V3 eye, fwd, right, up;
+    // The same basis's duals (D^T): a volume-frame offset's depth and image coordinates
+    // are its dot products with them. Equal to fwd, right and up for an orthonormal
+    // direction; for a sheared one, the projection stays that of the rays.
+    V3 depth_axis, x_axis, y_axis;
     V3 lim;                  // dims - 1: the sampled domain's far corner
     bool ortho;
     float half_h, aspect;    // half the view's height (at unit depth), width / height
 };
 
-// Why `o`, `c`, `tf` and `d` cannot make a frame (kInvalidArgument), or Ok.
-Status check_frame(const RenderOptions& o, const Camera& c, const TransferFunction& tf, const Dims& d);
+// Why `o`, `c`, `tf` and the volume `s` cannot make a frame (kInvalidArgument), or Ok.
+Status check_frame(const RenderOptions& o, const Camera& c, const TransferFunction& tf, const Source& s);
 
 }  // namespace wvol::render::detail

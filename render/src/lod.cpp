@@ -45,7 +45,7 @@ bool LodState::plan(const Frame& f) {
             const V3 p{float((c & 1 ? hi.x : lo.x) * s.spacing[0]),
                        float((c & 2 ? hi.y : lo.y) * s.spacing[1]),
                        float((c & 4 ? hi.z : lo.z) * s.spacing[2])};
-            depth = std::min(depth, double(dot(p - f.eye, f.fwd)));
+            depth = std::min(depth, double(dot(p - f.eye, f.depth_axis)));
         }
         double px = INFINITY;
         if (f.ortho) {

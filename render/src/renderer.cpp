@@ -216,7 +216,7 @@ void add_stats(const RenderStats& s, RenderStats& total) {
 Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, const RenderOptions& opt,
                   RenderStats* stats_out, TilePool* shared_pool) {
     const Source& src = *state.src;
-    WVOL_RETURN_IF_ERROR(check_frame(opt, cam, tf, src.grid.dims));
+    WVOL_RETURN_IF_ERROR(check_frame(opt, cam, tf, src));
     WVOL_RETURN_IF_ERROR(validate_transfer_function(tf));
     const Status cancelled(ErrorCode::kCancelled, "the frame was cancelled");
     if (cancel_requested(opt)) return cancelled;

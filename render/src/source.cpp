@@ -38,7 +38,9 @@ public:
     explicit CompressedSource(const CompressedVolume& cv) : cv_(cv) {
         const VolumeInfo& info = cv.info();
         grid = BlockGrid(info.dims);
-        for (int k = 0; k < 3; ++k) spacing[k] = info.spacing[k];
+        std::copy(info.spacing, info.spacing + 3, spacing);
+        std::copy(info.origin, info.origin + 3, origin);
+        std::copy(info.direction, info.direction + 9, direction);
         bmin.resize(blocks());
         bmax.resize(blocks());
         for (uint32_t z = 0; z < grid.nz; ++z)
@@ -105,7 +107,9 @@ class RawSource final : public Source {
 public:
     explicit RawSource(const VolumeView& v) : v_(v) {
         grid = BlockGrid(v.dims);
-        for (int k = 0; k < 3; ++k) spacing[k] = v.spacing[k];
+        std::copy(v.spacing, v.spacing + 3, spacing);
+        std::copy(v.origin, v.origin + 3, origin);
+        std::copy(v.direction, v.direction + 9, direction);
         bmin.assign(blocks(), INFINITY);
         bmax.assign(blocks(), -INFINITY);
         cmin.assign(blocks() * kCellsPerBlock, INFINITY);

@@ -19,6 +19,9 @@ public:
     virtual ~Source() = default;
     BlockGrid grid;  // the volume's dims and its blocks
     double spacing[3] = {1, 1, 1};
+    // Where the volume lies in the patient frame, the camera's (placement.h).
+    double origin[3] = {0, 0, 0};
+    double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     std::vector<float> bmin, bmax;  // per block, from the headers (compressed) or a scan (raw)
     // Per cell, index 64 b + c (c: x fastest in the block): the range of its in-volume
     // voxels (+inf, -inf for none); the block's range where the volume has no cell ranges.

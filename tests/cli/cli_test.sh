@@ -244,6 +244,18 @@ expect_fail "render: bad output extension" 1 "r2.jpg: output must end in .png or
 expect_fail "render: truncated input" 1 "trunc.wvol: .*truncated" "$bin/wvol" render trunc.wvol -o r2.png
 [[ ! -e r2.png ]] && ok "no image after failures" || bad "no image after failures"
 no_temp_files "no temp files after render"
+# -v echoes the camera exactly: given back by hand, it renders the same bytes.
+expect_ok "render -v, an orthographic orbit" "$bin/wvol" render k7.wvol -o cam1.exr --exr-float --size 48x40 \
+  --azimuth 33 --elevation 12 --ortho -v
+eye=$(sed -n 's/.*camera eye \([^ ]*\) at .*/\1/p' err.txt)
+at=$(sed -n 's/.* at \([^ ]*\) up .*/\1/p' err.txt)
+up=$(sed -n 's/.* up \([^ ]*\), .*/\1/p' err.txt)
+scale=$(sed -n 's/.*ortho half height \([^,]*\),.*/\1/p' err.txt)
+expect_ok "render with the echoed camera" "$bin/wvol" render k7.wvol -o cam2.exr --exr-float --size 48x40 \
+  --eye "$eye" --at "$at" --up "$up" --ortho --ortho-scale "$scale"
+cmp -s cam1.exr cam2.exr && ok "the echoed camera renders the same image" || bad "echoed camera" "eye $eye at $at up $up scale $scale"
+expect_fail "render: --ortho-scale needs --ortho" 2 "--ortho-scale needs --ortho" "$bin/wvol" render k7.wvol -o r2.png \
+  --ortho-scale 10
 
 # ---- pinned outputs ----
 "$bin/wvol" --help > help.txt

@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
     auto cv = wvol::CompressedVolume::from_bytes(encoded->bytes.data(), encoded->bytes.size());
     if (!cv.ok() || cv->voxel(5, 5, 5) > -900 || cv->voxel(30, 5, 5) < 200) return 1;
     if (!wvol::io::write_volume(argv[1], view, {.overwrite = true}).ok()) return 1;
-    auto camera = wvol::render::camera_view(view.dims, view.spacing, "front");
+    auto camera = wvol::render::camera_view(view, "front");
     auto tf = wvol::render::transfer_function_preset("bone");
     wvol::render::RenderOptions options;
     options.width = options.height = 32;

@@ -5,11 +5,23 @@
 // a block's footprint advance through it together (object order), and an image-space
 // quadtree of opaque pixels gives early ray termination.
 //
-// Coordinates. World space is millimetres: voxel (i, j, k) has its centre at
-// (i * sx, j * sy, k * sz) for spacing (sx, sy, sz), so the volume spans
-// [0, (dims - 1) * spacing] between voxel centres. Images are stored top row first.
-// A volume's origin and direction (wvol/types.h) are not applied: the named views take the
-// index axes as the patient's LPS axes, which holds for axial CT without gantry tilt.
+// Coordinates. A Camera is in the patient frame, millimetres, as a volume's geometry is
+// (wvol/types.h): DICOM LPS, +x to the patient's left, +y posterior, +z superior, voxel
+// (i, j, k) at origin + direction * diag(spacing) * (i, j, k). So a picture shows the
+// patient, not the index grid: a volume stored with a mirrored axis (det direction < 0),
+// permuted axes or an oblique direction renders as the same anatomy stored plainly
+// would. Images are stored top row first.
+//
+// Inside, the renderer works in the volume's own frame v = D^-1 (p - origin) (D the
+// direction), where voxel (i, j, k) lies at spacing * (i, j, k): the camera's eye and
+// target map as points; its image basis (forward, right = forward x up, the true up) is
+// made in the patient frame and maps as vectors, so a mirrored direction does not mirror
+// the image. For an orthonormal direction (flips, permutations, oblique rotations) this
+// is exact. For a non-orthogonal (sheared) one the rays still go through the right
+// patient points, but lengths are measured in the volume's frame: the step along a ray
+// (RenderOptions::step), the opacity's unit distance and the shading's gradient are those
+// of the unsheared grid. A file without geometry has origin 0 and the identity direction,
+// which is the index grid scaled by the spacing.
 #pragma once
 
 #include <atomic>
@@ -76,6 +88,8 @@ std::vector<std::string> transfer_function_preset_names();
 // Camera
 // ---------------------------------------------------------------------------------
 
+// A pinhole or orthographic camera in the patient frame (LPS, mm; see Coordinates above).
+// `up` need not be orthogonal to the view direction, only not parallel to it.
 struct Camera {
     Vec3 eye{0, 0, -1}, at{0, 0, 0}, up{0, 1, 0};
     bool orthographic = false;
@@ -83,13 +97,31 @@ struct Camera {
     double ortho_half_height = 1;  // orthographic: half the view height in mm (VTK's ParallelScale)
 };
 
-// A camera that frames the whole volume from a named side. Patient axes as in DICOM LPS:
-// +x to the patient's left, +y posterior, +z superior. "front" looks from anterior (-y)
-// towards +y with +z up; "back", "left", "right", "top", "bottom" likewise.
-Result<Camera> camera_view(const Dims& dims, const double spacing[3], std::string_view view,
-                           double fov_deg = 30, bool orthographic = false);
+// Where a volume's voxels lie in the patient frame (as VolumeView says): what the named
+// views frame. Converts from a file's VolumeInfo and from a VolumeView; (dims, spacing)
+// alone is the default placement (origin 0, the identity direction).
+struct VolumeGeometry {
+    Dims dims;
+    double spacing[3] = {1, 1, 1};
+    double origin[3] = {0, 0, 0};
+    double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major, column c: index axis c
+
+    VolumeGeometry() = default;
+    VolumeGeometry(const VolumeInfo& info);  // NOLINT: implicit by design
+    VolumeGeometry(const VolumeView& view);  // NOLINT: implicit by design
+    VolumeGeometry(const Dims& dims, const double spacing[3]);
+};
+
+// A camera that frames the whole volume from a named side: it looks at the centre of the
+// voxel-centre box, in the patient frame, from far enough that the sphere through the
+// box's corners fills the vertical field of view (orthographic: ortho_half_height is its
+// radius). Directions are the patient's, whatever the volume's direction: "front" looks
+// from anterior (-y) towards +y with +z up; "back", "left", "right", "top", "bottom"
+// likewise.
+Result<Camera> camera_view(const VolumeGeometry& geometry, std::string_view view, double fov_deg = 30,
+                           bool orthographic = false);
 // Orbit from the front view: azimuth about +z, then elevation towards +z, in degrees.
-Camera camera_orbit(const Dims& dims, const double spacing[3], double azimuth_deg, double elevation_deg,
+Camera camera_orbit(const VolumeGeometry& geometry, double azimuth_deg, double elevation_deg,
                     double fov_deg = 30, bool orthographic = false);
 
 // ---------------------------------------------------------------------------------
