@@ -86,6 +86,7 @@ if(WVOL_FUZZ_INSTRUMENT)
 endif()
 if(WVOL_BUILD_TOOLS)
   add_subdirectory(eval)
+  add_subdirectory(viewer)
   add_subdirectory(cli)
 endif()
 

@@ -10,8 +10,9 @@ all: build
 
 # Open MPI is part of the core set: `wvol render` runs under mpirun, and ctest checks it.
 # zfp, zstd, gnuplot and VTK too: ctest runs the peers, the benchmarks and the charts.
+# Chromium: ctest drives `wvol view` through a headless browser.
 deps:
-	@scripts/install-deps.sh core mpi interop bench
+	@scripts/install-deps.sh core mpi interop bench browser
 
 $(BUILD)/CMakeCache.txt: | deps
 	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) > $(BUILD).configure.log 2>&1 || { cat $(BUILD).configure.log; exit 1; }

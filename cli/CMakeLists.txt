@@ -7,10 +7,10 @@ add_executable(wvol
   main_wvol.cpp app.cpp common.cpp progress.cpp
   cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_check.cpp cmd_phantom.cpp
   cmd_render.cpp render_args.cpp render_output.cpp
-  cmd_report.cpp
+  cmd_report.cpp cmd_view.cpp
   cmd_bench.cpp cmd_bench_codec.cpp cmd_bench_access.cpp cmd_bench_render.cpp cmd_bench_lod.cpp
   cmd_bench_scene.cpp cmd_bench_mpi_model.cpp)
-target_link_libraries(wvol PRIVATE wvol_eval wvol_codec wvol_formats wvol_render wvol_render_mpi CLI11::CLI11
+target_link_libraries(wvol PRIVATE wvol_eval wvol_codec wvol_formats wvol_render wvol_render_mpi wvol_viewer CLI11::CLI11
   nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_options(wvol PRIVATE ${WVOL_WARNINGS})
 # Every command parses CLI11 and nlohmann/json, about 5 s of each file's compile: parse once.

@@ -11,6 +11,7 @@ int cmd_phantom(int argc, char** argv);
 int cmd_bench(int argc, char** argv);
 int cmd_render(int argc, char** argv);
 int cmd_report(int argc, char** argv);
+int cmd_view(int argc, char** argv);
 
 // `wvol bench SUB`, one per benchmark engine of the evaluation library.
 int cmd_bench_codec(int argc, char** argv);

@@ -21,7 +21,8 @@ void usage(FILE* f) {
         "  phantom   write the built-in CT head phantom, or an adversarial volume (--kind list)\n"
         "  render    ray-cast a .wvol (or an original volume) into a PNG or EXR image\n"
         "  bench     measure ratio, quality and speed (wvol bench codec|access|render|mpi-model|lod|scene)\n"
-        "  report    compare a .wvol with its original; --sweep: beside zfp and zstd; --stability\n");
+        "  report    compare a .wvol with its original; --sweep: beside zfp and zstd; --stability\n"
+        "  view      explore .wvol files in the browser (a local server, rendered as you drag)\n");
 }
 
 std::string basename_of(const char* path) {
@@ -60,6 +61,7 @@ int main(int argc, char** argv) {
     if (sub == "bench") return cmd_bench(sargc, sargv);
     if (sub == "render") return cmd_render(sargc, sargv);
     if (sub == "report") return cmd_report(sargc, sargv);
+    if (sub == "view") return cmd_view(sargc, sargv);
     std::fprintf(stderr, "wvol: unknown command '%s'\n", sub.c_str());
     usage(stderr);
     return kExitUsage;

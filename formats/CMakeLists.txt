@@ -1,6 +1,7 @@
 # Volume-file readers and writers. Uses only the codec's public headers.
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 
 include(${PROJECT_SOURCE_DIR}/cmake/wvol_niftiio.cmake)
@@ -27,11 +28,12 @@ add_library(wvol_formats
   io/src/dicom.cpp
   io/src/raw.cpp
   io/src/png.cpp
+  io/src/jpeg.cpp
   io/src/image.cpp
 )
 target_include_directories(wvol_formats PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/io/include>)
-target_link_libraries(wvol_formats PUBLIC wvol_codec PRIVATE ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR wvol_niftiio)
+target_link_libraries(wvol_formats PUBLIC wvol_codec PRIVATE ZLIB::ZLIB PNG::PNG JPEG::JPEG OpenEXR::OpenEXR wvol_niftiio)
 if(WVOL_WITH_GDCM)
   target_compile_definitions(wvol_formats PRIVATE WVOL_WITH_GDCM=1)
   target_include_directories(wvol_formats PRIVATE ${GDCM_INCLUDE_DIRS})

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Installs the Debian packages a task needs, and nothing when all are there.
-# Usage: scripts/install-deps.sh [core|bench|mpi|fuzz|vtk|interop|all]...   (default: core)
+# Usage: scripts/install-deps.sh [core|bench|mpi|fuzz|vtk|interop|browser|all]...   (default: core)
 set -euo pipefail
 
 declare -A GROUPS_=(
-  [core]="cmake make g++ pkg-config libzstd-dev libcli11-dev doctest-dev zlib1g-dev libpng-dev libopenexr-dev libxxhash-dev nlohmann-json3-dev libtinyxml2-dev libnifti2-dev libgdcm-dev"
+  [core]="cmake make g++ pkg-config libzstd-dev libcli11-dev doctest-dev zlib1g-dev libpng-dev libopenexr-dev libxxhash-dev nlohmann-json3-dev libtinyxml2-dev libnifti2-dev libgdcm-dev libjpeg62-turbo-dev libboost-dev"
   [bench]="zstd libzfp-dev gnuplot-nox"
   [mpi]="libopenmpi-dev openmpi-bin"
   [fuzz]="clang libclang-rt-dev"
   [vtk]="python3-vtk9 xvfb"
+  [browser]="chromium python3-numpy"
   [interop]="python3-numpy python3-nibabel python3-pydicom python3-gdcm libgdcm-tools python3-vtk9 python3-zstandard python3-xxhash"
 )
 

@@ -1,4 +1,5 @@
 find_package(doctest REQUIRED)
+find_package(nlohmann_json REQUIRED)
 # What the tests link directly (the parts find their own).
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
@@ -121,3 +122,16 @@ add_executable(wvol_make_testvectors make_testvectors.cpp)
 target_include_directories(wvol_make_testvectors PRIVATE ${PROJECT_SOURCE_DIR}/codec/src)
 target_link_libraries(wvol_make_testvectors PRIVATE wvol_codec zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 target_compile_options(wvol_make_testvectors PRIVATE ${WVOL_WARNINGS})
+
+# wvol view's server: request checks, limits and routes (viewer), and 50 clients at once
+# (viewer_stress: 60 s in the Release ctest, 15 s under the sanitizers).
+add_executable(wvol_viewer_tests test_main.cpp test_viewer.cpp test_viewer_stress.cpp)
+target_link_libraries(wvol_viewer_tests PRIVATE wvol_viewer wvol_codec wvol_render doctest::doctest
+  nlohmann_json::nlohmann_json Threads::Threads)
+target_include_directories(wvol_viewer_tests PRIVATE ${PROJECT_SOURCE_DIR}/viewer/src)
+target_compile_definitions(wvol_viewer_tests PRIVATE WVOL_DATA_DIR="${WVOL_DATA_DIR}")
+add_test(NAME viewer COMMAND wvol_viewer_tests --test-suite=viewer)
+add_test(NAME viewer_stress COMMAND wvol_viewer_tests --test-suite=viewer-stress)
+if(WVOL_SANITIZE)
+  set_tests_properties(viewer_stress PROPERTIES ENVIRONMENT "WVOL_STRESS_SECONDS=15")
+endif()

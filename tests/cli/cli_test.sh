@@ -257,6 +257,27 @@ cmp -s cam1.exr cam2.exr && ok "the echoed camera renders the same image" || bad
 expect_fail "render: --ortho-scale needs --ortho" 2 "--ortho-scale needs --ortho" "$bin/wvol" render k7.wvol -o r2.png \
   --ortho-scale 10
 
+# ---- wvol view ----
+expect_fail "view: missing file" 1 "nope.wvol: cannot open" "$bin/wvol" view nope.wvol --no-browser
+expect_fail "view: truncated file" 1 "trunc.wvol: .*truncated" "$bin/wvol" view trunc.wvol --no-browser
+expect_fail "view: bad address" 1 "'nowhere' is not an IP address" "$bin/wvol" view k7.wvol --listen nowhere --no-browser
+"$bin/wvol" view k7.wvol --port 0 --no-browser > view.out 2> view.err &
+view_pid=$!
+for _ in $(seq 100); do [[ -s view.out ]] && break; sleep 0.1; done
+url=$(head -1 view.out | awk '{print $NF}')
+port=${url#http://127.0.0.1:}; port=${port%%/*}; token=${url##*t=}
+if [[ $(head -1 view.out) =~ ^wvol\ view:\ http://127\.0\.0\.1:[0-9]+/\?t=[0-9a-f]{64}$ ]]; then ok "view prints its URL"; else bad "view prints its URL" "$(cat view.out view.err)"; fi
+http_get() {  # PATH TOKEN: the status line of GET PATH
+  exec 3<>"/dev/tcp/127.0.0.1/$port"
+  printf 'GET %s HTTP/1.1\r\nHost: 127.0.0.1:%s\r\nX-Wvol-Token: %s\r\nConnection: close\r\n\r\n' "$1" "$port" "$2" >&3
+  head -1 <&3 | tr -d '\r'
+  exec 3<&-
+}
+[[ $(http_get /api/volumes "$token") == "HTTP/1.1 200 OK" ]] && ok "view answers with the token" || bad "view answers with the token"
+[[ $(http_get /api/volumes "wrong") == "HTTP/1.1 403 Forbidden" ]] && ok "view refuses a wrong token" || bad "view refuses a wrong token"
+kill -TERM $view_pid
+wait $view_pid && ok "view exits 0 on SIGTERM" || bad "view exits 0 on SIGTERM" "$(cat view.err)"
+
 # ---- pinned outputs ----
 "$bin/wvol" --help > help.txt
 if diff -u "$here/expected/wvol-help.txt" help.txt > diff.txt; then ok "wvol --help is pinned"; else bad "wvol --help is pinned" "$(head -20 diff.txt)"; fi

@@ -32,8 +32,32 @@ double clamp01(double v) { return v > 0 ? (v < 1 ? v : 1) : 0; }
 
 uint8_t to_byte(double v01) { return uint8_t(std::lround(v01 * 255)); }
 
-Status write_srgb_png(const std::string& path, uint32_t width, uint32_t height, const float* rgba,
-                      bool overwrite) {
+// to_byte(srgb_encode(v)) without a pow per channel: the smallest v giving each byte,
+// found once by bisection on doubles, so a lookup gives the very same byte (both sides
+// are monotone in v). A 768x768 frame converts in about a millisecond instead of tens.
+class SrgbBytes {
+public:
+    SrgbBytes() {
+        for (int k = 1; k < 256; ++k) {
+            double lo = 0, hi = 1;  // byte(lo) < k <= byte(hi)
+            while (std::nextafter(lo, 1.0) < hi) {
+                const double mid = lo + (hi - lo) / 2;
+                (to_byte(srgb_encode(mid)) >= k ? hi : lo) = mid;
+            }
+            first_[k - 1] = hi;
+        }
+    }
+    uint8_t operator()(double v01) const {
+        return uint8_t(std::upper_bound(first_, first_ + 255, v01) - first_);
+    }
+
+private:
+    double first_[255];
+};
+
+}  // namespace
+
+Result<std::vector<uint8_t>> srgb8_from_linear(uint32_t width, uint32_t height, const float* rgba) {
     const uint64_t bytes = uint64_t(width) * height * 4;
     // Refuse before converting, so that a huge request allocates nothing.
     if (bytes > (uint64_t(1) << 31)) {
@@ -44,19 +68,29 @@ Status write_srgb_png(const std::string& path, uint32_t width, uint32_t height, 
     try {
         pixels.resize(size_t(bytes));
     } catch (const std::bad_alloc&) {
-        return Status(ErrorCode::kOutOfMemory, "cannot allocate memory for the PNG");
+        return Status(ErrorCode::kOutOfMemory, "cannot allocate memory for the image");
     }
+    static const SrgbBytes srgb;
     for (size_t i = 0; i < size_t(bytes); i += 4) {
         const double a = clamp01(rgba[i + 3]);
         uint8_t* out = &pixels[i];
         if (a > 0) {
-            for (int c = 0; c < 3; ++c) out[c] = to_byte(srgb_encode(clamp01(rgba[i + c] / a)));
+            for (int c = 0; c < 3; ++c) out[c] = srgb(clamp01(rgba[i + c] / a));
         } else {
             out[0] = out[1] = out[2] = 0;
         }
         out[3] = to_byte(a);
     }
-    return write_png(path, width, height, 4, pixels.data(), overwrite);
+    return pixels;
+}
+
+namespace {
+
+Status write_srgb_png(const std::string& path, uint32_t width, uint32_t height, const float* rgba,
+                      bool overwrite) {
+    auto pixels = srgb8_from_linear(width, height, rgba);
+    if (!pixels.ok()) return pixels.status();
+    return write_png(path, width, height, 4, pixels->data(), overwrite);
 }
 
 // A growable in-memory file: OpenEXR seeks back to fill in the offset table.

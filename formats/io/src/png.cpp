@@ -10,8 +10,8 @@
 
 namespace wvol::io {
 
-Status write_png(const std::string& path, uint32_t width, uint32_t height, int channels,
-                 const uint8_t* pixels, bool overwrite) {
+Result<std::vector<uint8_t>> encode_png(uint32_t width, uint32_t height, int channels, const uint8_t* pixels,
+                                        bool fast) {
     static constexpr png_uint_32 kFormats[] = {PNG_FORMAT_GRAY, PNG_FORMAT_GA, PNG_FORMAT_RGB,
                                                PNG_FORMAT_RGBA};
     if (channels < 1 || channels > 4) {
@@ -40,6 +40,7 @@ Status write_png(const std::string& path, uint32_t width, uint32_t height, int c
     image.width = width;
     image.height = height;
     image.format = kFormats[channels - 1];
+    if (fast) image.flags |= PNG_IMAGE_FLAG_FAST;
     png_alloc_size_t size = PNG_IMAGE_PNG_SIZE_MAX(image);
     std::vector<uint8_t> out;
     try {
@@ -54,7 +55,15 @@ Status write_png(const std::string& path, uint32_t width, uint32_t height, int c
         png_image_free(&image);
         return Status(ErrorCode::kIo, "PNG encoding failed: " + why);
     }
-    return write_file_atomic(path, out.data(), size, WriteOptions{overwrite});
+    out.resize(size);
+    return out;
+}
+
+Status write_png(const std::string& path, uint32_t width, uint32_t height, int channels,
+                 const uint8_t* pixels, bool overwrite) {
+    auto png = encode_png(width, height, channels, pixels);
+    if (!png.ok()) return png.status();
+    return write_file_atomic(path, png->data(), png->size(), WriteOptions{overwrite});
 }
 
 }  // namespace wvol::io

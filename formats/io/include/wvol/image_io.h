@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "wvol/status.h"
 
@@ -18,6 +19,20 @@ namespace wvol::io {
 // libpng's default limit is 1,000,000), kTooLarge above 2^31 pixel bytes, kIo.
 Status write_png(const std::string& path, uint32_t width, uint32_t height, int channels,
                  const uint8_t* pixels, bool overwrite);
+
+// The same PNG in memory (the viewer's still frames). `fast` trades about a fifth more
+// bytes for several times less zlib time (libpng's PNG_IMAGE_FLAG_FAST).
+Result<std::vector<uint8_t>> encode_png(uint32_t width, uint32_t height, int channels, const uint8_t* pixels,
+                                        bool fast = false);
+
+// A baseline JPEG (libjpeg-turbo) of 8-bit RGB, `pixels` height rows of width * 3 bytes,
+// top row first; `quality` 1..100. For frames in motion, where PNG's bytes and time cost
+// more than the eye sees. Errors: kInvalidArgument (sizes, quality), kOutOfMemory.
+Result<std::vector<uint8_t>> encode_jpeg(uint32_t width, uint32_t height, const uint8_t* pixels, int quality);
+
+// A rendered frame (linear, premultiplied RGBA floats) as 8-bit sRGB with straight alpha:
+// what write_rgba_image puts in a .png, byte for byte. kTooLarge above 2^31 bytes.
+Result<std::vector<uint8_t>> srgb8_from_linear(uint32_t width, uint32_t height, const float* rgba);
 
 // Writes a rendered frame, chosen by the extension of `path` (case-insensitive).
 // `rgba` holds width * height pixels of 4 floats: linear light, premultiplied alpha, top

@@ -1,0 +1,97 @@
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "viewer_impl.h"
+#include "wvol/scene.h"
+#include "wvol/slice.h"
+
+namespace wvol::viewer {
+
+using json = nlohmann::json;
+
+namespace {
+
+json slice_facts(const VolumeInfo& info) {
+    static const char* kAxes[] = {"axial", "coronal", "sagittal"};
+    json out = json::object();
+    for (int k = 0; k < 3; ++k) {
+        auto r = render::slice_geometry(info, render::SliceAxis(k));
+        if (!r.ok()) continue;  // a slice above the pixel cap: that view stays empty
+        const render::SliceGeometry& g = *r;
+        out[kAxes[k]] = {{"width", g.width},
+                         {"height", g.height},
+                         {"count", g.count},
+                         {"corner", {g.corner[0], g.corner[1], g.corner[2]}},
+                         {"right", {g.right[0], g.right[1], g.right[2]}},
+                         {"down", {g.down[0], g.down[1], g.down[2]}},
+                         {"normal", {g.normal[0], g.normal[1], g.normal[2]}},
+                         {"resampled", g.resampled}};
+    }
+    return out;
+}
+
+// The named views as cameras, for the page (perspective, 30 degrees; `scale` is the
+// orthographic half height the same view takes).
+json named_views(const VolumeInfo& info) {
+    json out = json::object();
+    for (const char* name : {"front", "back", "left", "right", "top", "bottom"}) {
+        auto c = render::camera_view(info, name, 30, false);
+        auto o = render::camera_view(info, name, 30, true);
+        if (!c.ok() || !o.ok()) continue;
+        out[name] = {{"eye", {c->eye.x, c->eye.y, c->eye.z}},
+                     {"at", {c->at.x, c->at.y, c->at.z}},
+                     {"up", {c->up.x, c->up.y, c->up.z}},
+                     {"fov", c->fov_deg},
+                     {"scale", o->ortho_half_height}};
+    }
+    return out;
+}
+
+// The decoded value range, from the block headers alone.
+std::pair<double, double> value_range(const CompressedVolume& v) {
+    const Dims g = v.info().block_grid;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (uint32_t z = 0; z < g.z; ++z)
+        for (uint32_t y = 0; y < g.y; ++y)
+            for (uint32_t x = 0; x < g.x; ++x) {
+                const double a = v.block_min(x, y, z), b = v.block_max(x, y, z);
+                if (std::isfinite(a)) lo = std::min(lo, a);
+                if (std::isfinite(b)) hi = std::max(hi, b);
+            }
+    if (!(lo <= hi)) lo = hi = 0;
+    return {lo, hi};
+}
+
+}  // namespace
+
+json volume_facts(const std::string& path, const CompressedVolume& v) {
+    const VolumeInfo& i = v.info();
+    const auto range = value_range(v);
+    json direction = json::array();
+    for (double d : i.direction) direction.push_back(d);
+    return {{"name", std::filesystem::path(path).filename().string()},
+            {"path", path},
+            {"dims", {i.dims.x, i.dims.y, i.dims.z}},
+            {"type", voxel_type_name(i.type)},
+            {"spacing", {i.spacing[0], i.spacing[1], i.spacing[2]}},
+            {"origin", {i.origin[0], i.origin[1], i.origin[2]}},
+            {"direction", direction},
+            {"version", std::to_string(i.version_major) + "." + std::to_string(i.version_minor)},
+            {"lossless", i.lossless},
+            {"keep_percent", i.keep_percent},
+            {"file_bytes", i.file_bytes},
+            {"original_bytes", i.original_bytes},
+            {"ratio", i.ratio()},
+            {"bits_per_voxel", i.bits_per_voxel()},
+            {"blocks", i.blocks},
+            {"exact_blocks", i.exact_blocks},
+            {"memory_bytes", i.memory_bytes},
+            {"scene", render::scene_names(i.scene_description)},
+            {"value_range", {range.first, range.second}},
+            {"views", named_views(i)},
+            {"slices", slice_facts(i)}};
+}
+
+}  // namespace wvol::viewer
