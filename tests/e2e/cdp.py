@@ -50,6 +50,30 @@ def parent_death_prefix(signal_name="TERM"):
     return [setpriv, f"--pdeathsig={signal_name}", "--"] if setpriv else []
 
 
+def _group_alive(pgid):
+    """Whether process group pgid has a member that is not a zombie (Linux /proc; elsewhere
+    whether kill(-pgid, 0) finds any)."""
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        try:
+            os.killpg(pgid, 0)
+            return True
+        except (ProcessLookupError, PermissionError):
+            return False
+    for name in entries:
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/stat", "rb") as f:
+                fields = f.read().rsplit(b")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if len(fields) > 2 and int(fields[2]) == pgid and fields[0] != b"Z":
+            return True
+    return False
+
+
 def _move_high(fd):
     high = fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 10)
     os.close(fd)
@@ -165,7 +189,12 @@ class Browser:
                 break
             except subprocess.TimeoutExpired:
                 continue
-        # Helpers of the group may outlive the main process by a moment.
+        # Helpers (zygote, renderers) outlive the main process by a moment while they reap
+        # their own children; killed at once, those children would be left as zombies of an
+        # init that may never reap them. So: wait for the group, then kill what is left.
+        end = time.monotonic() + 3.0
+        while _group_alive(self.proc.pid) and time.monotonic() < end:
+            time.sleep(0.05)
         try:
             os.killpg(self.proc.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
