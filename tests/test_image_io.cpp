@@ -10,6 +10,7 @@
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfRgbaFile.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -184,4 +185,34 @@ TEST_CASE("write_rgba_image: existing files, bad paths") {
     CHECK(write_rgba_image(dir.file("no/such/dir.exr"), 1, 1, one, false).code() == ErrorCode::kIo);
     CHECK(write_rgba_image(dir.file("no/such/dir.png"), 1, 1, one, false).code() == ErrorCode::kIo);
     CHECK(entries(dir) == 2);
+}
+
+TEST_CASE("srgb8_from_linear: the table gives the bytes of the sRGB formula, boundaries included") {
+    // Every value near each byte's rounding boundary, plus a sweep: the lookup must agree
+    // with round(255 * srgb(v)) computed here with pow.
+    auto srgb = [](double c) { return c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1 / 2.4) - 0.055; };
+    std::vector<float> rgba;
+    for (int k = 0; k < 256; ++k) {
+        // The linear value whose encoding is (k + 0.5) / 255, and its float neighbours.
+        const double target = (k + 0.5) / 255, lin = target <= 0.04045 ? target / 12.92 : std::pow((target + 0.055) / 1.055, 2.4);
+        float f = float(lin);
+        for (int step = 0; step < 6; ++step) f = std::nextafter(f, 0.0f);
+        for (int step = 0; step < 12; ++step, f = std::nextafter(f, 2.0f)) rgba.insert(rgba.end(), {f, f, f, 1.0f});
+    }
+    for (int i = 0; i <= 100000; ++i) {
+        const float v = float(i) / 100000;
+        rgba.insert(rgba.end(), {v, v * 0.5f, v * v, 0.25f + 0.75f * v});
+    }
+    const uint32_t n = uint32_t(rgba.size() / 4);
+    auto bytes = wvol::io::srgb8_from_linear(n, 1, rgba.data());
+    REQUIRE(bytes.ok());
+    uint64_t wrong = 0;
+    for (uint32_t i = 0; i < n; ++i) {
+        const double a = std::clamp(double(rgba[4 * i + 3]), 0.0, 1.0);
+        for (int c = 0; c < 3; ++c) {
+            const double v = std::clamp(double(rgba[4 * i + c]) / a, 0.0, 1.0);
+            wrong += (*bytes)[4 * i + c] != uint8_t(std::lround(srgb(v) * 255));
+        }
+    }
+    CHECK(wrong == 0);
 }
