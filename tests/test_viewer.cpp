@@ -214,7 +214,8 @@ TEST_CASE("viewer: routes answer valid requests") {
 
     const RawResponse s = raw_request(f.port, f.get("/api/slice?v=0&axis=axial&i=18"));
     REQUIRE(s.status == 200);
-    CHECK(s.body.size() == size_t(std::stoul(s.header("X-Wvol-Width")) * std::stoul(s.header("X-Wvol-Height")) * 4));
+    CHECK(s.header("X-Wvol-Type") == "i16");
+    CHECK(s.body.size() == size_t(std::stoul(s.header("X-Wvol-Width")) * std::stoul(s.header("X-Wvol-Height")) * 2));
 
     const RawResponse still = raw_request(f.port, f.post("/api/frame", ViewerFixture::frame_body()));
     REQUIRE(still.status == 200);

@@ -60,7 +60,7 @@ bool one_request(const ViewerFixture& f, std::mt19937& rng, int client, uint64_t
             const RawResponse r = raw_request(f.port, f.get("/api/slice?v=0&axis=" + std::string(axes[axis]) +
                                                             "&i=" + std::to_string(rng() % count[axis])));
             why = "slice " + std::to_string(r.status);
-            return r.status == 200 && !r.body.empty() && r.body.size() % 4 == 0;
+            return r.status == 200 && !r.body.empty() && r.body.size() % 2 == 0;
         }
         case 3: {
             const RawResponse r = raw_request(f.port, f.get("/api/volumes"));

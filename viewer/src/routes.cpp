@@ -1,8 +1,10 @@
 // The viewer's routes: every request passes the Host and token checks first, then goes to
 // one handler by method and path. No route takes a path on disk: volumes are named by
 // their index among the files given on the command line.
+#include <algorithm>
 #include <charconv>
 #include <cstring>
+#include <thread>
 
 #include "guard.h"
 #include "viewer_impl.h"
@@ -126,12 +128,30 @@ HttpResponse Viewer::Impl::slice(OpenVolume& v, const std::map<std::string, std:
     const auto i = query.find("i");
     if (i == query.end() || !parse_index(i->second, g->count, index))
         return text_response(400, "i must be a slice index 0.." + std::to_string(g->count - 1));
-    auto s = render::slice(v.volume, render::SliceAxis(axis), index, 1);
+    // A slice of a 1024^3 volume decodes 65536 cells: worth the cores (up to 4).
+    const int threads = options.threads > 0 ? options.threads
+                                            : int(std::clamp(std::thread::hardware_concurrency(), 1u, 4u));
+    auto s = render::slice(v.volume, render::SliceAxis(axis), index, threads);
     if (!s.ok()) return error_response(s.status());
     HttpResponse r;
-    r.content_type = "application/octet-stream";  // float32, little endian, row-major, top row first
-    r.body.resize(s->values.size() * sizeof(float));
-    std::memcpy(r.body.data(), s->values.data(), r.body.size());
+    r.content_type = "application/octet-stream";  // row-major, top row first, native (little) endian
+    // An exact slice of an integer volume holds integers: sent in the volume's type it is a
+    // half (i16, u16) or a quarter (u8) of the float32 bytes, which a 1024^2 slice feels.
+    const VoxelType type = v.volume.info().type;
+    const VoxelType sent = g->resampled ? VoxelType::kF32 : type;
+    r.body.resize(s->values.size() * voxel_size(sent));
+    auto pack = [&](auto zero) {
+        using T = decltype(zero);
+        for (size_t k = 0; k < s->values.size(); ++k) {
+            const T value = static_cast<T>(s->values[k]);
+            std::memcpy(r.body.data() + k * sizeof(T), &value, sizeof(T));
+        }
+    };
+    if (sent == VoxelType::kI16) pack(int16_t{});
+    else if (sent == VoxelType::kU16) pack(uint16_t{});
+    else if (sent == VoxelType::kU8) pack(uint8_t{});
+    else std::memcpy(r.body.data(), s->values.data(), r.body.size());
+    r.headers.emplace_back("X-Wvol-Type", voxel_type_name(sent));
     r.headers.emplace_back("X-Wvol-Width", std::to_string(s->width));
     r.headers.emplace_back("X-Wvol-Height", std::to_string(s->height));
     r.headers.emplace_back("X-Wvol-Cells", std::to_string(s->cells_decoded));

@@ -1,5 +1,6 @@
 'use strict';
-// The three slice views: each slice comes from /api/slice as float32 values in display
+// The three slice views: each slice comes from /api/slice as values (in the volume's
+// integer type for exact slices, else float32; NaN outside the volume) in display
 // orientation (radiological: patient's left on the right), decoded by the server through
 // random access; window/level is applied here, so changing it costs no request.
 
@@ -76,7 +77,8 @@ W.slices = {
         const r = await W.api(`/api/slice?v=${W.state.volumeIndex}&axis=${axis}&i=${index}`);
         if (!r.ok) throw new Error(await r.text());
         const w = Number(r.headers.get('X-Wvol-Width')), h = Number(r.headers.get('X-Wvol-Height'));
-        const values = new Float32Array(await r.arrayBuffer());
+        const kinds = { i16: Int16Array, u16: Uint16Array, u8: Uint8Array, f32: Float32Array };
+        const values = new (kinds[r.headers.get('X-Wvol-Type')] || Float32Array)(await r.arrayBuffer());
         v.data = { w, h, values, cells: Number(r.headers.get('X-Wvol-Cells')) };
         v.index = index;
         if (index === v.want) {
