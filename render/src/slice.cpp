@@ -7,13 +7,14 @@
 namespace wvol::render {
 namespace detail {
 
-void to_floats(VoxelType type, const void* in, size_t n, float* out) {
+void gather_floats(VoxelType type, const void* in, int64_t first, int64_t stride, size_t n, float* out) {
     auto convert = [&](auto tag) {
         using T = decltype(tag);
-        const auto* p = static_cast<const uint8_t*>(in);
+        const auto* p = static_cast<const uint8_t*>(in) + first * int64_t(sizeof(T));
+        const int64_t step = stride * int64_t(sizeof(T));
         for (size_t i = 0; i < n; ++i) {
             T x;
-            std::memcpy(&x, p + i * sizeof(T), sizeof(T));  // `in` need not be aligned for T
+            std::memcpy(&x, p + int64_t(i) * step, sizeof(T));  // `in` need not be aligned for T
             out[i] = float(x);
         }
     };

@@ -25,24 +25,23 @@ Result<SliceImage> exact_slice(const CompressedVolume& v, const SliceGeometry& g
     const uint64_t n = uint64_t(g.width) * g.height;
     std::vector<uint8_t> raw(n * voxel_size(info.type));
     WVOL_RETURN_IF_ERROR(v.region(box, raw.data(), raw.size(), 0, threads));
-    std::vector<float> plane_values(n);
-    to_floats(info.type, raw.data(), n, plane_values.data());
 
     // Where pixel (u, v) sits in the box's buffer (x fastest, the thin axis of extent 1).
-    uint64_t stride[3];
+    int64_t stride[3];
     stride[0] = 1;
     stride[1] = hi[0] - lo[0];
     stride[2] = stride[1] * (hi[1] - lo[1]);
+    // Each display row is a strided run of the buffer, backwards where the axis is flipped.
     const bool flip_u = g.index_right[cr] < 0, flip_v = g.index_down[cd] < 0;
+    const int64_t du = flip_u ? -stride[cr] : stride[cr];
     SliceImage img;
     img.width = g.width;
     img.height = g.height;
     img.values.resize(n);
     for (uint32_t y = 0; y < g.height; ++y) {
-        const uint64_t row = uint64_t(flip_v ? g.height - 1 - y : y) * stride[cd];
-        float* out = img.values.data() + uint64_t(y) * g.width;
-        for (uint32_t x = 0; x < g.width; ++x)
-            out[x] = plane_values[row + uint64_t(flip_u ? g.width - 1 - x : x) * stride[cr]];
+        const int64_t row = int64_t(flip_v ? g.height - 1 - y : y) * stride[cd];
+        const int64_t first = row + (flip_u ? int64_t(g.width - 1) * stride[cr] : 0);
+        gather_floats(info.type, raw.data(), first, du, g.width, img.values.data() + uint64_t(y) * g.width);
     }
     img.cells_decoded = ((uint64_t(g.width) + 3) / 4) * ((uint64_t(g.height) + 3) / 4);
     return img;

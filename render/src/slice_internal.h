@@ -20,8 +20,10 @@ Result<SliceImage> exact_slice(const CompressedVolume& v, const SliceGeometry& g
 Result<SliceImage> resampled_slice(const CompressedVolume& v, const SliceGeometry& g, uint32_t index,
                                    int threads);
 
-// n values of the volume's type at `in` as floats (every voxel type fits one exactly).
-void to_floats(VoxelType type, const void* in, size_t n, float* out);
+// out[i] = value first + i * stride of the array `in` of the volume's type, as a float
+// (every voxel type fits one exactly), for i in [0, n).
+void gather_floats(VoxelType type, const void* in, int64_t first, int64_t stride, size_t n, float* out);
+inline void to_floats(VoxelType type, const void* in, size_t n, float* out) { gather_floats(type, in, 0, 1, n, out); }
 
 // Calls f(begin, end) on up to `threads` contiguous parts of [0, n), one thread each; the
 // calling thread takes the first part. Small n stays on the calling thread, since a

@@ -115,8 +115,9 @@ struct Histogram {
     std::vector<uint64_t> counts;  // `bins` entries
 };
 
-// `bins` is 1 .. 2^20 (else kInvalidArgument). Decodes one block layer of cell averages
-// at a time, so memory is a few values per block of a layer.
+// `bins` is 1 .. 2^20 (else kInvalidArgument). Up to `threads` threads each decode one
+// block layer of cell averages at a time, so memory is a layer's cells (4 per block
+// column) and `bins` counts per thread.
 Result<Histogram> histogram(const CompressedVolume& v, uint32_t bins = 256, int threads = 1);
 
 // The bin of `value` in `h` (clamped to the first and last); for NaN, -1.
