@@ -1,5 +1,5 @@
 'use strict';
-// The 3D view's frames: requests to /api/frame, at most two in flight, the newest shown.
+// The 3D view's frames: requests to /api/frame, the newest shown.
 // While the camera moves, frames are rendered under a budget at reduced resolution (JPEG)
 // and scaled up; when it stops, one full-quality frame (PNG) replaces them.
 
@@ -7,9 +7,10 @@ W.frames = {
   seq: 0,
   shownSeq: 0,
   inFlight: 0,
-  dirty: null,          // 'moving' | 'still' | null: a request waiting for a free slot
+  movingInFlight: 0,
+  dirty: null,          // 'moving' | 'still' | null: a request waiting for the frame in flight
   scale: 0.5,           // moving frames' resolution, adapted to the budget
-  budgetMs: 30,         // the renderer's budget for a moving frame
+  budgetMs: 25,         // the renderer's budget for a moving frame
   inputs: [],           // {t, seq}: inputs sent in a request but not yet displayed
   unsent: [],           // input times not yet in any request
   stillSince: null,     // time of the pointerup awaiting its still frame
@@ -20,8 +21,12 @@ W.frames = {
 
   input(t) { this.unsent.push(t); },
 
+  // A moving frame waits for the one in flight and then shows the latest camera: were
+  // each move to cancel the frame before it, a steady drag would never see one. Anything
+  // else (the still when the mouse stops, a new transfer function or view) goes at once,
+  // and the server cancels whatever this tab has in flight.
   request(quality) {
-    if (this.inFlight >= 2) {
+    if (quality === 'moving' && this.movingInFlight > 0) {
       if (this.dirty !== 'still') this.dirty = quality;
       return;
     }
@@ -42,6 +47,7 @@ W.frames = {
     };
     if (quality === 'moving') body.budget_ms = this.budgetMs;
     this.inFlight++;
+    if (quality === 'moving') this.movingInFlight++;
     try {
       const r = await W.api('/api/frame', { method: 'POST', body: JSON.stringify(body) });
       if (r.status === 409) return;  // superseded by a newer request of ours
@@ -56,6 +62,7 @@ W.frames = {
       W.showError('frame: ' + e.message);
     } finally {
       this.inFlight--;
+      if (quality === 'moving') this.movingInFlight--;
       if (this.dirty) this.request(this.dirty);
       W.state.notifyIdle();
     }
