@@ -155,7 +155,7 @@ def mock_runs(wvol):
     e2e = os.path.join(HERE, "viewer_e2e.py")
     mock = os.path.join(HERE, "mock_viewer.py")
     for fault, expect in ((None, None), ("psnr", "PSNR"), ("orbit", "orbiting"),
-                          ("blank-slice", "#slice-sagittal is blank"), ("exit", "exited 3 on SIGTERM")):
+                          ("blank-slice", "#slice-sagittal is blank"), ("exit", "exited 3 on SIGINT")):
         server = [sys.executable, mock, *(["--fault", fault] if fault else []), wvol]
         r = subprocess.run([sys.executable, e2e, wvol, "--phantom-size", "64", "--size", "384",
                             "--server-cmd", shlex.join(server), "--timeout", "150"],

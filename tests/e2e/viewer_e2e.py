@@ -15,7 +15,8 @@ window.wvolTest.idle(), pick a named view, orbit (left drag), zoom (wheel), pan 
 switch the transfer function and the window/level preset, step the axial slice by wheel and
 the coronal one by its slider; then the displayed still frame must match `wvol render` of
 wvolTest.commandArgs() (PSNR >= 40 dB, both composited over black), the slices must not be
-blank and every latency list must have entries.
+blank, every latency list must have entries, and the server must exit 0 on SIGINT (and a
+second one on SIGTERM).
 
 Exit status: 0 pass, 1 failure (each one printed), 77 skipped (no Chromium, a browser that
 will not start headless, or a --volume that is absent), with a one-line reason.
@@ -198,12 +199,13 @@ class Server:
             return ""
         return ("\n    stderr: " + "\n    stderr: ".join(lines)) if lines else ""
 
-    def stop(self):
-        """SIGTERM; the contract says it exits 0. Returns that status (None when killed)."""
+    def stop(self, sig=signal.SIGTERM):
+        """SIGTERM or SIGINT; the contract says it exits 0. Returns that status (None when
+        it had to be killed)."""
         if self.stopped:
             return self.proc.returncode
         self.stopped = True
-        code = stop_process(self.proc, signal.SIGTERM, 5.0)
+        code = stop_process(self.proc, sig, 5.0)
         try:
             os.killpg(self.proc.pid, signal.SIGKILL)   # anything it left in its group
         except (ProcessLookupError, PermissionError):
@@ -538,10 +540,17 @@ def flow(args, browser, cleanup, file, tmp, failures, tf=None, run_label="test")
             f.write(v.page.screenshot(full_page=True))
         log(f"  wrote {path}")
     v.page.send("Page.navigate", {"url": "about:blank"})   # no requests in flight at the stop
-    code = server.stop()
-    if code != 0:
-        failures.append(f"`wvol view` exited {code if code is not None else 'only to SIGKILL'} "
-                        "on SIGTERM (the contract: 0)")
+    # Ctrl-C is how a user stops it; the test's second server gets SIGTERM, the bench's too.
+    stops = [(server, signal.SIGINT if not tf else signal.SIGTERM)]
+    if not tf:
+        second = Server(server.argv, v.cleanup, os.path.join(tmp, f"view-{run_label}-2.log"))
+        second.read_url(timeout=min(30, v.cleanup.left()))
+        stops.append((second, signal.SIGTERM))
+    for s, sig in stops:
+        code = s.stop(sig)
+        if code != 0:
+            failures.append(f"`wvol view` exited {code if code is not None else 'only to SIGKILL'} "
+                            f"on {signal.Signals(sig).name} (the contract: 0)")
     figures = {key: summary([float(x) for x in latency.get(key) or []]) for key in ("moving", "still", "slice")}
     figures["first_frame"] = first_ms
     figures["psnr"] = psnr
