@@ -10,7 +10,10 @@ W.frames = {
   movingInFlight: 0,
   dirty: null,          // 'moving' | 'still' | null: a request waiting for the frame in flight
   scale: 0.5,           // moving frames' resolution, adapted to the budget
-  budgetMs: 25,         // the renderer's budget for a moving frame
+  // The renderer's budget for a moving frame. A drag's input waits for the frame in flight
+  // and then for its own, so input to display is about twice a frame: 16 ms of server
+  // time leaves room for transport, decoding and drawing within 50 ms.
+  budgetMs: 16,
   inputs: [],           // {t, seq}: inputs sent in a request but not yet displayed
   unsent: [],           // input times not yet in any request
   stillSince: null,     // time of the pointerup awaiting its still frame
@@ -97,7 +100,7 @@ W.frames = {
   // Keeps the moving frames' server time near the budget by their resolution.
   adapt(stats) {
     const ms = (stats.render_ms || 0) + (stats.encode_ms || 0);
-    if (ms > 1.3 * this.budgetMs) this.scale = Math.max(0.2, this.scale * 0.85);
+    if (ms > 1.2 * this.budgetMs) this.scale = Math.max(0.2, this.scale * 0.85);
     else if (ms < 0.6 * this.budgetMs) this.scale = Math.min(1, this.scale * 1.08);
   },
 };
