@@ -15,6 +15,7 @@ import http.server
 import json
 import os
 import secrets
+import shutil
 import signal
 import subprocess
 import sys
@@ -185,7 +186,10 @@ def main(argv):
     print(f"wvol view: http://127.0.0.1:{server.server_address[1]}/?t={token}", flush=True)
     signal.signal(signal.SIGTERM, lambda *_: threading.Thread(target=server.shutdown).start())
     signal.signal(signal.SIGINT, lambda *_: threading.Thread(target=server.shutdown).start())
-    server.serve_forever()
+    try:
+        server.serve_forever()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     return 3 if fault == "exit" else 0
 
 
