@@ -23,13 +23,11 @@ will not start headless, or a --volume that is absent), with a one-line reason.
 """
 import argparse
 import json
-import math
 import os
 import select
 import shlex
 import shutil
 import signal
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -49,15 +47,9 @@ except ImportError:
 
 import cdp  # noqa: E402
 import png  # noqa: E402
+from figures import bench_table, print_figures, sanity_failures, summary  # noqa: E402
 
 SKIP = 77
-TARGETS = {  # ms; the figures `wvol view` aims at (bench mode prints them beside the results)
-    "moving_median": 50, "moving_p95": 100, "still_median": 300, "slice_median": 30,
-    "first_frame": 1000,
-}
-SANITY = {  # ms; what ctest asserts on a noisy shared machine
-    "moving_median": 2000, "still_max": 5000, "slice_max": 5000, "first_frame": 10000,
-}
 PSNR_MIN = 40.0
 TFS = ("skin", "bone", "muscle")
 VIEWS = ("front", "back", "left", "right", "top", "bottom")
@@ -344,19 +336,6 @@ def differs(a, b):
     return a.shape != b.shape or bool(np.any(a != b))
 
 
-def percentile(values, q):
-    """Nearest-rank percentile."""
-    s = sorted(values)
-    return s[max(0, math.ceil(q / 100.0 * len(s)) - 1)]
-
-
-def summary(values):
-    if not values:
-        return None
-    return {"median": statistics.median(values), "p95": percentile(values, 95), "n": len(values),
-            "max": max(values)}
-
-
 # -- the flow ---------------------------------------------------------------------------------
 
 def compare_with_render(v, args, tmp, label):
@@ -585,54 +564,6 @@ def prepare_volume(args, tmp, cleanup):
     out = os.path.join(tmp, "head.wvol")
     run_tool([encode, head, "-o", out, "--keep", f"{args.keep:g}", "-f", "-q"], 120, "wvol-encode")
     return out
-
-
-def fmt_ms(x):
-    return "-" if x is None else (f"{x:.0f}" if x >= 100 else f"{x:.1f}")
-
-
-def bench_table(results):
-    """Markdown: one row per figure and transfer function, against the targets."""
-    rows = ["| figure | tf | median ms | p95 ms | n | target | met |", "|---|---|---|---|---|---|---|"]
-    for tf, fig in results:
-        for key, label, target, on in (("moving", "moving frame", "<= 50 median, <= 100 p95", None),
-                                       ("still", "still frame after release", "<= 300", "median"),
-                                       ("slice", "slice step", "<= 30 median", "median")):
-            s = fig[key]
-            if not s:
-                rows.append(f"| {label} | {tf} | - | - | 0 | {target} | no data |")
-                continue
-            if key == "moving":
-                met = s["median"] <= TARGETS["moving_median"] and s["p95"] <= TARGETS["moving_p95"]
-            else:
-                met = s["median"] <= TARGETS[f"{key}_median"]
-            rows.append(f"| {label} | {tf} | {fmt_ms(s['median'])} | {fmt_ms(s['p95'])} | {s['n']} | "
-                        f"{target} | {'yes' if met else 'NO'} |")
-        ff = fig["first_frame"]
-        rows.append(f"| first frame from spawn | {tf} | {fmt_ms(ff)} | - | 1 | <= 1000 | "
-                    f"{'yes' if ff <= TARGETS['first_frame'] else 'NO'} |")
-    return "\n".join(rows)
-
-
-def sanity_failures(fig):
-    out = []
-    if fig["first_frame"] > SANITY["first_frame"]:
-        out.append(f"first frame {fig['first_frame']:.0f} ms after the spawn (sanity limit {SANITY['first_frame']} ms)")
-    if fig["still"] and fig["still"]["max"] > SANITY["still_max"]:
-        out.append(f"a still frame took {fig['still']['max']:.0f} ms (sanity limit {SANITY['still_max']} ms)")
-    if fig["slice"] and fig["slice"]["max"] > SANITY["slice_max"]:
-        out.append(f"a slice took {fig['slice']['max']:.0f} ms (sanity limit {SANITY['slice_max']} ms)")
-    if fig["moving"] and fig["moving"]["median"] > SANITY["moving_median"]:
-        out.append(f"moving frames' median {fig['moving']['median']:.0f} ms (sanity limit {SANITY['moving_median']} ms)")
-    return out
-
-
-def print_figures(label, fig):
-    parts = []
-    for key in ("moving", "still", "slice"):
-        s = fig[key]
-        parts.append(f"{key} " + ("-" if not s else f"median {fmt_ms(s['median'])} p95 {fmt_ms(s['p95'])} ms (n {s['n']})"))
-    log(f"  {label}: " + "; ".join(parts) + f"; first frame {fig['first_frame']:.0f} ms; PSNR {fig['psnr']:.2f} dB")
 
 
 def parse_args(argv):
