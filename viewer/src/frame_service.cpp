@@ -56,7 +56,8 @@ FrameService::FrameService(const std::vector<const CompressedVolume*>& volumes, 
       threads_(threads),
       max_tabs_(max_tabs),
       max_in_flight_(std::max(1u, max_in_flight)),
-      idle_renderers_(volumes.size()) {}
+      idle_renderers_(volumes.size()),
+      warming_(volumes.size(), 0) {}
 
 FrameService::~FrameService() = default;
 
@@ -103,7 +104,10 @@ void FrameService::release_slot() {
 
 std::unique_ptr<render::VolumeRenderer> FrameService::take_renderer(uint32_t volume) {
     {
-        std::lock_guard lock(mutex_);
+        std::unique_lock lock(mutex_);
+        // The first request waits for the warm-up's renderer rather than setting up a
+        // second one beside it on the same cores.
+        renderer_back_.wait(lock, [&] { return !warming_[volume] || !idle_renderers_[volume].empty(); });
         auto& idle = idle_renderers_[volume];
         if (!idle.empty()) {
             auto r = std::move(idle.back());
@@ -117,6 +121,34 @@ std::unique_ptr<render::VolumeRenderer> FrameService::take_renderer(uint32_t vol
 void FrameService::give_back(uint32_t volume, std::unique_ptr<render::VolumeRenderer> r) {
     std::lock_guard lock(mutex_);
     idle_renderers_[volume].push_back(std::move(r));
+    renderer_back_.notify_all();
+}
+
+void FrameService::begin_warm_up() {
+    std::lock_guard lock(mutex_);
+    std::fill(warming_.begin(), warming_.end(), uint8_t(1));
+}
+
+void FrameService::warm_up(const render::TransferFunction& tf) {
+    for (uint32_t v = 0; v < volumes_.size(); ++v) {
+        auto camera = render::camera_view(volumes_[v]->info(), "front");
+        if (!camera.ok()) {
+            std::lock_guard lock(mutex_);
+            warming_[v] = 0;
+            renderer_back_.notify_all();
+            continue;
+        }
+        auto r = std::make_unique<render::VolumeRenderer>(*volumes_[v]);
+        render::RenderOptions ro;
+        ro.width = ro.height = 512;
+        ro.threads = threads_;
+        (void)r->render(*camera, tf, ro);
+        {
+            std::lock_guard lock(mutex_);
+            warming_[v] = 0;
+        }
+        give_back(v, std::move(r));
+    }
 }
 
 void FrameService::cancel_all() {

@@ -36,6 +36,13 @@ public:
     Result<FrameResult> render(const FrameSpec& spec);
     // Cancels every frame in flight (shutting down).
     void cancel_all();
+    // Renders one small frame of each volume into a pooled renderer, so that the page's
+    // first frame does not pay for the renderer's set-up (its ranges, octree and scratch
+    // memory: most of a cold frame). From a thread of its own while the browser starts.
+    // begin_warm_up() first, from the thread that starts the warm-up, so that no request
+    // slips in before it and sets up a renderer of its own.
+    void begin_warm_up();
+    void warm_up(const render::TransferFunction& tf);
 
 private:
     struct Tab;
@@ -51,6 +58,8 @@ private:
     std::mutex mutex_;
     std::vector<std::shared_ptr<Tab>> tabs_;
     std::vector<std::vector<std::unique_ptr<render::VolumeRenderer>>> idle_renderers_;  // per volume
+    std::vector<uint8_t> warming_;  // per volume: its warm-up frame is rendering
+    std::condition_variable renderer_back_;
     uint32_t in_flight_ = 0;
     std::condition_variable slot_freed_;
 };

@@ -3,12 +3,14 @@
 
 #include "guard.h"
 #include "viewer_impl.h"
+#include "wvol/render.h"
 
 namespace wvol::viewer {
 
 Viewer::Viewer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Viewer::~Viewer() {
     if (impl_ && impl_->frames) impl_->frames->cancel_all();
+    if (impl_ && impl_->warm_up.joinable()) impl_->warm_up.join();
 }
 
 Result<std::unique_ptr<Viewer>> Viewer::open(const ViewerOptions& options) {
@@ -54,7 +56,17 @@ std::string Viewer::url() const {
     return "http://" + host + ":" + std::to_string(port()) + "/?t=" + impl_->token;
 }
 
-void Viewer::serve() { impl_->server->run(); }
+void Viewer::serve() {
+    if (!impl_->warm_up.joinable()) {
+        Impl* impl = impl_.get();
+        impl_->frames->begin_warm_up();
+        impl_->warm_up = std::thread([impl] {
+            auto tf = render::transfer_function_preset("skin");  // the page's first transfer function
+            if (tf.ok()) impl->frames->warm_up(*tf);
+        });
+    }
+    impl_->server->run();
+}
 
 void Viewer::stop() {
     impl_->frames->cancel_all();

@@ -5,6 +5,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -31,6 +32,7 @@ struct Viewer::Impl {
     std::vector<std::unique_ptr<OpenVolume>> volumes;
     std::unique_ptr<detail::FrameService> frames;
     std::unique_ptr<detail::HttpServer> server;
+    std::thread warm_up;
 
     detail::HttpResponse handle(const detail::HttpRequest& request);
     detail::HttpResponse route(const detail::HttpRequest& request, const std::map<std::string, std::string>& query);
