@@ -108,9 +108,12 @@ add_test(NAME viewer_e2e COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2
   $<TARGET_FILE:wvol>)
 add_test(NAME browser_harness COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/e2e/harness_selftest.py
   $<TARGET_FILE:wvol>)
-# Chromium and the server take both cores of a small machine while they run.
+# Chromium and the server take both cores of a small machine while they run. Release only:
+# under the sanitizers the server's code runs in the viewer and viewer_stress suites below
+# (in-process, every refusal and 50 clients), and a browser waiting on an ASan server
+# would only test the page's patience.
 set_tests_properties(viewer_e2e browser_harness PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
-  LABELS browser PROCESSORS 2)
+  LABELS "browser;release-only" PROCESSORS 2)
 
 # Distributed rendering: 1, 2 and 4 ranks through mpiexec, images against the threaded render.
 if(WVOL_WITH_MPI)
