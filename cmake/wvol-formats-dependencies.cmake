@@ -1,8 +1,9 @@
-# What wvol::formats links: zlib, libpng, OpenEXR, niftiio and, when it was built with
-# it, GDCM.
+# What wvol::formats links: zlib, libpng, libjpeg, OpenEXR, niftiio and, when it was
+# built with it, GDCM.
 include(CMakeFindDependencyMacro)
 find_dependency(ZLIB)
 find_dependency(PNG)
+find_dependency(JPEG)
 find_dependency(OpenEXR CONFIG)
 include("${CMAKE_CURRENT_LIST_DIR}/wvol_niftiio.cmake")
 if(NOT WVOL_NIFTIIO_FOUND)

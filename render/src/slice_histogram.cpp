@@ -9,20 +9,6 @@
 namespace wvol::render {
 namespace {
 
-// The lowest finite block_min and highest finite block_max; lo > hi when there is none.
-void header_range(const CompressedVolume& v, double& lo, double& hi) {
-    const Dims g = v.info().block_grid;
-    lo = INFINITY;
-    hi = -INFINITY;
-    for (uint32_t z = 0; z < g.z; ++z)
-        for (uint32_t y = 0; y < g.y; ++y)
-            for (uint32_t x = 0; x < g.x; ++x) {
-                const double a = v.block_min(x, y, z), b = v.block_max(x, y, z);
-                if (std::isfinite(a)) lo = std::min(lo, a);
-                if (std::isfinite(b)) hi = std::max(hi, b);
-            }
-}
-
 // Voxels of the 4-voxel span starting at 4 * c inside an axis of n voxels.
 uint64_t inside(uint32_t c, uint32_t n) { return std::min<uint64_t>(4, uint64_t(n) - 4 * uint64_t(c)); }
 
@@ -78,12 +64,27 @@ Status count_block_layers(const CompressedVolume& v, const Binner& binner, uint6
 
 int64_t histogram_bin(const Histogram& h, double value) { return Binner(h).bin(value); }
 
+ValueInterval header_value_range(const CompressedVolume& v) {
+    const Dims g = v.info().block_grid;
+    double lo = INFINITY, hi = -INFINITY;
+    for (uint32_t z = 0; z < g.z; ++z)
+        for (uint32_t y = 0; y < g.y; ++y)
+            for (uint32_t x = 0; x < g.x; ++x) {
+                const double a = v.block_min(x, y, z), b = v.block_max(x, y, z);
+                if (std::isfinite(a)) lo = std::min(lo, a);
+                if (std::isfinite(b)) hi = std::max(hi, b);
+            }
+    if (lo > hi) lo = hi = 0;
+    return {lo, hi};
+}
+
 Result<Histogram> histogram(const CompressedVolume& v, uint32_t bins, int threads) {
     if (bins == 0 || bins > (1u << 20))
         return Status(ErrorCode::kInvalidArgument, "histogram bins must be 1.." + std::to_string(1u << 20));
     Histogram h;
-    header_range(v, h.lo, h.hi);
-    if (h.lo > h.hi) h.lo = h.hi = 0;
+    const ValueInterval range = header_value_range(v);
+    h.lo = range.lo;
+    h.hi = range.hi;
     h.counts.assign(bins, 0);
     const Binner binner(h);
     // Each thread takes whole block layers with counts of its own, so memory is a layer's

@@ -49,26 +49,11 @@ json named_views(const VolumeInfo& info) {
     return out;
 }
 
-// The decoded value range, from the block headers alone.
-std::pair<double, double> value_range(const CompressedVolume& v) {
-    const Dims g = v.info().block_grid;
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (uint32_t z = 0; z < g.z; ++z)
-        for (uint32_t y = 0; y < g.y; ++y)
-            for (uint32_t x = 0; x < g.x; ++x) {
-                const double a = v.block_min(x, y, z), b = v.block_max(x, y, z);
-                if (std::isfinite(a)) lo = std::min(lo, a);
-                if (std::isfinite(b)) hi = std::max(hi, b);
-            }
-    if (!(lo <= hi)) lo = hi = 0;
-    return {lo, hi};
-}
-
 }  // namespace
 
 json volume_facts(const std::string& path, const CompressedVolume& v) {
     const VolumeInfo& i = v.info();
-    const auto range = value_range(v);
+    const ValueInterval range = render::header_value_range(v);
     json direction = json::array();
     for (double d : i.direction) direction.push_back(d);
     return {{"name", std::filesystem::path(path).filename().string()},
@@ -89,7 +74,7 @@ json volume_facts(const std::string& path, const CompressedVolume& v) {
             {"exact_blocks", i.exact_blocks},
             {"memory_bytes", i.memory_bytes},
             {"scene", render::scene_names(i.scene_description)},
-            {"value_range", {range.first, range.second}},
+            {"value_range", {range.lo, range.hi}},
             {"views", named_views(i)},
             {"slices", slice_facts(i)}};
 }

@@ -115,6 +115,10 @@ struct Histogram {
     std::vector<uint64_t> counts;  // `bins` entries
 };
 
+// The lowest finite block_min and the highest finite block_max over all blocks, from the
+// headers alone (0 and 0 when no block has a finite one): Histogram's range.
+ValueInterval header_value_range(const CompressedVolume& v);
+
 // `bins` is 1 .. 2^20 (else kInvalidArgument). Up to `threads` threads each decode one
 // block layer of cell averages at a time, so memory is a layer's cells (4 per block
 // column) and `bins` counts per thread.
