@@ -3,7 +3,7 @@
 // The page and everything it loads come from this library (no CDN, no network). Frames
 // are rendered from the .wvol on request: under a frame budget, at reduced resolution and
 // with the automatic level of detail while the camera moves (JPEG), at full quality when
-// it stops (PNG, the same bytes `wvol render` writes). Each browser tab has its own camera
+// it stops (PNG, the same pixels `wvol render` writes). Each browser tab has its own camera
 // (renderers are pooled, one per frame in flight); a tab's new frame request cancels the
 // one it has in flight.
 // Slices (axial, coronal, sagittal, in the patient frame) are decoded through random
