@@ -240,3 +240,26 @@ TEST_CASE("viewer: routes answer valid requests") {
 }
 
 }  // TEST_SUITE
+
+TEST_CASE("viewer: a tab's newer request cancels its frame in flight") {
+    viewer::ViewerOptions o;
+    o.max_image_side = 4096;
+    ViewerFixture f(o);
+    // A 4096^2 still takes far longer than the request that overtakes it (the ball renders
+    // 64^2 in about a millisecond); the first must come back superseded, unfinished.
+    const std::string big = ViewerFixture::frame_body("\"width\":4096,\"height\":4096", "still", 10, "tab");
+    RawSocket first(f.port);
+    REQUIRE(first.send(f.post("/api/frame", big)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const auto t0 = std::chrono::steady_clock::now();
+    const RawResponse newer = raw_request(f.port, f.post("/api/frame", ViewerFixture::frame_body("", "still", 11, "tab")));
+    const RawResponse older = first.read(60);
+    CHECK(newer.status == 200);
+    CHECK(older.status == 409);
+    CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5));
+    // Another tab's frame is not cancelled by it.
+    RawSocket other(f.port);
+    REQUIRE(other.send(f.post("/api/frame", ViewerFixture::frame_body("\"width\":512,\"height\":512", "still", 1, "b"))));
+    CHECK(raw_request(f.port, f.post("/api/frame", ViewerFixture::frame_body("", "still", 12, "tab"))).status == 200);
+    CHECK(other.read(60).status == 200);
+}
