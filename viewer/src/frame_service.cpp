@@ -4,6 +4,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdio>
+#include <exception>
 
 #include "wvol/image_io.h"
 
@@ -138,16 +139,20 @@ void FrameService::warm_up(const render::TransferFunction& tf) {
             renderer_back_.notify_all();
             continue;
         }
-        auto r = std::make_unique<render::VolumeRenderer>(*volumes_[v]);
-        render::RenderOptions ro;
-        ro.width = ro.height = 512;
-        ro.threads = threads_;
-        (void)r->render(*camera, tf, ro);
-        {
-            std::lock_guard lock(mutex_);
-            warming_[v] = 0;
+        std::unique_ptr<render::VolumeRenderer> r;
+        try {  // a warm-up that fails (memory) only leaves the first frame cold
+            r = std::make_unique<render::VolumeRenderer>(*volumes_[v]);
+            render::RenderOptions ro;
+            ro.width = ro.height = 512;
+            ro.threads = threads_;
+            (void)r->render(*camera, tf, ro);
+        } catch (const std::exception&) {
+            r.reset();
         }
-        give_back(v, std::move(r));
+        std::lock_guard lock(mutex_);
+        warming_[v] = 0;
+        if (r) idle_renderers_[v].push_back(std::move(r));
+        renderer_back_.notify_all();
     }
 }
 
