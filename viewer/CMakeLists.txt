@@ -36,3 +36,8 @@ target_link_libraries(wvol_viewer PUBLIC wvol_codec PRIVATE wvol_render wvol_for
 target_compile_options(wvol_viewer PRIVATE ${WVOL_WARNINGS})
 # Asio's blocking calls without Boost.System's library, and no deprecated Asio names.
 target_compile_definitions(wvol_viewer PRIVATE BOOST_ASIO_NO_DEPRECATED BOOST_BEAST_USE_STD_STRING_VIEW)
+# Sanitizer builds: the server is glue over the libraries (as the tools are, cli/): at -O0,
+# still under ASan and UBSan, Beast's templates compile in a fraction of -O1's time.
+if(WVOL_SANITIZE)
+  target_compile_options(wvol_viewer PRIVATE -O0)
+endif()

@@ -1,6 +1,6 @@
 #include "guard.h"
 
-#include <boost/asio/ip/address.hpp>
+#include <arpa/inet.h>
 
 #include <cstdio>
 #include <random>
@@ -28,10 +28,10 @@ bool tokens_equal(std::string_view a, std::string_view b) {
 namespace {
 
 bool is_ip_literal(std::string_view name) {
-    if (name.size() > 2 && name.front() == '[' && name.back() == ']') name = name.substr(1, name.size() - 2);
-    boost::system::error_code ec;
-    boost::asio::ip::make_address(std::string(name), ec);
-    return !ec;
+    const bool bracketed = name.size() > 2 && name.front() == '[' && name.back() == ']';
+    const std::string text(bracketed ? name.substr(1, name.size() - 2) : name);
+    unsigned char address[16];
+    return bracketed ? inet_pton(AF_INET6, text.c_str(), address) == 1 : inet_pton(AF_INET, text.c_str(), address) == 1;
 }
 
 }  // namespace
