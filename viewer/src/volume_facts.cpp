@@ -1,7 +1,4 @@
-#include <algorithm>
-#include <cmath>
 #include <filesystem>
-#include <limits>
 
 #include "viewer_impl.h"
 #include "wvol/scene.h"
@@ -37,14 +34,14 @@ json slice_facts(const VolumeInfo& info) {
 json named_views(const VolumeInfo& info) {
     json out = json::object();
     for (const char* name : {"front", "back", "left", "right", "top", "bottom"}) {
+        // The perspective camera carries the orthographic half height of the same framing.
         auto c = render::camera_view(info, name, 30, false);
-        auto o = render::camera_view(info, name, 30, true);
-        if (!c.ok() || !o.ok()) continue;
+        if (!c.ok()) continue;
         out[name] = {{"eye", {c->eye.x, c->eye.y, c->eye.z}},
                      {"at", {c->at.x, c->at.y, c->at.z}},
                      {"up", {c->up.x, c->up.y, c->up.z}},
                      {"fov", c->fov_deg},
-                     {"scale", o->ortho_half_height}};
+                     {"scale", c->ortho_half_height}};
     }
     return out;
 }
