@@ -10,9 +10,10 @@ all: build
 
 # Open MPI is part of the core set: `wvol render` runs under mpirun, and ctest checks it.
 # zfp, zstd, gnuplot and VTK too: ctest runs the peers, the benchmarks and the charts.
-# Chromium: ctest drives `wvol view` through a headless browser.
+# Chromium: ctest drives `wvol view` through a headless browser. pybind11 and pytest: the
+# Python module and its tests; ParaView: its reader's test.
 deps:
-	@scripts/install-deps.sh core mpi interop bench browser
+	@scripts/install-deps.sh core mpi interop bench browser python paraview
 
 $(BUILD)/CMakeCache.txt: | deps
 	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) > $(BUILD).configure.log 2>&1 || { cat $(BUILD).configure.log; exit 1; }

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages a task needs, and nothing when all are there.
-# Usage: scripts/install-deps.sh [core|bench|mpi|fuzz|vtk|interop|browser|all]...   (default: core)
+# Usage: scripts/install-deps.sh [core|bench|mpi|fuzz|vtk|interop|browser|python|paraview|pybench|all]...
+#        (default: core)
 set -euo pipefail
 
 declare -A GROUPS_=(
@@ -10,6 +11,12 @@ declare -A GROUPS_=(
   [fuzz]="clang libclang-rt-dev"
   [vtk]="python3-vtk9 xvfb"
   [browser]="chromium python3-numpy"
+  # The Python module and its tests (pybind11, pytest; nibabel and pydicom for the examples).
+  [python]="pybind11-dev python3-dev python3-numpy python3-pytest python3-nibabel python3-pydicom python3-imageio python3-pil"
+  # The ParaView reader's test: pvpython, rendering offscreen under Xvfb.
+  [paraview]="paraview python3-paraview xvfb xauth"
+  # The Python peers of `make bench-python`: h5py with hdf5plugin's filters, zarr, zfpy.
+  [pybench]="python3-h5py python3-hdf5plugin python3-zarr python3-numcodecs python3-zfpy"
   [interop]="python3-numpy python3-nibabel python3-pydicom python3-gdcm libgdcm-tools python3-vtk9 python3-zstandard python3-xxhash"
 )
 
