@@ -1,4 +1,5 @@
 // wvol.Volume: an open .wvol file as a read-only numpy-like array in (z, y, x) order.
+#include <chrono>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -145,6 +146,28 @@ py::object getitem(const Volume& v, py::handle key) {
     return out;
 }
 
+// For the benchmark of Python's overhead: the seconds each of `repeats` reads of `key`
+// take inside C++ (the codec's part of v[key], the output allocated once, no Python).
+std::vector<double> time_selection(const Volume& v, py::handle key, int repeats) {
+    const Dims d = level_dims(v);
+    const uint32_t shape[3] = {d.z, d.y, d.x};
+    const Selection sel = parse_key(key, shape);
+    const bool one = sel.axis[0].drop && sel.axis[1].drop && sel.axis[2].drop;
+    std::vector<uint8_t> out(sel.count() * voxel_size(v.file->info().type));
+    std::vector<double> seconds;
+    py::gil_scoped_release release;
+    volatile double sink = 0;
+    for (int r = 0; r < repeats; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        if (one)
+            sink = sink + v.file->voxel(sel.axis[2].index[0], sel.axis[1].index[0], sel.axis[0].index[0], v.level);
+        else
+            check(read_selection(*v.file, v.level, sel, out.data(), v.threads), v.path);
+        seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    return seconds;
+}
+
 py::array_t<float> block_ranges(const Volume& v, bool max) {
     const Dims g = v.file->info().block_grid;
     py::array_t<float> out({py::ssize_t(g.z), py::ssize_t(g.y), py::ssize_t(g.x)});
@@ -261,6 +284,7 @@ void bind_volume(py::module_& m) {
             py::arg("dtype") = py::none(), py::arg("copy") = py::none())
         .def("__repr__", &repr);
 
+    m.def("_time_selection", &time_selection, py::arg("volume"), py::arg("key"), py::arg("repeats"));
     m.def("open", &open_volume, py::arg("path"), py::arg("threads") = 0, py::arg("cell_ranges") = false,
           "Opens a .wvol file (read into memory, every checksum verified). `cell_ranges` adds per-cell "
           "min-max (one decode pass at open) for rendering with finer culling.");
