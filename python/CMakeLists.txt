@@ -20,3 +20,29 @@ set(WVOL_PYTHON_SITE ${WVOL_PYTHON_SITE_DEFAULT} CACHE PATH "Where `make install
 install(TARGETS _wvol LIBRARY DESTINATION ${WVOL_PYTHON_SITE}/wvol)
 install(FILES wvol/__init__.py DESTINATION ${WVOL_PYTHON_SITE}/wvol)
 install(FILES paraview/wvol_reader.py DESTINATION ${CMAKE_INSTALL_DATADIR}/wvol/paraview)
+
+if(WVOL_BUILD_TESTS)
+  # The tests import the package from the build tree and find the tools and the data by
+  # these variables.
+  set(WVOL_PYTHON_TEST_ENV
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+    "WVOL_TOOL=$<TARGET_FILE:wvol>"
+    "WVOL_DATA_DIR=${WVOL_DATA_DIR}"
+    "WVOL_VHM_HEAD_WVOL=${PROJECT_BINARY_DIR}/python/vhm_head_keep7.wvol")
+  # vhm_head at keep 7, encoded once for every test that reads a real file; without the
+  # data it writes nothing, says so, and the tests that need it skip (77).
+  add_test(NAME python_fixture_vhm_head
+    COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:wvol> -DINPUT=${WVOL_DATA_DIR}/vhm_head.nhdr
+            -DOUTPUT=${PROJECT_BINARY_DIR}/python/vhm_head_keep7.wvol -P ${CMAKE_CURRENT_SOURCE_DIR}/encode_fixture.cmake)
+  set_tests_properties(python_fixture_vhm_head PROPERTIES FIXTURES_SETUP wvol_python_vhm_head)
+
+  # pytest: the API on generated volumes (python_api), and on vhm_head (python_data, 77
+  # without it). 77 too where pytest is not installed.
+  foreach(part api data)
+    add_test(NAME python_${part}
+      COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/run.py ${part}
+      WORKING_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+    set_tests_properties(python_${part} PROPERTIES ENVIRONMENT "${WVOL_PYTHON_TEST_ENV}" SKIP_RETURN_CODE 77
+      FIXTURES_REQUIRED wvol_python_vhm_head LABELS python TIMEOUT 300)
+  endforeach()
+endif()
