@@ -89,7 +89,7 @@ py::dict encode_array(py::handle array, const std::string& path, double keep, bo
     opt.spend_on_visible = spend_on_visible;
     if (!scene.empty()) {
         std::vector<render::TransferFunction> tfs;
-        for (const std::string& s : scene) tfs.push_back(take(render::resolve_transfer_function(s), "scene"));
+        for (const std::string& s : scene) tfs.push_back(take(render::resolve_transfer_function(s), s));
         opt.scene = render::make_scene(tfs);
     }
     Result<Encoded> r = [&] {

@@ -91,6 +91,7 @@ Selection parse_key(py::handle key, const uint32_t shape[3]) {
             if (++arrays > 1)
                 index_error("wvol.Volume takes at most one index array; index the result for more");
             sel.axis[axis] = from_sequence(item, shape[axis], axis);
+            sel.array_axis = axis;
             ++axis;
         } else {
             index_error("only integers, slices (`:`), ellipsis (`...`) and integer arrays are valid indices");

@@ -58,7 +58,7 @@ render::Camera named_camera(const Volume& v, py::handle view, double fov, bool o
 py::array_t<uint8_t> render_volume(const Volume& v, const std::string& tf_arg, const std::string& tf_name,
                                    uint32_t width, uint32_t height, py::dict camera_fields, int lod, double lod_error,
                                    double step, int threads) {
-    const render::TransferFunction tf = take(render::resolve_transfer_function(tf_arg, tf_name), "tf");
+    const render::TransferFunction tf = take(render::resolve_transfer_function(tf_arg, tf_name), tf_arg);
     if (auto warning = render::scene_warning(*v.file, tf))
         PyErr_WarnEx(PyExc_UserWarning, (v.path + ": " + *warning).c_str(), 1);
     const render::Camera camera = camera_of(camera_fields);

@@ -77,6 +77,17 @@ bool Selection::is_box() const {
     return true;
 }
 
+int Selection::array_result_axis() const {
+    int place = 0, first = 3, last = -1;
+    for (int a = 0; a < 3; ++a) {
+        if (a == array_axis || axis[a].drop) first = std::min(first, a), last = std::max(last, a);
+        if (a < array_axis && !axis[a].drop) ++place;
+    }
+    for (int a = first; a <= last; ++a)
+        if (a != array_axis && !axis[a].drop) return 0;  // a slice between: numpy moves it first
+    return place;
+}
+
 Status read_selection(const CompressedVolume& volume, int level, const Selection& sel, void* out, int threads) {
     const size_t vsize = voxel_size(volume.info().type);
     if (sel.count() == 0) return Status::Ok();

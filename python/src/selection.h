@@ -19,9 +19,14 @@ struct AxisSelection {
 // A selection over the volume's axes in numpy order: [0] is z, [1] y, [2] x.
 struct Selection {
     AxisSelection axis[3];
+    // The axis an index array picks along (-1: none). numpy puts that axis of the result
+    // first when integers stand apart from it, with a slice between (a[2, :, [0, 1]]).
+    int array_axis = -1;
     uint64_t count() const {
         return uint64_t(axis[0].index.size()) * axis[1].index.size() * axis[2].index.size();
     }
+    // Where the array's axis goes in the result: its place among the kept axes, or 0.
+    int array_result_axis() const;
     // Every axis one ascending run with step 1: a box the codec decodes straight into the output.
     bool is_box() const;
 };

@@ -143,6 +143,12 @@ py::object getitem(const Volume& v, py::handle key) {
         s = read_selection(*v.file, v.level, sel, data, v.threads);
     }
     check(s, v.path);
+    if (sel.array_axis >= 0) {
+        int from = 0;
+        for (int a = 0; a < sel.array_axis; ++a) from += sel.axis[a].drop ? 0 : 1;
+        const int to = sel.array_result_axis();
+        if (from != to) return py::module_::import("numpy").attr("moveaxis")(out, from, to);
+    }
     return out;
 }
 
