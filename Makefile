@@ -4,7 +4,7 @@ BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 DATA ?=
 
-.PHONY: all deps build build-sanitize test test-sanitize test-tsan fuzz demo testvectors bench charts clean
+.PHONY: all deps build build-sanitize test test-sanitize test-tsan fuzz demo install testvectors bench charts clean
 
 all: build
 
@@ -63,6 +63,12 @@ fuzz: build-sanitize
 # The main job on the built-in phantom (or DATA=path/to/volume.nhdr).
 demo: build
 	@scripts/demo.sh $(BUILD) $(DATA)
+
+# The tools, the libraries and their CMake package under PREFIX (default /usr/local), and
+# the Python package where Debian's /usr/bin/python3 imports it (python/CMakeLists.txt).
+PREFIX ?= /usr/local
+install: build
+	@cmake --install $(BUILD) --prefix $(PREFIX)
 
 # Regenerates the golden .wvol files and must-fail inputs.
 testvectors: build
