@@ -46,3 +46,12 @@ if(WVOL_BUILD_TESTS)
       FIXTURES_REQUIRED wvol_python_vhm_head LABELS python TIMEOUT 300)
   endforeach()
 endif()
+
+# --- paraview_reader: the ParaView plugin (paraview/wvol_reader.py) read headless in
+# pvpython under xvfb-run; 77 without pvpython, xvfb-run or the vhm_head fixture.
+if(WVOL_BUILD_TESTS)
+  add_test(NAME paraview_reader
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/paraview/run_test.sh ${CMAKE_CURRENT_SOURCE_DIR}/paraview/test_reader.py)
+  set_tests_properties(paraview_reader PROPERTIES ENVIRONMENT "${WVOL_PYTHON_TEST_ENV}" SKIP_RETURN_CODE 77
+    FIXTURES_REQUIRED wvol_python_vhm_head LABELS "python;release-only" TIMEOUT 300)
+endif()
