@@ -9,7 +9,7 @@ declare -A GROUPS_=(
   [bench]="zstd libzfp-dev gnuplot-nox"
   [mpi]="libopenmpi-dev openmpi-bin"
   [fuzz]="clang libclang-rt-dev"
-  [vtk]="python3-vtk9 xvfb"
+  [vtk]="python3-paraview xvfb"
   [browser]="chromium python3-numpy"
   # The Python module and its tests (pybind11, pytest; nibabel and pydicom for the examples).
   [python]="pybind11-dev python3-dev python3-numpy python3-pytest python3-nibabel python3-pydicom python3-imageio python3-pil"
@@ -17,7 +17,7 @@ declare -A GROUPS_=(
   [paraview]="paraview python3-paraview xvfb xauth"
   # The Python peers of `make bench-python`: h5py with hdf5plugin's filters, zarr, zfpy.
   [pybench]="python3-h5py python3-hdf5plugin python3-zarr python3-numcodecs python3-zfpy"
-  [interop]="python3-numpy python3-nibabel python3-pydicom python3-gdcm libgdcm-tools python3-vtk9 python3-zstandard python3-xxhash"
+  [interop]="python3-numpy python3-nibabel python3-pydicom python3-gdcm libgdcm-tools python3-paraview python3-zstandard python3-xxhash"
 )
 
 want=()
