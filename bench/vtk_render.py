@@ -8,8 +8,10 @@ Usage:
       [--view front|back|left|right|top|bottom] [--width 512] [--height 1024] [--threads 2]
       [--frames 15] [--sample-distance 1] [--fov 30] [--fit vertical|narrower]
       [--eye X,Y,Z --at X,Y,Z --up X,Y,Z] [--out IMAGE.png] [-f]
-Needs python3-vtk9 and, with an X11 build of VTK (Debian's), xvfb: the script re-runs itself
-under `xvfb-run -a` when DISPLAY is unset (scripts/install-deps.sh vtk installs both).
+Needs VTK (on Debian 12 python3-paraview's VTK 9.2: it conflicts with python3-vtk9, and
+ParaView's reader test needs it) and, with an X11 build (Debian's), xvfb: the script
+re-runs itself under `xvfb-run -a` when DISPLAY is unset (scripts/install-deps.sh vtk
+installs both).
 
 World space: millimetres, voxel (i, j, k) at (i*sx, j*sy, k*sz); the VTK image's origin is
 forced to 0 whatever the header says. Axes are read as DICOM LPS: +x patient's left, +y

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Interop with VTK (python3-vtk9): MetaImage and NRRD written by wvol-decode read by VTK's
-readers, and MetaImage written by vtkMetaImageWriter read by wvol-encode.
+"""Interop with VTK (on Debian 12, python3-paraview's VTK 9.2): MetaImage and NRRD written
+by wvol-decode read by VTK's readers, and MetaImage written by vtkMetaImageWriter read by
+wvol-encode.
 
 Usage: vtk.py TOOLDIR DATADIR. Exits 0 on pass, 1 on a difference (printed), 77 when
 vtk, numpy or a data file is missing. VTK 9.1's MetaImage reader ignores TransformMatrix,
