@@ -7,9 +7,11 @@ target_link_libraries(_wvol PRIVATE wvol_codec wvol_formats wvol_render wvol_eva
 target_compile_options(_wvol PRIVATE ${WVOL_WARNINGS} -Wno-shadow)
 set(WVOL_PYTHON_PACKAGE ${PROJECT_BINARY_DIR}/python/wvol)
 set_target_properties(_wvol PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${WVOL_PYTHON_PACKAGE})
-add_custom_command(TARGET _wvol POST_BUILD
-  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/wvol/__init__.py
-          ${WVOL_PYTHON_PACKAGE}/__init__.py VERBATIM)
+add_custom_command(OUTPUT ${WVOL_PYTHON_PACKAGE}/__init__.py
+  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/wvol/__init__.py ${WVOL_PYTHON_PACKAGE}/__init__.py
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/wvol/__init__.py VERBATIM)
+add_custom_target(wvol_python_package ALL DEPENDS ${WVOL_PYTHON_PACKAGE}/__init__.py)
+add_dependencies(_wvol wvol_python_package)
 
 # `make install`: the package where Debian's /usr/bin/python3 finds it (its default
 # scheme: /usr/local/lib/python3.X/dist-packages), or WVOL_PYTHON_SITE; the ParaView

@@ -1,5 +1,6 @@
 // wvol.encode from numpy arrays, and wvol.metrics (the evaluation library's figures).
 #include <cmath>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -77,6 +78,10 @@ py::dict encode_array(py::handle array, const std::string& path, double keep, bo
                       const std::vector<double>& spacing, const std::vector<double>& origin,
                       const std::vector<double>& direction, const std::vector<std::string>& scene,
                       bool spend_on_visible, int threads, int zstd_level, bool overwrite) {
+    // Refused before the work (write_file_atomic refuses it again, race-free), and in
+    // Python's words rather than the tools' (-f).
+    if (!overwrite && std::filesystem::exists(path))
+        raise(Status(ErrorCode::kIo, "already exists (pass overwrite=True to replace it)"), path);
     VoxelType type;
     py::array a = as_volume_array(array, "the array", type);
     VolumeView view = view_of(a, type);

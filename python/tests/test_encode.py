@@ -99,7 +99,7 @@ def test_existing_file_needs_overwrite(tmp_path):
     a = smooth_volume((16, 16, 16), np.uint8)
     path = str(tmp_path / "o.wvol")
     wvol.encode(a, path)
-    with pytest.raises(wvol.Error, match="already exists") as e:
+    with pytest.raises(wvol.Error, match="already exists .pass overwrite=True") as e:
         wvol.encode(a, path)
     assert e.value.code == "io"
     wvol.encode(a + 1, path, overwrite=True, lossless=True)

@@ -1,5 +1,6 @@
 """wvol.Volume's attributes, geometry, levels, block ranges, histogram and concurrency."""
 import math
+import subprocess
 import sys
 import threading
 import time
@@ -160,3 +161,17 @@ def test_decoding_releases_the_gil(tmp_path):
         sys.setswitchinterval(interval)
     assert decode_s > 0.01, "the volume decodes too fast for this test to tell"
     assert spins > 0.5 * rate * decode_s, (spins, rate, decode_s)
+
+
+def test_default_placement_is_the_files_default(tool, tmp_path):
+    """No direction given: array axes (z, y, x) lie along LPS (z, y, x), as in a file the
+    CLI writes without geometry, so a round trip through Python keeps the affine."""
+    nhdr, cli = tmp_path / "p.nhdr", tmp_path / "cli.wvol"
+    subprocess.run([tool, "phantom", "--size", "24", "-o", str(nhdr), "-q"], check=True)
+    subprocess.run([tool, "encode", str(nhdr), "-o", str(cli), "-q"], check=True)
+    v = wvol.open(str(cli))
+    assert np.array_equal(v.direction, np.eye(3)[:, ::-1])
+    again = tmp_path / "py.wvol"
+    wvol.encode(np.asarray(v), str(again), spacing=v.spacing, origin=v.origin)
+    assert np.allclose(wvol.open(str(again)).affine, v.affine)
+    assert np.array_equal(wvol.open(str(again)).direction, v.direction)

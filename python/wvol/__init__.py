@@ -45,16 +45,17 @@ def encode(array, path, keep=7.0, lossless=False, spacing=(1.0, 1.0, 1.0), origi
     the percentage of detail coefficients kept (0 < keep <= 100); `lossless` keeps every
     voxel bit for bit instead. Geometry: `spacing` per array axis (z, y, x) in mm, `origin`
     the LPS position of array[0, 0, 0], `direction` a 3x3 matrix whose column a is the LPS
-    direction of array axis a; or `affine`, nibabel's 4x4 (z, y, x, 1) -> RAS, in their
-    place. `scene` names the transfer functions (presets or files) the file will be shown
+    direction of array axis a (default: z superior, y posterior, x to the patient's left,
+    the anti-diagonal [[0, 0, 1], [0, 1, 0], [1, 0, 0]], which a file without geometry
+    reports); or `affine`, nibabel's 4x4 (z, y, x, 1) -> RAS, in their place. `scene` names the transfer functions (presets or files) the file will be shown
     with: blocks none of them can show keep only their averages. The file is written
     atomically and an existing one is refused unless `overwrite`. Returns the encoder's
     figures (ratio, rmse, psnr_db, seconds, ...).
     """
     if affine is not None:
         spacing, origin, direction = _geometry_from_affine(affine)
-    if direction is None:
-        direction = _np.eye(3)
+    if direction is None:  # the file's default placement: array axes z, y, x along LPS z, y, x
+        direction = _np.eye(3)[:, ::-1]
     direction = _np.asarray(direction, dtype=float)
     if direction.shape != (3, 3):
         raise ValueError("direction must be a 3x3 matrix")
