@@ -46,3 +46,11 @@ if(WVOL_BUILD_TESTS)
       FIXTURES_REQUIRED wvol_python_vhm_head LABELS python TIMEOUT 300)
   endforeach()
 endif()
+
+# --- python_examples: every script of python/examples run on small generated inputs by
+# examples/test_examples.py (77, a skip, where nibabel, pydicom or imageio is missing).
+if(WVOL_BUILD_TESTS)
+  add_test(NAME python_examples COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/examples/test_examples.py)
+  set_tests_properties(python_examples PROPERTIES ENVIRONMENT "${WVOL_PYTHON_TEST_ENV}" SKIP_RETURN_CODE 77
+    LABELS python TIMEOUT 300)
+endif()
