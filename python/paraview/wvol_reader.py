@@ -42,7 +42,7 @@ wvol's: DICOM LPS, mm. The direction matrix (vtkImageData has one since VTK 9.0;
 VTK drops it) is always set, identity too, so a reused output never keeps a stale one;
 filters and views that ignore it show the volume axis-aligned.
 
-Only the requested UPDATE_EXTENT is decoded (wvol decodes just the 16^3 cells it
+Only the requested UPDATE_EXTENT is decoded (wvol decodes just the 4^3 cells it
 covers), so slices and sub-extents through the pipeline stay cheap.
 """
 
