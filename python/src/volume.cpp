@@ -107,10 +107,11 @@ py::array decode_all(const Volume& v) {
     py::array out(dtype_of(v.file->info().type), {py::ssize_t(d.z), py::ssize_t(d.y), py::ssize_t(d.x)});
     void* data = out.mutable_data();
     const size_t bytes = size_t(out.nbytes());
+    const int threads = v.threads;  // read with the GIL: another thread may set it
     Status s;
     {
         py::gil_scoped_release release;
-        s = v.file->decode(data, bytes, v.threads, v.level);
+        s = v.file->decode(data, bytes, threads, v.level);
     }
     check(s, v.path);
     return out;
@@ -137,10 +138,11 @@ py::object getitem(const Volume& v, py::handle key) {
     }
     py::array out(dtype_of(v.file->info().type), out_shape);
     void* data = out.mutable_data();
+    const int threads = v.threads;
     Status s;
     {
         py::gil_scoped_release release;
-        s = read_selection(*v.file, v.level, sel, data, v.threads);
+        s = read_selection(*v.file, v.level, sel, data, threads);
     }
     check(s, v.path);
     if (sel.array_axis >= 0) {
@@ -161,6 +163,7 @@ std::vector<double> time_selection(const Volume& v, py::handle key, int repeats)
     const bool one = sel.axis[0].drop && sel.axis[1].drop && sel.axis[2].drop;
     std::vector<uint8_t> out(sel.count() * voxel_size(v.file->info().type));
     std::vector<double> seconds;
+    const int threads = v.threads;
     py::gil_scoped_release release;
     volatile double sink = 0;
     for (int r = 0; r < repeats; ++r) {
@@ -168,7 +171,7 @@ std::vector<double> time_selection(const Volume& v, py::handle key, int repeats)
         if (one)
             sink = sink + v.file->voxel(sel.axis[2].index[0], sel.axis[1].index[0], sel.axis[0].index[0], v.level);
         else
-            check(read_selection(*v.file, v.level, sel, out.data(), v.threads), v.path);
+            check(read_selection(*v.file, v.level, sel, out.data(), threads), v.path);
         seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     return seconds;
@@ -186,10 +189,11 @@ py::array_t<float> block_ranges(const Volume& v, bool max) {
 
 py::tuple histogram_of(const Volume& v, uint32_t bins) {
     render::Histogram h;
+    const int threads = resolve_threads(v.threads);
     Status s;
     {
         py::gil_scoped_release release;
-        auto r = render::histogram(*v.file, bins, resolve_threads(v.threads));
+        auto r = render::histogram(*v.file, bins, threads);
         if (r.ok()) h = std::move(r).value(); else s = r.status();
     }
     check(s, v.path);
