@@ -154,3 +154,25 @@ def test_bad_paths_and_files(tmp_path, encoded):
         assert str(path) in str(e.value)
     with pytest.raises(wvol.Error):
         wvol.encode(np.zeros((8, 8, 8), np.int16), str(tmp_path / "no_such_dir" / "x.wvol"))
+
+
+def test_corrupted_files_raise_and_never_crash(tmp_path, encoded):
+    """Bytes flipped all over a file: every open either fails with wvol.Error or gives a
+    volume that decodes (checksums catch nearly all); the interpreter survives each."""
+    good = bytearray(file_bytes(encoded[("float32", "lossy")][1]))
+    rng = np.random.default_rng(11)
+    failures = 0
+    for n in range(150):
+        bad = bytearray(good)
+        for at in rng.integers(0, len(bad), 1 + n % 3):
+            bad[at] ^= 1 << int(rng.integers(0, 8))
+        path = tmp_path / f"c{n}.wvol"
+        path.write_bytes(bytes(bad[: len(bad) - int(rng.integers(0, 2)) * int(rng.integers(1, 64))]))
+        try:
+            v = wvol.open(str(path))
+            np.asarray(v)
+            v[::3, 5]
+        except wvol.Error as e:
+            assert str(path) in str(e) and e.code
+            failures += 1
+    assert failures > 100
