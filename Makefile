@@ -4,7 +4,7 @@ BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 DATA ?=
 
-.PHONY: all deps build build-sanitize test test-sanitize test-tsan fuzz demo testvectors bench charts clean
+.PHONY: all deps build build-sanitize test test-sanitize test-tsan fuzz demo testvectors bench bench-python charts clean
 
 all: build
 
@@ -74,6 +74,18 @@ bench: build
 	@cmake -S . -B $(BUILD) > /dev/null && cmake --build $(BUILD) -j$(JOBS) -- --no-print-directory
 	@bench/codec.sh $(BUILD)
 	@bench/access.sh $(BUILD)
+
+# Python slicing: the wvol module against a numpy memmap, h5py (hdf5plugin filters), zarr and
+# zfpy on vhm_head and a 1024³ phantom, into bench/results/python-access.{md,json} (about 15
+# minutes from nothing; work files in PYBENCH_WORK, reused by the next run). PYBENCH_ARGS
+# passes options, e.g. PYBENCH_ARGS='--datasets vhm_head' for a run of a few minutes.
+PYBENCH_WORK ?= /tmp/wvol-pybench
+PYBENCH_ARGS ?=
+bench-python:
+	@scripts/install-deps.sh python pybench
+	@$(MAKE) --no-print-directory build
+	@PYTHONPATH=$(BUILD)/python WVOL_TOOL=$(BUILD)/cli/wvol /usr/bin/python3 bench/python_access.py \
+	  --work $(PYBENCH_WORK) $(PYBENCH_ARGS)
 
 # wvol beside zfp and zstd on the real volumes: bench/charts/results-NAME.{csv,json} and
 # the charts rd-, speed- and maxerr-NAME.{png,svg}, per dataset (REPEAT runs each); and
