@@ -16,7 +16,7 @@ declare -A GROUPS_=(
   # The ParaView reader's test: pvpython, rendering offscreen under Xvfb.
   [paraview]="paraview python3-paraview xvfb xauth"
   # The Python peers of `make bench-python`: h5py with hdf5plugin's filters, zarr, zfpy.
-  [pybench]="python3-h5py python3-hdf5plugin python3-zarr python3-numcodecs python3-zfpy"
+  [pybench]="python3-h5py python3-hdf5plugin hdf5-filter-plugin-zfp-serial hdf5-filter-plugin-blosc-serial python3-zarr python3-numcodecs python3-zfpy"
   [interop]="python3-numpy python3-nibabel python3-pydicom python3-gdcm libgdcm-tools python3-paraview python3-zstandard python3-xxhash"
 )
 
