@@ -8,6 +8,7 @@ Usage: harness_selftest.py WVOL. Exit 0 pass, 1 failure, 77 when Chromium is mis
 will not start headless.
 """
 import base64
+import concurrent.futures
 import os
 import random
 import shlex
@@ -151,21 +152,29 @@ def browser_checks():
     check(browser.proc.poll() is not None, "close() ends the browser")
 
 
-def mock_runs(wvol):
+def mock_run(wvol, fault):
     e2e = os.path.join(HERE, "viewer_e2e.py")
     mock = os.path.join(HERE, "mock_viewer.py")
-    for fault, expect in ((None, None), ("psnr", "PSNR"), ("orbit", "orbiting"),
-                          ("blank-slice", "#slice-sagittal is blank"), ("exit", "exited 3 on SIGINT")):
-        server = [sys.executable, mock, *(["--fault", fault] if fault else []), wvol]
-        r = subprocess.run([sys.executable, e2e, wvol, "--phantom-size", "64", "--size", "384",
-                            "--server-cmd", shlex.join(server), "--timeout", "150"],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=200)
-        out = r.stdout.decode("utf-8", "replace")
+    server = [sys.executable, mock, *(["--fault", fault] if fault else []), wvol]
+    r = subprocess.run([sys.executable, e2e, wvol, "--phantom-size", "64", "--size", "384",
+                        "--server-cmd", shlex.join(server), "--timeout", "150"],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=200)
+    return r.returncode, r.stdout.decode("utf-8", "replace")
+
+
+def mock_runs(wvol):
+    # Two at a time: each run waits on its browser and server more than it computes, and
+    # ctest gives this test both cores (20 s one after another, 13 s in pairs).
+    cases = ((None, None), ("psnr", "PSNR"), ("orbit", "orbiting"),
+             ("blank-slice", "#slice-sagittal is blank"), ("exit", "exited 3 on SIGINT"))
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(lambda case: mock_run(wvol, case[0]), cases))
+    for (fault, expect), (returncode, out) in zip(cases, results):
         if fault is None:
-            check(r.returncode == 0, "viewer_e2e.py passes against the mock viewer")
+            check(returncode == 0, "viewer_e2e.py passes against the mock viewer")
         else:
-            check(r.returncode == 1 and expect in out, f"viewer_e2e.py fails on the mock's '{fault}' fault")
-        if (r.returncode == 0) != (fault is None) or (fault and expect not in out):
+            check(returncode == 1 and expect in out, f"viewer_e2e.py fails on the mock's '{fault}' fault")
+        if (returncode == 0) != (fault is None) or (fault and expect not in out):
             print("    " + out.strip().replace("\n", "\n    "))
 
 
