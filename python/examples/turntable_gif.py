@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A turntable GIF: the volume ray-cast by wvol.render from a circle of azimuths.
+"""A turntable GIF: the volume ray-cast by a wvol.Renderer from a circle of azimuths.
 
     /usr/bin/python3 turntable_gif.py head.wvol head.gif [--frames 36] [--size 256] [--tf skin]
 
@@ -44,16 +44,16 @@ def main(argv=None):
     lod = None if args.lod is None else args.lod if args.lod == "auto" else int(args.lod)
 
     try:
-        v = wvol.open(args.input)
+        v = wvol.open(args.input, cell_ranges=True)  # finer culling: faster frames
     except wvol.Error as e:
         print(f"turntable_gif: {e}", file=sys.stderr)
         return 1
+    renderer = wvol.Renderer(v)  # keeps the octree and scratch memory from frame to frame
     frames, seconds = [], []
     for f in range(args.frames):
         azimuth = 360.0 * f / args.frames
         t0 = time.perf_counter()
-        rgba = wvol.render(v, tf=args.tf, size=(args.size, args.size), view=(azimuth, args.elevation),
-                           lod=lod)
+        rgba = renderer.render(tf=args.tf, size=(args.size, args.size), view=(azimuth, args.elevation), lod=lod)
         seconds.append(time.perf_counter() - t0)
         frames.append(over_black(rgba))
     imageio.mimsave(args.output, frames, duration=gif_duration(1.0 / args.fps), loop=0)

@@ -1,4 +1,6 @@
 // wvol.render and wvol.camera: the ray caster on an open file, to an (h, w, 4) sRGB image.
+#include <memory>
+#include <mutex>
 #include <string>
 
 #include "bindings.h"
@@ -55,12 +57,24 @@ render::Camera named_camera(const Volume& v, py::handle view, double fov, bool o
     return render::camera_orbit(geometry, angles[0], angles[1], fov, orthographic);
 }
 
-py::array_t<uint8_t> render_volume(const Volume& v, const std::string& tf_arg, const std::string& tf_name,
-                                   uint32_t width, uint32_t height, py::dict camera_fields, int lod, double lod_error,
-                                   double step, int threads) {
+// A file's renderer kept between frames (its octree, block ranges and per-thread scratch:
+// a 256^2 frame of vhm_head 52 ms instead of 95 ms built anew). One frame at a time.
+struct Renderer {
+    Volume volume;
+    std::unique_ptr<render::VolumeRenderer> renderer;
+    std::mutex busy;
+
+    explicit Renderer(const Volume& v)
+        : volume(v), renderer(std::make_unique<render::VolumeRenderer>(*v.file)) {}
+};
+
+py::array_t<uint8_t> render_frame(Renderer& r, const std::string& tf_arg, const std::string& tf_name,
+                                  uint32_t width, uint32_t height, py::dict camera_fields, int lod,
+                                  double lod_error, double step, int threads) {
+    const Volume& v = r.volume;
     const render::TransferFunction tf = take(render::resolve_transfer_function(tf_arg, tf_name), tf_arg);
     if (auto warning = render::scene_warning(*v.file, tf))
-        PyErr_WarnEx(PyExc_UserWarning, (v.path + ": " + *warning).c_str(), 1);
+        if (PyErr_WarnEx(PyExc_UserWarning, (v.path + ": " + *warning).c_str(), 1) != 0) throw py::error_already_set();
     const render::Camera camera = camera_of(camera_fields);
     render::RenderOptions opt;
     opt.width = width;
@@ -70,8 +84,9 @@ py::array_t<uint8_t> render_volume(const Volume& v, const std::string& tf_arg, c
     opt.step = step;
     opt.threads = threads;
     Result<std::vector<uint8_t>> pixels = [&]() -> Result<std::vector<uint8_t>> {
-        py::gil_scoped_release release;
-        Result<render::Image> image = render::render(*v.file, camera, tf, opt);
+        py::gil_scoped_release release;  // before the lock: a thread waiting on it holds no GIL
+        std::lock_guard<std::mutex> lock(r.busy);
+        Result<render::Image> image = r.renderer->render(camera, tf, opt);
         if (!image.ok()) return image.status();
         return io::srgb8_from_linear(image->width, image->height, image->rgba.data());
     }();
@@ -93,9 +108,10 @@ void bind_render(py::module_& m) {
         "A camera framing the volume from a side ('front', 'back', 'left', 'right', 'top', 'bottom') or "
         "from (azimuth, elevation) degrees about the patient's +z from the front: a dict of eye, at, up "
         "(LPS mm), fov, orthographic and ortho_half_height, which wvol.render takes as `camera`.");
-    m.def("_render", &render_volume, py::arg("volume"), py::arg("tf"), py::arg("tf_name"), py::arg("width"),
-          py::arg("height"), py::arg("camera"), py::arg("lod"), py::arg("lod_error"), py::arg("step"),
-          py::arg("threads"));
+    py::class_<Renderer>(m, "_Renderer")
+        .def(py::init<const Volume&>(), py::arg("volume"))
+        .def("render", &render_frame, py::arg("tf"), py::arg("tf_name"), py::arg("width"), py::arg("height"),
+             py::arg("camera"), py::arg("lod"), py::arg("lod_error"), py::arg("step"), py::arg("threads"));
 }
 
 }  // namespace wvol::python

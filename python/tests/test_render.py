@@ -81,3 +81,38 @@ def test_render_errors(head, tmp_path):
         wvol.render(v, view="sideways")
     with pytest.raises(ValueError, match="no field"):
         wvol.render(v, camera={"eye": (0, 0, 1), "zoom": 2})
+
+
+def test_renderer_keeps_state_and_gives_the_same_pixels(head):
+    v = wvol.open(head, cell_ranges=True)
+    r = wvol.Renderer(v)
+    for view, tf, lod in [("front", "skin", None), ((40, 10), "bone", 1), ("top", "bone", "auto")]:
+        assert np.array_equal(r.render(tf=tf, size=(64, 48), view=view, lod=lod),
+                              wvol.render(wvol.open(head), tf=tf, size=(64, 48), view=view, lod=lod))
+    with pytest.raises(ValueError):
+        r.render(size=(0, 1))
+    with pytest.raises(ValueError, match="nope"):
+        r.render(tf="nope")
+    assert r.render(size=(16, 16)).shape == (16, 16, 4)  # still usable after errors
+
+
+def test_one_renderer_from_many_threads(head):
+    import threading
+    v = wvol.open(head)
+    r = wvol.Renderer(v)
+    views = [(a, 15) for a in range(0, 360, 45)]
+    want = {a: wvol.render(v, size=(40, 40), view=(a, 15)) for a, _ in views}
+    got, errors = {}, []
+
+    def work(view):
+        try:
+            got[view[0]] = r.render(size=(40, 40), view=view)
+        except Exception as e:  # noqa: BLE001 (reported below)
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=(view,)) for view in views]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors and all(np.array_equal(got[a], want[a]) for a in want)

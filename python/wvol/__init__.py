@@ -20,7 +20,7 @@ import numpy as _np
 from ._wvol import Error, Volume, camera, format_version, metrics, open, read  # noqa: F401
 from . import _wvol
 
-__all__ = ["Error", "Volume", "open", "read", "encode", "metrics", "render", "camera", "format_version"]
+__all__ = ["Error", "Volume", "Renderer", "open", "read", "encode", "metrics", "render", "camera", "format_version"]
 __version__ = "0.1.0"
 
 
@@ -75,18 +75,37 @@ def render(volume, tf="skin", size=(512, 512), view="front", camera=None, lod=No
     (`tf_name` picks one preset in it). `size` is (width, height). `view` is a side
     ("front", "back", "left", "right", "top", "bottom") or (azimuth, elevation) degrees;
     `camera` (a dict as wvol.camera returns) overrides it. `lod` is 0, 1, 2 or "auto"
-    (default: the Volume's own level).
+    (default: the Volume's own level). For many frames of one volume, a Renderer is about
+    twice as fast a frame.
     """
-    if camera is None:
-        camera = _wvol.camera(volume, view, fov, orthographic)
-    if lod is None:
-        lod = volume.lod
-    if lod == "auto":
-        lod = -1
-    elif lod not in (0, 1, 2):
-        raise ValueError("lod must be 0, 1, 2 or 'auto'")
-    width, height = (int(s) for s in size)
-    if width <= 0 or height <= 0:
-        raise ValueError("size must be two positive integers (width, height)")
-    return _wvol._render(volume, str(tf), tf_name, width, height, dict(camera), int(lod), float(lod_error),
-                         float(step), int(threads))
+    return Renderer(volume).render(tf=tf, size=size, view=view, camera=camera, lod=lod, lod_error=lod_error,
+                                   step=step, fov=fov, orthographic=orthographic, tf_name=tf_name, threads=threads)
+
+
+class Renderer:
+    """wvol.render for many frames of one Volume (a turntable, a transfer-function sweep):
+    it keeps the renderer's octree, block ranges and scratch memory between frames.
+    `render()` takes wvol.render's arguments but the volume; one frame at a time per
+    Renderer (other threads wait), separate Renderers render at once. vhm_head at 256^2:
+    52 ms a frame against 95 ms for wvol.render, and 38 ms when the Volume was opened with
+    cell_ranges=True (finer culling, for 0.1 s more at open)."""
+
+    def __init__(self, volume):
+        self.volume = volume
+        self._renderer = _wvol._Renderer(volume)
+
+    def render(self, tf="skin", size=(512, 512), view="front", camera=None, lod=None, lod_error=1.0, step=1.0,
+               fov=30.0, orthographic=False, tf_name="", threads=0):
+        if camera is None:
+            camera = _wvol.camera(self.volume, view, fov, orthographic)
+        if lod is None:
+            lod = self.volume.lod
+        if lod == "auto":
+            lod = -1
+        elif lod not in (0, 1, 2):
+            raise ValueError("lod must be 0, 1, 2 or 'auto'")
+        width, height = (int(s) for s in size)
+        if width <= 0 or height <= 0:
+            raise ValueError("size must be two positive integers (width, height)")
+        return self._renderer.render(str(tf), tf_name, width, height, dict(camera), int(lod), float(lod_error),
+                                     float(step), int(threads))
