@@ -42,8 +42,6 @@ struct Volume {
 };
 
 py::dtype dtype_of(VoxelType type);
-// 0 (all cores) as a count.
-int resolve_threads(int threads);
 
 void bind_errors(py::module_& m);
 void bind_volume(py::module_& m);

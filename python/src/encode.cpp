@@ -151,6 +151,16 @@ py::dict metrics(py::handle original, py::handle decoded) {
 
 }  // namespace
 
+py::dtype dtype_of(VoxelType type) {
+    switch (type) {
+        case VoxelType::kU8: return py::dtype::of<uint8_t>();
+        case VoxelType::kI16: return py::dtype::of<int16_t>();
+        case VoxelType::kU16: return py::dtype::of<uint16_t>();
+        case VoxelType::kF32: return py::dtype::of<float>();
+    }
+    return py::dtype::of<float>();
+}
+
 void bind_encode(py::module_& m) {
     m.def("_encode", &encode_array, py::arg("array"), py::arg("path"), py::arg("keep"), py::arg("lossless"),
           py::arg("spacing"), py::arg("origin"), py::arg("direction"), py::arg("scene"), py::arg("spend_on_visible"),

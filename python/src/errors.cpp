@@ -1,6 +1,4 @@
 // Library errors as Python exceptions (bindings.h, StatusError).
-#include <thread>
-
 #include "bindings.h"
 
 namespace wvol::python {
@@ -28,22 +26,6 @@ void bind_errors(py::module_& m) {
             PyErr_SetObject(error_type.ptr(), error.ptr());
         }
     });
-}
-
-py::dtype dtype_of(VoxelType type) {
-    switch (type) {
-        case VoxelType::kU8: return py::dtype::of<uint8_t>();
-        case VoxelType::kI16: return py::dtype::of<int16_t>();
-        case VoxelType::kU16: return py::dtype::of<uint16_t>();
-        case VoxelType::kF32: return py::dtype::of<float>();
-    }
-    return py::dtype::of<float>();
-}
-
-int resolve_threads(int threads) {
-    if (threads > 0) return threads;
-    const unsigned n = std::thread::hardware_concurrency();
-    return n ? int(n) : 1;
 }
 
 }  // namespace wvol::python

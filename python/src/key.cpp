@@ -1,6 +1,7 @@
 // numpy's indexing rules for the keys a Volume takes (key.h).
 #include "key.h"
 
+#include <numeric>
 #include <string>
 
 namespace wvol::python {
@@ -70,7 +71,10 @@ Selection parse_key(py::handle key, const uint32_t shape[3]) {
                     " were indexed");
     Selection sel;
     int axis = 0, arrays = 0;
-    auto full = [&](int a) { sel.axis[a] = from_slice(py::slice(py::none(), py::none(), py::none()), shape[a]); };
+    auto full = [&](int a) {
+        sel.axis[a].index.resize(shape[a]);
+        std::iota(sel.axis[a].index.begin(), sel.axis[a].index.end(), 0u);
+    };
     for (size_t i = 0; i < items.size(); ++i) {
         py::handle item = items[i];
         if (int(i) == ellipsis) {

@@ -60,13 +60,13 @@ void scatter(const T* tmp, const Run& z, const Run& y, const Run& x, uint64_t ou
         }
 }
 
-int resolve(int threads) {
+}  // namespace
+
+int resolve_threads(int threads) {
     if (threads > 0) return threads;
     const unsigned n = std::thread::hardware_concurrency();
     return n ? int(n) : 1;
 }
-
-}  // namespace
 
 bool Selection::is_box() const {
     for (const AxisSelection& a : axis) {
@@ -96,7 +96,7 @@ Status read_selection(const CompressedVolume& volume, int level, const Selection
         const auto& y = sel.axis[1].index;
         const auto& x = sel.axis[2].index;
         const Box box{x.front(), y.front(), z.front(), x.back() + 1, y.back() + 1, z.back() + 1};
-        return volume.region(box, out, sel.count() * vsize, level, resolve(threads));
+        return volume.region(box, out, sel.count() * vsize, level, resolve_threads(threads));
     }
     const uint32_t cell = 4u >> level, block = 16u >> level;
     const std::vector<Run> rz = runs_of(sel.axis[0], cell, block), ry = runs_of(sel.axis[1], cell, block),
@@ -134,7 +134,7 @@ Status read_selection(const CompressedVolume& volume, int level, const Selection
             }
         }
     };
-    const int workers = int(std::min<uint64_t>(uint64_t(resolve(threads)), jobs));
+    const int workers = int(std::min<uint64_t>(uint64_t(resolve_threads(threads)), jobs));
     std::vector<std::thread> pool;
     for (int t = 1; t < workers; ++t) {
         try {

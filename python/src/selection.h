@@ -31,6 +31,9 @@ struct Selection {
     bool is_box() const;
 };
 
+// 0 (all cores) as a count.
+int resolve_threads(int threads);
+
 // Decodes the selected values at `level` into `out` (count() values of the volume's type,
 // z slowest, x fastest). Indices must be inside dims_at_level(level). A box goes to the
 // codec's region() whole, on `threads` threads; any other selection is cut into runs of

@@ -128,14 +128,9 @@ py::object getitem(const Volume& v, py::handle key) {
     std::vector<py::ssize_t> out_shape;
     for (const AxisSelection& a : sel.axis)
         if (!a.drop) out_shape.push_back(py::ssize_t(a.index.size()));
-    if (out_shape.empty()) {  // one value: its 15 coefficients (fewer at a coarse level), no cell
-        double value;
-        {
-            py::gil_scoped_release release;
-            value = v.file->voxel(sel.axis[2].index[0], sel.axis[1].index[0], sel.axis[0].index[0], v.level);
-        }
-        return scalar(v, value);
-    }
+    if (out_shape.empty())  // one value from its 15 coefficients (fewer at a coarse level): ~70 ns,
+                            // less than releasing and retaking the GIL would cost
+        return scalar(v, v.file->voxel(sel.axis[2].index[0], sel.axis[1].index[0], sel.axis[0].index[0], v.level));
     py::array out(dtype_of(v.file->info().type), out_shape);
     void* data = out.mutable_data();
     const int threads = v.threads;
@@ -301,9 +296,9 @@ void bind_volume(py::module_& m) {
     m.def(
         "read",
         [](const std::string& path, int level, int threads) {
+            if (level < 0 || level > 2) throw py::value_error("level must be 0, 1 or 2");
             Volume v = open_volume(path, threads, false);
             v.level = level;
-            if (level < 0 || level > 2) throw py::value_error("level must be 0, 1 or 2");
             return decode_all(v);
         },
         py::arg("path"), py::arg("level") = 0, py::arg("threads") = 0, "The whole file decoded, (z, y, x).");
