@@ -27,6 +27,7 @@ struct EncodeArgs {
     std::vector<std::string> scene_args;
     std::string scene_name;
     bool scene_spend = false;
+    std::string entropy = "model";
 };
 
 void add_flags(CLI::App& app, EncodeArgs& a) {
@@ -50,6 +51,10 @@ void add_flags(CLI::App& app, EncodeArgs& a) {
     add_max_voxels_option(app, a.max_voxels);
     app.add_option("--series", a.series,
                    "DICOM: the SeriesInstanceUID to read when the directory holds several");
+    app.add_option("--entropy", a.entropy,
+                   "storage stage: model (context-modelled records, format 3.0; default) or zstd (what "
+                   "2.x readers read)")
+        ->check(CLI::IsMember({"model", "zstd"}));
     app.add_option("--zstd-level", a.level, "zstd level of the storage stage (default 1; 19 saves ~2%)")
         ->check(CLI::Range(1, 19));
     app.add_option(
@@ -228,6 +233,7 @@ int cmd_encode(int argc, char** argv) {
     opt.lossless = a.lossless;
     opt.threads = a.threads;
     opt.zstd_level = a.level;
+    opt.entropy = a.entropy == "zstd" ? EntropyStage::kZstd : EntropyStage::kModel;
     opt.max_voxels = a.max_voxels;
     if (!scene_tfs.empty()) {
         opt.scene = render::make_scene(scene_tfs);

@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "layout.h"
+#include "record_model.h"
 #include "block_gather.h"
 #include "dispatch.h"
 #include "digest.h"
@@ -262,6 +263,16 @@ Volume scene_ramp(Dims d) {
     return vol;
 }
 
+// The same ramp in i16 without the NaN: the 3.2 golden's blocks are all coded, so that its
+// one chunk is modelled.
+Volume scene_ramp_i16(Dims d) {
+    Volume vol = wvol::test::blank(VoxelType::kI16, d);
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x) put(vol, x, y, z, int16_t(x * 10 + hash4(18, x, y, z) % 7));
+    return vol;
+}
+
 // A u8 ramp, x + 3y + 5z, whose last blocks along z are one voxel thick: their lossy
 // records outgrow their voxels, so they are stored, and the footprints of their level-1
 // and level-2 values reach past the volume (formats/wvol.md, "Levels of detail").
@@ -349,6 +360,7 @@ struct Retired {
 };
 const Retired kRetired[] = {
     {"v1.0-major-version-2.wvol", "major 2 is a supported version since format 2.0 (now v1.0-major-version-3.wvol)"},
+    {"v1.0-major-version-3.wvol", "major 3 is a supported version since format 3.0 (now v1.0-major-version-4.wvol)"},
 };
 bool is_retired(const std::string& file) {
     for (const Retired& r : kRetired)
@@ -482,6 +494,13 @@ Bytes chunk_raw(const Bytes& f, const Layout& l, uint32_t ci) {
     Bytes raw(c.raw);
     if (c.codec == uint8_t(L::ChunkCodec::kStored)) {
         std::memcpy(raw.data(), f.data() + c.offset, c.raw);
+    } else if (c.codec == uint8_t(L::ChunkCodec::kModel)) {
+        const uint32_t bpc = L::get_u32(f.data() + L::hdr::kBlocksPerChunk);
+        std::vector<uint32_t> sizes;
+        for (uint64_t b = uint64_t(ci) * bpc; b < std::min<uint64_t>(l.nblocks, uint64_t(ci + 1) * bpc); ++b)
+            sizes.push_back(L::get_u32(f.data() + l.index_entry(b) + 4));
+        const Status s = L::model_decode_chunk(f.data() + c.offset, c.stored, sizes, raw);
+        if (!s.ok() || raw.size() != c.raw) die("cannot decode modelled chunk " + std::to_string(ci));
     } else {
         size_t n = ZSTD_decompress(raw.data(), raw.size(), f.data() + c.offset, c.stored);
         if (ZSTD_isError(n) || n != c.raw) die("cannot decompress chunk " + std::to_string(ci));
@@ -782,6 +801,18 @@ std::vector<Golden> goldens() {
     // whose level-1 and level-2 footprints reach past it.
     add(2, "ramp-edge", ramp_edge({37, 19, 17}), false, 10);
     add(2, "edge-nan-inf", float_edge_specials({37, 19, 13}), false, 10);
+    // 3.0: modelled chunks (chunk codec 2), of each voxel type, both transforms, exact
+    // blocks (lifting and stored records) among lossy ones, several chunks; 3.1 and 3.2
+    // with a placement and a scene.
+    add(3, "", patterned(VoxelType::kI16, {33, 17, 20}, 1, 300), false, 7);
+    add(3, "bpc4", patterned(VoxelType::kU8, {48, 32, 16}, 9, 400), false, 5, 4);
+    add(3, "", patterned(VoxelType::kU16, {19, 6, 4}, 10, 3000), true, 0);
+    add(3, "nan-inf", float_exact_mix({80, 16, 4}), false, 10);
+    add(3, "", patterned(VoxelType::kF32, {20, 9, 7}, 5, 100), true, 0);
+    add(3, "placed", patterned(VoxelType::kI16, {20, 18, 9}, 16, 300), false, 7);
+    place();
+    add(3, "scene", scene_ramp_i16({96, 16, 8}), false, 10);
+    g.back().scene = kGoldenScene;
     return g;
 }
 
@@ -795,6 +826,8 @@ EncodeOptions encode_options(const Golden& g, int threads) {
     o.lossless = g.lossless;
     o.threads = threads;
     o.zstd_level = 9;
+    // Major 3 is what the modelled entropy stage adds; every earlier golden is zstd's.
+    o.entropy = g.major == 3 ? EntropyStage::kModel : EntropyStage::kZstd;
     o.blocks_per_chunk = g.blocks_per_chunk;
     o.max_voxels = uint64_t(1) << 34;
     o.step_ratio = 1.0;
@@ -967,7 +1000,11 @@ KindCount check_encoding(const std::string& name, const Golden& g, const Bytes& 
             die(name + ": stored record of block " + std::to_string(b) + " has the wrong size");
     }
     const int major = L::get_u16(file.data() + L::hdr::kMajor);
-    if ((major == 2) != (k.exact > 0)) die(name + ": major " + std::to_string(major) + " with " + std::to_string(k.exact) + " exact block(s)");
+    const Layout lay = layout_of(file);
+    bool modelled = false;
+    for (uint32_t ci = 0; ci < lay.nchunks; ++ci) modelled |= chunk_info(file, lay, ci).codec == uint8_t(L::ChunkCodec::kModel);
+    if ((major == 3) != modelled) die(name + ": major " + std::to_string(major) + (modelled ? " with" : " without") + " modelled chunks");
+    if (major < 3 && (major == 2) != (k.exact > 0)) die(name + ": major " + std::to_string(major) + " with " + std::to_string(k.exact) + " exact block(s)");
     if (stats.exact_blocks != k.exact || stats.stored_blocks != k.stored)
         die(name + ": EncodeStats says " + std::to_string(stats.exact_blocks) + " exact / " +
             std::to_string(stats.stored_blocks) + " stored blocks, the records " + std::to_string(k.exact) + " / " +
@@ -1234,6 +1271,8 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
     std::map<std::string, std::map<std::string, std::string>> digests;  // version -> file -> row
     size_t total = 0;
     bool have_stored = false, have_zstd = false, have_multi = false;
+    // Modelled chunks (3.x): of lossy and lossless files, with exact blocks, several in a file.
+    bool model_lossy = false, model_lossless = false, model_exact = false, model_multi = false;
     // Exact-block coverage of the major-2 goldens.
     bool stored_lossy = false, stored_lossless = false, lifting_const = false, lifting_general = false,
          lifting_beside_lossy = false, small_stored_lossy = false, general_beside_stored_lossless = false,
@@ -1276,7 +1315,12 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
             uint8_t codec = chunk_info(file, l, ci).codec;
             have_stored |= codec == uint8_t(L::ChunkCodec::kStored);
             have_zstd |= codec == uint8_t(L::ChunkCodec::kZstd);
-            codecs += codec == uint8_t(L::ChunkCodec::kZstd) ? 'z' : 's';
+            const bool modelled = codec == uint8_t(L::ChunkCodec::kModel);
+            model_lossy |= modelled && !g.lossless;
+            model_lossless |= modelled && g.lossless;
+            model_exact |= modelled && k.exact > 0;
+            model_multi |= modelled && l.nchunks > 1;
+            codecs += codec == uint8_t(L::ChunkCodec::kZstd) ? 'z' : modelled ? 'm' : 's';
         }
         have_multi |= l.nchunks > 1;
         std::printf("  %-48s %6zu bytes  %3" PRIu64 " blocks  chunks %-3s  records %s\n", name.c_str(), file.size(),
@@ -1310,6 +1354,9 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
         die("the 2.0 goldens no longer cover stored records in lossy and lossless files, lifting records (0x80, "
             "0x81) next to lossy ones, a stored thin edge block, stored and general records in one lossless file, "
             "and several chunks mixing four kinds");
+    if (!model_lossy || !model_lossless || !model_exact || !model_multi)
+        die("the 3.x goldens no longer cover modelled chunks of lossy and lossless files, with exact blocks, "
+            "and several in one file");
     if (lossy_exact_partial_axes != 7)
         die("the goldens no longer cover lossy files' exact blocks ending inside a cell along x, y and z");
     for (const auto& [version, rows] : digests) merge_digests(root, version, rows);
@@ -1484,8 +1531,8 @@ std::vector<MustFail> make_must_fail(const Bytes& base) {
     add("magic-prefix-7-bytes", EC::kTruncated, "truncated", prefix(7));
     add("bad-magic", EC::kBadMagic, "magic", edited(false, [](uint8_t* p) { p[1] = 'w'; }));
     add("truncated-in-header", EC::kTruncated, "header", prefix(100));
-    // Major 2 is supported since 2.0 (v1.0-major-version-2.wvol was retired): 3 is not.
-    add("major-version-3", EC::kUnsupportedVersion, "version", header([](uint8_t* p) { L::put_u16(p + H::kMajor, 3); }));
+    // Majors 2 and 3 are supported since 2.0 and 3.0 (their must-fail files were retired): 4 is not.
+    add("major-version-4", EC::kUnsupportedVersion, "version", header([](uint8_t* p) { L::put_u16(p + H::kMajor, 4); }), "4");
     add("header-size-64", EC::kCorrupt, "header size", header([](uint8_t* p) { L::put_u32(p + H::kHeaderSize, 64); }));
     add("dim-x-zero", EC::kCorrupt, "zero", header([](uint8_t* p) { L::put_u32(p + H::kDimX, 0); }));
     add("dims-4294967295-cubed", EC::kTooLarge, "exceed", header([](uint8_t* p) {
@@ -1732,6 +1779,64 @@ std::vector<MustFail> make_must_fail_minor1(const std::map<std::string, Bytes>& 
         direction({1e103, 0, 0, 0, 1e103, 0, 0, 0, 1e103}), "13");
     add("direction-determinant-nan", EC::kCorrupt, "direction",
         direction({1, 0, 0, 0, 1e200, 1e200, 0, 1e200, 1e200}), "13");
+    return out;
+}
+
+// Must-fail files of the modelled entropy stage (chunk codec 2, check 37a and the codec's
+// place in check 27), derived from a 3.0 golden of one modelled chunk.
+const char* const kModelBase = "v3.0-i16-lossy-keep7-33x17x20.wvol";
+
+std::vector<MustFail> make_must_fail_model(const std::map<std::string, Bytes>& files) {
+    auto it = files.find(kModelBase);
+    if (it == files.end()) die(std::string("the must-fail base ") + kModelBase + " is not among the goldens");
+    const Bytes& base = it->second;
+    const Layout l = layout_of(base);
+    const ChunkInfo c = chunk_info(base, l, 0);
+    if (l.nchunks != 1 || l.nblocks < 3 || c.codec != uint8_t(L::ChunkCodec::kModel))
+        die("the modelled must-fail base must have several blocks in one modelled chunk");
+    const Bytes stream(base.begin() + long(c.offset), base.begin() + long(c.offset + c.stored));
+    std::vector<MustFail> out;
+    using EC = ErrorCode;
+    auto add = [&](std::string name, std::string hint, Bytes b, std::string check) {
+        out.push_back({version_of(base) + "-" + name, EC::kCorrupt, std::move(hint), std::move(b), std::move(check)});
+    };
+    auto with_stream = [&](const Bytes& st) {
+        Bytes f = base;
+        replace_last_chunk(f, l, st, L::ChunkCodec::kModel, c.raw);
+        return f;
+    };
+    Bytes st = stream;
+    st.push_back(0);
+    add("model-stream-ends-in-zero", "zero byte", with_stream(st), "37a");
+    st.back() = 0x5A;
+    add("model-stream-trailing-byte", "modelled chunk", with_stream(st), "37a");
+    st = stream;
+    st[st.size() / 2] ^= 0x10;
+    add("model-stream-byte-flipped", "modelled chunk", with_stream(st), "37a");
+    {
+        // Block 0's record one byte longer and block 1's one shorter: the index stays
+        // consistent (checks 32-33), the stream rebuilds block 0's record at its own size.
+        Bytes f = base;
+        uint8_t* e0 = f.data() + l.index_entry(0);
+        uint8_t* e1 = f.data() + l.index_entry(1);
+        L::put_u32(e0 + 4, L::get_u32(e0 + 4) + 1);
+        L::put_u32(e1, L::get_u32(e1) + 1);
+        L::put_u32(e1 + 4, L::get_u32(e1 + 4) - 1);
+        fix_header_checksum(f, l);
+        add("model-record-size-off-by-one", "block index says", f, "37a");
+    }
+    {
+        Bytes f = base;
+        L::put_u16(f.data() + L::hdr::kMajor, 2);
+        fix_header_checksum(f, l);
+        add("model-chunk-in-major-2", "codec", f, "27");
+    }
+    {
+        Bytes f = base;
+        f[l.chunk_entry(0) + 24] = 3;
+        fix_header_checksum(f, l);
+        add("model-chunk-codec-3", "codec", f, "27");
+    }
     return out;
 }
 
@@ -2072,6 +2177,7 @@ int main(int argc, char** argv) {
     for (MustFail& m : make_must_fail_minor1(files)) cases.push_back(std::move(m));
     for (MustFail& m : make_must_fail_minor2(files)) cases.push_back(std::move(m));
     for (MustFail& m : make_must_fail_chunk_order(files)) cases.push_back(std::move(m));
+    for (MustFail& m : make_must_fail_model(files)) cases.push_back(std::move(m));
     check_and_write_must_fail(fdir, cases);
     for (const Retired& r : kRetired)
         if (fs::exists(fdir / r.file)) {

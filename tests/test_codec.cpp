@@ -122,7 +122,7 @@ TEST_CASE("lossy float keeps NaN and Inf bit for bit, in exact blocks, and codes
     CHECK(e.stats.exact_blocks == 3);
     CHECK(std::isfinite(e.stats.error.rmse));
     CompressedVolume cv = must_open(e);
-    CHECK(cv.info().version_major == 2);
+    CHECK(cv.info().version_major == 3);  // modelled chunks; 2 with EntropyStage::kZstd
     CHECK(cv.info().exact_blocks == 3);
     TestVolume d = wvol::test::decode_all(cv);
     uint64_t exact_voxels = 0, lossy_differs = 0;
@@ -148,11 +148,17 @@ TEST_CASE("lossy float keeps NaN and Inf bit for bit, in exact blocks, and codes
     CHECK(validate(e.bytes.data(), e.bytes.size()).ok());
 }
 
-TEST_CASE("files without exact blocks are written as format 1.0, for 1.0 readers") {
+TEST_CASE("files are labelled with the lowest major their features need: 1.0 without exact blocks") {
     TestVolume v = wvol::test::blank(VoxelType::kI16, {32, 32, 32});
     for (uint64_t i = 0; i < v.dims.count(); ++i) v.set<int16_t>(i, int16_t(i % 32 + 3 * (i / 32 % 32) + i / 1024));
-    CHECK(must_open(must_encode(v, lossy(7))).info().version_major == 1);
-    CHECK(must_open(must_encode(v, lossless())).info().version_major == 1);
+    const TestVolume ct = wvol::test::make_volume(VoxelType::kI16, {48, 48, 32}, 2);
+    for (EncodeOptions o : {lossy(7), lossless()}) {
+        o.entropy = EntropyStage::kZstd;
+        CHECK(must_open(must_encode(v, o)).info().version_major == 1);
+        // Modelled chunks need 3.0 (the ramp above is one the model does not shrink).
+        o.entropy = EntropyStage::kModel;
+        if (!o.lossless) CHECK(must_open(must_encode(ct, o)).info().version_major == 3);
+    }
 }
 
 TEST_CASE("geometry: a placed volume makes a minor-1 file, the default a minor-0 one") {
@@ -393,10 +399,10 @@ TEST_SUITE("bad input") {
         b[1] = 'X';
         CHECK(open_code(b) == ErrorCode::kBadMagic);
         b = e.bytes;
-        b[8] = 3;  // major version 3
+        b[8] = 4;  // major version 4
         auto cv = CompressedVolume::from_bytes(b.data(), b.size());
         CHECK(cv.status().code() == ErrorCode::kUnsupportedVersion);
-        CHECK(cv.status().message().find("version 3.0") != std::string::npos);
+        CHECK(cv.status().message().find("version 4.0") != std::string::npos);
         b = e.bytes;
         for (int i = 16; i < 28; ++i) b[i] = 0xFF;  // 4294967295^3 voxels
         CHECK(open_code(b) == ErrorCode::kTooLarge);

@@ -18,9 +18,11 @@
 namespace wvol::detail {
 
 inline constexpr uint8_t kMagic[8] = {0x89, 'W', 'V', 'O', 'L', 0x0D, 0x0A, 0x1A};
-// Major 2 adds exact blocks (stored records, lifting records in lossy files). Writers
-// write major 1 whenever no block needs them, so such files stay readable by 1.0 readers.
-inline constexpr uint16_t kMajorVersion = 2;
+// Major 2 adds exact blocks (stored records, lifting records in lossy files); major 3 the
+// modelled chunks (chunk codec 2). Writers write the lowest major whose features the file
+// uses, so files without them stay readable by older readers.
+inline constexpr uint16_t kMajorVersion = 3;
+inline constexpr uint16_t kExactMajorVersion = 2;
 inline constexpr uint16_t kOldestMajorVersion = 1;
 // Minor 1 appends origin and direction to the header. Writers write minor 0 (and its
 // 128-byte header) whenever the geometry is the default, so those files are unchanged.
@@ -99,7 +101,8 @@ enum class Transform : uint8_t {
     kHaarLifting = 2,   // lossless: integer S-transform (lifting)
 };
 
-enum class ChunkCodec : uint8_t { kStored = 0, kZstd = 1 };
+// kModel (major 3): the records coded by record_model.h's context model.
+enum class ChunkCodec : uint8_t { kStored = 0, kZstd = 1, kModel = 2 };
 
 // Block record kinds inside an uncompressed chunk payload.
 enum class RecordKind : uint8_t {

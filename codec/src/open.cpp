@@ -22,6 +22,7 @@
 #include "parallel.h"
 #include "read_header.h"
 #include "read_tables.h"
+#include "record_model.h"
 #include "volume_impl.h"
 #include "wvol/wvol.h"
 
@@ -90,11 +91,16 @@ Status expand_chunk(const uint8_t* data, const FileHeader& h, const FileTables& 
     const ChunkEntry& c = t.chunks[ci];
     const uint8_t* payload = data + c.offset;
     std::vector<uint8_t> raw;
+    const uint64_t b0 = ci * h.blocks_per_chunk, b1 = std::min(h.grid.count(), b0 + h.blocks_per_chunk);
     if (c.codec == uint8_t(ChunkCodec::kZstd)) {
         WVOL_RETURN_IF_ERROR(inflate_chunk(payload, c, ci, dctx, raw));
         payload = raw.data();
+    } else if (c.codec == uint8_t(ChunkCodec::kModel)) {
+        const std::vector<uint32_t> sizes(t.record_size.begin() + b0, t.record_size.begin() + b1);
+        const Status s = model_decode_chunk(payload, c.stored, sizes, raw);
+        if (!s.ok()) return Status(s.code(), message("chunk ", ci, ": ", s.message()));
+        payload = raw.data();
     }
-    const uint64_t b0 = ci * h.blocks_per_chunk, b1 = std::min(h.grid.count(), b0 + h.blocks_per_chunk);
     out.offsets.reserve(b1 - b0);
     RecordContext ctx{h.lossless(), h.major >= 2, h.type, {}, h.step_avg};
     for (uint64_t b = b0; b < b1; ++b) {

@@ -52,8 +52,8 @@ Status read_chunk_table(const uint8_t* data, size_t size, const FileHeader& h,
                       " runs past the end of the file");
         const uint64_t blocks_here = std::min<uint64_t>(bpc, nblocks - uint64_t(ci) * bpc);
         WVOL_CORRUPT_IF(c.raw > blocks_here * kMaxRecordBytes, "chunk ", ci, " claims an implausible size");
-        WVOL_CORRUPT_IF(c.codec != uint8_t(ChunkCodec::kStored) && c.codec != uint8_t(ChunkCodec::kZstd),
-                        "chunk ", ci, " has unknown codec ", c.codec);
+        WVOL_CORRUPT_IF(c.codec > uint8_t(h.major >= 3 ? ChunkCodec::kModel : ChunkCodec::kZstd), "chunk ", ci,
+                        " has unknown codec ", c.codec);
         WVOL_CORRUPT_IF(c.codec == uint8_t(ChunkCodec::kStored) && c.stored != c.raw, "stored chunk ", ci,
                         " sizes differ");
         WVOL_CORRUPT_IF(h.check_reserved && !all_zero(e + 25, 7), "reserved chunk-table bytes are not zero");

@@ -14,6 +14,7 @@
 #include "encoder.h"
 #include "layout.h"
 #include "parallel.h"
+#include "record_model.h"
 #include "scene_encode.h"
 
 namespace wvol::detail {
@@ -54,7 +55,16 @@ Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions&
             failed = true;
             return;
         }
-        if (zn < raw.size()) {
+        std::vector<uint8_t> modelled;
+        std::vector<uint32_t> sizes;
+        if (opt.entropy == EntropyStage::kModel) {
+            for (uint64_t b = b0; b < b1; ++b) sizes.push_back(uint32_t(blocks[b].record.size()));
+            if (!model_encode_chunk(raw.data(), sizes, modelled)) modelled.clear();
+        }
+        if (!modelled.empty() && modelled.size() < std::min(zn, raw.size())) {
+            ch.stored = std::move(modelled);
+            ch.codec = ChunkCodec::kModel;
+        } else if (zn < raw.size()) {
             z.resize(zn);
             ch.stored = std::move(z);
             ch.codec = ChunkCodec::kZstd;
@@ -73,6 +83,7 @@ Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions&
 // What the header says of the blocks and chunks.
 struct Totals {
     bool any_exact = false;  // major 2 then, else 1
+    bool any_model = false;  // major 3 then
     uint64_t kept = 0;
     uint32_t chunks = 0;
     uint64_t payload_bytes = 0, file_bytes = 0;
@@ -82,7 +93,9 @@ struct Totals {
 void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt, const Totals& totals,
                   uint8_t* h) {
     std::memcpy(h, kMagic, 8);
-    put_u16(h + hdr::kMajor, totals.any_exact ? kMajorVersion : kOldestMajorVersion);
+    put_u16(h + hdr::kMajor, totals.any_model   ? kMajorVersion
+                             : totals.any_exact ? kExactMajorVersion
+                                                : kOldestMajorVersion);
     put_u16(h + hdr::kMinor, plan.minor);
     put_u32(h + hdr::kHeaderSize, plan.header_bytes);
     put_u32(h + hdr::kDimX, plan.grid.dims.x);
@@ -152,6 +165,7 @@ Result<std::vector<uint8_t>> write_file(const Plan& plan, const VolumeView& vol,
     for (const Chunk& ch : chunks) {
         totals.file_bytes += ch.stored.size();
         totals.payload_bytes += ch.raw_size;
+        totals.any_model |= ch.codec == ChunkCodec::kModel;
     }
     for (const BlockOut& b : blocks) {
         totals.any_exact |= b.exact;

@@ -29,7 +29,7 @@ grep -aq "sizes: 10 10 10" lod2.nrrd && grep -aq "space directions: (4,0,0) (0,4
   cat head.raw; } > placed.nrrd
 expect_ok "encode a placed NRRD" "$bin/wvol-encode" placed.nrrd -o placed.wvol --lossless -q
 expect_ok "info of a placed file" "$bin/wvol" info placed.wvol
-grep -qF "format:      wvol 1.1" out.txt && grep -q "origin:      10 20 30 (LPS)" out.txt && ok "info shows format 1.1 and the origin" || bad "info shows format 1.1 and the origin" "$(cat out.txt)"
+grep -qF "format:      wvol 3.1" out.txt && grep -q "origin:      10 20 30 (LPS)" out.txt && ok "info shows format 3.1 and the origin" || bad "info shows format 3.1 and the origin" "$(cat out.txt)"
 expect_ok "decode a placed file" "$bin/wvol-decode" placed.wvol -o placed-back.nrrd -q
 grep -aq "space directions: (0,2,0) (-1,0,0) (0,0,3)" placed-back.nrrd && grep -aq "space origin: (10,20,30)" placed-back.nrrd && ok "decoded NRRD keeps directions and origin" || bad "decoded NRRD keeps directions and origin" "$(head -c 400 placed-back.nrrd)"
 expect_ok "level-1 region of a placed file" "$bin/wvol-decode" placed.wvol -o placed-l1.nrrd --level 1 --region 2:10,0:20,1:20 -q
@@ -83,8 +83,8 @@ cp k7.wvol magic.wvol
 printf 'X' | dd of=magic.wvol bs=1 seek=1 conv=notrunc status=none
 expect_fail "wrong magic" 1 "magic.wvol: not a .wvol file" "$bin/wvol" info magic.wvol
 cp k7.wvol major.wvol
-printf '\x03' | dd of=major.wvol bs=1 seek=8 conv=notrunc status=none
-expect_fail "unknown major version" 1 "major.wvol: format version 3.0 is not supported" "$bin/wvol-decode" major.wvol -o m.raw
+printf '\x04' | dd of=major.wvol bs=1 seek=8 conv=notrunc status=none
+expect_fail "unknown major version" 1 "major.wvol: format version 4.0 is not supported" "$bin/wvol-decode" major.wvol -o m.raw
 cp k7.wvol dims.wvol
 printf '\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff' | dd of=dims.wvol bs=1 seek=16 conv=notrunc status=none
 expect_fail "dims whose product overflows" 1 "dims.wvol: dimensions 4294967295x4294967295x4294967295 exceed" "$bin/wvol" info dims.wvol

@@ -38,7 +38,7 @@ grep -qE '"hidden_blocks":[1-9]' out.txt && grep -qE '"dropped_details":[1-9]' o
 cmp -s scene.wvol scene2.wvol && ok "same file with --json" || bad "same file with --json"
 
 expect_ok "info of a scene file" "$bin/wvol" info scene.wvol
-grep -qF "format:      wvol 1.2" out.txt && ok "info shows format 1.2" || bad "info shows format 1.2" "$(head -3 out.txt)"
+grep -qF "format:      wvol 3.2" out.txt && ok "info shows format 3.2" || bad "info shows format 3.2" "$(head -3 out.txt)"
 grep -qE "^scene:       skin, bone; visible values \[-800, inf\]; [0-9]+ blocks hidden" out.txt &&
   ok "info shows the scene" || bad "info shows the scene" "$(cat out.txt)"
 expect_ok "info --json of a scene file" "$bin/wvol" info scene.wvol --json

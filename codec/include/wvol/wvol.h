@@ -46,6 +46,9 @@ struct Scene {
     std::string description;
 };
 
+// How chunks are stored (formats/wvol.md, "Chunk table").
+enum class EntropyStage : uint8_t { kModel, kZstd };
+
 struct EncodeOptions {
     // Percentage of detail coefficients kept (0 < keep <= 100), chosen by one global
     // threshold on L2-weighted magnitudes. Cell averages are always kept.
@@ -53,7 +56,11 @@ struct EncodeOptions {
     // Integer-reversible transform; integer volumes round-trip bit for bit, float32 too.
     bool lossless = false;
     int threads = 0;                  // 0: all cores
-    int zstd_level = 1;               // entropy stage for storage (1..22); higher buys ~2%
+    // The entropy stage for storage: kModel codes the records under a context model
+    // (format 3.0; a chunk it would not shrink stays zstd); kZstd alone writes the files
+    // that 2.x readers read.
+    EntropyStage entropy = EntropyStage::kModel;
+    int zstd_level = 1;               // zstd's level (1..22); higher buys ~2%
     uint32_t blocks_per_chunk = 64;   // blocks per zstd frame (1..1024)
     uint64_t max_voxels = uint64_t(1) << 34;
     // Quantization step of kept details as a fraction of the threshold (lossy only).
