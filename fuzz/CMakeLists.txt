@@ -20,7 +20,9 @@ set(WVOL_FUZZ_LIBS_dicom_fuzzer wvol_formats)
 set(WVOL_FUZZ_SEEDS_decode_fuzzer ${PROJECT_SOURCE_DIR}/formats/testvectors/v1.0
   ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.0 ${PROJECT_SOURCE_DIR}/formats/testvectors/v1.1
   ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.1 ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.2
-  ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.9 ${PROJECT_SOURCE_DIR}/formats/testvectors/must-fail)
+  ${PROJECT_SOURCE_DIR}/formats/testvectors/v2.9 ${PROJECT_SOURCE_DIR}/formats/testvectors/v3.0
+  ${PROJECT_SOURCE_DIR}/formats/testvectors/v3.1 ${PROJECT_SOURCE_DIR}/formats/testvectors/v3.2
+  ${PROJECT_SOURCE_DIR}/formats/testvectors/must-fail)
 
 include(CheckCXXSourceCompiles)
 set(CMAKE_REQUIRED_FLAGS "-fsanitize=fuzzer")

@@ -788,7 +788,8 @@ std::vector<Golden> goldens() {
     // Thin edge blocks (1 voxel wide, a few voxels long): their lossy records, with 64
     // averages, outgrow their voxels.
     add(2, "edge", patterned(VoxelType::kU16, {33, 17, 4}, 15, 300), false, 7);
-    add(2, "bpc4", float_exact_chunks({40, 32, 3}), false, 20, 4);
+    // Frozen since 3.0: its constant block (record 0) is now coded exactly (0x80).
+    add(2, "bpc4", float_exact_chunks({40, 32, 3}), false, 20, 4, "v2.0");
     // Minor 1: geometry in the header, without exact blocks (1.1) and with them (2.1).
     add(1, "placed", patterned(VoxelType::kI16, {20, 18, 9}, 16, 300), false, 7);
     place();
@@ -933,7 +934,8 @@ KindCount count_kinds(const Bytes& f, const Dims& d) {
 // sizes), the same record and min-max for every other block. Returns the exact blocks.
 std::string compare_to_released(const std::string& name, const Bytes& now, const Bytes& released) {
     namespace H = L::hdr;
-    if (L::get_u16(released.data() + H::kMajor) != 1) die(name + ": the released file is not major 1");
+    const int released_major = L::get_u16(released.data() + H::kMajor);
+    if (released_major != 1 && released_major != 2) die(name + ": the released file is not major 1 or 2");
     auto same = [&](size_t from, size_t to) {
         return std::equal(now.begin() + long(from), now.begin() + long(to), released.begin() + long(from));
     };
@@ -1278,6 +1280,21 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
          lifting_beside_lossy = false, small_stored_lossy = false, general_beside_stored_lossless = false,
          chunks_mixing_kinds = false;
     unsigned lossy_exact_partial_axes = 0;
+    auto note_exact_coverage = [&](const Golden& g, const KindCount& k, const Layout& l) {
+        if (g.major == 2) {
+            auto has = [&](uint8_t kind) { return k.kinds.count(kind) > 0; };
+            const bool lossy_records = has(0) || has(1);
+            stored_lossy |= !g.lossless && has(kStoredKind);
+            stored_lossless |= g.lossless && has(kStoredKind);
+            lifting_const |= has(kLifting | 0);
+            lifting_general |= has(kLifting | 1);
+            lifting_beside_lossy |= !g.lossless && (has(kLifting | 0) || has(kLifting | 1)) && lossy_records;
+            small_stored_lossy |= !g.lossless && g.volume.type != VoxelType::kF32 && k.small_stored > 0;
+            general_beside_stored_lossless |= g.lossless && has(kStoredKind) && has(1);
+            chunks_mixing_kinds |= l.nchunks > 1 && k.kinds.size() >= 4;
+            if (!g.lossless) lossy_exact_partial_axes |= k.exact_partial_axes;
+        }
+    };
     for (const Golden& g : goldens()) {
         auto enc = encode(g.view(), encode_options(g, 1));
         if (!enc.ok()) die(golden_name(g, "v?") + ": encode failed: " + enc.status().message());
@@ -1303,6 +1320,9 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
                 die(released_name + " is reproduced again: drop its frozen mark and expect major 1");
             const std::string exact = compare_to_released(released_name, file, released);
             std::printf("  %-48s frozen; now %s, exact blocks %s\n", released_name.c_str(), version.c_str(), exact.c_str());
+            // A frozen 2.x golden still covers what its released file holds.
+            if (L::get_u16(released.data() + L::hdr::kMajor) == 2)
+                note_exact_coverage(g, count_kinds(released, g.volume.dims), layout_of(released));
             files[released_name] = released;
             continue;
         }
@@ -1325,19 +1345,7 @@ std::map<std::string, Bytes> make_goldens(const fs::path& root) {
         have_multi |= l.nchunks > 1;
         std::printf("  %-48s %6zu bytes  %3" PRIu64 " blocks  chunks %-3s  records %s\n", name.c_str(), file.size(),
                     l.nblocks, codecs.c_str(), k.summary.c_str());
-        if (g.major == 2) {
-            auto has = [&](uint8_t kind) { return k.kinds.count(kind) > 0; };
-            const bool lossy_records = has(0) || has(1);
-            stored_lossy |= !g.lossless && has(kStoredKind);
-            stored_lossless |= g.lossless && has(kStoredKind);
-            lifting_const |= has(kLifting | 0);
-            lifting_general |= has(kLifting | 1);
-            lifting_beside_lossy |= !g.lossless && (has(kLifting | 0) || has(kLifting | 1)) && lossy_records;
-            small_stored_lossy |= !g.lossless && g.volume.type != VoxelType::kF32 && k.small_stored > 0;
-            general_beside_stored_lossless |= g.lossless && has(kStoredKind) && has(1);
-            chunks_mixing_kinds |= l.nchunks > 1 && k.kinds.size() >= 4;
-            if (!g.lossless) lossy_exact_partial_axes |= k.exact_partial_axes;
-        }
+        note_exact_coverage(g, k, l);
 
         const Dims& d = g.volume.dims;
         auto cv = CompressedVolume::from_bytes(file.data(), file.size());

@@ -269,7 +269,9 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     std::atomic<uint64_t> done{0};
     parallel_for(nblocks, opt.threads, 4, [&](uint64_t b, int worker) {
         BlockOut& bo = out[b];
-        if (t.exact[b]) {
+        // A constant block has no detail above any threshold, so coding it exactly takes
+        // nothing from the others.
+        if (t.exact[b] || block_is_constant(src, grid, b)) {
             encode_exact(src, grid, b, true, bo);
             return;
         }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstring>
 #include <cstdint>
 #include <limits>
 #include <type_traits>
@@ -35,6 +36,22 @@ bool block_needs_exact(const T* src, const BlockGrid& grid, uint64_t b) {
         });
         return needs;
     }
+}
+
+// Whether every in-volume voxel of block b has the same bits. Such a block is coded exactly
+// (a lifting constant record, as short as the lossy one): its quantized lossy average
+// would decode off the value (a padding of -1200 as -1198), and a user's `v == padding`
+// mask would break.
+template <class T>
+bool block_is_constant(const T* src, const BlockGrid& grid, uint64_t b) {
+    const Dims ext = grid.extent(b);
+    const GridCoord o = grid.origin(b);
+    const T first = src[o.x + uint64_t(grid.dims.x) * (o.y + uint64_t(grid.dims.y) * o.z)];
+    bool same = true;
+    for_each_block_row(src, grid.dims, o, ext, [&](const T* row) {
+        for (uint32_t x = 0; x < ext.x; ++x) same &= std::memcmp(&row[x], &first, sizeof(T)) == 0;
+    });
+    return same;
 }
 
 // A stored record: kind, then the block's in-volume voxels, x fastest, little-endian.

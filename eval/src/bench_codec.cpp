@@ -16,9 +16,10 @@ struct Timings {
 };
 
 // One encode, open and decode of `volume`; times appended to `t` at thread slot `ti`.
-Result<Encoded> run_once(const io::Volume& volume, double keep, int threads, size_t ti, Timings& t,
-                         std::vector<uint8_t>& out) {
+Result<Encoded> run_once(const io::Volume& volume, double keep, EntropyStage entropy, int threads, size_t ti,
+                         Timings& t, std::vector<uint8_t>& out) {
     EncodeOptions opt;
+    opt.entropy = entropy;
     opt.keep_percent = keep;
     opt.lossless = keep == 0;
     opt.threads = threads;
@@ -44,14 +45,18 @@ Result<Encoded> run_once(const io::Volume& volume, double keep, int threads, siz
 
 Result<CodecBench> run_codec_bench(const io::Volume& volume, const std::string& input,
                                    const CodecBenchOptions& options) {
-    const size_t n = options.keeps.size();
+    std::vector<std::pair<double, EntropyStage>> configs;
+    for (double keep : options.keeps)
+        for (EntropyStage e : options.entropies) configs.push_back({keep, e});
+    const size_t n = configs.size();
     std::vector<EncodeStats> reference(n);
     std::vector<Timings> times(n);
     std::vector<uint8_t> out(volume.data.size());
     for (int r = 0; r < options.repeat; ++r)
         for (size_t c = 0; c < n; ++c)
             for (size_t ti = 0; ti < options.threads.size(); ++ti) {
-                auto enc = run_once(volume, options.keeps[c], options.threads[ti], ti, times[c], out);
+                auto enc = run_once(volume, configs[c].first, configs[c].second, options.threads[ti], ti, times[c],
+                                    out);
                 if (!enc.ok()) return enc.status();
                 if (r == 0 && ti == 0) reference[c] = enc->stats;
             }
@@ -63,7 +68,8 @@ Result<CodecBench> run_codec_bench(const io::Volume& volume, const std::string& 
     b.options = options;
     for (size_t c = 0; c < n; ++c) {
         CodecBenchRow row;
-        row.keep = options.keeps[c];
+        row.keep = configs[c].first;
+        row.entropy = configs[c].second;
         row.stats = reference[c];
         for (size_t ti = 0; ti < options.threads.size(); ++ti) {
             row.encode_s.push_back(median(times[c].enc[ti]));
@@ -81,6 +87,7 @@ nlohmann::json codec_bench_json(const CodecBench& b) {
         const EncodeStats& st = row.stats;
         nlohmann::json j;
         j["mode"] = mode_name(row.keep);
+        j["entropy"] = row.entropy == EntropyStage::kZstd ? "zstd" : "model";
         j["keep_percent"] = row.keep == 0 ? nlohmann::json(nullptr) : nlohmann::json(row.keep);
         j["file_bytes"] = st.file_bytes;
         j["ratio"] = compression_ratio(double(st.original_bytes), double(st.file_bytes));
@@ -119,7 +126,9 @@ std::string codec_bench_table(const CodecBench& b) {
     o += "\n";
     for (const CodecBenchRow& row : b.rows) {
         const EncodeStats& st = row.stats;
-        o += strf("| %s | %llu | %s | %s | %s | %s | %s | %s |", mode_name(row.keep).c_str(),
+        std::string mode = mode_name(row.keep);
+        if (b.options.entropies.size() > 1) mode += row.entropy == EntropyStage::kZstd ? ", zstd" : ", model";
+        o += strf("| %s | %llu | %s | %s | %s | %s | %s | %s |", mode.c_str(),
                   (unsigned long long)st.file_bytes,
                   format_number(compression_ratio(double(st.original_bytes), double(st.file_bytes)), "%.2f")
                       .c_str(),

@@ -96,7 +96,8 @@ struct EncodeStats {
     uint64_t detail_slots = 0;     // detail coefficients in the volume (63 per cell)
     uint64_t kept_details = 0;     // stored nonzero details
     // Blocks coded exactly (formats/wvol.md, "Exact blocks"): lossy float blocks with NaN,
-    // Inf or |v| > 1e37, and blocks whose coded form would outgrow their voxels (noise);
+    // Inf or |v| > 1e37, constant blocks (so that they decode to their value), and blocks
+    // whose coded form would outgrow their voxels (noise);
     // `stored_blocks` of them verbatim. Same count as VolumeInfo::exact_blocks.
     uint64_t exact_blocks = 0;
     uint64_t stored_blocks = 0;

@@ -17,10 +17,13 @@ struct CodecBenchOptions {
     std::vector<double> keeps;  // keep percentages, in this order; 0 is lossless
     std::vector<int> threads;   // one or two thread counts, each run for every keep
     int repeat = 5;             // runs; speeds are medians
+    // Entropy stages, each run for every keep, one after the other (side by side).
+    std::vector<EntropyStage> entropies = {EntropyStage::kModel};
 };
 
 struct CodecBenchRow {
     double keep = 0;    // 0: lossless
+    EntropyStage entropy = EntropyStage::kModel;
     EncodeStats stats;  // of the first run at the first thread count
     // Median seconds per thread count (index as CodecBenchOptions::threads).
     std::vector<double> encode_s, open_s, decode_s;
