@@ -1,6 +1,6 @@
 """Frame parsing of a .wvol file: header, geometry, scene, block index, chunk table and
 the index checksum (formats/wvol.md, "Header" to "Checksums"). Applies checks 1-34 of
-"Decoder validation" in the spec's order; wvol_payload.py has checks 35-37."""
+"Decoder validation" in the spec's order; wvol_payload.py has checks 35-37a."""
 import math
 import struct
 from dataclasses import dataclass, field
@@ -124,7 +124,7 @@ def _check_magic(data):
 
 def _read_version_and_size(data, h):
     h.major, h.minor, h.header_size = _unpack("HHI", data, 8)
-    require(h.major in (1, 2), 4, UNSUPPORTED_VERSION, f"version_major {h.major}")
+    require(h.major in (1, 2, 3), 4, UNSUPPORTED_VERSION, f"version_major {h.major}")
     if h.minor <= 1:
         known = 128 if h.minor == 0 else 224
         require(h.header_size == known, 5, CORRUPT, f"header_size {h.header_size} at minor {h.minor}")
@@ -255,8 +255,9 @@ def _read_chunk_table(data, h, index_end):
         require(file_offset + stored <= len(data), 25, TRUNCATED,
                 f"{where} stored_size {stored} past the end")
         require(raw <= MAX_RECORD_BYTES * count, 26, CORRUPT, f"{where} raw_size {raw} for {count} blocks")
-        require(codec in (0, 1), 27, CORRUPT, f"{where} codec {codec}")
-        require(codec == 1 or stored == raw, 28, CORRUPT, f"{where} stored {stored} != raw {raw}")
+        require(codec in (0, 1) or (codec == 2 and h.major == 3), 27, CORRUPT,
+                f"{where} codec {codec} in a major-{h.major} file")
+        require(codec != 0 or stored == raw, 28, CORRUPT, f"{where} stored {stored} != raw {raw}")
         require(h.minor > READER_MINOR or not any(reserved), 29, CORRUPT,
                 f"{where} reserved {reserved.hex()}")
         chunks.append(ChunkEntry(file_offset, stored, raw, checksum, codec, first, count))

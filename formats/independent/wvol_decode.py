@@ -36,7 +36,8 @@ class WvolFile:
         check_chunk_checksums(data, container.chunks)
         values = 0
         for ci, chunk in enumerate(container.chunks):
-            payload = chunk_payload(data, chunk, ci)
+            sizes = [e.record_size for e in self.index[chunk.first_block:chunk.first_block + chunk.block_count]]
+            payload = chunk_payload(data, chunk, ci, sizes)
             for b in range(chunk.first_block, chunk.first_block + chunk.block_count):
                 entry = self.index[b]
                 block = parse_record(payload[entry.record_offset:entry.record_offset + entry.record_size],

@@ -1,6 +1,7 @@
 """Chunk payloads (formats/wvol.md "Chunk table" and "Checksums"): the chunk checksums
-(check 35, every chunk before any frame is read) and the zstd frame of codec 1 (checks
-36, 36a and 37, in that order)."""
+(check 35, every chunk before any frame is read), the zstd frame of codec 1 (checks
+36, 36a and 37, in that order) and the modelled stream of codec 2 (check 37a,
+wvol_model.py)."""
 import struct
 from dataclasses import dataclass
 
@@ -8,6 +9,7 @@ import xxhash
 import zstandard
 
 from wvol_errors import CHECKSUM_MISMATCH, CORRUPT, corrupt, require
+from wvol_model import decode_modelled_chunk
 
 ZSTD_MAGIC = 0xFD2FB528
 ZSTD_MAX_WINDOW = 1 << 27
@@ -33,12 +35,15 @@ def check_chunk_checksums(data, chunks):
                 f"chunk {ci}: checksum {chunk.checksum:016x}, computed {computed:016x}")
 
 
-def chunk_payload(data, chunk, ci):
-    """Checks 36-37: the uncompressed payload of a chunk whose checksum was verified."""
+def chunk_payload(data, chunk, ci, record_sizes):
+    """Checks 36-37a: the uncompressed payload of a chunk whose checksum was verified;
+    record_sizes are the block index's `record_size` of its blocks (codec 2 needs them)."""
     stored = stored_bytes(data, chunk)
     if chunk.codec == 0:
         return stored
     where = f"chunk {ci}:"
+    if chunk.codec == 2:
+        return decode_modelled_chunk(stored, record_sizes, where)
     frame = _frame_header(stored, where)
     require(frame.content_size == chunk.raw_size, 36, CORRUPT,
             f"{where} Frame_Content_Size {frame.content_size}, raw_size {chunk.raw_size}")

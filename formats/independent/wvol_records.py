@@ -69,7 +69,7 @@ def parse_record(record, header, b):
     where = f"block {b}"
     kind = record[0]
     known = {0, 1}
-    if header.major == 2:
+    if header.major >= 2:
         known |= {2} | ({0x80, 0x81} if header.transform == 1 else set())
     if kind not in known:
         raise corrupt(38, f"{where}: record kind {kind} in a {header.major}.x file of "
