@@ -316,6 +316,7 @@ TEST_SUITE("bad input") {
             put_u32(b, t - 32 + 8, uint32_t(n));  // stored_size
             put_u32(b, t - 32 + 12, uint32_t(raw));
             put_u64(b, t - 32 + 16, XXH64(frame.data(), n, 0));
+            b[t - 32 + 24] = 1;  // zstd (the encoder models this chunk: codec 2)
             b.insert(b.end(), frame.begin(), frame.end());
             reseal(b, blocks, chunks);
             MESSAGE("chunk bomb: " << b.size() << " bytes claiming a " << raw << "-byte chunk of " << blocks

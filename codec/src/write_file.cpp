@@ -57,11 +57,12 @@ Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions&
         }
         std::vector<uint8_t> modelled;
         std::vector<uint32_t> sizes;
+        bool model_ok = false;  // (an empty stream is a valid one: constant records of 0)
         if (opt.entropy == EntropyStage::kModel) {
             for (uint64_t b = b0; b < b1; ++b) sizes.push_back(uint32_t(blocks[b].record.size()));
-            if (!model_encode_chunk(raw.data(), sizes, modelled)) modelled.clear();
+            model_ok = model_encode_chunk(raw.data(), sizes, modelled);
         }
-        if (!modelled.empty() && modelled.size() < std::min(zn, raw.size())) {
+        if (model_ok && modelled.size() < std::min(zn, raw.size())) {
             ch.stored = std::move(modelled);
             ch.codec = ChunkCodec::kModel;
         } else if (zn < raw.size()) {
