@@ -20,6 +20,7 @@ namespace {
 struct EncodeArgs {
     std::string tool, input, output, series;
     double keep = 7.0;
+    double rmse = 0, psnr = 0;  // quality targets, 0: none
     bool lossless = false, force = false, quiet = false, verbose = false, json = false, no_progress = false;
     int threads = 0, level = 1;
     RawInputOptions raw_opts;
@@ -39,8 +40,20 @@ void add_flags(CLI::App& app, EncodeArgs& a) {
     auto* keep_opt =
         app.add_option("--keep", a.keep, "percent of wavelet detail coefficients kept (default 7)")
             ->check(CLI::Range(0.0, 100.0));
-    app.add_flag("--lossless", a.lossless, "integer-reversible transform: bit-exact round trip")
-        ->excludes(keep_opt);
+    auto* lossless_opt = app.add_flag("--lossless", a.lossless, "integer-reversible transform: bit-exact round trip")
+                             ->excludes(keep_opt);
+    auto* rmse_opt = app.add_option("--rmse", a.rmse,
+                                    "lossy, quality target: the keep whose RMSE is E (within 1%, at or below "
+                                    "where the keep's granularity allows)")
+                         ->check(CLI::PositiveNumber)
+                         ->excludes(keep_opt)
+                         ->excludes(lossless_opt);
+    app.add_option("--psnr", a.psnr,
+                   "lossy, quality target: the keep whose PSNR (range of the input over RMSE) is D dB (within 0.05)")
+        ->check(CLI::PositiveNumber)
+        ->excludes(keep_opt)
+        ->excludes(lossless_opt)
+        ->excludes(rmse_opt);
     app.add_option("-T,--threads", a.threads, "worker threads, 0 = all cores")->check(CLI::Range(0, 1024));
     app.add_flag("-f,--force", a.force, "overwrite an existing output");
     app.add_flag("-q,--quiet", a.quiet, "no summary line, no progress bar");
@@ -141,7 +154,9 @@ nlohmann::json encode_json(const EncodeArgs& a, const io::Volume& vol, const io:
                       {"max_gap", dicom->max_gap},
                       {"warnings", dicom->warnings}};
     j["lossless"] = a.lossless;
-    j["keep_percent"] = a.lossless ? nlohmann::json(nullptr) : nlohmann::json(a.keep);
+    j["keep_percent"] = a.lossless ? nlohmann::json(nullptr) : nlohmann::json(st.keep_percent);
+    if (a.rmse > 0) j["target_rmse"] = a.rmse;
+    if (a.psnr > 0) j["target_psnr_db"] = a.psnr;
     j["original_bytes"] = st.original_bytes;
     j["file_bytes"] = st.file_bytes;
     j["ratio"] = eval::compression_ratio(double(st.original_bytes), double(st.file_bytes));
@@ -175,8 +190,11 @@ nlohmann::json encode_json(const EncodeArgs& a, const io::Volume& vol, const io:
 
 void print_summary(const EncodeArgs& a, const io::Volume& vol, const EncodeStats& st,
                    const std::string& label) {
-    const std::string quality =
+    std::string quality =
         a.lossless ? "lossless" : "PSNR " + eval::format_number(st.error.psnr_db, "%.2f") + " dB";
+    if (a.rmse > 0 || a.psnr > 0)
+        quality += ", RMSE " + eval::format_number(st.error.rmse, "%.4g") + " at keep " +
+                   eval::format_number(st.keep_percent, "%.3g") + "%";
     std::string scene_part;
     if (!a.scene_args.empty())
         scene_part = ", scene " + label + ": " + std::to_string(st.hidden_blocks) + " hidden blocks, " +
@@ -230,6 +248,8 @@ int cmd_encode(int argc, char** argv) {
 
     EncodeOptions opt;
     opt.keep_percent = a.keep;
+    opt.target_rmse = a.rmse;
+    opt.target_psnr_db = a.psnr;
     opt.lossless = a.lossless;
     opt.threads = a.threads;
     opt.zstd_level = a.level;

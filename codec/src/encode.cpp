@@ -31,8 +31,17 @@ Status check_options(const VolumeView& vol, const EncodeOptions& opt) {
                   "dimensions must be at least 1 on each axis");
     WVOL_ERROR_IF(vol.dims.count() > opt.max_voxels, ErrorCode::kTooLarge, vol.dims.count(),
                   " voxels exceed the limit of ", opt.max_voxels);
-    WVOL_ERROR_IF(!opt.lossless && !(opt.keep_percent > 0 && opt.keep_percent <= 100),
+    const bool target = opt.target_rmse != 0 || opt.target_psnr_db != 0;
+    WVOL_ERROR_IF(!opt.lossless && !target && !(opt.keep_percent > 0 && opt.keep_percent <= 100),
                   ErrorCode::kInvalidArgument, "keep percentage must be in (0, 100]");
+    WVOL_ERROR_IF(!(opt.target_rmse >= 0 && std::isfinite(opt.target_rmse)) ||
+                      !(opt.target_psnr_db >= 0 && std::isfinite(opt.target_psnr_db)),
+                  ErrorCode::kInvalidArgument, "quality targets must be finite and positive");
+    WVOL_ERROR_IF(opt.target_rmse != 0 && opt.target_psnr_db != 0, ErrorCode::kInvalidArgument,
+                  "give one quality target: an RMSE or a PSNR");
+    WVOL_ERROR_IF(target && opt.lossless, ErrorCode::kInvalidArgument, "a lossless encode takes no quality target");
+    WVOL_ERROR_IF(target && opt.spend_on_visible, ErrorCode::kInvalidArgument,
+                  "a quality target cannot be combined with spend_on_visible");
     WVOL_ERROR_IF(opt.zstd_level < 1 || opt.zstd_level > ZSTD_maxCLevel(), ErrorCode::kInvalidArgument,
                   "zstd level must be in 1..", ZSTD_maxCLevel());
     WVOL_ERROR_IF(opt.blocks_per_chunk < 1 || opt.blocks_per_chunk > kMaxBlocksPerChunk,

@@ -13,6 +13,7 @@
 #include "block_gather.h"
 #include "buffer.h"
 #include "encoder.h"
+#include "error_stats.h"
 #include "exact_block.h"
 #include "kernels.h"
 #include "parallel.h"
@@ -100,9 +101,9 @@ Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vec
 // stay exact) give up what it keeps in them; with spend, the same number of details is
 // then chosen among the other blocks alone.
 Threshold choose_threshold(Transformed& t, uint64_t nblocks, std::vector<uint8_t>& hidden, bool spend,
-                           const EncodeOptions& opt, EncodeStats& stats) {
+                           double keep_percent, const EncodeOptions& opt, EncodeStats& stats) {
     stats.detail_slots = nblocks * kDetailsPerBlock;
-    const double want = std::clamp(opt.keep_percent, 0.0, 100.0) / 100.0 * double(stats.detail_slots);
+    const double want = std::clamp(keep_percent, 0.0, 100.0) / 100.0 * double(stats.detail_slots);
     const uint64_t n_keep = uint64_t(std::llround(want));
     const Threshold th = select_threshold(t.coefs, nblocks, n_keep, t.hist, opt.threads);
     for (uint64_t b = 0; b < hidden.size(); ++b) hidden[b] &= !t.exact[b];
@@ -249,19 +250,15 @@ void quantize_block(const T* src, const BlockGrid& grid, const Transformed& t, u
     write_record(avg_q, q.data(), bo.record, bo.kept);
 }
 
-}  // namespace
 
+// Passes 2 to 4 at one keep percentage: the blocks' records, min-max and errors.
 template <class T>
-std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt, EncodeStats& stats) {
+std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
+                                  bool spend, double keep, const EncodeOptions& opt, EncodeStats& stats,
+                                  double progress_from, double progress_to) {
     const BlockGrid& grid = plan.grid;
     const uint64_t nblocks = grid.count();
-    std::vector<uint8_t> hidden;  // per block, with a scene
-    if (!opt.scene.visible.empty()) hidden = scene_hidden(src, grid, opt.scene.visible, opt.threads);
-    const bool spend = !hidden.empty() && opt.spend_on_visible;
-    Transformed t = transform_blocks(src, grid, hidden, spend, opt.threads);
-    if (opt.progress) opt.progress(0.3);
-    const Threshold th = choose_threshold(t, nblocks, hidden, spend, opt, stats);
-    if (opt.progress) opt.progress(0.5);
+    const Threshold th = choose_threshold(t, nblocks, hidden, spend, keep, opt, stats);
     choose_steps(t, nblocks, th, std::is_same_v<T, float>, opt.step_ratio, plan, stats);
     const std::vector<uint64_t> tie_base = tie_bases(t.coefs, nblocks, th, opt.threads);
 
@@ -284,9 +281,94 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
         bo.hidden = drop && !bo.exact;
         const uint64_t d = ++done;
         if (worker == 0 && opt.progress && (d & 255) == 0)
-            opt.progress(0.5 + 0.4 * double(d) / double(nblocks));
+            opt.progress(progress_from + (progress_to - progress_from) * double(d) / double(nblocks));
     });
     return out;
+}
+
+double rmse_of(const std::vector<BlockOut>& blocks, uint64_t voxels) {
+    double sse = 0;
+    for (const BlockOut& b : blocks) sse += b.sum_sq_err;
+    return std::sqrt(sse / double(voxels));
+}
+
+// The keep percentage whose RMSE is the target (EncodeOptions::target_rmse), by the secant
+// method on log RMSE against log keep, each step a run of passes 2 to 4; the RMSE of the
+// weighted Haar follows a power of the keep closely (about keep^-0.8 on CT), so 2 to 4
+// steps reach 0.3%. Returns the blocks of the closest run at or below the target when one
+// is within 1%, else of the closest.
+template <class T>
+std::vector<BlockOut> code_to_rmse(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
+                                   double target, const EncodeOptions& opt, EncodeStats& stats) {
+    const uint64_t voxels = plan.grid.dims.count();
+    struct Try {
+        double keep, rmse;
+    };
+    std::vector<Try> tries;
+    std::vector<BlockOut> best;
+    double best_keep = 0, best_score = INFINITY;
+    double keep = 7.0;
+    constexpr int kSteps = 8;
+    for (int step = 0; step < kSteps; ++step) {
+        std::vector<BlockOut> out = code_blocks(src, plan, t, hidden, false, keep, opt, stats,
+                                                0.5 + 0.4 * step / kSteps, 0.5 + 0.4 * (step + 1) / kSteps);
+        const double rmse = rmse_of(out, voxels);
+        tries.push_back({keep, rmse});
+        // Within 1% and not above the target beats anything else; then the closest.
+        const double off = std::fabs(rmse / target - 1);
+        const double score = off <= 0.01 && rmse <= target ? off : 1 + off;
+        if (score < best_score) {
+            best_score = score;
+            best_keep = keep;
+            best = std::move(out);
+        }
+        if (off <= 0.003 || (rmse <= target && off <= 0.01 && step >= 2)) break;
+        double next;
+        if (tries.size() == 1) {
+            next = keep * std::pow(rmse / target, 1 / 0.8);
+        } else {
+            // The secant through the two latest tries, in log-log.
+            const Try& a = tries[tries.size() - 2];
+            const Try& b = tries.back();
+            const double slope = (std::log(b.rmse) - std::log(a.rmse)) / (std::log(b.keep) - std::log(a.keep));
+            next = std::isfinite(slope) && slope < -0.05
+                       ? b.keep * std::exp((std::log(target) - std::log(b.rmse)) / slope)
+                       : b.keep * std::pow(b.rmse / target, 1 / 0.8);
+        }
+        next = std::clamp(next, 1e-4, 100.0);
+        if (next == keep) break;
+        keep = next;
+    }
+    if (best_keep != keep || tries.empty()) {
+        // The blocks kept are those of best_keep; the steps in the plan must be its own.
+        std::vector<BlockOut> again = code_blocks(src, plan, t, hidden, false, best_keep, opt, stats, 0.9, 0.9);
+        best = std::move(again);
+    }
+    plan.keep = float(best_keep);
+    stats.keep_percent = best_keep;
+    return best;
+}
+
+}  // namespace
+
+template <class T>
+std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt, EncodeStats& stats) {
+    const BlockGrid& grid = plan.grid;
+    std::vector<uint8_t> hidden;  // per block, with a scene
+    if (!opt.scene.visible.empty()) hidden = scene_hidden(src, grid, opt.scene.visible, opt.threads);
+    const bool spend = !hidden.empty() && opt.spend_on_visible;
+    Transformed t = transform_blocks(src, grid, hidden, spend, opt.threads);
+    if (opt.progress) opt.progress(0.3);
+    double target = opt.target_rmse;
+    if (opt.target_psnr_db > 0) {
+        ErrorStats range;
+        original_stats(src, grid.dims.count(), opt.threads, range);
+        target = (range.original_max - range.original_min) / std::pow(10.0, opt.target_psnr_db / 20);
+    }
+    if (target > 0) return code_to_rmse(src, plan, t, hidden, target, opt, stats);
+    if (opt.progress) opt.progress(0.5);
+    stats.keep_percent = opt.keep_percent;
+    return code_blocks(src, plan, t, hidden, spend, opt.keep_percent, opt, stats, 0.5, 0.9);
 }
 
 template std::vector<BlockOut> encode_lossy(const uint8_t*, Plan&, const EncodeOptions&, EncodeStats&);

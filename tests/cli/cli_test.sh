@@ -42,6 +42,18 @@ for key in dims type keep_percent original_bytes file_bytes ratio bits_per_voxel
   grep -q "\"$key\":" out.txt || { bad "json has $key" "$(cat out.txt)"; continue; }
 done
 grep -q '"keep_percent":7' out.txt && ok "json keep_percent" || bad "json keep_percent" "$(cat out.txt)"
+# Quality targets: the keep whose RMSE is the one asked for (within 1%), recorded in the file.
+rmse7=$(grep -o '"rmse":[0-9.e+-]*' out.txt | cut -d: -f2)
+target=$(awk -v r="$rmse7" 'BEGIN { printf "%.6g", r * 0.7 }')
+expect_ok "encode to an RMSE target" "$bin/wvol-encode" head.nrrd -o rt.wvol --rmse "$target" --json -q
+got=$(grep -o '"rmse":[0-9.e+-]*' out.txt | cut -d: -f2)
+awk -v g="$got" -v t="$target" 'BEGIN { d = g / t - 1; exit !(d <= 0.01 && d >= -0.01) }' && grep -q "\"target_rmse\":$target" out.txt \
+  && ok "RMSE target met within 1% ($got for $target)" || bad "RMSE target met within 1%" "$(cat out.txt)"
+expect_ok "encode to a PSNR target" "$bin/wvol-encode" head.nrrd -o pt.wvol --psnr 50 --json -q
+got=$(grep -o '"psnr_db":[0-9.e+-]*' out.txt | cut -d: -f2)
+awk -v g="$got" 'BEGIN { exit !(g >= 49.95 && g <= 50.05) }' && ok "PSNR target met within 0.05 dB ($got)" || bad "PSNR target met" "$(cat out.txt)"
+expect_fail "--rmse with --lossless is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --rmse 3 --lossless
+expect_fail "--rmse with --keep is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --rmse 3 --keep 5
 "$bin/wvol-encode" head.nrrd -o ll2.wvol --lossless --json -q > out.txt 2>&1
 grep -q '"keep_percent":null' out.txt && grep -q '"psnr_db":"inf"' out.txt && ok "json lossless: null keep, inf psnr" || bad "json lossless: null keep, inf psnr" "$(cat out.txt)"
 "$bin/wvol-encode" head.nrrd -o s.wvol --keep 7 2> err.txt

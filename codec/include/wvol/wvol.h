@@ -53,6 +53,13 @@ struct EncodeOptions {
     // Percentage of detail coefficients kept (0 < keep <= 100), chosen by one global
     // threshold on L2-weighted magnitudes. Cell averages are always kept.
     double keep_percent = 7.0;
+    // Lossy quality targets (0: off; at most one), reached in one call: the keep percentage
+    // is chosen so that the file's RMSE, as measured against the input, is within 1% of
+    // target_rmse and at or below it where the keep's granularity allows; target_psnr_db
+    // is the RMSE (max - min of the input) / 10^(psnr / 20). keep_percent is then ignored
+    // and the file records the keep chosen. Not with spend_on_visible.
+    double target_rmse = 0;
+    double target_psnr_db = 0;
     // Integer-reversible transform; integer volumes round-trip bit for bit, float32 too.
     bool lossless = false;
     int threads = 0;                  // 0: all cores
@@ -94,6 +101,7 @@ struct EncodeStats {
     uint64_t original_bytes = 0;
     uint64_t file_bytes = 0;
     uint64_t detail_slots = 0;     // detail coefficients in the volume (63 per cell)
+    double keep_percent = 0;       // lossy: the keep used (chosen, for a quality target)
     uint64_t kept_details = 0;     // stored nonzero details
     // Blocks coded exactly (formats/wvol.md, "Exact blocks"): lossy float blocks with NaN,
     // Inf or |v| > 1e37, constant blocks (so that they decode to their value), and blocks
