@@ -3,7 +3,7 @@
 #   fuzz/crashes/TARGET; ctest runs these on every build;
 # - TARGET (clang with libFuzzer, WVOL_BUILD_FUZZERS): the fuzzer itself, with ASan and
 #   UBSan. `make fuzz` uses build-asan, clang with the libraries it links instrumented too.
-set(WVOL_FUZZ_TARGETS decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer
+set(WVOL_FUZZ_TARGETS decode_fuzzer access_fuzzer roundtrip_fuzzer model_fuzzer nrrd_fuzzer tf_fuzzer
   metaimage_fuzzer nifti_fuzzer)
 if(WVOL_WITH_GDCM)
   list(APPEND WVOL_FUZZ_TARGETS dicom_fuzzer)
@@ -11,6 +11,8 @@ endif()
 set(WVOL_FUZZ_LIBS_decode_fuzzer wvol_codec)
 set(WVOL_FUZZ_LIBS_access_fuzzer wvol_codec)
 set(WVOL_FUZZ_LIBS_roundtrip_fuzzer wvol_codec)
+# The codec's internal record_model.h: the modelled stage without a file around it.
+set(WVOL_FUZZ_LIBS_model_fuzzer wvol_codec)
 set(WVOL_FUZZ_LIBS_nrrd_fuzzer wvol_formats)
 set(WVOL_FUZZ_LIBS_tf_fuzzer wvol_render)
 set(WVOL_FUZZ_LIBS_metaimage_fuzzer wvol_formats)
@@ -40,7 +42,7 @@ endif()
 foreach(t ${WVOL_FUZZ_TARGETS})
   add_executable(${t}_replay ${t}.cpp replay_main.cpp)
   target_link_libraries(${t}_replay PRIVATE ${WVOL_FUZZ_LIBS_${t}})
-  target_include_directories(${t}_replay PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${t}_replay PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/codec/src)
   if(WVOL_BUILD_TESTS)
     # The replay fails on a missing path: name the crashes folder only where there is one.
     set(_crashes)
@@ -55,7 +57,7 @@ foreach(t ${WVOL_FUZZ_TARGETS})
   endif()
   if(WVOL_BUILD_FUZZERS)
     add_executable(${t} ${t}.cpp)
-    target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/codec/src)
     target_compile_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
     target_link_options(${t} PRIVATE -fsanitize=fuzzer,address,undefined)
     if(t STREQUAL roundtrip_fuzzer)

@@ -10,7 +10,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 build=$1
 seconds=${2:-60}
-targets="${FUZZ_TARGETS:-decode_fuzzer access_fuzzer roundtrip_fuzzer nrrd_fuzzer tf_fuzzer metaimage_fuzzer nifti_fuzzer dicom_fuzzer}"
+targets="${FUZZ_TARGETS:-decode_fuzzer access_fuzzer roundtrip_fuzzer model_fuzzer nrrd_fuzzer tf_fuzzer metaimage_fuzzer nifti_fuzzer dicom_fuzzer}"
 summary=$build/fuzz-summary.txt
 : > "$summary"
 rm -f "$build"/fuzz-*.result

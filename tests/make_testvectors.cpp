@@ -496,10 +496,15 @@ Bytes chunk_raw(const Bytes& f, const Layout& l, uint32_t ci) {
         std::memcpy(raw.data(), f.data() + c.offset, c.raw);
     } else if (c.codec == uint8_t(L::ChunkCodec::kModel)) {
         const uint32_t bpc = L::get_u32(f.data() + L::hdr::kBlocksPerChunk);
-        std::vector<uint32_t> sizes;
-        for (uint64_t b = uint64_t(ci) * bpc; b < std::min<uint64_t>(l.nblocks, uint64_t(ci + 1) * bpc); ++b)
+        std::vector<uint32_t> sizes, stored_sizes;
+        const Dims d{L::get_u32(f.data() + L::hdr::kDimX), L::get_u32(f.data() + L::hdr::kDimY),
+                     L::get_u32(f.data() + L::hdr::kDimZ)};
+        const uint64_t vsize = voxel_size(VoxelType(f[L::hdr::kVoxelType]));
+        for (uint64_t b = uint64_t(ci) * bpc; b < std::min<uint64_t>(l.nblocks, uint64_t(ci + 1) * bpc); ++b) {
             sizes.push_back(L::get_u32(f.data() + l.index_entry(b) + 4));
-        const Status s = L::model_decode_chunk(f.data() + c.offset, c.stored, sizes, raw);
+            stored_sizes.push_back(uint32_t(1 + BlockGrid(d).extent(b).count() * vsize));
+        }
+        const Status s = L::model_decode_chunk(f.data() + c.offset, c.stored, sizes, stored_sizes, raw);
         if (!s.ok() || raw.size() != c.raw) die("cannot decode modelled chunk " + std::to_string(ci));
     } else {
         size_t n = ZSTD_decompress(raw.data(), raw.size(), f.data() + c.offset, c.stored);

@@ -292,40 +292,44 @@ double rmse_of(const std::vector<BlockOut>& blocks, uint64_t voxels) {
     return std::sqrt(sse / double(voxels));
 }
 
-// The keep percentage whose RMSE is the target (EncodeOptions::target_rmse), by the secant
-// method on log RMSE against log keep, each step a run of passes 2 to 4; the RMSE of the
-// weighted Haar follows a power of the keep closely (about keep^-0.8 on CT), so 2 to 4
-// steps reach 0.3%. Returns the blocks of the closest run at or below the target when one
-// is within 1%, else of the closest.
+// The keep percentage whose RMSE is the target, by the secant method on log RMSE against
+// log keep, each step a run of passes 2 to 4; the RMSE of the weighted Haar follows a power
+// of the keep closely (about keep^-0.8 on CT), so 2 to 4 steps usually do. `tolerance` is
+// in log RMSE (1% for an RMSE target, 0.05 dB for a PSNR one); `voxels` the count the
+// reported RMSE divides by (the finite ones). Returns the blocks of the closest run at or
+// below the target within the tolerance, else of the closest run.
 template <class T>
 std::vector<BlockOut> code_to_rmse(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
-                                   double target, const EncodeOptions& opt, EncodeStats& stats) {
-    const uint64_t voxels = plan.grid.dims.count();
+                                   double target, double tolerance, uint64_t voxels, const EncodeOptions& opt,
+                                   EncodeStats& stats) {
     struct Try {
         double keep, rmse;
     };
     std::vector<Try> tries;
     std::vector<BlockOut> best;
-    double best_keep = 0, best_score = INFINITY;
+    double best_keep = 0, best_score = INFINITY, ran = 0;
     double keep = 7.0;
     constexpr int kSteps = 8;
     for (int step = 0; step < kSteps; ++step) {
         std::vector<BlockOut> out = code_blocks(src, plan, t, hidden, false, keep, opt, stats,
                                                 0.5 + 0.4 * step / kSteps, 0.5 + 0.4 * (step + 1) / kSteps);
+        ran = keep;
         const double rmse = rmse_of(out, voxels);
         tries.push_back({keep, rmse});
-        // Within 1% and not above the target beats anything else; then the closest.
-        const double off = std::fabs(rmse / target - 1);
-        const double score = off <= 0.01 && rmse <= target ? off : 1 + off;
-        if (score < best_score) {
+        const double off = rmse > 0 ? std::fabs(std::log(rmse / target)) : INFINITY;
+        const bool within = off <= tolerance && rmse <= target;
+        const double score = within ? off : 1 + off;
+        if (best.empty() || score < best_score) {
             best_score = score;
             best_keep = keep;
             best = std::move(out);
         }
-        if (off <= 0.003 || (rmse <= target && off <= 0.01 && step >= 2)) break;
+        if (within && (off <= 0.3 * tolerance || step >= 2)) break;
+        if (rmse == 0) break;  // exact already: no keep does better
         double next;
+        const double guess = keep * std::pow(rmse / target, 1 / 0.8);
         if (tries.size() == 1) {
-            next = keep * std::pow(rmse / target, 1 / 0.8);
+            next = guess;
         } else {
             // The secant through the two latest tries, in log-log.
             const Try& a = tries[tries.size() - 2];
@@ -333,16 +337,15 @@ std::vector<BlockOut> code_to_rmse(const T* src, Plan& plan, Transformed& t, std
             const double slope = (std::log(b.rmse) - std::log(a.rmse)) / (std::log(b.keep) - std::log(a.keep));
             next = std::isfinite(slope) && slope < -0.05
                        ? b.keep * std::exp((std::log(target) - std::log(b.rmse)) / slope)
-                       : b.keep * std::pow(b.rmse / target, 1 / 0.8);
+                       : guess;
         }
-        next = std::clamp(next, 1e-4, 100.0);
+        next = std::isfinite(next) ? std::clamp(next, 1e-4, 100.0) : 100.0;
         if (next == keep) break;
         keep = next;
     }
-    if (best_keep != keep || tries.empty()) {
-        // The blocks kept are those of best_keep; the steps in the plan must be its own.
-        std::vector<BlockOut> again = code_blocks(src, plan, t, hidden, false, best_keep, opt, stats, 0.9, 0.9);
-        best = std::move(again);
+    if (best_keep != ran) {
+        // The plan's steps are those of the last run: code the best keep again.
+        best = code_blocks(src, plan, t, hidden, false, best_keep, opt, stats, 0.9, 0.9);
     }
     plan.keep = float(best_keep);
     stats.keep_percent = best_keep;
@@ -359,13 +362,21 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
     const bool spend = !hidden.empty() && opt.spend_on_visible;
     Transformed t = transform_blocks(src, grid, hidden, spend, opt.threads);
     if (opt.progress) opt.progress(0.3);
-    double target = opt.target_rmse;
-    if (opt.target_psnr_db > 0) {
+    if (opt.target_rmse > 0 || opt.target_psnr_db > 0) {
         ErrorStats range;
-        original_stats(src, grid.dims.count(), opt.threads, range);
-        target = (range.original_max - range.original_min) / std::pow(10.0, opt.target_psnr_db / 20);
+        const uint64_t finite = original_stats(src, grid.dims.count(), opt.threads, range);
+        double target = opt.target_rmse, tolerance = std::log(1.01);
+        if (opt.target_psnr_db > 0) {
+            target = (range.original_max - range.original_min) / std::pow(10.0, opt.target_psnr_db / 20);
+            tolerance = 0.05 / 20 * std::log(10.0);
+        }
+        // A constant (or all non-finite) input, or a PSNR past binary64: any keep meets it.
+        if (finite > 0 && target > 0 && std::isfinite(target))
+            return code_to_rmse(src, plan, t, hidden, target, tolerance, finite, opt, stats);
+        plan.keep = 100.0f;
+        stats.keep_percent = 100.0;
+        return code_blocks(src, plan, t, hidden, false, 100.0, opt, stats, 0.5, 0.9);
     }
-    if (target > 0) return code_to_rmse(src, plan, t, hidden, target, opt, stats);
     if (opt.progress) opt.progress(0.5);
     stats.keep_percent = opt.keep_percent;
     return code_blocks(src, plan, t, hidden, spend, opt.keep_percent, opt, stats, 0.5, 0.9);

@@ -126,8 +126,6 @@ public:
     // Whether every input byte was read: a decoder reads at least as many bytes as the
     // encoder wrote, so bytes left over were not written by an encoder.
     bool at_end() const { return p_ == end_; }
-    // code < range holds at every step of a stream an encoder wrote.
-    bool consistent() const { return code_ < range_; }
 
 private:
     uint8_t next() {

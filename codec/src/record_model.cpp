@@ -18,7 +18,7 @@
 namespace wvol::detail {
 namespace {
 
-constexpr int kMaxPrefix = 48;   // Elias-gamma prefix: valid magnitudes need at most 41
+constexpr int kMaxPrefix = 48;   // Elias-gamma prefix: valid magnitudes need at most 40
 constexpr int kPrefixCtx = 24;   // prefix positions with a model of their own
 constexpr int64_t kMaxAverageMagnitude = int64_t(1) << 32;
 constexpr uint64_t kMaxDetailMagnitude = uint64_t(1) << 40;
@@ -289,13 +289,15 @@ void code_general(Io& io, FamilyModel& f, Record& r) {
     }
 }
 
-// One record; `size` is its byte count (a stored record's voxels are size - 1 bytes).
+// One record; `size` is its byte count (a stored record's voxels are size - 1 bytes) and
+// `stored_size` the size a stored record of its block has: any other is refused before its
+// bytes are decoded, so a record cannot claim a whole chunk's worth of decisions.
 template <class Io>
-void code_record(Io& io, ChunkModel& m, int& prev_kind, Record& r, size_t size) {
+void code_record(Io& io, ChunkModel& m, int& prev_kind, Record& r, size_t size, size_t stored_size) {
     r.kind = code_kind(io, m, prev_kind, r.kind);
     prev_kind = kind_slot(r.kind);
     if (r.base_kind() == uint8_t(RecordKind::kStored)) {
-        if (size < 1) {
+        if (size < 1 || size != stored_size) {
             io.bad = true;
             return;
         }
@@ -350,7 +352,7 @@ bool model_encode_chunk(const uint8_t* raw, const std::vector<uint32_t>& sizes, 
         check.clear();
         serialize_record(*rec, check);
         if (check.size() != size || std::memcmp(check.data(), raw + at, size) != 0) return false;
-        code_record(io, *model, prev, *rec, size);
+        code_record(io, *model, prev, *rec, size, size);
         at += size;
     }
     out = std::move(io.rc.finish());
@@ -358,7 +360,7 @@ bool model_encode_chunk(const uint8_t* raw, const std::vector<uint32_t>& sizes, 
 }
 
 Status model_decode_chunk(const uint8_t* stored, size_t n, const std::vector<uint32_t>& sizes,
-                          std::vector<uint8_t>& raw) {
+                          const std::vector<uint32_t>& stored_sizes, std::vector<uint8_t>& raw) {
     WVOL_CORRUPT_IF(n > 0 && stored[n - 1] == 0, "modelled chunk ends in a zero byte");
     auto model = std::make_unique<ChunkModel>();
     auto rec = std::make_unique<Record>();
@@ -366,8 +368,8 @@ Status model_decode_chunk(const uint8_t* stored, size_t n, const std::vector<uin
     int prev = 5;
     raw.clear();
     for (size_t b = 0; b < sizes.size(); ++b) {
-        code_record(io, *model, prev, *rec, sizes[b]);
-        WVOL_CORRUPT_IF(io.bad, "modelled chunk decodes a value out of range at record ", b);
+        code_record(io, *model, prev, *rec, sizes[b], stored_sizes[b]);
+        WVOL_CORRUPT_IF(io.bad, "modelled chunk decodes a value out of range, or a stored record of the wrong size, at record ", b);
         const size_t before = raw.size();
         serialize_record(*rec, raw);
         WVOL_CORRUPT_IF(raw.size() - before != sizes[b], "modelled chunk's record ", b, " has ",

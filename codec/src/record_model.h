@@ -19,9 +19,11 @@ namespace wvol::detail {
 bool model_encode_chunk(const uint8_t* raw, const std::vector<uint32_t>& sizes, std::vector<uint8_t>& out);
 
 // Decodes the n stored bytes of a modelled chunk into `raw`, its records' bytes. The reader
-// knows each record's size from the block index (`sizes`, summing to raw_size); a stream
-// that does not rebuild records of exactly those sizes, or leaves bytes unread, is corrupt.
+// knows each record's size from the block index (`sizes`, summing to raw_size), and the
+// size a stored record of each block has (`stored_sizes`: 1 + its in-volume voxels' bytes);
+// a stream that does not rebuild records of exactly those sizes, or leaves bytes unread,
+// is corrupt.
 Status model_decode_chunk(const uint8_t* stored, size_t n, const std::vector<uint32_t>& sizes,
-                          std::vector<uint8_t>& raw);
+                          const std::vector<uint32_t>& stored_sizes, std::vector<uint8_t>& raw);
 
 }  // namespace wvol::detail

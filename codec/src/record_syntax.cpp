@@ -11,7 +11,7 @@ namespace {
 bool parse_general(ByteReader& rd, Record& r) {
     int64_t prev = 0;
     for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
-        prev += rd.svarint();
+        prev = int64_t(uint64_t(prev) + uint64_t(rd.svarint()));  // wraps, as the writer's deltas do
         r.avg[c] = prev;
     }
     r.cell_mask = rd.u64();
