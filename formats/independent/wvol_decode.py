@@ -37,7 +37,11 @@ class WvolFile:
         values = 0
         for ci, chunk in enumerate(container.chunks):
             sizes = [e.record_size for e in self.index[chunk.first_block:chunk.first_block + chunk.block_count]]
-            payload = chunk_payload(data, chunk, ci, sizes)
+            stored_sizes = []
+            for b in range(chunk.first_block, chunk.first_block + chunk.block_count):
+                _, (nx, ny, nz) = self.header.block_extent(b)
+                stored_sizes.append(1 + nx * ny * nz * self.header.voxel[1])
+            payload = chunk_payload(data, chunk, ci, sizes, stored_sizes)
             for b in range(chunk.first_block, chunk.first_block + chunk.block_count):
                 entry = self.index[b]
                 block = parse_record(payload[entry.record_offset:entry.record_offset + entry.record_size],

@@ -176,7 +176,7 @@ NEIGHBOURS = tuple(tuple(n for n, present in ((c - 1, c & 3), (c - 4, c >> 2 & 3
 LEFT = tuple(c - 1 if c & 3 else -1 for c in range(64))
 
 
-def decode_modelled_chunk(stream, record_sizes, where):
+def decode_modelled_chunk(stream, record_sizes, where, stored_sizes):
     """The chunk's records, concatenated, from the stored bytes of a codec-2 chunk;
     record_sizes are the block index's `record_size` of the chunk's blocks, in order."""
     if stream and stream[-1] == 0:
@@ -193,8 +193,8 @@ def decode_modelled_chunk(stream, record_sizes, where):
         at = f"{where} record {i}"
         if rd.bit(is_stored[prev]):
             kind = 2
-            if size == 0:
-                raise corrupt(CHECK, f"{at}: a stored record of record_size 0")
+            if size == 0 or size != stored_sizes[i]:
+                raise corrupt(CHECK, f"{at}: a stored record of record_size {size}, its block's is {stored_sizes[i]}")
             record = _stored_record(rd, stored, size - 1)
         else:
             lifting = rd.bit(is_lifting[prev])

@@ -35,15 +35,16 @@ def check_chunk_checksums(data, chunks):
                 f"chunk {ci}: checksum {chunk.checksum:016x}, computed {computed:016x}")
 
 
-def chunk_payload(data, chunk, ci, record_sizes):
+def chunk_payload(data, chunk, ci, record_sizes, stored_sizes):
     """Checks 36-37a: the uncompressed payload of a chunk whose checksum was verified;
-    record_sizes are the block index's `record_size` of its blocks (codec 2 needs them)."""
+    record_sizes are the block index's `record_size` of its blocks and stored_sizes the size
+    a stored record of each has (codec 2 needs both)."""
     stored = stored_bytes(data, chunk)
     if chunk.codec == 0:
         return stored
     where = f"chunk {ci}:"
     if chunk.codec == 2:
-        return decode_modelled_chunk(stored, record_sizes, where)
+        return decode_modelled_chunk(stored, record_sizes, where, stored_sizes)
     frame = _frame_header(stored, where)
     require(frame.content_size == chunk.raw_size, 36, CORRUPT,
             f"{where} Frame_Content_Size {frame.content_size}, raw_size {chunk.raw_size}")
