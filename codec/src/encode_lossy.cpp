@@ -254,12 +254,12 @@ void quantize_block(const T* src, const BlockGrid& grid, const Transformed& t, u
 // Passes 2 to 4 at one keep percentage: the blocks' records, min-max and errors.
 template <class T>
 std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
-                                  bool spend, double keep, const EncodeOptions& opt, EncodeStats& stats,
-                                  double progress_from, double progress_to) {
+                                  bool spend, double keep, double step_ratio, const EncodeOptions& opt,
+                                  EncodeStats& stats, double progress_from, double progress_to) {
     const BlockGrid& grid = plan.grid;
     const uint64_t nblocks = grid.count();
     const Threshold th = choose_threshold(t, nblocks, hidden, spend, keep, opt, stats);
-    choose_steps(t, nblocks, th, std::is_same_v<T, float>, opt.step_ratio, plan, stats);
+    choose_steps(t, nblocks, th, std::is_same_v<T, float>, step_ratio, plan, stats);
     const std::vector<uint64_t> tie_base = tie_bases(t.coefs, nblocks, th, opt.threads);
 
     std::vector<BlockOut> out(nblocks);
@@ -292,6 +292,11 @@ double rmse_of(const std::vector<BlockOut>& blocks, uint64_t voxels) {
     return std::sqrt(sse / double(voxels));
 }
 
+// A quality target quantizes kept details at 1.5 times the threshold: at equal RMSE that is
+// 4-5% smaller on CT than 1.0 (vhm_head and cthead, keeps 3 and 7; bench/RESULTS.md), and a
+// target, unlike a keep, fixes the error rather than the count.
+constexpr double kTargetStepRatio = 1.5;
+
 // The keep percentage whose RMSE is the target, by the secant method on log RMSE against
 // log keep, each step a run of passes 2 to 4; the RMSE of the weighted Haar follows a power
 // of the keep closely (about keep^-0.8 on CT), so 2 to 4 steps usually do. `tolerance` is
@@ -302,6 +307,7 @@ template <class T>
 std::vector<BlockOut> code_to_rmse(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
                                    double target, double tolerance, uint64_t voxels, const EncodeOptions& opt,
                                    EncodeStats& stats) {
+    const double step_ratio = kTargetStepRatio * opt.step_ratio;
     struct Try {
         double keep, rmse;
     };
@@ -311,7 +317,7 @@ std::vector<BlockOut> code_to_rmse(const T* src, Plan& plan, Transformed& t, std
     double keep = 7.0;
     constexpr int kSteps = 8;
     for (int step = 0; step < kSteps; ++step) {
-        std::vector<BlockOut> out = code_blocks(src, plan, t, hidden, false, keep, opt, stats,
+        std::vector<BlockOut> out = code_blocks(src, plan, t, hidden, false, keep, step_ratio, opt, stats,
                                                 0.5 + 0.4 * step / kSteps, 0.5 + 0.4 * (step + 1) / kSteps);
         ran = keep;
         const double rmse = rmse_of(out, voxels);
@@ -345,7 +351,7 @@ std::vector<BlockOut> code_to_rmse(const T* src, Plan& plan, Transformed& t, std
     }
     if (best_keep != ran) {
         // The plan's steps are those of the last run: code the best keep again.
-        best = code_blocks(src, plan, t, hidden, false, best_keep, opt, stats, 0.9, 0.9);
+        best = code_blocks(src, plan, t, hidden, false, best_keep, step_ratio, opt, stats, 0.9, 0.9);
     }
     plan.keep = float(best_keep);
     stats.keep_percent = best_keep;
@@ -375,11 +381,11 @@ std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions
             return code_to_rmse(src, plan, t, hidden, target, tolerance, finite, opt, stats);
         plan.keep = 100.0f;
         stats.keep_percent = 100.0;
-        return code_blocks(src, plan, t, hidden, false, 100.0, opt, stats, 0.5, 0.9);
+        return code_blocks(src, plan, t, hidden, false, 100.0, opt.step_ratio, opt, stats, 0.5, 0.9);
     }
     if (opt.progress) opt.progress(0.5);
     stats.keep_percent = opt.keep_percent;
-    return code_blocks(src, plan, t, hidden, spend, opt.keep_percent, opt, stats, 0.5, 0.9);
+    return code_blocks(src, plan, t, hidden, spend, opt.keep_percent, opt.step_ratio, opt, stats, 0.5, 0.9);
 }
 
 template std::vector<BlockOut> encode_lossy(const uint8_t*, Plan&, const EncodeOptions&, EncodeStats&);

@@ -57,7 +57,8 @@ struct EncodeOptions {
     // is chosen so that the file's RMSE, as measured against the input, is within 1% of
     // target_rmse and at or below it where the keep's granularity allows; target_psnr_db
     // is the RMSE (max - min of the input) / 10^(psnr / 20). keep_percent is then ignored
-    // and the file records the keep chosen. Not with spend_on_visible.
+    // and the file records the keep chosen. The steps are then 1.5 x step_ratio x the
+    // threshold, which is 4-5% smaller at equal RMSE on CT. Not with spend_on_visible.
     double target_rmse = 0;
     double target_psnr_db = 0;
     // Integer-reversible transform; integer volumes round-trip bit for bit, float32 too.
