@@ -89,14 +89,19 @@ class _RangeDecoder:
             m[0] = p0 - (p0 >> shift)
             b = 1
         if rng < TOP:
-            stream, size, pos = self.stream, self.size, self.pos
-            while rng < TOP:
-                rng = (rng << 8) & MASK32
-                code = ((code << 8) | (stream[pos] if pos < size else 0)) & MASK32
-                pos += 1
-            self.pos = pos
+            rng, code = self._normalize(rng, code)
         self.range, self.code = rng, code
         return b
+
+    def _normalize(self, rng, code):
+        """Shifts in bytes (0 past the end) until range >= 2^24; called only below it."""
+        stream, size, pos = self.stream, self.size, self.pos
+        while rng < TOP:
+            rng = (rng << 8) & MASK32
+            code = ((code << 8) | (stream[pos] if pos < size else 0)) & MASK32
+            pos += 1
+        self.pos = pos
+        return rng, code
 
     def direct(self):
         rng = self.range >> 1
@@ -107,12 +112,7 @@ class _RangeDecoder:
         else:
             b = 0
         if rng < TOP:
-            stream, size, pos = self.stream, self.size, self.pos
-            while rng < TOP:
-                rng = (rng << 8) & MASK32
-                code = ((code << 8) | (stream[pos] if pos < size else 0)) & MASK32
-                pos += 1
-            self.pos = pos
+            rng, code = self._normalize(rng, code)
         self.range, self.code = rng, code
         return b
 
