@@ -13,7 +13,7 @@ int cmd_bench_codec(int argc, char** argv) {
     std::string input, keeps = "3,5,7,10", threads_list = "1,2";
     int repeat = 5;
     bool lossless = true, json = false;
-    std::string entropies = "model";
+    std::vector<std::string> entropies = {"model"};
     app.add_option("INPUT", input, "original volume (.nrrd/.nhdr)")->required();
     app.add_option("--keep", keeps, "comma-separated keep percentages (default 3,5,7,10)");
     app.add_option("--threads", threads_list, "comma-separated thread counts (default 1,2)");
@@ -22,7 +22,8 @@ int cmd_bench_codec(int argc, char** argv) {
     app.add_flag("!--no-lossless", lossless, "leave out the lossless row");
     app.add_option("--entropy", entropies,
                    "entropy stages, each run for every keep: model, zstd, or model,zstd (default model)")
-        ->check(CLI::IsMember({"model", "zstd", "model,zstd", "zstd,model"}));
+        ->delimiter(',')
+        ->check(CLI::IsMember({"model", "zstd"}));
     app.add_flag("--json", json, "print JSON instead of a Markdown table");
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
 
@@ -40,11 +41,8 @@ int cmd_bench_codec(int argc, char** argv) {
         return report_error(tool, "", "--threads takes one or two counts"), kExitUsage;
     o.repeat = repeat;
     o.entropies.clear();
-    for (size_t at = 0; at < entropies.size();) {
-        const size_t comma = std::min(entropies.find(',', at), entropies.size());
-        o.entropies.push_back(entropies.substr(at, comma - at) == "zstd" ? EntropyStage::kZstd : EntropyStage::kModel);
-        at = comma + 1;
-    }
+    for (const std::string& e : entropies)
+        o.entropies.push_back(e == "zstd" ? EntropyStage::kZstd : EntropyStage::kModel);
 
     auto bench = eval::run_codec_bench(*vol, input, o);
     if (!bench.ok()) return report_error(tool, input, bench.status());

@@ -502,7 +502,7 @@ Bytes chunk_raw(const Bytes& f, const Layout& l, uint32_t ci) {
         const uint64_t vsize = voxel_size(VoxelType(f[L::hdr::kVoxelType]));
         for (uint64_t b = uint64_t(ci) * bpc; b < std::min<uint64_t>(l.nblocks, uint64_t(ci + 1) * bpc); ++b) {
             sizes.push_back(L::get_u32(f.data() + l.index_entry(b) + 4));
-            stored_sizes.push_back(uint32_t(1 + BlockGrid(d).extent(b).count() * vsize));
+            stored_sizes.push_back(uint32_t(L::stored_record_bytes(BlockGrid(d).extent(b), vsize)));
         }
         const Status s = L::model_decode_chunk(f.data() + c.offset, c.stored, sizes, stored_sizes, raw);
         if (!s.ok() || raw.size() != c.raw) die("cannot decode modelled chunk " + std::to_string(ci));
@@ -1003,7 +1003,7 @@ KindCount check_encoding(const std::string& name, const Golden& g, const Bytes& 
         if (!exact_record(recs[b], g.lossless)) continue;
         if (block_voxels(decoded, info.dims, info.type, b) != block_voxels(g.volume.bytes, info.dims, info.type, b))
             die(name + ": exact block " + std::to_string(b) + " does not decode to its voxels bit for bit");
-        if (recs[b][0] == kStoredKind && recs[b].size() != 1 + BlockGrid(info.dims).extent(b).count() * voxel_size(info.type))
+        if (recs[b][0] == kStoredKind && recs[b].size() != L::stored_record_bytes(BlockGrid(info.dims).extent(b), voxel_size(info.type)))
             die(name + ": stored record of block " + std::to_string(b) + " has the wrong size");
     }
     const int major = L::get_u16(file.data() + L::hdr::kMajor);

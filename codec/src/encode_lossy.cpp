@@ -82,7 +82,9 @@ Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vec
     t.hist_visible.assign(spend ? t.hist.size() : 0, 0);
     parallel_for(nblocks, workers, 4, [&](uint64_t b, int worker) {
         float* blk = t.coefs.data() + b * kBlockVoxels;
-        if (block_needs_exact(src, grid, b)) {
+        // A constant block has no detail above any threshold either: coding it exactly takes
+        // nothing from the others.
+        if (block_needs_exact(src, grid, b) || block_is_constant(src, grid, b)) {
             // Coded exactly later; its coefficients take no share of the kept details.
             t.exact[b] = 1;
             std::fill(blk, blk + kBlockVoxels, 0.0f);
@@ -266,9 +268,7 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
     std::atomic<uint64_t> done{0};
     parallel_for(nblocks, opt.threads, 4, [&](uint64_t b, int worker) {
         BlockOut& bo = out[b];
-        // A constant block has no detail above any threshold, so coding it exactly takes
-        // nothing from the others.
-        if (t.exact[b] || block_is_constant(src, grid, b)) {
+        if (t.exact[b]) {
             encode_exact(src, grid, b, true, bo);
             return;
         }
@@ -277,7 +277,7 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
         // Noise at a high keep can cost more than the voxels: then exact is also smaller.
         // (A hidden block's record is never longer than its normal one, so it only turns
         // exact where the normal encode does too.)
-        if (bo.record.size() > 1 + grid.extent(b).count() * sizeof(T)) encode_exact(src, grid, b, true, bo);
+        if (bo.record.size() > stored_record_bytes(grid.extent(b), sizeof(T))) encode_exact(src, grid, b, true, bo);
         bo.hidden = drop && !bo.exact;
         const uint64_t d = ++done;
         if (worker == 0 && opt.progress && (d & 255) == 0)

@@ -58,7 +58,7 @@ bool block_is_constant(const T* src, const BlockGrid& grid, uint64_t b) {
 template <class T>
 void write_stored(const T* src, const BlockGrid& grid, uint64_t b, std::vector<uint8_t>& out) {
     const Dims ext = grid.extent(b);
-    out.assign(1 + ext.count() * sizeof(T), 0);
+    out.assign(stored_record_bytes(ext, sizeof(T)), 0);
     out[0] = uint8_t(RecordKind::kStored);
     uint8_t* p = out.data() + 1;
     for_each_block_row(src, grid.dims, grid.origin(b), ext, [&](const T* row) {
@@ -85,7 +85,7 @@ void encode_exact(const T* src, const BlockGrid& grid, uint64_t b, bool lossy_fi
     lift_block(src, grid.dims, o, avg_q, q.data());
     bo.kept = 0;
     write_record(avg_q, q.data(), bo.record, bo.kept, lossy_file ? kLiftingRecordFlag : 0);
-    bo.stored = bo.record.size() > 1 + ext.count() * sizeof(T);
+    bo.stored = bo.record.size() > stored_record_bytes(ext, sizeof(T));
     if (bo.stored) {
         write_stored(src, grid, b, bo.record);
         bo.kept = 0;

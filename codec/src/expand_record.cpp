@@ -72,7 +72,7 @@ void lift_stored(const uint8_t* p, const Dims& ext, int64_t* avg_q, int64_t* q) 
 
 // Check 38a, then the stored voxels' lifting coefficients, nonzero ones as values.
 Status derive_stored(const uint8_t* rec, size_t size, const RecordContext& ctx, ParsedRecord& p) {
-    const uint64_t want = 1 + ctx.extent.count() * voxel_size(ctx.type);
+    const uint64_t want = stored_record_bytes(ctx.extent, voxel_size(ctx.type));
     WVOL_CORRUPT_IF(size != want, "stored record has ", size, " bytes, not ", want);
     thread_local std::vector<int64_t> lifted(kBlockVoxels);
     int64_t* q = lifted.data();

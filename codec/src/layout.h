@@ -110,6 +110,10 @@ enum class RecordKind : uint8_t {
     kGeneral = 1,   // 64 averages, cell mask, significance, values
     kStored = 2,    // major 2: the block's in-volume voxels, verbatim
 };
+// A stored record's size: the kind byte and the block's in-volume voxels.
+inline uint64_t stored_record_bytes(const Dims& extent, uint64_t voxel_bytes) {
+    return 1 + extent.count() * voxel_bytes;
+}
 // Major 2, lossy files: kind bit 7 marks a constant or general record of the integer
 // lifting transform, i.e. an exact block.
 inline constexpr uint8_t kLiftingRecordFlag = 0x80;

@@ -99,7 +99,7 @@ Status expand_chunk(const uint8_t* data, const FileHeader& h, const FileTables& 
         const std::vector<uint32_t> sizes(t.record_size.begin() + b0, t.record_size.begin() + b1);
         std::vector<uint32_t> stored_sizes;
         for (uint64_t b = b0; b < b1; ++b)
-            stored_sizes.push_back(uint32_t(1 + h.grid.extent(b).count() * voxel_size(h.type)));
+            stored_sizes.push_back(uint32_t(stored_record_bytes(h.grid.extent(b), voxel_size(h.type))));
         const Status s = model_decode_chunk(payload, c.stored, sizes, stored_sizes, raw);
         if (!s.ok()) return Status(s.code(), message("chunk ", ci, ": ", s.message()));
         payload = raw.data();
