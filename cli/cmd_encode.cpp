@@ -21,6 +21,10 @@ struct EncodeArgs {
     std::string tool, input, output, series;
     double keep = 7.0;
     double rmse = 0, psnr = 0;  // quality targets, 0: none
+    uint64_t size = 0;          // size targets, 0: none
+    double ratio = 0;
+    double max_error = 0;       // a guaranteed bound, 0: none
+    bool keep_given = false;
     bool lossless = false, force = false, quiet = false, verbose = false, json = false, no_progress = false;
     int threads = 0, level = 1;
     RawInputOptions raw_opts;
@@ -54,6 +58,26 @@ void add_flags(CLI::App& app, EncodeArgs& a) {
         ->excludes(keep_opt)
         ->excludes(lossless_opt)
         ->excludes(rmse_opt);
+    auto* size_opt = app.add_option("--size", a.size,
+                                    "lossy, size target: the largest keep whose file is at most BYTES (suffixes "
+                                    "k, M, G = 1000^n, Ki, Mi, Gi = 1024^n), within 1% where the keep allows")
+                         ->transform(CLI::AsSizeValue(true))
+                         ->excludes(keep_opt)
+                         ->excludes(lossless_opt)
+                         ->excludes(rmse_opt)
+                         ->excludes("--psnr");
+    app.add_option("--ratio", a.ratio, "lossy, size target: a file of at most the input's bytes / R")
+        ->check(CLI::PositiveNumber)
+        ->excludes(keep_opt)
+        ->excludes(lossless_opt)
+        ->excludes(rmse_opt)
+        ->excludes("--psnr")
+        ->excludes(size_opt);
+    app.add_option("--max-error", a.max_error,
+                   "lossy, a guarantee: every decoded voxel within E of the input (the file records it); "
+                   "alone it picks the keep giving the smallest file, with --keep or a target it bounds that")
+        ->check(CLI::PositiveNumber)
+        ->excludes(lossless_opt);
     app.add_option("-T,--threads", a.threads, "worker threads, 0 = all cores")->check(CLI::Range(0, 1024));
     app.add_flag("-f,--force", a.force, "overwrite an existing output");
     app.add_flag("-q,--quiet", a.quiet, "no summary line, no progress bar");
@@ -157,6 +181,10 @@ nlohmann::json encode_json(const EncodeArgs& a, const io::Volume& vol, const io:
     j["keep_percent"] = a.lossless ? nlohmann::json(nullptr) : nlohmann::json(st.keep_percent);
     if (a.rmse > 0) j["target_rmse"] = a.rmse;
     if (a.psnr > 0) j["target_psnr_db"] = a.psnr;
+    if (opt.target_bytes > 0) j["target_bytes"] = opt.target_bytes;
+    if (a.max_error > 0) j["max_error_bound"] = a.max_error;
+    j["limited_cells"] = st.limited_cells;
+    j["limited_blocks"] = st.limited_blocks;
     j["original_bytes"] = st.original_bytes;
     j["file_bytes"] = st.file_bytes;
     j["ratio"] = eval::compression_ratio(double(st.original_bytes), double(st.file_bytes));
@@ -192,7 +220,10 @@ void print_summary(const EncodeArgs& a, const io::Volume& vol, const EncodeStats
                    const std::string& label) {
     std::string quality =
         a.lossless ? "lossless" : "PSNR " + eval::format_number(st.error.psnr_db, "%.2f") + " dB";
-    if (a.rmse > 0 || a.psnr > 0)
+    if (a.max_error > 0)
+        quality += ", max error " + eval::format_number(st.error.max_abs_error, "%.4g") + " (bound " +
+                   eval::format_number(a.max_error, "%.4g") + ")";
+    if (a.rmse > 0 || a.psnr > 0 || a.size > 0 || a.ratio > 0 || (a.max_error > 0 && !a.keep_given))
         quality += ", RMSE " + eval::format_number(st.error.rmse, "%.4g") + " at keep " +
                    eval::format_number(st.keep_percent, "%.3g") + "%";
     std::string scene_part;
@@ -218,6 +249,7 @@ int cmd_encode(int argc, char** argv) {
         a.tool};
     add_flags(app, a);
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
+    a.keep_given = app.count("--keep") > 0;
     std::vector<render::TransferFunction> scene_tfs;
     std::optional<io::RawLayout> raw;
     if (int rc = check_args(a, scene_tfs, raw); rc >= 0) return rc;
@@ -250,6 +282,11 @@ int cmd_encode(int argc, char** argv) {
     opt.keep_percent = a.keep;
     opt.target_rmse = a.rmse;
     opt.target_psnr_db = a.psnr;
+    opt.target_bytes = a.ratio > 0 ? uint64_t(double(vol->view().bytes()) / a.ratio) : a.size;
+    if (a.ratio > 0 && opt.target_bytes == 0) return report_error(a.tool, a.input, "--ratio leaves no bytes");
+    opt.max_error = a.max_error;
+    // The bound alone chooses the keep.
+    if (a.max_error > 0 && !a.keep_given) opt.keep_percent = 0;
     opt.lossless = a.lossless;
     opt.threads = a.threads;
     opt.zstd_level = a.level;

@@ -33,6 +33,7 @@ nlohmann::json info_json(const std::string& input, const CompressedVolume& vol) 
     j["direction"] = std::vector<double>(i.direction, i.direction + 9);
     j["lossless"] = i.lossless;
     j["keep_percent"] = i.lossless ? nlohmann::json(nullptr) : nlohmann::json(i.keep_percent);
+    j["max_error_bound"] = i.max_error > 0 ? nlohmann::json(i.max_error) : nlohmann::json(nullptr);
     j["kept_details"] = i.kept_details;
     j["detail_slots"] = i.detail_slots;
     j["kept_fraction"] = kept_percent(i) / 100.0;
@@ -71,7 +72,9 @@ void print_contents(const CompressedVolume& vol) {
     if (i.lossless)
         std::printf("mode:        lossless\n");
     else
-        std::printf("mode:        lossy, keep %g%%\n", i.keep_percent);
+        std::printf(i.max_error > 0 ? "mode:        lossy, keep %g%%, every voxel within %g (recorded bound)\n"
+                                    : "mode:        lossy, keep %g%%\n",
+                    i.keep_percent, i.max_error);
     std::printf("blocks:      %llu (%u x %u x %u), %llu constant, %llu without details\n",
                 (unsigned long long)i.blocks, i.block_grid.x, i.block_grid.y, i.block_grid.z,
                 (unsigned long long)i.constant_blocks, (unsigned long long)i.empty_blocks);

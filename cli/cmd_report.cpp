@@ -86,10 +86,25 @@ int run_file_report(const CommonArgs& a, const std::string& file, const std::str
     r.quality = eval::measure_quality(orig->view(), dv);
     if (!slices_dir.empty())
         if (int rc = write_slices(a, slices_dir, orig->view(), dv, r); rc != kExitOk) return rc;
-    if (a.json)
-        std::cout << eval::file_report_json(r).dump(2) << std::endl;
-    else
+    // A recorded bound is confirmed against the original, or the report fails.
+    const bool bounded = info.max_error > 0;
+    const bool holds = !bounded || r.quality.max_abs_error <= info.max_error;
+    if (a.json) {
+        nlohmann::json j = eval::file_report_json(r);
+        j["max_error_bound"] = bounded ? nlohmann::json(info.max_error) : nlohmann::json(nullptr);
+        j["bound_holds"] = bounded ? nlohmann::json(holds) : nlohmann::json(nullptr);
+        std::cout << j.dump(2) << std::endl;
+    } else {
         std::fputs(eval::file_report_text(r).c_str(), stdout);
+        if (bounded)
+            std::printf("bound:       every voxel within %s: %s (max error %s)\n",
+                        eval::format_number(info.max_error, "%.6g").c_str(), holds ? "holds" : "VIOLATED",
+                        eval::format_number(r.quality.max_abs_error, "%.6g").c_str());
+    }
+    if (!holds)
+        return report_error(tool, file, "a voxel is " + eval::format_number(r.quality.max_abs_error, "%.6g") +
+                                            " off, above the recorded bound of " +
+                                            eval::format_number(info.max_error, "%.6g"));
     return kExitOk;
 }
 

@@ -284,6 +284,22 @@ Volume ramp_edge(Dims d) {
     return vol;
 }
 
+// i16, 40x24x20: air at -3024 beside patterned tissue with a sharp edge inside the blocks
+// of x 16..31, where the lossy Haar rings below -3024 and the output range clamps it; at
+// keep 7 under a bound of 16 some cells keep all their details.
+Volume padded_edge(Dims d) {
+    Volume vol = wvol::test::blank(VoxelType::kI16, d);
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x) {
+                // Integer arithmetic only, so that every machine makes the same volume.
+                const int32_t tissue = 1000 + int32_t((x * x + 3 * y * y) % 97) * 4 + int32_t(z) * 6 +
+                                       int32_t((x * 7 + y * 13 + z * 29) % 5);
+                put(vol, x, y, z, int16_t(x < 21 ? -3024 : tissue));
+            }
+    return vol;
+}
+
 // Lossy f32, 37x19x13: every block is partial, and all but block (0,0) are exact, so that
 // their level-1 and level-2 values are means over footprints that cross the volume's faces:
 //   (0,0): patterned: a lossy record.
@@ -714,6 +730,7 @@ struct Golden {
     bool placed = false;
     // A scene (EncodeOptions::scene) makes it write minor 2.
     Scene scene = {};
+    double max_error = 0;  // EncodeOptions::max_error (major 3)
     double spacing[3] = {1, 1, 1}, origin[3] = {0, 0, 0}, direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     VolumeView view() const {
         VolumeView v = volume.view();
@@ -819,6 +836,9 @@ std::vector<Golden> goldens() {
     place();
     add(3, "scene", scene_ramp_i16({96, 16, 8}), false, 10);
     g.back().scene = kGoldenScene;
+    // 3.2 text revision 2: a recorded error bound and the output range.
+    add(3, "bound16", padded_edge({40, 24, 20}), false, 7);
+    g.back().max_error = 16;
     return g;
 }
 
@@ -838,6 +858,7 @@ EncodeOptions encode_options(const Golden& g, int threads) {
     o.max_voxels = uint64_t(1) << 34;
     o.step_ratio = 1.0;
     o.scene = g.scene;
+    o.max_error = g.max_error;
     return o;
 }
 
@@ -1010,7 +1031,11 @@ KindCount check_encoding(const std::string& name, const Golden& g, const Bytes& 
     const Layout lay = layout_of(file);
     bool modelled = false;
     for (uint32_t ci = 0; ci < lay.nchunks; ++ci) modelled |= chunk_info(file, lay, ci).codec == uint8_t(L::ChunkCodec::kModel);
-    if ((major == 3) != modelled) die(name + ": major " + std::to_string(major) + (modelled ? " with" : " without") + " modelled chunks");
+    // Major 3 exactly when a chunk is modelled or the header records a bound or an output range.
+    const bool major3_header = L::get_u32(file.data() + L::hdr::kFlags) != 0 || L::get_f64(file.data() + L::hdr::kMaxError) != 0;
+    if ((major == 3) != (modelled || major3_header))
+        die(name + ": major " + std::to_string(major) + (modelled ? " with" : " without") + " modelled chunks");
+    if (major3_header && g.major != 3) die(name + ": a bound or an output range below major 3");
     if (major < 3 && (major == 2) != (k.exact > 0)) die(name + ": major " + std::to_string(major) + " with " + std::to_string(k.exact) + " exact block(s)");
     if (stats.exact_blocks != k.exact || stats.stored_blocks != k.stored)
         die(name + ": EncodeStats says " + std::to_string(stats.exact_blocks) + " exact / " +
@@ -1110,9 +1135,28 @@ T lossless_voxel(int64_t v) {
 }
 
 // Level 2 of a cell, or level 1 of its group g, from a coded record's coefficients.
+// The output range of a major-3 header (formats/wvol.md, "Error bound and output range"):
+// [-inf, inf] without its flag.
+struct OutputRange {
+    float lo = -std::numeric_limits<float>::infinity(), hi = std::numeric_limits<float>::infinity();
+    float operator()(float v) const {
+        v = v < lo ? lo : v;
+        return v > hi ? hi : v;
+    }
+};
+
+OutputRange output_range(const Bytes& f) {
+    OutputRange r;
+    if (L::get_u16(f.data() + L::hdr::kMajor) >= 3 && (L::get_u32(f.data() + L::hdr::kFlags) & L::kFlagClamp)) {
+        r.lo = L::get_f32(f.data() + L::hdr::kClampMin);
+        r.hi = L::get_f32(f.data() + L::hdr::kClampMax);
+    }
+    return r;
+}
+
 template <class T>
 T coded_level(const CellLevel2& cell, bool lossless, float step_average, float step_level2, int level,
-              int g) {
+              int g, const OutputRange& clamp) {
     if (lossless) {
         int64_t v[8] = {cell.average};
         std::copy(cell.d2 + 1, cell.d2 + 8, v + 1);
@@ -1122,7 +1166,7 @@ T coded_level(const CellLevel2& cell, bool lossless, float step_average, float s
     float v[8] = {L::dequantize(cell.average, step_average)};
     for (int k = 1; k < 8; ++k) v[k] = L::dequantize(cell.d2[k], step_level2);
     L::wht8(v);
-    return L::to_voxel<T>(level == 2 ? L::dequantize(cell.average, step_average) : v[g]);
+    return L::to_voxel<T>(clamp(level == 2 ? L::dequantize(cell.average, step_average) : v[g]));
 }
 
 // A stored block of a lossless file: the low passes of the forward lifting of the cell at
@@ -1179,6 +1223,7 @@ Bytes model_level(const Bytes& file, const Bytes& voxels, const Dims& d, int lev
     const float step_level2 = L::get_f32(file.data() + L::hdr::kStepLevel2);
     const std::vector<Bytes> recs = all_records(file);
     std::vector<std::vector<CellLevel2>> coefs(recs.size());
+    const OutputRange clamp = output_range(file);
     const BlockGrid grid(d);
     const uint32_t n = 1u << level;
     const Dims ld{(d.x + n - 1) / n, (d.y + n - 1) / n, (d.z + n - 1) / n};
@@ -1205,7 +1250,7 @@ Bytes model_level(const Bytes& file, const Bytes& voxels, const Dims& d, int lev
                     v = lifted_level<T>(at, vx & ~3u, vy & ~3u, vz & ~3u, level, g);
                 } else {
                     if (coefs[b].empty()) coefs[b] = level2_coefficients(rec);
-                    v = coded_level<T>(coefs[b][size_t(c)], lossless, step_average, step_level2, level, g);
+                    v = coded_level<T>(coefs[b][size_t(c)], lossless, step_average, step_level2, level, g, clamp);
                 }
                 const uint8_t* p = reinterpret_cast<const uint8_t*>(&v);
                 out.insert(out.end(), p, p + sizeof(T));
@@ -1841,6 +1886,8 @@ std::vector<MustFail> make_must_fail_model(const std::map<std::string, Bytes>& f
     {
         Bytes f = base;
         L::put_u16(f.data() + L::hdr::kMajor, 2);
+        // Without the major-3 header fields, which major 2 reserves (check 12).
+        std::fill(f.begin() + long(L::hdr::kFlags), f.begin() + long(L::kHeaderBytes), uint8_t(0));
         fix_header_checksum(f, l);
         add("model-chunk-in-major-2", "codec", f, "27");
     }

@@ -165,6 +165,9 @@ TEST_CASE("levels 1 and 2 are the averages of the decoded volume") {
             CompressedVolume cv = encode_open(v, lossless, 10);
             CAPTURE(cv.info().exact_blocks);
             const std::vector<double> full = decode_level(cv, 0);
+            double range_lo = INFINITY, range_hi = -INFINITY;  // the input's: a lossy file's output range
+            for (uint64_t i = 0; i < v.dims.count(); ++i)
+                range_lo = std::min(range_lo, wvol::test::value_at(v, i)), range_hi = std::max(range_hi, wvol::test::value_at(v, i));
             for (int level = 1; level <= 2; ++level) {
                 const int n = 1 << level;
                 const Dims ld = cv.dims_at_level(level);
@@ -189,6 +192,10 @@ TEST_CASE("levels 1 and 2 are the averages of the decoded volume") {
                                 // Lifting averages are nested floors, each losing at most 1/2:
                                 // 3 per level of detail.
                                 bad += !(got <= mean + 1e-9 && got >= mean - 1.5 * level - 1e-9);
+                            } else if (lo <= range_lo || hi >= range_hi) {
+                                // The output range clamped some voxel, or may have: the level
+                                // is the clamped average, only inside the range.
+                                bad += !(got >= range_lo && got <= range_hi);
                             } else if (t == VoxelType::kF32) {
                                 bad += std::fabs(got - mean) > 1e-3 * (1 + std::fabs(mean));
                             } else {

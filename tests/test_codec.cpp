@@ -443,7 +443,7 @@ TEST_SUITE("bad input") {
     TEST_CASE("reserved header bytes must be zero in files of a known minor version") {
         Encoded e = reference();
         std::vector<uint8_t> b = e.bytes;
-        b[120] = 1;
+        b[125] = 1;  // reserved at every major (major 3 uses 104-123)
         reseal(b);
         CHECK(open_code(b) == ErrorCode::kCorrupt);
         // Minor 1 is known too (and needs its 224-byte header). A later minor may use the

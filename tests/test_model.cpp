@@ -38,6 +38,30 @@ std::vector<uint8_t> decoded(const CompressedVolume& cv) {
     return out;
 }
 
+// `bytes` (voxels of v's type) clamped to the range of v's finite voxels, as a lossy
+// major-3 file's output range does; unchanged when !lossy. NaN stays NaN.
+std::vector<uint8_t> clamped_to_input(std::vector<uint8_t> bytes, const TestVolume& v, bool lossy) {
+    if (!lossy) return bytes;
+    double lo = INFINITY, hi = -INFINITY;
+    for (uint64_t i = 0; i < v.dims.count(); ++i) {
+        const double x = wvol::test::value_at(v, i);
+        if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
+    }
+    TestVolume out{v.type, v.dims, std::move(bytes)};
+    for (uint64_t i = 0; i < v.dims.count(); ++i) {
+        const double x = wvol::test::value_at(out, i);
+        const double c = x < lo ? lo : (x > hi ? hi : x);
+        if (c == x) continue;
+        switch (v.type) {
+            case VoxelType::kU8: out.set<uint8_t>(i, uint8_t(c)); break;
+            case VoxelType::kI16: out.set<int16_t>(i, int16_t(c)); break;
+            case VoxelType::kU16: out.set<uint16_t>(i, uint16_t(c)); break;
+            case VoxelType::kF32: out.set<float>(i, float(c)); break;
+        }
+    }
+    return std::move(out.bytes);
+}
+
 struct Chunk {
     size_t entry;  // offset of its chunk-table entry
     uint64_t offset;
@@ -89,13 +113,15 @@ TEST_SUITE("modelled entropy stage") {
                 const Encoded m = must_encode(v, with_entropy(base, EntropyStage::kModel));
                 const CompressedVolume cz = must_open(z), cm = must_open(m);
                 // Major 3 exactly when some chunk is modelled, which the writer does only
-                // where that is smaller; noise stored verbatim stays zstd's (or stored).
+                // where that is smaller (noise stored verbatim stays zstd's, or stored), or
+                // the header has an output range, as every lossy major-3 file does.
                 const bool smaller = m.bytes.size() < z.bytes.size();
                 CHECK(m.bytes.size() <= z.bytes.size());
-                CHECK(cm.info().version_major == (smaller ? 3 : cz.info().version_major));
+                CHECK(cm.info().version_major == (smaller || keep > 0 ? 3 : cz.info().version_major));
                 CHECK(cz.info().version_major < 3);
                 if (keep == 3 || keep == 10) CHECK(double(m.bytes.size()) < 0.9 * double(z.bytes.size()));
-                CHECK(decoded(cm) == decoded(cz));
+                // The same voxels, but for the model file's clamp to the input's range.
+                CHECK(decoded(cm) == clamped_to_input(decoded(cz), v, keep > 0));
                 // The same records: the statistics taken from them agree.
                 CHECK(cm.info().record_bytes.values == cz.info().record_bytes.values);
                 CHECK(cm.info().kept_details == cz.info().kept_details);
@@ -119,7 +145,7 @@ TEST_SUITE("modelled entropy stage") {
         CHECK(z.stats.exact_blocks >= 1);
         CHECK(m.stats.exact_blocks == z.stats.exact_blocks);
         CHECK(m.stats.stored_blocks == z.stats.stored_blocks);
-        CHECK(decoded(must_open(m)) == decoded(must_open(z)));
+        CHECK(decoded(must_open(m)) == clamped_to_input(decoded(must_open(z)), v, true));
     }
 
     TEST_CASE("a damaged stream is refused as corrupt, never read out of bounds") {

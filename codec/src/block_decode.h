@@ -131,7 +131,7 @@ T voxel_typed(const VolumeImpl& vol, uint32_t x, uint32_t y, uint32_t z, int lev
     const uint8_t* payload = vol.blocks[b].payload;
     if (vol.lossless() || (code & kLiftingBlock))
         return voxel_in_cell<T>(LosslessArith{}, e, payload, wl, level, g, pos);
-    return voxel_in_cell<T>(LossyArith{vol.step_l2, vol.step_l1}, e, payload, wl, level, g, pos);
+    return voxel_in_cell<T>(LossyArith{vol.step_l2, vol.step_l1, vol.clamp_min, vol.clamp_max}, e, payload, wl, level, g, pos);
 }
 
 // Decodes every block at level 0, in parallel, and calls fn(b, voxels, extent) with the

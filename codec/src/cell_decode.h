@@ -17,14 +17,16 @@ namespace wvol::detail {
 struct LossyArith {
     using A = float;
     float s2, s1;
+    float lo = -INFINITY, hi = INFINITY;  // the file's output range (major 3), else none
     A average(const CellEntry& e) const { return e.avg_f; }
     A level2(int64_t q) const { return dequantize(q, s2); }
     A level1(int64_t q) const { return dequantize(q, s1); }
     static void inverse(A* v) { wht8(v); }
     static A inverse_at(const A* v, int p) { return wht8_at(v, p); }
     template <class T>
-    static T out(A v) {
-        return to_voxel<T>(v);
+    T out(A v) const {
+        v = v < lo ? lo : v;  // NaN (only from crafted files) passes to to_voxel as without a range
+        return to_voxel<T>(v > hi ? hi : v);
     }
 };
 
@@ -60,12 +62,12 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
     using A = typename Ar::A;
     const A avg = ar.average(e);
     if constexpr (level == 2) {
-        out[0] = Ar::template out<T>(avg);
+        out[0] = ar.template out<T>(avg);
         return;
     }
     constexpr int n = level == 0 ? 4 : 2;
     if (e.offset == kNoDetails) {
-        const T v = Ar::template out<T>(avg);
+        const T v = ar.template out<T>(avg);
         for (int z = 0; z < n; ++z)
             for (int y = 0; y < n; ++y)
                 for (int x = 0; x < n; ++x) out[x + sy * y + sz * z] = v;
@@ -87,14 +89,14 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
     Ar::inverse(a);  // a[g]: the level-1 averages
     if constexpr (level == 1) {
         for (int g = 0; g < 8; ++g)
-            out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = Ar::template out<T>(a[g]);
+            out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = ar.template out<T>(a[g]);
         return;
     }
     for (int g = 0; g < 8; ++g) {
         T* o = out + 2 * (g & 1) + 2 * sy * ((g >> 1) & 1) + 2 * sz * (g >> 2);
         const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
         if (!gm) {
-            const T v = Ar::template out<T>(a[g]);
+            const T v = ar.template out<T>(a[g]);
             o[0] = o[1] = o[sy] = o[sy + 1] = o[sz] = o[sz + 1] = o[sz + sy] = o[sz + sy + 1] = v;
             continue;
         }
@@ -107,14 +109,14 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
             vi += bit;
         }
         Ar::inverse(t);
-        o[0] = Ar::template out<T>(t[0]);
-        o[1] = Ar::template out<T>(t[1]);
-        o[sy] = Ar::template out<T>(t[2]);
-        o[sy + 1] = Ar::template out<T>(t[3]);
-        o[sz] = Ar::template out<T>(t[4]);
-        o[sz + 1] = Ar::template out<T>(t[5]);
-        o[sz + sy] = Ar::template out<T>(t[6]);
-        o[sz + sy + 1] = Ar::template out<T>(t[7]);
+        o[0] = ar.template out<T>(t[0]);
+        o[1] = ar.template out<T>(t[1]);
+        o[sy] = ar.template out<T>(t[2]);
+        o[sy + 1] = ar.template out<T>(t[3]);
+        o[sz] = ar.template out<T>(t[4]);
+        o[sz + 1] = ar.template out<T>(t[5]);
+        o[sz + sy] = ar.template out<T>(t[6]);
+        o[sz + sy + 1] = ar.template out<T>(t[7]);
     }
 }
 
@@ -126,7 +128,7 @@ inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload,
                        int pos) {
     using A = typename Ar::A;
     const A avg = ar.average(e);
-    if (level == 2 || e.offset == kNoDetails) return Ar::template out<T>(avg);
+    if (level == 2 || e.offset == kNoDetails) return ar.template out<T>(avg);
     const uint8_t* p = payload + e.offset;
     const uint64_t m = load_mask(p);
     const uint8_t* vals = p + 8;
@@ -140,7 +142,7 @@ inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload,
         vi += bit;
     }
     const A ag = Ar::inverse_at(a, g);
-    if (level == 1) return Ar::template out<T>(ag);
+    if (level == 1) return ar.template out<T>(ag);
     const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
     uint32_t gi = uint32_t(__builtin_popcountll(m & ((uint64_t(1) << (8 + 7 * g)) - 1)));
     A t[8];
@@ -151,7 +153,7 @@ inline T voxel_in_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload,
         t[k] = bit ? v : A(0);
         gi += bit;
     }
-    return Ar::template out<T>(Ar::inverse_at(t, pos));
+    return ar.template out<T>(Ar::inverse_at(t, pos));
 }
 
 // Calls fn(arith, value-type tag) for the volume's transform and a block's value width.
@@ -167,7 +169,7 @@ inline auto with_arith(const VolumeImpl& vol, uint8_t code, Fn&& fn) {
         }
     };
     if (vol.lossless() || (code & kLiftingBlock)) return by_width(LosslessArith{});
-    return by_width(LossyArith{vol.step_l2, vol.step_l1});
+    return by_width(LossyArith{vol.step_l2, vol.step_l1, vol.clamp_min, vol.clamp_max});
 }
 
 // Calls fn(std::integral_constant<int, level>) for a runtime level in 0..2.

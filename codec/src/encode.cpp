@@ -31,17 +31,20 @@ Status check_options(const VolumeView& vol, const EncodeOptions& opt) {
                   "dimensions must be at least 1 on each axis");
     WVOL_ERROR_IF(vol.dims.count() > opt.max_voxels, ErrorCode::kTooLarge, vol.dims.count(),
                   " voxels exceed the limit of ", opt.max_voxels);
-    const bool target = opt.target_rmse != 0 || opt.target_psnr_db != 0;
-    WVOL_ERROR_IF(!opt.lossless && !target && !(opt.keep_percent > 0 && opt.keep_percent <= 100),
+    const int targets = (opt.target_rmse != 0) + (opt.target_psnr_db != 0) + (opt.target_bytes != 0);
+    const bool chosen_keep = targets || (opt.max_error > 0 && opt.keep_percent == 0);
+    WVOL_ERROR_IF(!opt.lossless && !chosen_keep && !(opt.keep_percent > 0 && opt.keep_percent <= 100),
                   ErrorCode::kInvalidArgument, "keep percentage must be in (0, 100]");
     WVOL_ERROR_IF(!(opt.target_rmse >= 0 && std::isfinite(opt.target_rmse)) ||
                       !(opt.target_psnr_db >= 0 && std::isfinite(opt.target_psnr_db)),
                   ErrorCode::kInvalidArgument, "quality targets must be finite and positive");
-    WVOL_ERROR_IF(opt.target_rmse != 0 && opt.target_psnr_db != 0, ErrorCode::kInvalidArgument,
-                  "give one quality target: an RMSE or a PSNR");
-    WVOL_ERROR_IF(target && opt.lossless, ErrorCode::kInvalidArgument, "a lossless encode takes no quality target");
-    WVOL_ERROR_IF(target && opt.spend_on_visible, ErrorCode::kInvalidArgument,
-                  "a quality target cannot be combined with spend_on_visible");
+    WVOL_ERROR_IF(!(opt.max_error >= 0 && std::isfinite(opt.max_error)), ErrorCode::kInvalidArgument,
+                  "the maximum error must be finite and positive");
+    WVOL_ERROR_IF(targets > 1, ErrorCode::kInvalidArgument, "give one target: an RMSE, a PSNR or a size");
+    WVOL_ERROR_IF((targets || opt.max_error > 0) && opt.lossless, ErrorCode::kInvalidArgument,
+                  "a lossless encode is exact: it takes no target or error bound");
+    WVOL_ERROR_IF(targets && opt.spend_on_visible, ErrorCode::kInvalidArgument,
+                  "a target cannot be combined with spend_on_visible");
     WVOL_ERROR_IF(opt.zstd_level < 1 || opt.zstd_level > ZSTD_maxCLevel(), ErrorCode::kInvalidArgument,
                   "zstd level must be in 1..", ZSTD_maxCLevel());
     WVOL_ERROR_IF(opt.blocks_per_chunk < 1 || opt.blocks_per_chunk > kMaxBlocksPerChunk,
@@ -110,6 +113,8 @@ void finish_stats(const T* src, const VolumeView& vol, const EncodeOptions& opt,
         stats.stored_blocks += b.stored;
         stats.hidden_blocks += b.hidden;
         stats.dropped_details += b.dropped;
+        stats.limited_cells += b.limited_cells;
+        stats.limited_blocks += b.limited_exact;
     }
     finish_error_stats(stats.error, sum_sq, max_err, n);
     stats.original_bytes = vol.bytes();
@@ -124,7 +129,13 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
     EncodeStats& stats = enc.stats;
     std::vector<BlockOut> blocks;
     try {
-        blocks = opt.lossless ? encode_lossless(src, plan, opt, stats) : encode_lossy(src, plan, opt, stats);
+        if (opt.lossless) {
+            blocks = encode_lossless(src, plan, opt, stats);
+        } else {
+            auto lossy = encode_lossy(src, plan, opt, stats);
+            if (!lossy.ok()) return lossy.status();
+            blocks = std::move(lossy).value();
+        }
     } catch (const std::bad_alloc&) {
         return Status(ErrorCode::kOutOfMemory, "out of memory while transforming");
     }

@@ -1,9 +1,4 @@
-// Encoder: the lossy path (encoder.h, encode_lossy), in four passes over the blocks:
-//   1. transform every block (averaging Haar) and histogram its weighted detail magnitudes;
-//   2. choose the one global threshold (threshold.h), with a scene over the blocks it shows;
-//   3. choose the quantization steps from the threshold;
-//   4. quantize each block, decode it as the decoder will (for its min-max header and its
-//      error) and write its record, or code it exactly (exact_block.h) when that is smaller.
+// Encoder: the lossy path's four passes over the blocks (lossy_passes.h).
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -16,6 +11,7 @@
 #include "error_stats.h"
 #include "exact_block.h"
 #include "kernels.h"
+#include "lossy_passes.h"
 #include "parallel.h"
 #include "scene_encode.h"
 #include "threshold.h"
@@ -23,16 +19,6 @@
 
 namespace wvol::detail {
 namespace {
-
-// What the transform pass leaves for the others.
-struct Transformed {
-    HugeBuffer<float> coefs;              // kBlockVoxels per block: 64 cells of 64 coefficients
-    std::vector<float> maxabs;            // per block: largest |average|, |level-2|, |level-1| coefficient
-    std::vector<uint8_t> exact;           // per block: to be coded exactly
-    std::vector<uint64_t> hist;           // first digits of the weighted magnitudes (threshold.h)
-    std::vector<uint64_t> hist_visible;   // the same over the blocks a scene leaves visible
-    uint32_t smallest_bits = UINT32_MAX;  // the smallest nonzero weighted magnitude's bits
-};
 
 // Cell c of the block at `o` as floats, kept out of line: inlined into transform_block, its
 // only caller, it made the transform pass about 7% slower (GCC 12, cthead).
@@ -66,6 +52,8 @@ void transform_block(const T* src, const BlockGrid& grid, uint64_t b, float* blk
     }
 }
 
+}  // namespace
+
 // Pass 1. With a scene and spend_on_visible, a second histogram leaves the hidden blocks
 // out: the normal threshold is still wanted, for dropped_details.
 template <class T>
@@ -98,6 +86,8 @@ Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vec
     t.smallest_bits = *std::min_element(smallest.begin(), smallest.end());
     return t;
 }
+
+namespace {
 
 // Pass 2: the threshold keeping keep_percent of all details. Hidden blocks (exact ones
 // stay exact) give up what it keeps in them; with spend, the same number of details is
@@ -160,10 +150,10 @@ void choose_steps(const Transformed& t, uint64_t nblocks, const Threshold& th, b
 // Pass 4 for one cell's 64 coefficients `cc`: quantized into avg_q and cq, and `deq` the
 // values the decoder will see; `tie_index` counts the ties met so far. A hidden block
 // (`drop`) gives up what it would keep, ties included, so that every other block keeps
-// exactly what a normal encode keeps there; `dropped` counts them. Returns whether any
-// detail is kept.
-bool quantize_cell(const float* cc, const Plan& plan, const Threshold& th, bool drop, uint64_t& tie_index,
-                   int64_t& avg_q, int64_t* cq, float* deq, uint64_t& dropped) {
+// exactly what a normal encode keeps there; `dropped` counts them. With `all` every
+// nonzero detail is kept (the ties still counted). Returns whether any detail is kept.
+bool quantize_cell(const float* cc, const Plan& plan, const Threshold& th, bool drop, bool all,
+                   uint64_t& tie_index, int64_t& avg_q, int64_t* cq, float* deq, uint64_t& dropped) {
     const double a = std::nearbyint(double(cc[0]) / plan.step_avg);
     avg_q = int64_t(std::clamp(a, -2147483647.0, 2147483647.0));
     deq[0] = dequantize(avg_q, plan.step_avg);
@@ -175,7 +165,9 @@ bool quantize_cell(const float* cc, const Plan& plan, const Threshold& th, bool 
         const uint32_t bits = float_bits(weighted(cc, i));
         bool keep = bits > th.bits && bits != 0;
         if (bits == th.bits && th.ties_needed) keep = ties++ < th.ties_needed;
-        if (keep && drop) {
+        if (all) {
+            keep = bits != 0;
+        } else if (keep && drop) {
             ++gave_up;
             keep = false;
         }
@@ -198,10 +190,11 @@ bool quantize_cell(const float* cc, const Plan& plan, const Threshold& th, bool 
 }
 
 // Cell c of the block at `o` decoded from `deq` exactly as the decoder will, against the
-// original: its values' range into [mn, mx], its error into bo.
+// original: its values' range into [lo, hi], its squared error into sse. Returns its
+// largest error.
 template <class T>
-void measure_cell(const T* src, const Dims& d, GridCoord o, uint32_t c, const float* deq, bool any_detail,
-                  float& mn, float& mx, BlockOut& bo) {
+double measure_cell(const T* src, const Dims& d, GridCoord o, uint32_t c, const float* deq, bool any_detail,
+                    const CellLimits& limits, float& lo, float& hi, double& sse) {
     float rec[64];
     if (any_detail) {
         inverse_average_cell(deq, rec);
@@ -209,55 +202,86 @@ void measure_cell(const T* src, const Dims& d, GridCoord o, uint32_t c, const fl
         for (float& r : rec) r = deq[0];
     }
     const CellExtent ext(d, o, c);
-    float lo = mn, hi = mx;  // locals: float voxels may alias mn, mx
-    double sse = 0, emax = 0;
+    float l = INFINITY, h = -INFINITY;  // locals: float voxels may alias lo, hi
+    double sum = 0, emax = 0;
     for (uint32_t z = 0; z < ext.nz; ++z)
         for (uint32_t y = 0; y < ext.ny; ++y) {
             const T* row = ext.row(src, d, y, z);
             const float* r = rec + 4 * y + 16 * z;
             for (uint32_t x = 0; x < ext.nx; ++x) {
-                const T dv = to_voxel<T>(r[x]);
+                // The decoder's clamp (cell_decode.h, LossyArith::out).
+                float v = r[x] < limits.lo ? limits.lo : r[x];
+                const T dv = to_voxel<T>(v > limits.hi ? limits.hi : v);
                 const float f = float(dv);
-                lo = std::min(lo, f);
-                hi = std::max(hi, f);
+                l = std::min(l, f);
+                h = std::max(h, f);
                 const double e = double(dv) - double(row[x]);
-                sse += e * e;
+                sum += e * e;
                 emax = std::max(emax, std::fabs(e));
             }
         }
-    mn = lo;
-    mx = hi;
-    bo.sum_sq_err += sse;
-    bo.max_err = std::max(bo.max_err, emax);
+    lo = l;
+    hi = h;
+    sse += sum;
+    return emax;
 }
 
 // Pass 4 for block b: its record, min-max header and error; tie_index is the number of
-// ties at the threshold in the blocks before it.
+// ties at the threshold in the blocks before it. The cells in `all_cells` (bit c for cell
+// c) keep all their details. Returns the cells that do not meet `limits`.
 template <class T>
-void quantize_block(const T* src, const BlockGrid& grid, const Transformed& t, uint64_t b, const Plan& plan,
-                    const Threshold& th, uint64_t tie_index, bool drop, BlockOut& bo) {
+uint64_t quantize_block(const T* src, const BlockGrid& grid, const Transformed& t, uint64_t b, const Plan& plan,
+                        const Threshold& th, uint64_t tie_index, bool drop, uint64_t all_cells,
+                        const CellLimits& limits, BlockOut& bo) {
     const GridCoord o = grid.origin(b);
     const float* blk = t.coefs.data() + b * kBlockVoxels;
     int64_t avg_q[kCellsPerBlock];
     static thread_local std::vector<int64_t> q(kBlockVoxels);
-    float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+    float mn = INFINITY, mx = -INFINITY;
+    bo.sum_sq_err = 0;
+    bo.max_err = 0;
+    bo.dropped = 0;
+    bo.kept = 0;
+    uint64_t failing = 0;
     for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
-        float deq[64];
-        const bool any_detail = quantize_cell(blk + c * kCoefsPerCell, plan, th, drop, tie_index, avg_q[c],
-                                              q.data() + c * kCoefsPerCell, deq, bo.dropped);
-        measure_cell(src, grid.dims, o, c, deq, any_detail, mn, mx, bo);
+        float deq[64], lo, hi;
+        const bool any_detail = quantize_cell(blk + c * kCoefsPerCell, plan, th, drop, all_cells >> c & 1,
+                                              tie_index, avg_q[c], q.data() + c * kCoefsPerCell, deq, bo.dropped);
+        const double err = measure_cell(src, grid.dims, o, c, deq, any_detail, limits, lo, hi, bo.sum_sq_err);
+        if (err > limits.max_error) failing |= uint64_t(1) << c;
+        bo.max_err = std::max(bo.max_err, err);
+        mn = std::min(mn, lo);
+        mx = std::max(mx, hi);
     }
     bo.min = mn;
     bo.max = mx;
     write_record(avg_q, q.data(), bo.record, bo.kept);
+    return failing;
 }
 
+// Block b coded to meet `limits`: its failing cells keep all their details, and if some
+// still fail the block is coded exactly.
+template <class T>
+void code_block(const T* src, const BlockGrid& grid, const Transformed& t, uint64_t b, const Plan& plan,
+                const Threshold& th, uint64_t tie_index, bool drop, const CellLimits& limits, BlockOut& bo) {
+    uint64_t failing = quantize_block(src, grid, t, b, plan, th, tie_index, drop, 0, limits, bo);
+    if (failing) {
+        bo.limited_cells = uint32_t(__builtin_popcountll(failing));
+        failing = quantize_block(src, grid, t, b, plan, th, tie_index, drop, failing, limits, bo);
+        if (failing) {
+            encode_exact(src, grid, b, true, bo);
+            bo.limited_exact = true;
+        }
+    }
+}
 
-// Passes 2 to 4 at one keep percentage: the blocks' records, min-max and errors.
+}  // namespace
+
 template <class T>
 std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
-                                  bool spend, double keep, double step_ratio, const EncodeOptions& opt,
-                                  EncodeStats& stats, double progress_from, double progress_to) {
+                                  bool spend, double keep, double step_ratio, const CellLimits& limits,
+                                  const EncodeOptions& opt, EncodeStats& stats, double progress_from,
+                                  double progress_to) {
     const BlockGrid& grid = plan.grid;
     const uint64_t nblocks = grid.count();
     const Threshold th = choose_threshold(t, nblocks, hidden, spend, keep, opt, stats);
@@ -273,11 +297,12 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
             return;
         }
         const bool drop = !hidden.empty() && hidden[b];
-        quantize_block(src, grid, t, b, plan, th, tie_base[b], drop, bo);
+        code_block(src, grid, t, b, plan, th, tie_base[b], drop, limits, bo);
         // Noise at a high keep can cost more than the voxels: then exact is also smaller.
         // (A hidden block's record is never longer than its normal one, so it only turns
         // exact where the normal encode does too.)
-        if (bo.record.size() > stored_record_bytes(grid.extent(b), sizeof(T))) encode_exact(src, grid, b, true, bo);
+        if (!bo.exact && bo.record.size() > stored_record_bytes(grid.extent(b), sizeof(T)))
+            encode_exact(src, grid, b, true, bo);
         bo.hidden = drop && !bo.exact;
         const uint64_t d = ++done;
         if (worker == 0 && opt.progress && (d & 255) == 0)
@@ -286,111 +311,15 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
     return out;
 }
 
-double rmse_of(const std::vector<BlockOut>& blocks, uint64_t voxels) {
-    double sse = 0;
-    for (const BlockOut& b : blocks) sse += b.sum_sq_err;
-    return std::sqrt(sse / double(voxels));
-}
-
-// A quality target quantizes kept details at 1.5 times the threshold: at equal RMSE that is
-// 4-5% smaller on CT than 1.0 (vhm_head and cthead, keeps 3 and 7; bench/RESULTS.md), and a
-// target, unlike a keep, fixes the error rather than the count.
-constexpr double kTargetStepRatio = 1.5;
-
-// The keep percentage whose RMSE is the target, by the secant method on log RMSE against
-// log keep, each step a run of passes 2 to 4; the RMSE of the weighted Haar follows a power
-// of the keep closely (about keep^-0.8 on CT), so 2 to 4 steps usually do. `tolerance` is
-// in log RMSE (1% for an RMSE target, 0.05 dB for a PSNR one); `voxels` the count the
-// reported RMSE divides by (the finite ones). Returns the blocks of the closest run at or
-// below the target within the tolerance, else of the closest run.
-template <class T>
-std::vector<BlockOut> code_to_rmse(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
-                                   double target, double tolerance, uint64_t voxels, const EncodeOptions& opt,
-                                   EncodeStats& stats) {
-    const double step_ratio = kTargetStepRatio * opt.step_ratio;
-    struct Try {
-        double keep, rmse;
-    };
-    std::vector<Try> tries;
-    std::vector<BlockOut> best;
-    double best_keep = 0, best_score = INFINITY, ran = 0;
-    double keep = 7.0;
-    constexpr int kSteps = 8;
-    for (int step = 0; step < kSteps; ++step) {
-        std::vector<BlockOut> out = code_blocks(src, plan, t, hidden, false, keep, step_ratio, opt, stats,
-                                                0.5 + 0.4 * step / kSteps, 0.5 + 0.4 * (step + 1) / kSteps);
-        ran = keep;
-        const double rmse = rmse_of(out, voxels);
-        tries.push_back({keep, rmse});
-        const double off = rmse > 0 ? std::fabs(std::log(rmse / target)) : INFINITY;
-        const bool within = off <= tolerance && rmse <= target;
-        const double score = within ? off : 1 + off;
-        if (best.empty() || score < best_score) {
-            best_score = score;
-            best_keep = keep;
-            best = std::move(out);
-        }
-        if (within && (off <= 0.3 * tolerance || step >= 2)) break;
-        if (rmse == 0) break;  // exact already: no keep does better
-        double next;
-        const double guess = keep * std::pow(rmse / target, 1 / 0.8);
-        if (tries.size() == 1) {
-            next = guess;
-        } else {
-            // The secant through the two latest tries, in log-log.
-            const Try& a = tries[tries.size() - 2];
-            const Try& b = tries.back();
-            const double slope = (std::log(b.rmse) - std::log(a.rmse)) / (std::log(b.keep) - std::log(a.keep));
-            next = std::isfinite(slope) && slope < -0.05
-                       ? b.keep * std::exp((std::log(target) - std::log(b.rmse)) / slope)
-                       : guess;
-        }
-        next = std::isfinite(next) ? std::clamp(next, 1e-4, 100.0) : 100.0;
-        if (next == keep) break;
-        keep = next;
-    }
-    if (best_keep != ran) {
-        // The plan's steps are those of the last run: code the best keep again.
-        best = code_blocks(src, plan, t, hidden, false, best_keep, step_ratio, opt, stats, 0.9, 0.9);
-    }
-    plan.keep = float(best_keep);
-    stats.keep_percent = best_keep;
-    return best;
-}
-
-}  // namespace
-
-template <class T>
-std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt, EncodeStats& stats) {
-    const BlockGrid& grid = plan.grid;
-    std::vector<uint8_t> hidden;  // per block, with a scene
-    if (!opt.scene.visible.empty()) hidden = scene_hidden(src, grid, opt.scene.visible, opt.threads);
-    const bool spend = !hidden.empty() && opt.spend_on_visible;
-    Transformed t = transform_blocks(src, grid, hidden, spend, opt.threads);
-    if (opt.progress) opt.progress(0.3);
-    if (opt.target_rmse > 0 || opt.target_psnr_db > 0) {
-        ErrorStats range;
-        const uint64_t finite = original_stats(src, grid.dims.count(), opt.threads, range);
-        double target = opt.target_rmse, tolerance = std::log(1.01);
-        if (opt.target_psnr_db > 0) {
-            target = (range.original_max - range.original_min) / std::pow(10.0, opt.target_psnr_db / 20);
-            tolerance = 0.05 / 20 * std::log(10.0);
-        }
-        // A constant (or all non-finite) input, or a PSNR past binary64: any keep meets it.
-        if (finite > 0 && target > 0 && std::isfinite(target))
-            return code_to_rmse(src, plan, t, hidden, target, tolerance, finite, opt, stats);
-        plan.keep = 100.0f;
-        stats.keep_percent = 100.0;
-        return code_blocks(src, plan, t, hidden, false, 100.0, opt.step_ratio, opt, stats, 0.5, 0.9);
-    }
-    if (opt.progress) opt.progress(0.5);
-    stats.keep_percent = opt.keep_percent;
-    return code_blocks(src, plan, t, hidden, spend, opt.keep_percent, opt.step_ratio, opt, stats, 0.5, 0.9);
-}
-
-template std::vector<BlockOut> encode_lossy(const uint8_t*, Plan&, const EncodeOptions&, EncodeStats&);
-template std::vector<BlockOut> encode_lossy(const int16_t*, Plan&, const EncodeOptions&, EncodeStats&);
-template std::vector<BlockOut> encode_lossy(const uint16_t*, Plan&, const EncodeOptions&, EncodeStats&);
-template std::vector<BlockOut> encode_lossy(const float*, Plan&, const EncodeOptions&, EncodeStats&);
+#define WVOL_LOSSY_PASSES(T)                                                                              \
+    template Transformed transform_blocks(const T*, const BlockGrid&, const std::vector<uint8_t>&, bool, int);   \
+    template std::vector<BlockOut> code_blocks(const T*, Plan&, Transformed&, std::vector<uint8_t>&, bool,       \
+                                               double, double, const CellLimits&, const EncodeOptions&,          \
+                                               EncodeStats&, double, double);
+WVOL_LOSSY_PASSES(uint8_t)
+WVOL_LOSSY_PASSES(int16_t)
+WVOL_LOSSY_PASSES(uint16_t)
+WVOL_LOSSY_PASSES(float)
+#undef WVOL_LOSSY_PASSES
 
 }  // namespace wvol::detail

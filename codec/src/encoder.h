@@ -1,6 +1,8 @@
 // Encoder internals shared by its files (encode.cpp drives them):
 //
-//   encode_lossy.cpp   transform, one global threshold (threshold.h), quantize, per block
+//   encode_targets.cpp the lossy path: at a keep, or searched for a quality or size target
+//   encode_lossy.cpp   its passes (lossy_passes.h): transform, one global threshold
+//                      (threshold.h), quantize, per block
 //   exact_block.h      blocks coded exactly: lifting records, or stored voxels
 //   scene_encode.h     which blocks a scene hides, and the scene's header section
 //   write_record.h     the compact block record
@@ -31,6 +33,10 @@ struct BlockOut {
     uint64_t dropped = 0;    // details the threshold chose here and the scene dropped
     double sum_sq_err = 0;
     double max_err = 0;
+    // Meeting the cell limits (lossy_passes.h): cells given all their details, and whether
+    // the block was then coded exactly.
+    uint32_t limited_cells = 0;
+    bool limited_exact = false;
 };
 
 // The file being written: its grid and type, and the header fields the passes choose.
@@ -40,6 +46,9 @@ struct Plan {
     Transform transform = Transform::kHaarAverage;
     float step_avg = 1, step_l2 = 1, step_l1 = 1;
     float keep = 0;
+    double max_error = 0;  // the bound the file records (major 3); 0 for none
+    bool clamp = false;    // transform-1 output clamped to [clamp_min, clamp_max] (major 3)
+    float clamp_min = 0, clamp_max = 0;
     uint16_t minor = 0;
     uint32_t header_bytes = kHeaderBytes;
 };
@@ -47,7 +56,14 @@ struct Plan {
 // Every block of `src` coded lossily: steps and threshold chosen into `plan`, detail
 // counts into `stats`. Instantiated for the four voxel types.
 template <class T>
-std::vector<BlockOut> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt, EncodeStats& stats);
+Result<std::vector<BlockOut>> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt,
+                                           EncodeStats& stats);
+
+// The size write_file would give `blocks` at most: the entropy stage run on every chunk
+// (kModel without zstd's try, which only ever shrinks a chunk further), tables included.
+// With sample_every = n > 1, on every n-th chunk only, scaled up: an estimate to compare.
+Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
+                                     const std::vector<BlockOut>& blocks, uint32_t sample_every = 1);
 
 // The file of `blocks`: chunks compressed, then header (with `vol`'s geometry and the
 // options' scene), block index, chunk table and index checksum.

@@ -77,13 +77,20 @@ inline constexpr size_t kChunkCount = 84;      // 4B
 inline constexpr size_t kPayloadBytes = 88;    // 8B, sum of uncompressed chunk sizes
 inline constexpr size_t kFileBytes = 96;       // 8B, total file size
 inline constexpr size_t kFlags = 104;          // 4B, zero
-inline constexpr size_t kReservedTail = 108;   // 20B, zero
+inline constexpr size_t kReservedTail = 108;   // 20B, zero (major 1 and 2)
+inline constexpr size_t kMaxError = 108;       // major 3: 8B float64, the error bound, 0 for none
+inline constexpr size_t kClampMin = 116;       // major 3, flag kFlagClamp: 4B float32
+inline constexpr size_t kClampMax = 120;       // major 3, flag kFlagClamp: 4B float32
+inline constexpr size_t kReservedTail3 = 124;  // major 3: 4B, zero
 inline constexpr size_t kOrigin = 128;         // minor 1: 3 x 8B float64
 inline constexpr size_t kDirection = 152;      // minor 1: 9 x 8B float64, row-major
 inline constexpr size_t kSceneSize = 224;      // minor 2: 4B, bytes from kScene to header end
 inline constexpr size_t kSceneReserved = 228;  // minor 2: 4B, zero
 inline constexpr size_t kScene = 232;          // minor 2: the scene section
 }  // namespace hdr
+
+// Header flags (major 3). kFlagClamp: transform-1 output is clamped to [clamp_min, clamp_max].
+inline constexpr uint32_t kFlagClamp = 1;
 
 // Scene section, at hdr::kScene (offsets relative to it):
 //   0  u32 interval_count N (1..1024)   4  u32 reserved, zero

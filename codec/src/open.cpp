@@ -47,6 +47,7 @@ std::shared_ptr<VolumeImpl> new_volume(const FileHeader& h, FileTables& t) {
     info.scene_description = h.scene_description;
     info.lossless = h.lossless();
     info.keep_percent = h.keep_percent;
+    info.max_error = h.max_error;
     info.kept_details = h.kept_details;
     info.detail_slots = nblocks * kDetailsPerBlock;
     info.block_grid = {h.grid.nx, h.grid.ny, h.grid.nz};
@@ -55,6 +56,8 @@ std::shared_ptr<VolumeImpl> new_volume(const FileHeader& h, FileTables& t) {
     vol->step_avg = h.step_avg;
     vol->step_l2 = h.step_l2;
     vol->step_l1 = h.step_l1;
+    vol->clamp_min = h.clamp_min;
+    vol->clamp_max = h.clamp_max;
     vol->grid = h.grid;
     vol->cells = HugeBuffer<CellEntry>(nblocks * kCellsPerBlock);
     vol->blocks.resize(nblocks);

@@ -54,7 +54,10 @@ Status read_header_size(const uint8_t* h, size_t size, FileHeader& fh, uint64_t&
     return Status::Ok();
 }
 
-// Checks 7-13: dimensions, voxel type, transform, block size, reserved bits, geometry.
+Status read_placement(const uint8_t* h, FileHeader& fh);
+
+// Checks 7-11a: dimensions, voxel type, transform, block size, reserved bits; at major 3
+// the error bound and output range; then the placement.
 Status read_geometry(const uint8_t* h, const OpenOptions& opt, FileHeader& fh) {
     const Dims dims{get_u32(h + hdr::kDimX), get_u32(h + hdr::kDimY), get_u32(h + hdr::kDimZ)};
     WVOL_CORRUPT_IF(!dims.x || !dims.y || !dims.z, "a dimension is zero");
@@ -71,9 +74,32 @@ Status read_geometry(const uint8_t* h, const OpenOptions& opt, FileHeader& fh) {
         "unknown transform code ", transform);
     fh.transform = Transform(transform);
     WVOL_CORRUPT_IF(h[hdr::kBlockLog2Off] != kBlockLog2, "block size must be 16");
-    WVOL_CORRUPT_IF(fh.check_reserved && (h[hdr::kReserved31] || get_u32(h + hdr::kFlags) ||
-                                          !all_zero(h + hdr::kReservedTail, 20)),
+    // Major 3 gives reserved bytes to the error bound and the output range, whatever the minor.
+    const bool major3 = fh.major >= 3;
+    const uint32_t flags = get_u32(h + hdr::kFlags);
+    WVOL_CORRUPT_IF(fh.check_reserved && (h[hdr::kReserved31] || (flags & ~(major3 ? kFlagClamp : 0u)) ||
+                                          !(major3 ? all_zero(h + hdr::kReservedTail3, 4)
+                                                   : all_zero(h + hdr::kReservedTail, 20))),
                     "reserved header bits are not zero");
+    if (!major3) return read_placement(h, fh);
+    fh.max_error = get_f64(h + hdr::kMaxError);
+    WVOL_CORRUPT_IF(!(fh.max_error >= 0) || !std::isfinite(fh.max_error),
+                    "error bound is not finite and non-negative");
+    if (flags & kFlagClamp) {
+        fh.clamp_min = get_f32(h + hdr::kClampMin);
+        fh.clamp_max = get_f32(h + hdr::kClampMax);
+        WVOL_CORRUPT_IF(!(fh.clamp_min <= fh.clamp_max) || !std::isfinite(fh.clamp_min) ||
+                            !std::isfinite(fh.clamp_max),
+                        "output range is not finite and ordered");
+    } else {
+        WVOL_CORRUPT_IF(fh.check_reserved && !all_zero(h + hdr::kClampMin, 8),
+                        "output range is set without its flag");
+    }
+    return read_placement(h, fh);
+}
+
+// Checks 12-13: spacing, and the geometry of minor 1.
+Status read_placement(const uint8_t* h, FileHeader& fh) {
     for (int i = 0; i < 3; ++i) {
         fh.spacing[i] = get_f64(h + hdr::kSpacing + 8 * i);
         WVOL_CORRUPT_IF(!(fh.spacing[i] > 0) || !std::isfinite(fh.spacing[i]),

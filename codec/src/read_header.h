@@ -3,6 +3,7 @@
 // locates is touched.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -29,6 +30,9 @@ struct FileHeader {
     std::string scene_description;
     float step_avg = 1, step_l2 = 1, step_l1 = 1;
     float keep_percent = 0;
+    double max_error = 0;  // major 3: the recorded error bound; 0 for none
+    // Major 3, flag kFlagClamp: the range transform-1 output is clamped to; else none.
+    float clamp_min = -INFINITY, clamp_max = INFINITY;
     uint64_t kept_details = 0;
     uint32_t blocks_per_chunk = 0, chunk_count = 0;
     uint64_t payload_bytes = 0;  // sum of the chunks' uncompressed sizes

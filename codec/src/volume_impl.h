@@ -94,6 +94,7 @@ public:
     VolumeInfo info;
     Transform transform = Transform::kHaarAverage;
     float step_avg = 1, step_l2 = 1, step_l1 = 1;
+    float clamp_min = -INFINITY, clamp_max = INFINITY;  // transform-1 output range (major 3)
     BlockGrid grid;
     HugeBuffer<CellEntry> cells;
     std::vector<BlockRef> blocks;

@@ -27,10 +27,51 @@ struct Chunk {
     uint64_t hash = 0;
 };
 
-// The records of blocks_per_chunk blocks at a time, concatenated and compressed; each
-// record's offset in its chunk goes to rec_offset.
-Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions& opt,
-                       std::vector<Chunk>& chunks, std::vector<uint32_t>& rec_offset) {
+// Blocks [b0, b1) as one chunk: their records concatenated (each one's offset into
+// rec_offset when given) and compressed. Keeps the smallest of the model, zstd and the
+// records as they are; `try_zstd` false leaves zstd out where the model runs (an estimate:
+// zstd only ever shrinks the chunk further). False when zstd fails (out of memory).
+bool compress_chunk(const std::vector<BlockOut>& blocks, uint64_t b0, uint64_t b1, const EncodeOptions& opt,
+                    bool try_zstd, ZSTD_CCtx*& cctx, Chunk& ch, uint32_t* rec_offset) {
+    std::vector<uint8_t> raw;
+    std::vector<uint32_t> sizes;
+    for (uint64_t b = b0; b < b1; ++b) {
+        if (rec_offset) rec_offset[b] = uint32_t(raw.size());
+        raw.insert(raw.end(), blocks[b].record.begin(), blocks[b].record.end());
+        sizes.push_back(uint32_t(blocks[b].record.size()));
+    }
+    ch.raw_size = uint32_t(raw.size());
+    std::vector<uint8_t> modelled;
+    bool model_ok = false;  // (an empty stream is a valid one: constant records of 0)
+    if (opt.entropy == EntropyStage::kModel) model_ok = model_encode_chunk(raw.data(), sizes, modelled);
+    size_t zn = SIZE_MAX;
+    std::vector<uint8_t> z;
+    if (try_zstd || !model_ok) {
+        if (!cctx) cctx = ZSTD_createCCtx();
+        z.resize(ZSTD_compressBound(raw.size()));
+        zn = cctx ? ZSTD_compressCCtx(cctx, z.data(), z.size(), raw.data(), raw.size(), opt.zstd_level)
+                  : size_t(-1);
+        if (ZSTD_isError(zn)) return false;
+    }
+    if (model_ok && modelled.size() < std::min(zn, raw.size())) {
+        ch.stored = std::move(modelled);
+        ch.codec = ChunkCodec::kModel;
+    } else if (zn < raw.size()) {
+        z.resize(zn);
+        ch.stored = std::move(z);
+        ch.codec = ChunkCodec::kZstd;
+    } else {
+        // Incompressible (noise): store as is, so the file never grows past the raw records.
+        ch.stored = std::move(raw);
+        ch.codec = ChunkCodec::kStored;
+    }
+    return true;
+}
+
+// Every chunk of `blocks` compressed in parallel (rec_offset, when given, gets each
+// record's offset in its chunk).
+Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions& opt, bool try_zstd,
+                       std::vector<Chunk>& chunks, uint32_t* rec_offset) {
     const uint64_t nblocks = blocks.size();
     const uint32_t bpc = opt.blocks_per_chunk;
     std::atomic<bool> failed{false};
@@ -38,47 +79,16 @@ Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions&
     std::vector<ZSTD_CCtx*> ctx(size_t(workers), nullptr);
     parallel_for(chunks.size(), workers, 1, [&](uint64_t ci, int w) {
         const uint64_t b0 = ci * bpc, b1 = std::min(nblocks, b0 + bpc);
-        std::vector<uint8_t> raw;
-        for (uint64_t b = b0; b < b1; ++b) {
-            rec_offset[b] = uint32_t(raw.size());
-            raw.insert(raw.end(), blocks[b].record.begin(), blocks[b].record.end());
-        }
-        Chunk& ch = chunks[ci];
-        ch.raw_size = uint32_t(raw.size());
-        ZSTD_CCtx*& cctx = ctx[size_t(w)];
-        if (!cctx) cctx = ZSTD_createCCtx();
-        std::vector<uint8_t> z(ZSTD_compressBound(raw.size()));
-        const size_t zn =
-            cctx ? ZSTD_compressCCtx(cctx, z.data(), z.size(), raw.data(), raw.size(), opt.zstd_level)
-                 : size_t(-1);
-        if (ZSTD_isError(zn)) {
+        if (!compress_chunk(blocks, b0, b1, opt, try_zstd, ctx[size_t(w)], chunks[ci], rec_offset))
             failed = true;
-            return;
-        }
-        std::vector<uint8_t> modelled;
-        std::vector<uint32_t> sizes;
-        bool model_ok = false;  // (an empty stream is a valid one: constant records of 0)
-        if (opt.entropy == EntropyStage::kModel) {
-            for (uint64_t b = b0; b < b1; ++b) sizes.push_back(uint32_t(blocks[b].record.size()));
-            model_ok = model_encode_chunk(raw.data(), sizes, modelled);
-        }
-        if (model_ok && modelled.size() < std::min(zn, raw.size())) {
-            ch.stored = std::move(modelled);
-            ch.codec = ChunkCodec::kModel;
-        } else if (zn < raw.size()) {
-            z.resize(zn);
-            ch.stored = std::move(z);
-            ch.codec = ChunkCodec::kZstd;
-        } else {
-            // Incompressible (noise): store as is, so the file never grows past the raw records.
-            ch.stored = std::move(raw);
-            ch.codec = ChunkCodec::kStored;
-        }
-        ch.hash = XXH64(ch.stored.data(), ch.stored.size(), 0);
     });
     for (auto* c : ctx) ZSTD_freeCCtx(c);
     if (failed) return Status(ErrorCode::kOutOfMemory, "zstd compression failed (out of memory)");
     return Status::Ok();
+}
+
+uint64_t table_end_offset(const Plan& plan, uint64_t nblocks, uint64_t nchunks) {
+    return plan.header_bytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
 }
 
 // What the header says of the blocks and chunks.
@@ -94,7 +104,7 @@ struct Totals {
 void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt, const Totals& totals,
                   uint8_t* h) {
     std::memcpy(h, kMagic, 8);
-    put_u16(h + hdr::kMajor, totals.any_model   ? kMajorVersion
+    put_u16(h + hdr::kMajor, totals.any_model || plan.max_error > 0 || plan.clamp ? kMajorVersion
                              : totals.any_exact ? kExactMajorVersion
                                                 : kOldestMajorVersion);
     put_u16(h + hdr::kMinor, plan.minor);
@@ -115,6 +125,12 @@ void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& 
     put_u32(h + hdr::kChunkCount, totals.chunks);
     put_u64(h + hdr::kPayloadBytes, totals.payload_bytes);
     put_u64(h + hdr::kFileBytes, totals.file_bytes);
+    if (plan.max_error > 0) put_f64(h + hdr::kMaxError, plan.max_error);
+    if (plan.clamp) {
+        put_u32(h + hdr::kFlags, kFlagClamp);
+        put_f32(h + hdr::kClampMin, plan.clamp_min);
+        put_f32(h + hdr::kClampMax, plan.clamp_max);
+    }
     if (plan.minor >= 1) {
         for (int i = 0; i < 3; ++i) put_f64(h + hdr::kOrigin + 8 * i, vol.origin[i]);
         for (int i = 0; i < 9; ++i) put_f64(h + hdr::kDirection + 8 * i, vol.direction[i]);
@@ -149,6 +165,29 @@ void write_tables(const Plan& plan, const std::vector<BlockOut>& blocks, const s
 
 }  // namespace
 
+Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
+                                     const std::vector<BlockOut>& blocks, uint32_t sample_every) {
+    const uint64_t nchunks = (blocks.size() + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
+    const uint64_t tables = table_end_offset(plan, blocks.size(), nchunks) + kChecksumBytes;
+    if (sample_every > 1 && nchunks >= 4 * uint64_t(sample_every)) {
+        const uint64_t bpc = opt.blocks_per_chunk;
+        std::vector<BlockOut> sample;  // (records copied: a fraction of them)
+        for (uint64_t ci = 0; ci < nchunks; ci += sample_every)
+            for (uint64_t b = ci * bpc; b < std::min<uint64_t>(blocks.size(), (ci + 1) * bpc); ++b)
+                sample.push_back(blocks[b]);
+        std::vector<Chunk> chunks((sample.size() + bpc - 1) / bpc);
+        WVOL_RETURN_IF_ERROR(compress_chunks(sample, opt, false, chunks, nullptr));
+        uint64_t bytes = 0;
+        for (const Chunk& ch : chunks) bytes += ch.stored.size();
+        return tables + uint64_t(double(bytes) * double(blocks.size()) / double(sample.size()));
+    }
+    std::vector<Chunk> chunks(nchunks);
+    WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, false, chunks, nullptr));
+    uint64_t bytes = tables;
+    for (const Chunk& ch : chunks) bytes += ch.stored.size();
+    return bytes;
+}
+
 Result<std::vector<uint8_t>> write_file(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt,
                                         const std::vector<BlockOut>& blocks, EncodeStats& stats) {
     const uint64_t nblocks = blocks.size();
@@ -157,9 +196,10 @@ Result<std::vector<uint8_t>> write_file(const Plan& plan, const VolumeView& vol,
         return Status(ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
     std::vector<Chunk> chunks(nchunks);
     std::vector<uint32_t> rec_offset(nblocks);
-    WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, chunks, rec_offset));
+    WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, true, chunks, rec_offset.data()));
+    for (Chunk& ch : chunks) ch.hash = XXH64(ch.stored.data(), ch.stored.size(), 0);
 
-    const uint64_t table_end = plan.header_bytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
+    const uint64_t table_end = table_end_offset(plan, nblocks, nchunks);
     Totals totals;
     totals.chunks = uint32_t(nchunks);
     totals.file_bytes = table_end + kChecksumBytes;

@@ -37,6 +37,8 @@ class Header:
     transform: int = 0
     spacing: tuple = ()
     steps: tuple = ()               # (step_average, step_level2, step_level1), binary32 values
+    max_error: float = 0.0          # major 3: the recorded error bound, 0 for none
+    output_range: tuple = None      # major 3, flag clamp_output: (output_min, output_max)
     keep_percent: float = 0.0
     kept_details: int = 0
     blocks_per_chunk: int = 0
@@ -154,11 +156,25 @@ def _read_volume(data, h, max_voxels):
     require(transform in (1, 2), 10, CORRUPT, f"transform {transform}")
     require(block_log2 == 4, 11, CORRUPT, f"block_log2 {block_log2}")
     h.voxel_type, h.transform = voxel_type, transform
+    (flags,) = _unpack("I", data, 104)
+    major3 = h.major >= 3
     if h.minor <= READER_MINOR:
-        (flags,) = _unpack("I", data, 104)
-        reserved1 = data[108:128]
-        require(reserved0 == 0 and flags == 0 and not any(reserved1), 12, CORRUPT,
+        reserved1 = data[124:128] if major3 else data[108:128]
+        known = 1 if major3 else 0
+        require(reserved0 == 0 and flags & ~known == 0 and not any(reserved1), 12, CORRUPT,
                 f"reserved0 {reserved0}, flags {flags:#x}, reserved1 {reserved1.hex()}")
+    if not major3:
+        return
+    (h.max_error,) = _unpack("d", data, 108)
+    require(math.isfinite(h.max_error) and h.max_error >= 0, "12a", CORRUPT, f"max_error {h.max_error}")
+    lo, hi = _unpack("ff", data, 116)
+    if flags & 1:
+        require(math.isfinite(lo) and math.isfinite(hi) and lo <= hi, "12a", CORRUPT,
+                f"output range [{lo}, {hi}]")
+        h.output_range = (lo, hi)
+    else:
+        require(h.minor > READER_MINOR or not any(data[116:124]), "12a", CORRUPT,
+                "output range set without clamp_output")
 
 
 def _read_placement(data, h):

@@ -96,7 +96,12 @@ class WvolFile:
 
     def _haar_values(self, ids, level):
         coef = np.stack([self.blocks[b].coef for b in ids])
-        values = haar_to_voxel(haar_pyramid(coef, self.header.steps, level), self.header.voxel)
+        v = haar_pyramid(coef, self.header.steps, level)
+        if self.header.output_range is not None:
+            lo, hi = (np.float32(x) for x in self.header.output_range)
+            v = np.where(v < lo, lo, v)  # NaN passes on to to_voxel
+            v = np.where(v > hi, hi, v)
+        values = haar_to_voxel(v, self.header.voxel)
         return block_from_level(values, level)
 
     def _lift_values(self, ids, level):

@@ -76,8 +76,15 @@ def test_levels_of_the_real_volume(vhm):
     assert l2.shape == (62, 128, 128)
     # The mean of the decoded values before their rounding to int16 (each up to 0.5 off),
     # rounded (0.5 more). The last z cell is partly padding: left out.
-    cells = full[:244].astype(np.float64).reshape(61, 4, 128, 4, 128, 4).mean(axis=(1, 3, 5))
-    assert np.abs(l2[:61] - cells).max() <= 1.0
+    blocks = full[:244].astype(np.float64).reshape(61, 4, 128, 4, 128, 4)
+    cells = blocks.mean(axis=(1, 3, 5))
+    # Where the file's output range clamped a voxel (it holds the input's minimum or
+    # maximum), the level is the clamped average instead: only inside the range.
+    lo, hi = full.min(), full.max()
+    clamped = ((blocks == lo) | (blocks == hi)).any(axis=(1, 3, 5))
+    assert np.abs(l2[:61] - cells)[~clamped].max() <= 1.0
+    assert clamped.sum() < clamped.size
+    assert l2.min() >= lo and l2.max() <= hi
     assert np.array_equal(v.level(1)[60, 100:140], np.asarray(v.level(1))[60, 100:140])
 
 

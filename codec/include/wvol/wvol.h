@@ -61,6 +61,19 @@ struct EncodeOptions {
     // threshold, which is 4-5% smaller at equal RMSE on CT. Not with spend_on_visible.
     double target_rmse = 0;
     double target_psnr_db = 0;
+    // A size target (0: off): the keep is chosen so that the file is at most target_bytes
+    // and, where the keep's granularity allows, within 1% of it (1.5 x step_ratio steps, as
+    // for a quality target). kInvalidArgument when even averages alone would not fit.
+    // Not with another target or spend_on_visible.
+    uint64_t target_bytes = 0;
+    // A guaranteed bound (0: off): every decoded voxel is within max_error of the input
+    // (value units; for float32, of every finite voxel, non-finite ones being exact). The
+    // encoder decodes each cell as the decoder will; a cell over the bound keeps all its
+    // details, and a block that is still over is coded exactly. The file records the bound
+    // (format 3.0). With keep_percent 0 the encoder chooses the keep (and steps) giving
+    // the smallest file, else it bounds the encode at that keep; with a quality or size
+    // target, the target's search runs among bounded encodes.
+    double max_error = 0;
     // Integer-reversible transform; integer volumes round-trip bit for bit, float32 too.
     bool lossless = false;
     int threads = 0;                  // 0: all cores
@@ -116,6 +129,10 @@ struct EncodeStats {
     // have kept in them (with spend_on_visible, spent on the other blocks instead).
     uint64_t hidden_blocks = 0;
     uint64_t dropped_details = 0;
+    // Lossy: cells given all their details, and blocks coded exactly, so that every decoded
+    // voxel stays inside the input's range [min, max] and within max_error of it.
+    uint64_t limited_cells = 0;
+    uint64_t limited_blocks = 0;
     double seconds = 0;
     ErrorStats error;
 };
@@ -172,6 +189,9 @@ struct VolumeInfo {
     std::string scene_description;
     bool lossless = false;
     double keep_percent = 0;      // as requested at encode; 0 when lossless
+    // The bound on every voxel's error the encoder guaranteed (EncodeOptions::max_error);
+    // 0 when it recorded none. Lossless files are exact without one.
+    double max_error = 0;
     uint64_t kept_details = 0;
     uint64_t detail_slots = 0;
     Dims block_grid;              // blocks along each axis

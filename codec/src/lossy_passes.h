@@ -1,0 +1,52 @@
+// Encoder: the lossy path's passes (encode_lossy.cpp), which the entry (encode_targets.cpp)
+// runs once at a keep, or several times to reach a quality or size target:
+//   1. transform every block (averaging Haar) and histogram its weighted detail magnitudes;
+//   2. choose the one global threshold (threshold.h), with a scene over the blocks it shows;
+//   3. choose the quantization steps from the threshold;
+//   4. quantize each block, decode it as the decoder will (for its min-max header, its error
+//      and the limits every cell must meet) and write its record, or code it exactly
+//      (exact_block.h) when that is smaller or the only way to meet the limits.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "buffer.h"
+#include "encoder.h"
+
+namespace wvol::detail {
+
+// What the transform pass leaves for the others.
+struct Transformed {
+    HugeBuffer<float> coefs;              // kBlockVoxels per block: 64 cells of 64 coefficients
+    std::vector<float> maxabs;            // per block: largest |average|, |level-2|, |level-1| coefficient
+    std::vector<uint8_t> exact;           // per block: to be coded exactly
+    std::vector<uint64_t> hist;           // first digits of the weighted magnitudes (threshold.h)
+    std::vector<uint64_t> hist_visible;   // the same over the blocks a scene leaves visible
+    uint32_t smallest_bits = UINT32_MAX;  // the smallest nonzero weighted magnitude's bits
+};
+
+// What every decoded cell must meet: voxels within max_error of the input. A cell that does
+// not keeps all its details; a block whose cells still do not is coded exactly. Decoded
+// values are clamped to [lo, hi] as the decoder will (the file's output range, major 3).
+struct CellLimits {
+    double max_error = INFINITY;
+    float lo = -INFINITY, hi = INFINITY;
+};
+
+// Pass 1. `hidden` marks the blocks a scene hides (empty without one); with `spend` the
+// visible blocks get their own histogram.
+template <class T>
+Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vector<uint8_t>& hidden,
+                             bool spend, int threads);
+
+// Passes 2 to 4 at one keep percentage, the steps step_ratio x the threshold: every block's
+// record, min-max header and error. Progress goes from progress_from to progress_to.
+template <class T>
+std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
+                                  bool spend, double keep, double step_ratio, const CellLimits& limits,
+                                  const EncodeOptions& opt, EncodeStats& stats, double progress_from,
+                                  double progress_to);
+
+}  // namespace wvol::detail
