@@ -54,6 +54,19 @@ got=$(grep -o '"psnr_db":[0-9.e+-]*' out.txt | cut -d: -f2)
 awk -v g="$got" 'BEGIN { exit !(g >= 49.95 && g <= 50.05) }' && ok "PSNR target met within 0.05 dB ($got)" || bad "PSNR target met" "$(cat out.txt)"
 expect_fail "--rmse with --lossless is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --rmse 3 --lossless
 expect_fail "--rmse with --keep is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --rmse 3 --keep 5
+expect_ok "encode to a size target" "$bin/wvol-encode" head.nrrd -o st.wvol --size 20k --json -q
+got=$(grep -o '"file_bytes":[0-9]*' out.txt | cut -d: -f2)
+[ "$got" -le 20000 ] && [ "$got" -ge 19800 ] && ok "size target: $got bytes for 20k" || bad "size target within 1%, never over" "$(cat out.txt)"
+expect_fail "--size with --ratio is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --size 20k --ratio 9
+expect_ok "encode under a max-error bound" "$bin/wvol-encode" head.nrrd -o me.wvol --max-error 6 --json -q
+grep -q '"max_error_bound":6' out.txt && ok "the bound is in the JSON" || bad "the bound is in the JSON" "$(cat out.txt)"
+expect_ok "wvol check --against verifies the bound" "$bin/wvol" check me.wvol --against head.nrrd
+grep -q "every voxel within 6 of head.nrrd" out.txt && ok "check --against says the bound holds" || bad "check --against says the bound holds" "$(cat out.txt)"
+expect_ok "wvol info shows the bound" "$bin/wvol" info me.wvol
+grep -q "every voxel within 6 (recorded bound)" out.txt && ok "info: recorded bound" || bad "info: recorded bound" "$(cat out.txt)"
+expect_ok "a bounded report" "$bin/wvol" report head.nrrd me.wvol
+grep -q "bound:       every voxel within 6: holds" out.txt && ok "report confirms the bound" || bad "report confirms the bound" "$(cat out.txt)"
+expect_fail "--max-error with --lossless is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --max-error 2 --lossless
 "$bin/wvol-encode" head.nrrd -o ll2.wvol --lossless --json -q > out.txt 2>&1
 grep -q '"keep_percent":null' out.txt && grep -q '"psnr_db":"inf"' out.txt && ok "json lossless: null keep, inf psnr" || bad "json lossless: null keep, inf psnr" "$(cat out.txt)"
 "$bin/wvol-encode" head.nrrd -o s.wvol --keep 7 2> err.txt
