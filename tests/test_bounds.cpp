@@ -21,11 +21,7 @@ using namespace wvol;
 
 namespace {
 
-Encoded must_encode(const VolumeView& v, const EncodeOptions& o) {
-    auto e = encode(v, o);
-    REQUIRE_MESSAGE(e.ok(), e.status().message());
-    return std::move(e).value();
-}
+using wvol::test::must_encode;
 
 double at(const VolumeView& v, uint64_t i) {
     switch (v.type) {

@@ -13,11 +13,7 @@ using namespace wvol;
 
 namespace {
 
-Encoded must_encode(const VolumeView& v, const EncodeOptions& o) {
-    auto e = encode(v, o);
-    REQUIRE_MESSAGE(e.ok(), e.status().message());
-    return std::move(e).value();
-}
+using wvol::test::must_encode;
 
 // The file's own RMSE against the input, recomputed from its decoded voxels.
 double decoded_rmse(const Encoded& e, const VolumeView& v) {

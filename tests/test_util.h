@@ -107,6 +107,13 @@ inline double value_at(const TestVolume& t, uint64_t i) {
     return 0;
 }
 
+// The encoding of v with o; a failed encode fails the test with its message.
+inline Encoded must_encode(const VolumeView& v, const EncodeOptions& o) {
+    auto e = encode(v, o);
+    REQUIRE_MESSAGE(e.ok(), e.status().message());
+    return std::move(e).value();
+}
+
 // The whole volume at level 0; a failed decode fails the test (two failed decodes must
 // never compare equal as two buffers of zeros).
 inline TestVolume decode_all(const CompressedVolume& cv, int threads = 0) {
