@@ -88,13 +88,13 @@ if (N == 0) {
 
 # ---------------------------------------------------------------- contenders and styles
 # lossy methods: i = 1..4; line style i (1 thread, filled), 10+i (all threads, hollow)
-nM = 4
-array MN[nM] = ["wvol", "zfp", "zfp_matched", "zfp_interp"]
-array MT[nM] = ["wvol (labels: keep %)", "zfp fixed accuracy (labels: tolerance)", "zfp, size matched to wvol", "zfp_interp"]
-array MS[nM] = ["wvol", "zfp", "zfp matched", "zfp_interp"]
-array MC[nM] = ["#0072B2", "#D55E00", "#AA3377", "#009E73"]
-array MP[nM] = [7, 5, 9, 13]                           # filled circle, square, triangle, diamond
-array ML[nM] = [1, 1, 0, 1]                            # 1: curve with points, 0: points only
+nM = 5
+array MN[nM] = ["wvol", "zfp", "zfp_matched", "zfp_interp", "wvol_zstd"]
+array MT[nM] = ["wvol (labels: keep %)", "zfp fixed accuracy (labels: tolerance)", "zfp, size matched to wvol", "zfp_interp", "wvol, zstd stage (2.x files: the codec before format 3)"]
+array MS[nM] = ["wvol", "zfp", "zfp matched", "zfp_interp", "wvol zstd"]
+array MC[nM] = ["#0072B2", "#D55E00", "#AA3377", "#009E73", "#56B4E9"]
+array MP[nM] = [7, 5, 9, 13, 11]                       # filled circle, square, triangle, diamond, inverted triangle
+array ML[nM] = [1, 1, 0, 1, 1]                         # 1: curve with points, 0: points only
 styles = ''
 do for [i=1:nM] {
     styles = styles . sprintf('set style line %d lc rgb "%s" lw 2 pt %d ps 1.3; ', i, MC[i], MP[i])

@@ -6,7 +6,9 @@
 // taken from their own voxels (EncodeOptions::scene): the same invariants hold; a block the
 // scene hides (recomputed here by the header's rule) keeps only its cell averages, or is
 // exact; and without spend_on_visible every other block decodes exactly as without the
-// scene, and a hidden block that was lossy keeps the same averages.
+// scene, and a hidden block that was lossy keeps the same averages. A quarter of them are
+// encoded under a max-error bound (EncodeOptions::max_error), which every voxel must meet;
+// every lossy file of major 3 decodes inside the input's finite range.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -36,15 +38,30 @@ Xyz coords(uint64_t i, const wvol::Dims& d) {
     return {uint32_t(i % d.x), uint32_t(i / d.x % d.y), uint32_t(i / (uint64_t(d.x) * d.y))};
 }
 
-// Lossy: finite where the input is finite, non-finite voxels bit for bit, and every finite
-// value inside its block's min-max header.
+// The range of the finite voxels; lo > hi when there is none.
+std::pair<double, double> finite_range(const std::vector<uint8_t>& voxels, wvol::VoxelType t, uint64_t n) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (uint64_t i = 0; i < n; ++i) {
+        const double x = get(voxels, t, i);
+        if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
+    }
+    return {lo, hi};
+}
+
+// Lossy: finite where the input is finite, non-finite voxels bit for bit, every finite
+// value inside its block's min-max header and (the output range of major 3) inside the
+// input's finite range, and within `bound` of the input.
 void check_lossy(const std::vector<uint8_t>& voxels, const std::vector<uint8_t>& out, wvol::VoxelType t,
-                 const wvol::Dims& d, const wvol::CompressedVolume& v) {
+                 const wvol::Dims& d, const wvol::CompressedVolume& v, double bound = INFINITY) {
     const size_t vs = wvol::voxel_size(t);
+    const auto [lo, hi] = finite_range(voxels, t, d.count());
+    const bool clamped = v.info().version_major == 3;
     for (uint64_t i = 0; i < d.count(); ++i) {
         const double x = get(voxels, t, i), y = get(out, t, i);
         if (std::isfinite(x)) {
             WVOL_FUZZ_CHECK(std::isfinite(y));
+            WVOL_FUZZ_CHECK(std::fabs(y - x) <= bound);
+            if (clamped) WVOL_FUZZ_CHECK(y >= lo && y <= hi);
         } else {
             WVOL_FUZZ_CHECK(std::memcmp(&voxels[i * vs], &out[i * vs], vs) == 0);
         }
@@ -116,7 +133,8 @@ Case read_case(const uint8_t* data, size_t size) {
     c.dims = {dx, dy, dz};
     c.keep_byte = in.take<uint8_t>();
     // A scene from bit 7: one interval, or two (bit 0), between voxels the next bytes pick;
-    // bit 1 spends the details on the visible blocks.
+    // bit 1 spends the details on the visible blocks. Bit 6 adds a bounded encode, bits 0-4
+    // its bound's exponent (check_bound).
     c.scene_byte = in.take<uint8_t>();
     if (c.scene_byte & 0x80)
         for (int k = 0; k < 2 + 2 * (c.scene_byte & 1); ++k) c.picks[k] = in.take<uint16_t>();
@@ -215,6 +233,27 @@ void check_scene(const Case& c, const wvol::VolumeView& view, wvol::EncodeOption
     if (!so.spend_on_visible) check_hidden_averages(c, hidden, lossy_before, v, *sv);
 }
 
+// The case once more under a guaranteed bound, 2^-k of the finite range (at least 1 for
+// integers), at its keep or (odd keep byte) the keep the encoder searches: every finite
+// voxel within it, and the file records it.
+void check_bound(const Case& c, const wvol::VolumeView& view, wvol::EncodeOptions bo) {
+    const auto [lo, hi] = finite_range(c.voxels, c.type, c.dims.count());
+    const double range = hi > lo && std::isfinite(hi - lo) ? hi - lo : 1.0;
+    double bound = std::ldexp(range, -int(c.scene_byte & 0x1F));
+    if (c.type != wvol::VoxelType::kF32) bound = std::max(1.0, std::floor(bound));
+    if (!(bound > 0) || !std::isfinite(bound)) return;  // a subnormal range underflowed
+    bo.max_error = bound;
+    if (c.keep_byte & 1) bo.keep_percent = 0;
+    bo.scene = {};
+    std::vector<uint8_t> bytes;
+    auto bv = encode_twice(view, bo, bytes, nullptr);
+    WVOL_FUZZ_CHECK(bv.ok());
+    WVOL_FUZZ_CHECK(bv->info().max_error == bound);
+    std::vector<uint8_t> bout(c.voxels.size());
+    WVOL_FUZZ_CHECK(bv->decode(bout.data(), bout.size(), 1).ok());
+    check_lossy(c.voxels, bout, c.type, c.dims, *bv, bound);
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -240,5 +279,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     check_lossy(c.voxels, out, c.type, c.dims, *v);
     if (c.scene_byte & 0x80) check_scene(c, view, eo, out, *v);
+    if (c.scene_byte & 0x40) check_bound(c, view, eo);
     return 0;
 }

@@ -1900,6 +1900,40 @@ std::vector<MustFail> make_must_fail_model(const std::map<std::string, Bytes>& f
     return out;
 }
 
+// Must-fail files of the error bound and output range (check 12a, and check 12 for the
+// flags major 3 reserves), derived from the 3.0 golden that records both.
+const char* const kBoundBase = "v3.0-i16-lossy-keep7-bound16-40x24x20.wvol";
+
+std::vector<MustFail> make_must_fail_bound(const std::map<std::string, Bytes>& files) {
+    auto it = files.find(kBoundBase);
+    if (it == files.end()) die(std::string("the must-fail base ") + kBoundBase + " is not among the goldens");
+    const Bytes& base = it->second;
+    const Layout l = layout_of(base);
+    namespace H = L::hdr;
+    if (L::get_f64(base.data() + H::kMaxError) != 16 || L::get_u32(base.data() + H::kFlags) != L::kFlagClamp)
+        die(std::string(kBoundBase) + " must record a bound of 16 and an output range");
+    std::vector<MustFail> out;
+    auto add = [&](std::string name, std::string hint, std::string check, auto&& change) {
+        Bytes f = base;
+        change(f.data());
+        fix_header_checksum(f, l);
+        out.push_back({version_of(base) + "-" + name, ErrorCode::kCorrupt, std::move(hint), std::move(f), std::move(check)});
+    };
+    add("max-error-nan", "error bound", "12a", [](uint8_t* p) { L::put_f64(p + H::kMaxError, NAN); });
+    add("max-error-negative", "error bound", "12a", [](uint8_t* p) { L::put_f64(p + H::kMaxError, -1.0); });
+    add("max-error-inf", "error bound", "12a", [](uint8_t* p) { L::put_f64(p + H::kMaxError, INFINITY); });
+    add("output-range-reversed", "output range", "12a", [](uint8_t* p) {
+        const float lo = L::get_f32(p + H::kClampMin), hi = L::get_f32(p + H::kClampMax);
+        L::put_f32(p + H::kClampMin, hi);
+        L::put_f32(p + H::kClampMax, lo);
+    });
+    add("output-range-nan", "output range", "12a", [](uint8_t* p) { L::put_f32(p + H::kClampMax, NAN); });
+    add("output-range-without-flag", "output range", "12a", [](uint8_t* p) { L::put_u32(p + H::kFlags, 0); });
+    add("flags-bit-1-set", "reserved", "12", [](uint8_t* p) { L::put_u32(p + H::kFlags, 3); });
+    add("reserved-byte-124-set", "reserved", "12", [](uint8_t* p) { p[124] = 1; });
+    return out;
+}
+
 // Must-fail files of the minor-2 scene section, derived from the 2.2 golden. Its scene
 // holds 2 intervals, so text_bytes lies at 232 + 40 and the text's padding at the end.
 const char* const kSceneBase = "v2.2-f32-lossy-keep10-scene-96x16x8.wvol";
@@ -2238,6 +2272,7 @@ int main(int argc, char** argv) {
     for (MustFail& m : make_must_fail_minor2(files)) cases.push_back(std::move(m));
     for (MustFail& m : make_must_fail_chunk_order(files)) cases.push_back(std::move(m));
     for (MustFail& m : make_must_fail_model(files)) cases.push_back(std::move(m));
+    for (MustFail& m : make_must_fail_bound(files)) cases.push_back(std::move(m));
     check_and_write_must_fail(fdir, cases);
     for (const Retired& r : kRetired)
         if (fs::exists(fdir / r.file)) {

@@ -101,10 +101,9 @@ std::vector<BlockOut> encode_lossless(const T* src, const Plan& plan, const Enco
 }
 
 // The statistics summed over the blocks, and the error against the original.
-template <class T>
-void finish_stats(const T* src, const VolumeView& vol, const EncodeOptions& opt,
-                  const std::vector<BlockOut>& blocks, EncodeStats& stats) {
-    const uint64_t n = original_stats(src, vol.dims.count(), opt.threads, stats.error);
+// (stats.error already holds the input's statistics, over its `finite` finite voxels.)
+void finish_stats(const VolumeView& vol, const std::vector<BlockOut>& blocks, uint64_t finite,
+                  EncodeStats& stats) {
     double sum_sq = 0, max_err = 0;
     for (const BlockOut& b : blocks) {
         sum_sq += b.sum_sq_err;
@@ -116,7 +115,7 @@ void finish_stats(const T* src, const VolumeView& vol, const EncodeOptions& opt,
         stats.limited_cells += b.limited_cells;
         stats.limited_blocks += b.limited_exact;
     }
-    finish_error_stats(stats.error, sum_sq, max_err, n);
+    finish_error_stats(stats.error, sum_sq, max_err, finite);
     stats.original_bytes = vol.bytes();
 }
 
@@ -128,11 +127,13 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
     Encoded enc;
     EncodeStats& stats = enc.stats;
     std::vector<BlockOut> blocks;
+    // The input's range, variance and finite count: for PSNR, the output range and targets.
+    const uint64_t finite = original_stats(src, vol.dims.count(), opt.threads, stats.error);
     try {
         if (opt.lossless) {
             blocks = encode_lossless(src, plan, opt, stats);
         } else {
-            auto lossy = encode_lossy(src, plan, opt, stats);
+            auto lossy = encode_lossy(src, plan, opt, finite, stats);
             if (!lossy.ok()) return lossy.status();
             blocks = std::move(lossy).value();
         }
@@ -142,7 +143,7 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
     auto bytes = write_file(plan, vol, opt, blocks, stats);
     if (!bytes.ok()) return bytes.status();
     enc.bytes = std::move(bytes).value();
-    finish_stats(src, vol, opt, blocks, stats);
+    finish_stats(vol, blocks, finite, stats);
     stats.file_bytes = enc.bytes.size();
     stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (opt.progress) opt.progress(1.0);

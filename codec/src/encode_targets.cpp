@@ -8,7 +8,6 @@
 
 #include "check.h"
 #include "encoder.h"
-#include "error_stats.h"
 #include "lossy_passes.h"
 #include "scene_encode.h"
 
@@ -193,10 +192,7 @@ Result<std::vector<BlockOut>> code_to_bound(Runner<T>& r) {
 // The limits every lossy encode meets: the bound when asked and, in a file of major 3, the
 // output clamped to the input's range, so that no decoded voxel leaves it (ringing at an
 // edge into -1024 HU air, or padding, goes no lower).
-template <class T>
-CellLimits cell_limits(const T* src, uint64_t n, const EncodeOptions& opt, Plan& plan, ErrorStats& range,
-                       uint64_t& finite) {
-    finite = original_stats(src, n, opt.threads, range);
+CellLimits cell_limits(const EncodeOptions& opt, const ErrorStats& range, uint64_t finite, Plan& plan) {
     CellLimits lim;
     plan.max_error = opt.max_error;
     plan.clamp = finite > 0 && (opt.entropy == EntropyStage::kModel || opt.max_error > 0);
@@ -211,16 +207,15 @@ CellLimits cell_limits(const T* src, uint64_t n, const EncodeOptions& opt, Plan&
 }  // namespace
 
 template <class T>
-Result<std::vector<BlockOut>> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt,
+Result<std::vector<BlockOut>> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt, uint64_t finite,
                                            EncodeStats& stats) {
     const BlockGrid& grid = plan.grid;
     std::vector<uint8_t> hidden;  // per block, with a scene
     if (!opt.scene.visible.empty()) hidden = scene_hidden(src, grid, opt.scene.visible, opt.threads);
     const bool spend = !hidden.empty() && opt.spend_on_visible;
     Transformed t = transform_blocks(src, grid, hidden, spend, opt.threads);
-    ErrorStats range;
-    uint64_t finite = 0;
-    const CellLimits limits = cell_limits(src, grid.dims.count(), opt, plan, range, finite);
+    const ErrorStats& range = stats.error;
+    const CellLimits limits = cell_limits(opt, range, finite, plan);
     if (opt.progress) opt.progress(0.3);
     Runner<T> r{src, plan, t, hidden, limits, opt, stats};
     if (opt.target_rmse > 0 || opt.target_psnr_db > 0) {
@@ -242,9 +237,13 @@ Result<std::vector<BlockOut>> encode_lossy(const T* src, Plan& plan, const Encod
                        0.9);
 }
 
-template Result<std::vector<BlockOut>> encode_lossy(const uint8_t*, Plan&, const EncodeOptions&, EncodeStats&);
-template Result<std::vector<BlockOut>> encode_lossy(const int16_t*, Plan&, const EncodeOptions&, EncodeStats&);
-template Result<std::vector<BlockOut>> encode_lossy(const uint16_t*, Plan&, const EncodeOptions&, EncodeStats&);
-template Result<std::vector<BlockOut>> encode_lossy(const float*, Plan&, const EncodeOptions&, EncodeStats&);
+template Result<std::vector<BlockOut>> encode_lossy(const uint8_t*, Plan&, const EncodeOptions&, uint64_t,
+                                                    EncodeStats&);
+template Result<std::vector<BlockOut>> encode_lossy(const int16_t*, Plan&, const EncodeOptions&, uint64_t,
+                                                    EncodeStats&);
+template Result<std::vector<BlockOut>> encode_lossy(const uint16_t*, Plan&, const EncodeOptions&, uint64_t,
+                                                    EncodeStats&);
+template Result<std::vector<BlockOut>> encode_lossy(const float*, Plan&, const EncodeOptions&, uint64_t,
+                                                    EncodeStats&);
 
 }  // namespace wvol::detail

@@ -54,9 +54,10 @@ struct Plan {
 };
 
 // Every block of `src` coded lossily: steps and threshold chosen into `plan`, detail
-// counts into `stats`. Instantiated for the four voxel types.
+// counts into `stats`, whose `error` holds the input's statistics (original_stats, over its
+// `finite` finite voxels) on the way in. Instantiated for the four voxel types.
 template <class T>
-Result<std::vector<BlockOut>> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt,
+Result<std::vector<BlockOut>> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt, uint64_t finite,
                                            EncodeStats& stats);
 
 // The size write_file would give `blocks` at most: the entropy stage run on every chunk

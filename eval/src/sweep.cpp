@@ -74,9 +74,10 @@ Quality Sweep::quality_of(const std::vector<uint8_t>& decoded) const {
 }
 
 // One wvol encode and decode; `decoded` receives the voxels, `bytes` the file size.
-Status Sweep::wvol_once(double keep, int threads, double& enc_s, double& dec_s, std::vector<uint8_t>& decoded,
-                        uint64_t& bytes) const {
+Status Sweep::wvol_once(double keep, EntropyStage entropy, int threads, double& enc_s, double& dec_s,
+                        std::vector<uint8_t>& decoded, uint64_t& bytes) const {
     EncodeOptions opt;
+    opt.entropy = entropy;
     opt.lossless = keep == 0;
     if (keep > 0) opt.keep_percent = keep;
     opt.threads = threads;
@@ -99,18 +100,18 @@ Status Sweep::wvol_once(double keep, int threads, double& enc_s, double& dec_s, 
     return s;
 }
 
-Status Sweep::run_wvol(double keep) {
+Status Sweep::run_wvol(double keep, EntropyStage entropy) {
     Samples t;
     std::vector<uint8_t> decoded, scratch;
     uint64_t bytes = 0, bytes_all = 0;
     Quality q;
     for (int r = 0; r < options_.repeat; ++r) {
         double e = 0, d = 0;
-        Status s = wvol_once(keep, 1, e, d, r == 0 ? decoded : scratch, bytes);
+        Status s = wvol_once(keep, entropy, 1, e, d, r == 0 ? decoded : scratch, bytes);
         if (s.ok()) {
             t.enc1.push_back(e);
             t.dec1.push_back(d);
-            s = wvol_once(keep, options_.threads_all, e, d, scratch, bytes_all);
+            s = wvol_once(keep, entropy, options_.threads_all, e, d, scratch, bytes_all);
         }
         if (!s.ok()) return s;
         t.encall.push_back(e);
@@ -120,10 +121,12 @@ Status Sweep::run_wvol(double keep) {
     const bool lossless = keep == 0;
     if (lossless && decoded != vol_.data)
         return Status::Corrupt("wvol lossless round trip differs from the original");
-    SweepRow row = make_row(lossless ? "wvol_lossless" : "wvol", lossless ? "lossless" : keep_setting(keep),
-                            bytes, q, t);
+    const bool zstd_stage = entropy == EntropyStage::kZstd;
+    std::string method = lossless ? "wvol_lossless" : "wvol";
+    if (zstd_stage) method += "_zstd";
+    SweepRow row = make_row(method, lossless ? "lossless" : keep_setting(keep), bytes, q, t);
     if (bytes_all != bytes) row.extra["bytes_all_threads"] = bytes_all;
-    if (!lossless) wvol_by_keep_[keep] = {bytes, q};
+    if (!lossless && !zstd_stage) wvol_by_keep_[keep] = {bytes, q};
     announce(row);
     rows_.push_back(std::move(row));
     return Status::Ok();
@@ -179,12 +182,16 @@ const SweepRow* SweepResult::find(const std::string& method, const std::string& 
 Result<SweepResult> run_sweep(const io::Volume& volume, const SweepOptions& options) {
     detail::Sweep sw(volume, options);
     sw.log(strf(
-        "sweep of %s (%s, %s): wvol at %zu keeps and lossless, zfp, zstd; %d run(s) each, 1 and %d threads",
+        "sweep of %s (%s, %s): wvol (modelled and zstd stages) at %zu keeps and lossless, zfp, zstd; %d run(s) "
+        "each, 1 and %d threads",
         options.name.c_str(), volume_shape(volume.dims, volume.type).c_str(),
         human_bytes(double(volume.data.size())).c_str(), options.keeps.size(), options.repeat,
         options.threads_all));
     for (double k : options.keeps) WVOL_RETURN_IF_ERROR(sw.run_wvol(k));
     WVOL_RETURN_IF_ERROR(sw.run_wvol(0));
+    // The zstd stage beside it: the codec as it was before the modelled stage (format 2.x).
+    for (double k : options.keeps) WVOL_RETURN_IF_ERROR(sw.run_wvol(k, EntropyStage::kZstd));
+    WVOL_RETURN_IF_ERROR(sw.run_wvol(0, EntropyStage::kZstd));
     sw.run_zfp();
     sw.note("zstd decompression is single-threaded: decode_mbps_all of zstd is empty");
     for (int level : {3, 19}) sw.run_zstd(level);

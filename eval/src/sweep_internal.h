@@ -40,7 +40,9 @@ public:
     void log(const std::string& line) const;
     void note(const std::string& line);
 
-    Status run_wvol(double keep);  // keep 0: lossless
+    // keep 0: lossless. `entropy` kZstd gives the "wvol_zstd" rows: the zstd stage, what
+    // 2.x files hold and the codec was before the modelled stage.
+    Status run_wvol(double keep, EntropyStage entropy = EntropyStage::kModel);
     void run_zfp();
     void run_zstd(int level);
     SweepResult finish() &&;
@@ -50,8 +52,8 @@ private:
                       const Samples& t) const;
     void announce(const SweepRow& r) const;
     Quality quality_of(const std::vector<uint8_t>& decoded) const;
-    Status wvol_once(double keep, int threads, double& enc_s, double& dec_s, std::vector<uint8_t>& decoded,
-                     uint64_t& bytes) const;
+    Status wvol_once(double keep, EntropyStage entropy, int threads, double& enc_s, double& dec_s,
+                     std::vector<uint8_t>& decoded, uint64_t& bytes) const;
 
     // zfp (sweep_zfp.cpp)
     Result<Point> zfp_pow2(int k);

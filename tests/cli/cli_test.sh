@@ -213,7 +213,7 @@ expect_fail "--sweep without --out" 2 "--sweep needs --out" "$bin/wvol" report p
 expect_ok "report --sweep" "$bin/wvol" report p32.nrrd --sweep 3,7 --out sweep --repeat 1 --no-charts -q
 header="dataset,method,setting,tolerance,bytes,ratio,bits_per_voxel,rmse,psnr_db,snr_db,max_abs_error,encode_mbps_1t,encode_mbps_all,decode_mbps_1t,decode_mbps_all"
 [[ $(head -1 sweep/results-p32.csv) == "$header" ]] && ok "sweep CSV header" || bad "sweep CSV header" "$(head -1 sweep/results-p32.csv)"
-for row in "p32,wvol,keep=3," "p32,wvol,keep=7," "p32,wvol_lossless,lossless,,[0-9]+,[0-9.]+,[0-9.]+,0,inf,inf,0," "p32,zstd,level=3," "p32,zstd,level=19,"; do
+for row in "p32,wvol,keep=3," "p32,wvol,keep=7," "p32,wvol_lossless,lossless,,[0-9]+,[0-9.]+,[0-9.]+,0,inf,inf,0," "p32,wvol_zstd,keep=7," "p32,wvol_lossless_zstd,lossless,,[0-9]+,[0-9.]+,[0-9.]+,0,inf,inf,0," "p32,zstd,level=3," "p32,zstd,level=19,"; do
   grep -qE "^$row" sweep/results-p32.csv || bad "sweep CSV has $row" "$(cat sweep/results-p32.csv)"
 done
 have_zfp=1
