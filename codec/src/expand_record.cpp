@@ -4,6 +4,9 @@
 // written, then laid out as its block's payload at the narrowest width its values fit.
 #include "expand_record.h"
 
+#include <bit>
+#include <cmath>
+
 #include <cstring>
 
 #include "block_gather.h"
@@ -36,7 +39,26 @@ struct ParsedRecord {
     uint32_t n_values = 0;
     bool lifting = false;      // decodes with the lifting transform
     bool coded_values = true;  // false for a stored record: its values are derived
+    // A lifting record of averages only in a lossy file (a constant block), laid out as
+    // lossy cells whose averages are the exact values: access then takes the lossy path of
+    // the blocks around it, without a branch that random access mispredicts (~20% of
+    // voxel() on CT with constant air). The output is the same: to_voxel of an exact value.
+    bool lossy_form = false;
 };
+
+// Whether every cell average of a lifting record is exact as a binary32 value: integer
+// types always (at most 16 bits), f32 when finite (to_voxel would clamp an infinity).
+bool averages_exact_in_float(const ParsedRecord& p, VoxelType type) {
+    if (type != VoxelType::kF32) return true;
+    for (int c = 0; c < int(kCellsPerBlock); ++c)
+        if (!std::isfinite(std::bit_cast<float>(ordered_to_float_bits(p.avg_q[c])))) return false;
+    return true;
+}
+
+// A lifting average as the voxel value it stands for.
+float average_value(int64_t avg, VoxelType type) {
+    return type == VoxelType::kF32 ? std::bit_cast<float>(ordered_to_float_bits(avg)) : float(avg);
+}
 
 // The kind byte (check 38): kind bit 7 marks a lifting record, in major-2 lossy files only.
 Status read_kind(ByteReader& r, const RecordContext& ctx, uint8_t& kind, ParsedRecord& p, RecordBytes& acct) {
@@ -162,7 +184,7 @@ Status read_values(ByteReader& r, ParsedRecord& p, int& width_log2) {
 }
 
 // The block's cell entries, and its payload appended to the chunk's arena.
-void lay_out(const ParsedRecord& p, int wl, float step_avg, BlockSlot slot, ChunkExpansion& chunk) {
+void lay_out(const ParsedRecord& p, int wl, const RecordContext& ctx, BlockSlot slot, ChunkExpansion& chunk) {
     const size_t bytes = 8 * size_t(p.n_cells) + (size_t(p.n_values) << wl);
     const size_t arena_offset = chunk.arena.size();
     chunk.offsets.push_back(arena_offset);
@@ -173,10 +195,12 @@ void lay_out(const ParsedRecord& p, int wl, float step_avg, BlockSlot slot, Chun
     int rank = 0;
     for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
         CellEntry& e = slot.cells[c];
-        if (p.lifting)
+        if (p.lossy_form)
+            e.avg_f = average_value(p.avg_q[c], ctx.type);
+        else if (p.lifting)
             e.avg_i = int32_t(p.avg_q[c]);
         else
-            e.avg_f = dequantize(p.avg_q[c], step_avg);
+            e.avg_f = dequantize(p.avg_q[c], ctx.step_avg);
         if (!(p.cell_mask >> c & 1)) {
             e.offset = kNoDetails;
             continue;
@@ -203,7 +227,7 @@ void lay_out(const ParsedRecord& p, int wl, float step_avg, BlockSlot slot, Chun
         vi += n;
     }
     slot.ref.cell_mask = p.cell_mask;
-    slot.code = uint8_t(wl | (p.lifting ? kLiftingBlock : 0));
+    slot.code = uint8_t(wl | (p.lifting && !p.lossy_form ? kLiftingBlock : 0));
 }
 
 }  // namespace
@@ -243,7 +267,8 @@ Status expand_record(const uint8_t* rec, size_t size, const RecordContext& ctx, 
         acct.values += size_t(r.p - values_start);
         chunk.values += p.n_values;  // kept_details counts only coded values
     }
-    lay_out(p, wl, ctx.step_avg, slot, chunk);
+    p.lossy_form = p.lifting && !ctx.file_lossless && p.cell_mask == 0 && averages_exact_in_float(p, ctx.type);
+    lay_out(p, wl, ctx, slot, chunk);
     return Status::Ok();
 }
 

@@ -14,7 +14,8 @@
 //                 +8  cell_mask 8  bit c: cell c has details                       |
 //   block_code  vector<u8>, entry b: bits 0-1 w (values are 1 << w bytes wide),    |
 //               bit 2 kLiftingBlock (lifting arithmetic: a lossless file, or an    |
-//               exact block of a lossy one, stored records included)               |
+//               exact block of a lossy one, stored records included; one of        |
+//               averages only is laid out as lossy cells of its exact values)      |
 //   block_min, block_max  vector<float>, entry b: the min-max header               |
 //   cell_min, cell_max    vector<float>, entry 64 b + c (OpenOptions::cell_ranges) |
 //   payloads    HugeBuffer<u64>, the blocks' payloads back to back:                |
