@@ -1137,11 +1137,14 @@ T lossless_voxel(int64_t v) {
 // Level 2 of a cell, or level 1 of its group g, from a coded record's coefficients.
 // The output range of a major-3 header (formats/wvol.md, "Error bound and output range"):
 // [-inf, inf] without its flag.
+// Integer types as formats/wvol.md gives them (NaN becomes lo), which is also f32's for
+// the values the goldens hold (no NaN reaches a coded block's output).
 struct OutputRange {
     float lo = -std::numeric_limits<float>::infinity(), hi = std::numeric_limits<float>::infinity();
     float operator()(float v) const {
-        v = v < lo ? lo : v;
-        return v > hi ? hi : v;
+        if (!(lo > -std::numeric_limits<float>::infinity())) return v;
+        v = v > lo ? v : lo;
+        return v < hi ? v : hi;
     }
 };
 

@@ -209,7 +209,7 @@ double measure_cell(const T* src, const Dims& d, GridCoord o, uint32_t c, const 
             const T* row = ext.row(src, d, y, z);
             const float* r = rec + 4 * y + 16 * z;
             for (uint32_t x = 0; x < ext.nx; ++x) {
-                // The decoder's clamp (cell_decode.h, LossyArith::out).
+                // The decoder's clamp (cell_decode.h, LossyArith::out); no NaN reaches it here.
                 float v = r[x] < limits.lo ? limits.lo : r[x];
                 const T dv = to_voxel<T>(v > limits.hi ? limits.hi : v);
                 const float f = float(dv);

@@ -148,18 +148,22 @@ inline uint32_t ordered_to_float_bits(int64_t o) {
 }
 
 // ---- conversion of reconstructed values to the voxel type ----
-// Round half away from zero, after clamping in float so the conversion is defined.
+// An integer type's to_voxel inside [lo, hi] (within the type's range): clamp in float so
+// the conversion is defined, then round half away from zero.
+template <class T>
+inline T to_voxel_within(float v, float lo, float hi) {
+    v = v > lo ? v : lo;  // written so that NaN (only from crafted files) becomes lo
+    v = v < hi ? v : hi;
+    return T(int32_t(v + (v >= 0 ? 0.5f : -0.5f)));
+}
+
 template <class T>
 inline T to_voxel(float v) {
     if constexpr (std::is_same_v<T, float>) {
         constexpr float kMax = std::numeric_limits<float>::max();
         return v > kMax ? kMax : (v < -kMax ? -kMax : v);
     } else {
-        constexpr float lo = float(std::numeric_limits<T>::min());
-        constexpr float hi = float(std::numeric_limits<T>::max());
-        v = v > lo ? v : lo;  // written so that NaN (only from crafted files) becomes lo
-        v = v < hi ? v : hi;
-        return T(int32_t(v + (v >= 0 ? 0.5f : -0.5f)));
+        return to_voxel_within<T>(v, float(std::numeric_limits<T>::min()), float(std::numeric_limits<T>::max()));
     }
 }
 

@@ -99,8 +99,12 @@ class WvolFile:
         v = haar_pyramid(coef, self.header.steps, level)
         if self.header.output_range is not None:
             lo, hi = (np.float32(x) for x in self.header.output_range)
-            v = np.where(v < lo, lo, v)  # NaN passes on to to_voxel
-            v = np.where(v > hi, hi, v)
+            if self.header.voxel[0] == "f32":
+                v = np.where(v < lo, lo, v)  # NaN passes on to to_voxel
+                v = np.where(v > hi, hi, v)
+            else:
+                v = np.where(v > lo, v, lo)  # NaN becomes output_min
+                v = np.where(v < hi, v, hi)
         values = haar_to_voxel(v, self.header.voxel)
         return block_from_level(values, level)
 
