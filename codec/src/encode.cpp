@@ -93,7 +93,7 @@ std::vector<BlockOut> encode_lossless(const T* src, const Plan& plan, const Enco
     std::vector<BlockOut> out(nblocks);
     std::atomic<uint64_t> done{0};
     parallel_for(nblocks, opt.threads, 4, [&](uint64_t b, int worker) {
-        encode_exact(src, grid, b, false, out[b]);
+        encode_exact(src, grid, b, false, out[b], block_is_constant(src, grid, b));
         const uint64_t d = ++done;
         if (worker == 0 && opt.progress && (d & 255) == 0) opt.progress(0.9 * double(d) / double(nblocks));
     });

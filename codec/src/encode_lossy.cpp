@@ -72,10 +72,13 @@ Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vec
         float* blk = t.coefs.data() + b * kBlockVoxels;
         // A constant block has no detail above any threshold either: coding it exactly takes
         // nothing from the others.
-        if (block_needs_exact(src, grid, b) || block_is_constant(src, grid, b)) {
-            // Coded exactly later; its coefficients take no share of the kept details.
-            t.exact[b] = 1;
-            std::fill(blk, blk + kBlockVoxels, 0.0f);
+        const bool constant = block_is_constant(src, grid, b);
+        if (constant || block_needs_exact(src, grid, b)) {
+            // Coded exactly later (2: as the constant it is); its coefficients take no share
+            // of the kept details.
+            t.exact[b] = constant ? 2 : 1;
+            // Its coefficients stay the zeros the buffer arrives with: writing them would
+            // fault in pages that runs of constant blocks (air) otherwise never touch.
             return;
         }
         uint64_t* hv = spend && !hidden[b] ? t.hist_visible.data() + size_t(worker) * kBuckets : nullptr;
@@ -281,9 +284,10 @@ template <class T>
 std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
                                   bool spend, double keep, double step_ratio, const CellLimits& limits,
                                   const EncodeOptions& opt, EncodeStats& stats, double progress_from,
-                                  double progress_to) {
+                                  double progress_to, uint32_t sample_every) {
     const BlockGrid& grid = plan.grid;
     const uint64_t nblocks = grid.count();
+    const uint64_t nchunks = (nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
     const Threshold th = choose_threshold(t, nblocks, hidden, spend, keep, opt, stats);
     choose_steps(t, nblocks, th, std::is_same_v<T, float>, step_ratio, plan, stats);
     const std::vector<uint64_t> tie_base = tie_bases(t.coefs, nblocks, th, opt.threads);
@@ -292,8 +296,9 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
     std::atomic<uint64_t> done{0};
     parallel_for(nblocks, opt.threads, 4, [&](uint64_t b, int worker) {
         BlockOut& bo = out[b];
+        if (!chunk_sampled(b / opt.blocks_per_chunk, nchunks, sample_every)) return;
         if (t.exact[b]) {
-            encode_exact(src, grid, b, true, bo);
+            encode_exact(src, grid, b, true, bo, t.exact[b] == 2);
             return;
         }
         const bool drop = !hidden.empty() && hidden[b];
@@ -315,7 +320,7 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
     template Transformed transform_blocks(const T*, const BlockGrid&, const std::vector<uint8_t>&, bool, int);   \
     template std::vector<BlockOut> code_blocks(const T*, Plan&, Transformed&, std::vector<uint8_t>&, bool,       \
                                                double, double, const CellLimits&, const EncodeOptions&,          \
-                                               EncodeStats&, double, double);
+                                               EncodeStats&, double, double, uint32_t);
 WVOL_LOSSY_PASSES(uint8_t)
 WVOL_LOSSY_PASSES(int16_t)
 WVOL_LOSSY_PASSES(uint16_t)

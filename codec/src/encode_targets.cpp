@@ -37,9 +37,9 @@ struct Runner {
     EncodeStats& stats;
     double step_ratio = kTargetStepRatio;
 
-    std::vector<BlockOut> run(double keep, double progress) {
+    std::vector<BlockOut> run(double keep, double progress, uint32_t sample_every = 1) {
         return code_blocks(src, plan, t, hidden, false, keep, step_ratio * opt.step_ratio, limits, opt, stats,
-                           progress, progress);
+                           progress, progress, sample_every);
     }
     // The blocks of `keep` as the plan's: the plan's steps are those of the latest run.
     std::vector<BlockOut> settle(double keep, double latest, std::vector<BlockOut> best) {
@@ -140,26 +140,23 @@ Result<std::vector<BlockOut>> code_to_size(Runner<T>& r, uint64_t target) {
 // The keep giving the smallest file under the limits' error bound: each run fixes the
 // cells over the bound, so a low keep pays in fixed cells and exact blocks, a high one in
 // details; the size is about unimodal in log keep. Five keeps spread over 0.3..60, then a
-// golden-section search between the best one's neighbours.
-// The bound's search compares sizes measured on every 4th chunk (4x faster, and within
-// about 1% of the whole on CT).
+// golden-section search between the best one's neighbours, every run on every 4th chunk
+// only (sizes compared within about 1% of the whole on CT, at a third of the time); then
+// the keep found, on every block.
 constexpr uint32_t kBoundSampling = 4;
 
 template <class T>
 Result<std::vector<BlockOut>> code_to_bound(Runner<T>& r) {
-    std::vector<BlockOut> best;
-    double best_keep = 0, best_bytes = INFINITY, ran = 0;
+    double best_keep = 0, best_bytes = INFINITY;
     int runs = 0;
     auto size_at = [&](double log_keep) -> Result<double> {
         const double keep = std::exp(log_keep);
-        std::vector<BlockOut> out = r.run(keep, 0.5 + 0.04 * runs++);
-        ran = keep;
+        const std::vector<BlockOut> out = r.run(keep, 0.5 + 0.03 * runs++, kBoundSampling);
         auto bytes = estimate_file_bytes(r.plan, r.opt, out, kBoundSampling);
         if (!bytes.ok()) return bytes.status();
         if (double(*bytes) < best_bytes) {
             best_bytes = double(*bytes);
             best_keep = keep;
-            best = std::move(out);
         }
         return double(*bytes);
     };
@@ -186,7 +183,7 @@ Result<std::vector<BlockOut>> code_to_bound(Runner<T>& r) {
     }
     if (!f1.ok()) return f1.status();
     if (!f2.ok()) return f2.status();
-    return r.settle(best_keep, ran, std::move(best));
+    return r.settle(best_keep, -1, {});  // (the runs were sampled: code every block)
 }
 
 // The limits every lossy encode meets: the bound when asked and, in a file of major 3, the

@@ -60,6 +60,12 @@ template <class T>
 Result<std::vector<BlockOut>> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt, uint64_t finite,
                                            EncodeStats& stats);
 
+// Whether chunk ci of nchunks is among those a sampled estimate reads (every `every`-th,
+// when there are at least 4 of them; all otherwise).
+inline bool chunk_sampled(uint64_t ci, uint64_t nchunks, uint32_t every) {
+    return every <= 1 || nchunks < 4 * uint64_t(every) || ci % every == 0;
+}
+
 // The size write_file would give `blocks` at most: the entropy stage run on every chunk
 // (kModel without zstd's try, which only ever shrinks a chunk further), tables included.
 // With sample_every = n > 1, on every n-th chunk only, scaled up: an estimate to compare.

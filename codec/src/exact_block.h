@@ -76,13 +76,23 @@ void write_stored(const T* src, const BlockGrid& grid, uint64_t b, std::vector<u
 
 // Codes block b exactly: a lifting record (flagged as such when the file is lossy), or a
 // stored record when that is smaller. Its min-max header is the range of its voxels.
+// `constant`: the block is constant (block_is_constant), so its lifting transform is known
+// without running it: every cell average is the value, every detail 0 (edge replication
+// fills the padding with it too).
 template <class T>
-void encode_exact(const T* src, const BlockGrid& grid, uint64_t b, bool lossy_file, BlockOut& bo) {
+void encode_exact(const T* src, const BlockGrid& grid, uint64_t b, bool lossy_file, BlockOut& bo,
+                  bool constant = false) {
     const GridCoord o = grid.origin(b);
     const Dims ext = grid.extent(b);
     static thread_local std::vector<int64_t> q(kBlockVoxels);
     int64_t avg_q[kCellsPerBlock];
-    lift_block(src, grid.dims, o, avg_q, q.data());
+    if (constant) {
+        const T first = src[o.x + uint64_t(grid.dims.x) * (o.y + uint64_t(grid.dims.y) * o.z)];
+        std::fill(avg_q, avg_q + kCellsPerBlock, lifting_input(first));
+        std::fill(q.begin(), q.end(), 0);
+    } else {
+        lift_block(src, grid.dims, o, avg_q, q.data());
+    }
     bo.kept = 0;
     write_record(avg_q, q.data(), bo.record, bo.kept, lossy_file ? kLiftingRecordFlag : 0);
     bo.stored = bo.record.size() > stored_record_bytes(ext, sizeof(T));

@@ -46,18 +46,21 @@ struct ParsedRecord {
     bool lossy_form = false;
 };
 
-// Whether every cell average of a lifting record is exact as a binary32 value: integer
-// types always (at most 16 bits), f32 when finite (to_voxel would clamp an infinity).
-bool averages_exact_in_float(const ParsedRecord& p, VoxelType type) {
-    if (type != VoxelType::kF32) return true;
-    for (int c = 0; c < int(kCellsPerBlock); ++c)
-        if (!std::isfinite(std::bit_cast<float>(ordered_to_float_bits(p.avg_q[c])))) return false;
-    return true;
-}
-
 // A lifting average as the voxel value it stands for.
 float average_value(int64_t avg, VoxelType type) {
     return type == VoxelType::kF32 ? std::bit_cast<float>(ordered_to_float_bits(avg)) : float(avg);
+}
+
+// Whether every cell average of a lifting record comes out of the lossy path unchanged: a
+// value exact in binary32 (integer types always, at most 16 bits; f32 when finite, since
+// to_voxel would clamp an infinity) inside the output range (which exact blocks ignore;
+// only a crafted file puts one outside).
+bool averages_pass_lossy_path(const ParsedRecord& p, const RecordContext& ctx) {
+    for (int c = 0; c < int(kCellsPerBlock); ++c) {
+        const float v = average_value(p.avg_q[c], ctx.type);
+        if (!std::isfinite(v) || v < ctx.clamp_min || v > ctx.clamp_max) return false;
+    }
+    return true;
 }
 
 // The kind byte (check 38): kind bit 7 marks a lifting record, in major-2 lossy files only.
@@ -267,7 +270,7 @@ Status expand_record(const uint8_t* rec, size_t size, const RecordContext& ctx, 
         acct.values += size_t(r.p - values_start);
         chunk.values += p.n_values;  // kept_details counts only coded values
     }
-    p.lossy_form = p.lifting && !ctx.file_lossless && p.cell_mask == 0 && averages_exact_in_float(p, ctx.type);
+    p.lossy_form = p.lifting && !ctx.file_lossless && p.cell_mask == 0 && averages_pass_lossy_path(p, ctx);
     lay_out(p, wl, ctx, slot, chunk);
     return Status::Ok();
 }

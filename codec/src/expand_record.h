@@ -2,6 +2,7 @@
 // decoder validation checks 38-43) into the random-access form (volume_impl.h).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -17,6 +18,8 @@ struct RecordContext {
     VoxelType type = VoxelType::kI16;
     Dims extent{};       // in-volume part of the block
     float step_avg = 1;  // lossy averages are stored dequantized
+    // The output range (major 3), which lossy cells clamp to and exact blocks do not.
+    float clamp_min = -INFINITY, clamp_max = INFINITY;
 };
 
 // Where a file's record bytes go (before zstd), for VolumeInfo.

@@ -21,7 +21,7 @@ namespace wvol::detail {
 struct Transformed {
     HugeBuffer<float> coefs;              // kBlockVoxels per block: 64 cells of 64 coefficients
     std::vector<float> maxabs;            // per block: largest |average|, |level-2|, |level-1| coefficient
-    std::vector<uint8_t> exact;           // per block: to be coded exactly
+    std::vector<uint8_t> exact;           // per block: to be coded exactly (2: a constant block)
     std::vector<uint64_t> hist;           // first digits of the weighted magnitudes (threshold.h)
     std::vector<uint64_t> hist_visible;   // the same over the blocks a scene leaves visible
     uint32_t smallest_bits = UINT32_MAX;  // the smallest nonzero weighted magnitude's bits
@@ -42,11 +42,13 @@ Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vec
                              bool spend, int threads);
 
 // Passes 2 to 4 at one keep percentage, the steps step_ratio x the threshold: every block's
-// record, min-max header and error. Progress goes from progress_from to progress_to.
+// record, min-max header and error. Progress goes from progress_from to progress_to. With
+// sample_every > 1 only the blocks of the chunks chunk_sampled() names are coded (the others
+// are left empty), for estimate_file_bytes with the same sampling.
 template <class T>
 std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
                                   bool spend, double keep, double step_ratio, const CellLimits& limits,
                                   const EncodeOptions& opt, EncodeStats& stats, double progress_from,
-                                  double progress_to);
+                                  double progress_to, uint32_t sample_every = 1);
 
 }  // namespace wvol::detail

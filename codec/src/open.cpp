@@ -108,7 +108,7 @@ Status expand_chunk(const uint8_t* data, const FileHeader& h, const FileTables& 
         payload = raw.data();
     }
     out.offsets.reserve(b1 - b0);
-    RecordContext ctx{h.lossless(), h.major >= 2, h.type, {}, h.step_avg};
+    RecordContext ctx{h.lossless(), h.major >= 2, h.type, {}, h.step_avg, h.clamp_min, h.clamp_max};
     for (uint64_t b = b0; b < b1; ++b) {
         ctx.extent = h.grid.extent(b);
         const BlockSlot slot{vol.cells.data() + b * kCellsPerBlock, vol.blocks[b], vol.block_code[b]};

@@ -169,7 +169,7 @@ Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
                                      const std::vector<BlockOut>& blocks, uint32_t sample_every) {
     const uint64_t nchunks = (blocks.size() + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
     const uint64_t tables = table_end_offset(plan, blocks.size(), nchunks) + kChecksumBytes;
-    if (sample_every > 1 && nchunks >= 4 * uint64_t(sample_every)) {
+    if (!chunk_sampled(1, nchunks, sample_every)) {
         const uint64_t bpc = opt.blocks_per_chunk;
         std::vector<BlockOut> sample;  // (records copied: a fraction of them)
         for (uint64_t ci = 0; ci < nchunks; ci += sample_every)
