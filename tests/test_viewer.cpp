@@ -186,8 +186,14 @@ TEST_CASE("viewer: oversized and malformed requests get a 4xx and the server goe
     {
         std::vector<std::unique_ptr<RawSocket>> held;
         for (int i = 0; i < 8; ++i) held.push_back(std::make_unique<RawSocket>(f.port));
-        std::this_thread::sleep_for(std::chrono::milliseconds(200));
-        CHECK(raw_request(f.port, f.get("/api/volumes")).status == 503);
+        // The server takes the held connections in its own time (seconds under a sanitizer
+        // on a loaded machine): until it has, a ninth is still served.
+        int status = 0;
+        for (int tries = 0; tries < 50 && status != 503; ++tries) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+            status = raw_request(f.port, f.get("/api/volumes")).status;
+        }
+        CHECK(status == 503);
         REQUIRE(held[0]->send(f.get("/api/volumes")));
         CHECK(held[0]->read().status == 200);
     }
