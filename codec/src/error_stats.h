@@ -23,7 +23,23 @@ uint64_t original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
     parallel_for(parts, threads, 1, [&](uint64_t p, int) {
         uint64_t begin = p * kGrain, end = std::min(n, begin + kGrain), count = 0;
         double shift = 0, s = 0, s2 = 0, mn = INFINITY, mx = -INFINITY;
-        for (uint64_t i = begin; i < end; ++i) {
+        if constexpr (!std::is_same_v<T, float>) {
+            // Integer sums, exact below 2^53 (|dx| < 2^16 over 2^20 voxels), which the double
+            // sums of the float path are too: the same numbers, at vector speed.
+            const int64_t base = int64_t(v[begin]);
+            int64_t si = 0, s2i = 0;
+            T lo = v[begin], hi = v[begin];
+            for (uint64_t i = begin; i < end; ++i) {
+                const int64_t dx = int64_t(v[i]) - base;
+                si += dx;
+                s2i += dx * dx;
+                lo = std::min(lo, v[i]);
+                hi = std::max(hi, v[i]);
+            }
+            count = end - begin, shift = double(base), s = double(si), s2 = double(s2i);
+            mn = double(lo), mx = double(hi);
+        }
+        for (uint64_t i = std::is_same_v<T, float> ? begin : end; i < end; ++i) {
             double x = double(v[i]);
             if constexpr (std::is_same_v<T, float>)
                 if (!std::isfinite(x)) continue;

@@ -44,14 +44,17 @@ bool block_needs_exact(const T* src, const BlockGrid& grid, uint64_t b) {
 // mask would break.
 template <class T>
 bool block_is_constant(const T* src, const BlockGrid& grid, uint64_t b) {
-    const Dims ext = grid.extent(b);
+    const Dims ext = grid.extent(b), d = grid.dims;
     const GridCoord o = grid.origin(b);
-    const T first = src[o.x + uint64_t(grid.dims.x) * (o.y + uint64_t(grid.dims.y) * o.z)];
-    bool same = true;
-    for_each_block_row(src, grid.dims, o, ext, [&](const T* row) {
-        for (uint32_t x = 0; x < ext.x; ++x) same &= std::memcmp(&row[x], &first, sizeof(T)) == 0;
-    });
-    return same;
+    const T first = src[o.x + uint64_t(d.x) * (o.y + uint64_t(d.y) * o.z)];
+    for (uint32_t z = 0; z < ext.z; ++z)
+        for (uint32_t y = 0; y < ext.y; ++y) {
+            const T* row = src + ((uint64_t(o.z) + z) * d.y + o.y + y) * d.x + o.x;
+            bool same = true;  // a row at a time, then out at the first that differs
+            for (uint32_t x = 0; x < ext.x; ++x) same &= std::memcmp(&row[x], &first, sizeof(T)) == 0;
+            if (!same) return false;
+        }
+    return true;
 }
 
 // A stored record: kind, then the block's in-volume voxels, x fastest, little-endian.
@@ -86,15 +89,17 @@ void encode_exact(const T* src, const BlockGrid& grid, uint64_t b, bool lossy_fi
     const Dims ext = grid.extent(b);
     static thread_local std::vector<int64_t> q(kBlockVoxels);
     int64_t avg_q[kCellsPerBlock];
+    bo.kept = 0;
+    const uint8_t flag = lossy_file ? kLiftingRecordFlag : 0;
     if (constant) {
+        // What write_record makes of 64 equal averages and no detail: a constant record.
         const T first = src[o.x + uint64_t(grid.dims.x) * (o.y + uint64_t(grid.dims.y) * o.z)];
-        std::fill(avg_q, avg_q + kCellsPerBlock, lifting_input(first));
-        std::fill(q.begin(), q.end(), 0);
+        bo.record.assign(1, uint8_t(uint8_t(RecordKind::kConstant) | flag));
+        put_varint(bo.record, zigzag(lifting_input(first)));
     } else {
         lift_block(src, grid.dims, o, avg_q, q.data());
+        write_record(avg_q, q.data(), bo.record, bo.kept, flag);
     }
-    bo.kept = 0;
-    write_record(avg_q, q.data(), bo.record, bo.kept, lossy_file ? kLiftingRecordFlag : 0);
     bo.stored = bo.record.size() > stored_record_bytes(ext, sizeof(T));
     if (bo.stored) {
         write_stored(src, grid, b, bo.record);
