@@ -23,16 +23,16 @@ struct LossyArith {
     A level1(int64_t q) const { return dequantize(q, s1); }
     static void inverse(A* v) { wht8(v); }
     static A inverse_at(const A* v, int p) { return wht8_at(v, p); }
-    // The output range and the type's in one clamp for integers (formats/wvol.md, "Output
-    // range": NaN becomes output_min there), so a range costs nothing over to_voxel.
+    // For integer types lo and hi are already within the type's range (open.cpp), so the
+    // output range and the type's are one clamp (formats/wvol.md, "Output range": NaN
+    // becomes output_min there) and a range costs nothing over to_voxel.
     template <class T>
     T out(A v) const {
         if constexpr (std::is_same_v<T, float>) {
             v = v < lo ? lo : v;  // NaN (only from crafted files) passes on, as to_voxel keeps it
             return to_voxel<T>(v > hi ? hi : v);
         } else {
-            constexpr float tlo = float(std::numeric_limits<T>::min()), thi = float(std::numeric_limits<T>::max());
-            return to_voxel_within<T>(v, lo > tlo ? lo : tlo, hi < thi ? hi : thi);
+            return to_voxel_within<T>(v, lo, hi);
         }
     }
 };

@@ -95,7 +95,9 @@ public:
     VolumeInfo info;
     Transform transform = Transform::kHaarAverage;
     float step_avg = 1, step_l2 = 1, step_l1 = 1;
-    float clamp_min = -INFINITY, clamp_max = INFINITY;  // transform-1 output range (major 3)
+    // Transform-1 output range (major 3), for integer types already within the type's
+    // (output_range), so that lossy output clamps once.
+    float clamp_min = -INFINITY, clamp_max = INFINITY;
     BlockGrid grid;
     HugeBuffer<CellEntry> cells;
     std::vector<BlockRef> blocks;
