@@ -94,8 +94,9 @@ bench-python:
 	  --work $(PYBENCH_WORK) $(PYBENCH_ARGS)
 
 # wvol beside zfp and zstd on the real volumes: bench/charts/results-NAME.{csv,json} and
-# the charts rd-, speed- and maxerr-NAME.{png,svg}, per dataset (REPEAT runs each); and
-# the stability table, bench/results/stability.{md,csv,json}.
+# the charts rd-, speed- and maxerr-NAME.{png,svg}, per dataset (REPEAT runs each); the
+# stability table, bench/results/stability.{md,csv,json}; and size against a guaranteed
+# maximum error, bench/results/bound-NAME.csv and bench/charts/bound-NAME.{png,svg}.
 REPEAT ?= 3
 CHART_DATA = ../shared/data/vhm_head.nhdr ../shared/data/cthead.nhdr
 charts: build
@@ -109,6 +110,7 @@ charts: build
 	    echo "charts: $$f not found, skipping it" >&2; \
 	  fi; \
 	done
+	@bench/bound.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD) $(BUILD).configure.log build-asan* build-tsan* out
