@@ -2,10 +2,9 @@
 // --against ORIGINAL, each file is also decoded and compared with it voxel by voxel, so a
 // recorded error bound (wvol-encode --max-error) is verified, not trusted.
 #include <cstdio>
-#include <new>
-
 #include "app.h"
 #include "commands.h"
+#include "decode_against.h"
 #include "wvol/eval/format.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
@@ -18,17 +17,8 @@ namespace {
 int check_against(const std::string& tool, const std::string& f, const CompressedVolume& cv,
                   const io::Volume& original, const std::string& original_path, bool quiet) {
     const VolumeInfo& info = cv.info();
-    if (!(info.dims == original.dims) || info.type != original.type)
-        return report_error(tool, f,
-                            "holds " + eval::volume_shape(info.dims, info.type) + " but " + original_path +
-                                " is " + eval::volume_shape(original.dims, original.type));
     std::vector<uint8_t> decoded;
-    try {
-        decoded.resize(original.data.size());
-    } catch (const std::bad_alloc&) {
-        return report_error(tool, f, "cannot allocate memory for the decoded volume");
-    }
-    if (Status s = cv.decode(decoded.data(), decoded.size()); !s.ok()) return report_error(tool, f, s);
+    if (int rc = decode_against(tool, f, cv, original, original_path, 0, decoded); rc != kExitOk) return rc;
     VolumeView dv = original.view();
     dv.data = decoded.data();
     const ErrorStats e = compare_volumes(original.view(), dv);

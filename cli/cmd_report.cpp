@@ -7,10 +7,10 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
-#include <new>
 
 #include "app.h"
 #include "commands.h"
+#include "decode_against.h"
 #include "wvol/eval/report.h"
 #include "wvol/eval/stability_suite.h"
 #include "wvol/eval/sweep.h"
@@ -59,18 +59,8 @@ int run_file_report(const CommonArgs& a, const std::string& file, const std::str
     auto cv = CompressedVolume::open(file, open_options(a.max_voxels, a.threads));
     if (!cv.ok()) return report_error(tool, file, cv.status());
     const VolumeInfo& info = cv->info();
-    if (!(info.dims == orig->dims) || info.type != orig->type)
-        return report_error(tool, file,
-                            "holds " + eval::volume_shape(info.dims, info.type) + " but the original " +
-                                a.original + " is " + eval::volume_shape(orig->dims, orig->type));
     std::vector<uint8_t> decoded;
-    try {
-        decoded.resize(orig->data.size());
-    } catch (const std::bad_alloc&) {
-        return report_error(tool, file, "cannot allocate memory for the decoded volume");
-    }
-    Status s = cv->decode(decoded.data(), decoded.size(), a.threads);
-    if (!s.ok()) return report_error(tool, file, s);
+    if (int rc = decode_against(tool, file, *cv, *orig, a.original, a.threads, decoded); rc != kExitOk) return rc;
     VolumeView dv = orig->view();
     dv.data = decoded.data();
     eval::FileReport r;

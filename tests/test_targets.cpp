@@ -15,25 +15,13 @@ namespace {
 
 using wvol::test::must_encode;
 
-// The file's own RMSE against the input, recomputed from its decoded voxels.
+// The file's own RMSE against the input, from its decoded voxels (compare_volumes, not
+// the encoder's per-block sums).
 double decoded_rmse(const Encoded& e, const VolumeView& v) {
     auto cv = CompressedVolume::from_bytes(e.bytes.data(), e.bytes.size());
     REQUIRE(cv.ok());
-    std::vector<uint8_t> out(size_t(cv->info().original_bytes));
-    REQUIRE(cv->decode(out.data(), out.size()).ok());
-    double sse = 0;
-    const uint64_t n = v.dims.count();
-    for (uint64_t i = 0; i < n; ++i) {
-        double a = 0, b = 0;
-        switch (v.type) {
-            case VoxelType::kU8: a = static_cast<const uint8_t*>(v.data)[i], b = out[i]; break;
-            case VoxelType::kI16: a = static_cast<const int16_t*>(v.data)[i], b = reinterpret_cast<int16_t*>(out.data())[i]; break;
-            case VoxelType::kU16: a = static_cast<const uint16_t*>(v.data)[i], b = reinterpret_cast<uint16_t*>(out.data())[i]; break;
-            case VoxelType::kF32: a = static_cast<const float*>(v.data)[i], b = reinterpret_cast<float*>(out.data())[i]; break;
-        }
-        sse += (a - b) * (a - b);
-    }
-    return std::sqrt(sse / double(n));
+    const test::TestVolume out = test::decode_all(*cv);
+    return compare_volumes(v, out.view()).rmse;
 }
 
 void check_rmse_target(const VolumeView& v, double target) {

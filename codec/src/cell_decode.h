@@ -23,17 +23,11 @@ struct LossyArith {
     A level1(int64_t q) const { return dequantize(q, s1); }
     static void inverse(A* v) { wht8(v); }
     static A inverse_at(const A* v, int p) { return wht8_at(v, p); }
-    // For integer types lo and hi are already within the type's range (open.cpp), so the
-    // output range and the type's are one clamp (formats/wvol.md, "Output range": NaN
-    // becomes output_min there) and a range costs nothing over to_voxel.
+    // lo and hi are narrowed to the type's range at open (range_within_type), so a range
+    // costs nothing over to_voxel.
     template <class T>
     T out(A v) const {
-        if constexpr (std::is_same_v<T, float>) {
-            v = v < lo ? lo : v;  // NaN (only from crafted files) passes on, as to_voxel keeps it
-            return to_voxel<T>(v > hi ? hi : v);
-        } else {
-            return to_voxel_within<T>(v, lo, hi);
-        }
+        return to_voxel_in_range<T>(v, lo, hi);
     }
 };
 

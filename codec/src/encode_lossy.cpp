@@ -205,6 +205,8 @@ double measure_cell(const T* src, const Dims& d, GridCoord o, uint32_t c, const 
         for (float& r : rec) r = deq[0];
     }
     const CellExtent ext(d, o, c);
+    float out_lo = limits.lo, out_hi = limits.hi;  // as the decoder opens them
+    range_within_type<T>(out_lo, out_hi);
     float l = INFINITY, h = -INFINITY;  // locals: float voxels may alias lo, hi
     double sum = 0, emax = 0;
     for (uint32_t z = 0; z < ext.nz; ++z)
@@ -212,9 +214,7 @@ double measure_cell(const T* src, const Dims& d, GridCoord o, uint32_t c, const 
             const T* row = ext.row(src, d, y, z);
             const float* r = rec + 4 * y + 16 * z;
             for (uint32_t x = 0; x < ext.nx; ++x) {
-                // The decoder's clamp (cell_decode.h, LossyArith::out); no NaN reaches it here.
-                float v = r[x] < limits.lo ? limits.lo : r[x];
-                const T dv = to_voxel<T>(v > limits.hi ? limits.hi : v);
+                const T dv = to_voxel_in_range<T>(r[x], out_lo, out_hi);
                 const float f = float(dv);
                 l = std::min(l, f);
                 h = std::max(h, f);

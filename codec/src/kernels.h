@@ -10,6 +10,7 @@
 // on which it differences. Voxels inside a cell are indexed x + 4y + 16z.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -164,6 +165,29 @@ inline T to_voxel(float v) {
         return v > kMax ? kMax : (v < -kMax ? -kMax : v);
     } else {
         return to_voxel_within<T>(v, float(std::numeric_limits<T>::min()), float(std::numeric_limits<T>::max()));
+    }
+}
+
+// A file's output range [lo, hi] (formats/wvol.md, "Output range"; ±inf for none) narrowed
+// to T's range, so that for integer types the two are one clamp in to_voxel_in_range.
+template <class T>
+inline void range_within_type(float& lo, float& hi) {
+    if constexpr (!std::is_same_v<T, float>) {
+        lo = std::max(lo, float(std::numeric_limits<T>::min()));
+        hi = std::min(hi, float(std::numeric_limits<T>::max()));
+    }
+}
+
+// A lossy transform's output value as a voxel inside [lo, hi], which range_within_type has
+// narrowed: the decoder's and the encoder's one definition. NaN (only from crafted files)
+// becomes lo for integer types and passes on for float, as to_voxel keeps it.
+template <class T>
+inline T to_voxel_in_range(float v, float lo, float hi) {
+    if constexpr (std::is_same_v<T, float>) {
+        v = v < lo ? lo : v;
+        return to_voxel<T>(v > hi ? hi : v);
+    } else {
+        return to_voxel_within<T>(v, lo, hi);
     }
 }
 

@@ -59,14 +59,8 @@ std::shared_ptr<VolumeImpl> new_volume(const FileHeader& h, FileTables& t) {
     vol->step_l1 = h.step_l1;
     vol->clamp_min = h.clamp_min;
     vol->clamp_max = h.clamp_max;
-    if (h.type != VoxelType::kF32) {
-        // Within the type's range: LossyArith::out clamps once (formats/wvol.md, "Output range").
-        by_type(h.type, [&](auto tag) {
-            using T = decltype(tag);
-            vol->clamp_min = std::max(vol->clamp_min, float(std::numeric_limits<T>::min()));
-            vol->clamp_max = std::min(vol->clamp_max, float(std::numeric_limits<T>::max()));
-        });
-    }
+    // Within the type's range: LossyArith::out clamps once.
+    by_type(h.type, [&](auto tag) { range_within_type<decltype(tag)>(vol->clamp_min, vol->clamp_max); });
     vol->grid = h.grid;
     vol->cells = HugeBuffer<CellEntry>(nblocks * kCellsPerBlock);
     vol->blocks.resize(nblocks);

@@ -68,17 +68,17 @@ bool compress_chunk(const std::vector<BlockOut>& blocks, uint64_t b0, uint64_t b
     return true;
 }
 
-// Every chunk of `blocks` compressed in parallel (rec_offset, when given, gets each
-// record's offset in its chunk).
+// Chunks 0, every, 2 every, ... of `blocks` compressed in parallel into `chunks` (one each;
+// every = 1: all of them). rec_offset, when given, gets each record's offset in its chunk.
 Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions& opt, bool try_zstd,
-                       std::vector<Chunk>& chunks, uint32_t* rec_offset) {
+                       std::vector<Chunk>& chunks, uint32_t* rec_offset, uint32_t every = 1) {
     const uint64_t nblocks = blocks.size();
     const uint32_t bpc = opt.blocks_per_chunk;
     std::atomic<bool> failed{false};
     const int workers = resolve_threads(opt.threads);
     std::vector<ZSTD_CCtx*> ctx(size_t(workers), nullptr);
     parallel_for(chunks.size(), workers, 1, [&](uint64_t ci, int w) {
-        const uint64_t b0 = ci * bpc, b1 = std::min(nblocks, b0 + bpc);
+        const uint64_t b0 = ci * every * bpc, b1 = std::min(nblocks, b0 + bpc);
         if (!compress_chunk(blocks, b0, b1, opt, try_zstd, ctx[size_t(w)], chunks[ci], rec_offset))
             failed = true;
     });
@@ -171,15 +171,15 @@ Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
     const uint64_t tables = table_end_offset(plan, blocks.size(), nchunks) + kChecksumBytes;
     if (!chunk_sampled(1, nchunks, sample_every)) {
         const uint64_t bpc = opt.blocks_per_chunk;
-        std::vector<BlockOut> sample;  // (records copied: a fraction of them)
-        for (uint64_t ci = 0; ci < nchunks; ci += sample_every)
-            for (uint64_t b = ci * bpc; b < std::min<uint64_t>(blocks.size(), (ci + 1) * bpc); ++b)
-                sample.push_back(blocks[b]);
-        std::vector<Chunk> chunks((sample.size() + bpc - 1) / bpc);
-        WVOL_RETURN_IF_ERROR(compress_chunks(sample, opt, false, chunks, nullptr));
-        uint64_t bytes = 0;
-        for (const Chunk& ch : chunks) bytes += ch.stored.size();
-        return tables + uint64_t(double(bytes) * double(blocks.size()) / double(sample.size()));
+        std::vector<Chunk> chunks((nchunks + sample_every - 1) / sample_every);
+        WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, false, chunks, nullptr, sample_every));
+        uint64_t bytes = 0, sampled_blocks = 0;
+        for (uint64_t i = 0; i < chunks.size(); ++i) {
+            bytes += chunks[i].stored.size();
+            const uint64_t b0 = i * sample_every * bpc;
+            sampled_blocks += std::min<uint64_t>(blocks.size(), b0 + bpc) - b0;
+        }
+        return tables + uint64_t(double(bytes) * double(blocks.size()) / double(sampled_blocks));
     }
     std::vector<Chunk> chunks(nchunks);
     WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, false, chunks, nullptr));
