@@ -4,7 +4,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 add_executable(wvol
-  main_wvol.cpp app.cpp common.cpp progress.cpp
+  main_wvol.cpp app.cpp common.cpp decode_against.cpp progress.cpp
   cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_check.cpp cmd_phantom.cpp
   cmd_render.cpp render_args.cpp render_output.cpp
   cmd_report.cpp cmd_view.cpp
@@ -14,7 +14,10 @@ target_link_libraries(wvol PRIVATE wvol_eval wvol_codec wvol_formats wvol_render
   nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_options(wvol PRIVATE ${WVOL_WARNINGS})
 # Every command parses CLI11 and nlohmann/json, about 5 s of each file's compile: parse once.
+# And compile them in a few unity files: each file also compiled the same CLI11 and json
+# templates again (22 files, 175 s of gcc -O3; 4 unity files, 53 s).
 target_precompile_headers(wvol PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
+set_target_properties(wvol PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
 # Sanitizer builds: the tools are glue over the libraries, which keep their -O1. At -O0,
 # still under ASan and UBSan, the command files (CLI11 and json templates) took 72 s of
 # clang in build-asan instead of 263 s, and the tests that run the tools 5 s more CPU.

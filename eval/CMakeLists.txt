@@ -15,6 +15,9 @@ target_link_libraries(wvol_eval PUBLIC wvol_codec wvol_formats wvol_render nlohm
 target_link_libraries(wvol_eval PRIVATE zstd::libzstd_shared)
 target_compile_options(wvol_eval PRIVATE ${WVOL_WARNINGS})
 target_precompile_headers(wvol_eval PRIVATE <nlohmann/json.hpp>)
+# Unity files of up to 8 sources: CI builds twice on 2 cores, and each file compiled the
+# same headers' templates again (see cli/CMakeLists.txt).
+set_target_properties(wvol_eval PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 
 # The sweep carries bench/charts.gp inside the library, so an installed tool draws its
 # charts without the source tree. The header is regenerated on every build (cheaply, and

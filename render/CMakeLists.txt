@@ -55,3 +55,6 @@ if(WVOL_BUILD_TOOLS)
     target_compile_definitions(wvol_render_mpi PRIVATE WVOL_WITH_MPI=1)
   endif()
 endif()
+# Unity files of up to 8 sources: CI builds twice on 2 cores, and each file compiled the
+# same headers' templates again (see cli/CMakeLists.txt).
+set_target_properties(wvol_render PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)

@@ -41,3 +41,6 @@ target_compile_definitions(wvol_viewer PRIVATE BOOST_ASIO_NO_DEPRECATED BOOST_BE
 if(WVOL_SANITIZE)
   target_compile_options(wvol_viewer PRIVATE -O0)
 endif()
+# Unity files of up to 8 sources: CI builds twice on 2 cores, and each file compiled the
+# same headers' templates again (see cli/CMakeLists.txt).
+set_target_properties(wvol_viewer PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)

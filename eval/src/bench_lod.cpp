@@ -13,19 +13,15 @@
 namespace wvol::eval {
 namespace {
 
-constexpr const char* kCsvHeader =
+constexpr const char* kLodCsvHeader =
     "tf,width,height,lod,frame_s,psnr_db,psnr_vs_level0_db,cells0,cells1,cells2,coefficients,"
     "blocks0,blocks1,blocks2,footprint_px,psnr_supersampled_db,supersample,lod_error_px,samples0,samples1,"
     "samples2\n";
 
-constexpr const char* kTableHeader =
+constexpr const char* kLodTableHeader =
     "| tf | size | lod | frame s | vs level 0 | image PSNR dB | PSNR against level 0 dB | PSNR against "
     "supersampled dB | blocks at 0/1/2 | samples at 0/1/2 | cells decoded at 0/1/2 | coefficients |\n"
     "|---|---|---|---:|---:|---:|---:|---:|---|---|---|---:|\n";
-
-std::string num(double v) {
-    return format_cell(v, "%.2f");
-}
 
 // One row of the table: a level (or auto at a pixel budget), its first frame's image and
 // counters, and the times of the frames after it.
@@ -98,8 +94,8 @@ std::string table_row(const std::string& tfn, const std::string& size, const std
                       const References& refs, double psnr, double vs0, double vss,
                       const render::RenderStats& st) {
     return strf("| %s | %s | %s | %.4f | %.2f× | %s | %s | %s | %s/%s/%s | %s/%s/%s | %s/%s/%s | %s |\n",
-                tfn.c_str(), size.c_str(), lod.c_str(), frame_s, frame_s / refs.level0_s, num(psnr).c_str(),
-                num(vs0).c_str(), refs.fine ? (num(vss) + " (" + std::to_string(refs.k) + "×)").c_str() : "-",
+                tfn.c_str(), size.c_str(), lod.c_str(), frame_s, frame_s / refs.level0_s, cell2(psnr).c_str(),
+                cell2(vs0).c_str(), refs.fine ? (cell2(vss) + " (" + std::to_string(refs.k) + "×)").c_str() : "-",
                 with_commas(st.blocks_at_level[0]).c_str(), with_commas(st.blocks_at_level[1]).c_str(),
                 with_commas(st.blocks_at_level[2]).c_str(), with_commas(st.samples_at_level[0]).c_str(),
                 with_commas(st.samples_at_level[1]).c_str(), with_commas(st.samples_at_level[2]).c_str(),
@@ -156,11 +152,11 @@ Result<LodBench> LodBench::open(const io::Volume& volume, const std::string& inp
 }
 
 const char* LodBench::table_header() {
-    return kTableHeader;
+    return kLodTableHeader;
 }
 
 const char* LodBench::csv_header() {
-    return kCsvHeader;
+    return kLodCsvHeader;
 }
 
 Status LodBench::run(const NamedTransferFunction& tf, const ImageSize& size, const LodBenchOptions& opt,

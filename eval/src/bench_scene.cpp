@@ -7,10 +7,6 @@
 namespace wvol::eval {
 namespace {
 
-std::string num(double v) {
-    return format_cell(v, "%.2f");
-}
-
 Result<Encoded> encode_for(const io::Volume& v, double keep, const Scene* scene, bool spend) {
     EncodeOptions eo;
     eo.keep_percent = keep;
@@ -96,8 +92,8 @@ Result<std::string> SceneBench::row(const NamedTransferFunction& tf, const rende
     if (!ref.ok() || !in.ok() || !ia.ok() || !is.ok())
         return Status(ErrorCode::kInvalidArgument, s.input + ": render failed");
     return strf("| %s | %s | %s | %s | %s | %s |\n", tf.first.c_str(), in_scene ? "yes" : "no",
-                num(render::image_psnr(*ref, *in)).c_str(), num(render::image_psnr(*ref, *ia)).c_str(),
-                num(render::image_psnr(*ref, *is)).c_str(), warning ? "yes" : "no");
+                cell2(render::image_psnr(*ref, *in)).c_str(), cell2(render::image_psnr(*ref, *ia)).c_str(),
+                cell2(render::image_psnr(*ref, *is)).c_str(), warning ? "yes" : "no");
 }
 
 const CompressedVolume& SceneBench::scene_aware() const {

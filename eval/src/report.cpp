@@ -9,10 +9,6 @@
 namespace wvol::eval {
 namespace {
 
-std::string num(double v, const char* fmt = "%.4g") {
-    return format_number(v, fmt);
-}
-
 std::string histogram_text(const ErrorHistogram& h) {
     const size_t bins = h.counts.size();
     uint64_t peak = 0, total = 0;
@@ -22,14 +18,14 @@ std::string histogram_text(const ErrorHistogram& h) {
     }
     constexpr int kBar = 40;
     std::string o =
-        strf("error histogram (decoded - original, %zu bins over +-%s):\n", bins, num(h.limit).c_str());
+        strf("error histogram (decoded - original, %zu bins over +-%s):\n", bins, figure(h.limit).c_str());
     for (size_t b = 0; b < bins; ++b) {
         const double a = -h.limit + 2 * h.limit * double(b) / double(bins);
         const double z = -h.limit + 2 * h.limit * double(b + 1) / double(bins);
         const uint64_t c = h.counts[b];
         int len = peak ? int(std::lround(kBar * double(c) / double(peak))) : 0;
         if (c > 0 && len == 0) len = 1;
-        o += strf("  %9s .. %9s |%-*s| %llu (%.2f%%)\n", num(a, "%+.3g").c_str(), num(z, "%+.3g").c_str(),
+        o += strf("  %9s .. %9s |%-*s| %llu (%.2f%%)\n", figure(a, "%+.3g").c_str(), figure(z, "%+.3g").c_str(),
                   kBar, std::string(size_t(len), '#').c_str(), (unsigned long long)c,
                   total ? 100.0 * double(c) / double(total) : 0.0);
     }
@@ -42,12 +38,12 @@ bool has_nonfinite(const Quality& q) {
 
 std::string slices_text(const FileReport& r) {
     const Quality& q = r.quality;
-    std::string line = "slices (original | decoded | error, grey " + num(q.original_min) + ".." +
-                       num(q.original_max) + ", error blue - white 0 red +" +
+    std::string line = "slices (original | decoded | error, grey " + figure(q.original_min) + ".." +
+                       figure(q.original_max) + ", error blue - white 0 red +" +
                        (has_nonfinite(q) ? ", NaN/Inf magenta" : "") + "):";
     for (const Slice& sl : r.slices)
         line += strf(" %s %c=%u +-%s;", sl.path.c_str(), slice_fixed_axis(sl.plane), sl.index,
-                     num(sl.error_scale).c_str());
+                     figure(sl.error_scale).c_str());
     line.pop_back();
     return line + "\n";
 }
@@ -66,15 +62,15 @@ std::string file_report_text(const FileReport& r) {
     o += strf("ratio:       %.2f:1, %.3f bits/voxel\n",
               compression_ratio(double(r.original_bytes), double(r.file_bytes)),
               bits_per_voxel(double(r.file_bytes), r.dims.count()));
-    o += "RMSE:        " + num(q.rmse) + "\n";
-    o += "max error:   " + num(q.max_abs_error) + "\n";
-    o += "mean error:  " + num(q.mean_error) + "\n";
-    o += "PSNR:        " + num(q.psnr_db, "%.2f") +
-         " dB (peak = original max - min = " + num(q.original_max - q.original_min) + ")\n";
-    o += "SNR:         " + num(q.snr_db, "%.2f") + " dB (original variance / MSE)\n";
+    o += "RMSE:        " + figure(q.rmse) + "\n";
+    o += "max error:   " + figure(q.max_abs_error) + "\n";
+    o += "mean error:  " + figure(q.mean_error) + "\n";
+    o += "PSNR:        " + figure(q.psnr_db, "%.2f") +
+         " dB (peak = original max - min = " + figure(q.original_max - q.original_min) + ")\n";
+    o += "SNR:         " + figure(q.snr_db, "%.2f") + " dB (original variance / MSE)\n";
     o += strf("worst block: (%u, %u, %u), voxels from (%u, %u, %u): max error %s, RMSE %s\n", wb[0], wb[1],
               wb[2], kBlockEdge * wb[0], kBlockEdge * wb[1], kBlockEdge * wb[2],
-              num(q.worst_block_max_error).c_str(), num(q.worst_block_rmse).c_str());
+              figure(q.worst_block_max_error).c_str(), figure(q.worst_block_rmse).c_str());
     if (has_nonfinite(q))
         o += strf(
             "non-finite:  %llu original voxels are NaN/Inf (%llu kept, %llu lost); %llu finite voxels "

@@ -16,12 +16,8 @@ constexpr const char* kCsvHeader =
     "dataset,method,setting,tolerance,bytes,ratio,bits_per_voxel,rmse,psnr_db,snr_db,max_abs_error,"
     "encode_mbps_1t,encode_mbps_all,decode_mbps_1t,decode_mbps_all";
 
-std::string num(double v, const char* fmt = "%.4g") {
-    return format_number(v, fmt);
-}
-
 std::string csv_number(const std::optional<double>& v) {
-    return v ? num(*v, "%.9g") : std::string();
+    return v ? figure(*v, "%.9g") : std::string();
 }
 
 nlohmann::json json_opt(const std::optional<double>& v) {
@@ -37,13 +33,13 @@ std::string rows_table(const SweepResult& res) {
         threads_all, threads_all);
     o += "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     auto opt = [](const std::optional<double>& v, const char* fmt) {
-        return v ? num(*v, fmt) : std::string();
+        return v ? figure(*v, fmt) : std::string();
     };
     for (const SweepRow& r : res.rows)
         o += strf("| %s | %s | %s | %llu | %.3f | %.4f | %s | %s | %s | %s | %s | %s | %s | %s |\n",
                   r.method.c_str(), r.setting.c_str(), opt(r.tolerance, "%.6g").c_str(),
-                  (unsigned long long)r.bytes, r.ratio, r.bits_per_voxel, num(r.rmse).c_str(),
-                  num(r.psnr_db, "%.2f").c_str(), num(r.snr_db, "%.2f").c_str(),
+                  (unsigned long long)r.bytes, r.ratio, r.bits_per_voxel, figure(r.rmse).c_str(),
+                  figure(r.psnr_db, "%.2f").c_str(), figure(r.snr_db, "%.2f").c_str(),
                   opt(r.max_abs_error, "%.4g").c_str(), opt(r.encode_mbps_1t, "%.0f").c_str(),
                   opt(r.encode_mbps_all, "%.0f").c_str(), opt(r.decode_mbps_1t, "%.0f").c_str(),
                   opt(r.decode_mbps_all, "%.0f").c_str());
@@ -65,10 +61,10 @@ std::string matched_table(const SweepResult& res) {
         const SweepRow* ip = res.find("zfp_interp", setting);
         if (!w) continue;
         o += strf("| %s | %llu | %s |", format_number(keep).c_str(), (unsigned long long)w->bytes,
-                  num(w->rmse).c_str());
+                  figure(w->rmse).c_str());
         if (m)
-            o += strf(" %llu | %s | %s | %.3f |", (unsigned long long)m->bytes, num(m->rmse).c_str(),
-                      num(*m->tolerance).c_str(), double(m->bytes) / double(w->bytes));
+            o += strf(" %llu | %s | %s | %.3f |", (unsigned long long)m->bytes, figure(m->rmse).c_str(),
+                      figure(*m->tolerance).c_str(), double(m->bytes) / double(w->bytes));
         else
             o += " | | | |";
         if (ip)
@@ -103,9 +99,9 @@ std::string table1(const SweepResult& res) {
     o += "\n| | Performance (ratio) |";
     for (const SweepRow* r : t1) o += strf(" %.2f |", r->ratio);
     o += "\n| Errors in voxel values | SNR (dB) |";
-    for (const SweepRow* r : t1) o += strf(" %s |", num(r->snr_db, "%.2f").c_str());
+    for (const SweepRow* r : t1) o += strf(" %s |", figure(r->snr_db, "%.2f").c_str());
     o += "\n| | PSNR (dB) |";
-    for (const SweepRow* r : t1) o += strf(" %s |", num(r->psnr_db, "%.2f").c_str());
+    for (const SweepRow* r : t1) o += strf(" %s |", figure(r->psnr_db, "%.2f").c_str());
     o += "\n\nMB = 1e6 bytes (the paper's 720 MB volume is 720 * 2^20 bytes; ratios do not depend on it).\n";
     return o;
 }

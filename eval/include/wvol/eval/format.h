@@ -20,6 +20,12 @@ std::string format_number(double v, const char* f = "%g");
 // A table cell: "-" for NaN (not measured), otherwise format_number.
 std::string format_cell(double v, const char* f);
 
+// The reports' figures: four significant digits unless told otherwise.
+inline std::string figure(double v, const char* f = "%.4g") { return format_number(v, f); }
+
+// A table cell of dB or ratios: two decimals, "-" when not measured.
+inline std::string cell2(double v) { return format_cell(v, "%.2f"); }
+
 // 1234567 -> "1,234,567".
 std::string with_commas(uint64_t v);
 
