@@ -58,3 +58,6 @@ endif()
 # Unity files of up to 8 sources: CI builds twice on 2 cores, and each file compiled the
 # same headers' templates again (see cli/CMakeLists.txt).
 set_target_properties(wvol_render PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+# Its Impl holds types of its anonymous namespace, which GCC warns of once it is included
+# into a unity file (-Wsubobject-linkage).
+set_source_files_properties(src/renderer.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

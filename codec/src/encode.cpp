@@ -20,13 +20,10 @@
 #include "wvol/wvol.h"
 
 namespace wvol {
-namespace {
+namespace detail {
 
-using namespace detail;
-
-// The caller's volume and options (kInvalidArgument, or kTooLarge for the voxel limit).
-Status check_options(const VolumeView& vol, const EncodeOptions& opt) {
-    WVOL_ERROR_IF(!vol.data, ErrorCode::kInvalidArgument, "no voxel data");
+Status check_options(const VolumeView& vol, const EncodeOptions& opt, bool need_data) {
+    WVOL_ERROR_IF(need_data && !vol.data, ErrorCode::kInvalidArgument, "no voxel data");
     WVOL_ERROR_IF(vol.dims.x < 1 || vol.dims.y < 1 || vol.dims.z < 1, ErrorCode::kInvalidArgument,
                   "dimensions must be at least 1 on each axis");
     WVOL_ERROR_IF(vol.dims.count() > opt.max_voxels, ErrorCode::kTooLarge, vol.dims.count(),
@@ -63,8 +60,6 @@ Status check_options(const VolumeView& vol, const EncodeOptions& opt) {
     return Status::Ok();
 }
 
-// The file's grid, transform and header size: minor 2 for a scene, minor 1 for a placement
-// other than the default, else minor 0 (formats/wvol.md, "Header").
 Plan plan_file(const VolumeView& vol, const EncodeOptions& opt) {
     Plan plan;
     plan.grid = BlockGrid(vol.dims);
@@ -83,6 +78,34 @@ Plan plan_file(const VolumeView& vol, const EncodeOptions& opt) {
     return plan;
 }
 
+void BlockTally::add(const BlockOut& b) {
+    sum_sq += b.sum_sq_err;
+    max_err = std::max(max_err, b.max_err);
+    exact += b.exact;
+    stored += b.stored;
+    hidden += b.hidden;
+    dropped += b.dropped;
+    limited_cells += b.limited_cells;
+    limited_blocks += b.limited_exact;
+}
+
+void BlockTally::finish(uint64_t finite, uint64_t original_bytes, EncodeStats& stats) const {
+    stats.exact_blocks += exact;
+    stats.stored_blocks += stored;
+    stats.hidden_blocks += hidden;
+    stats.dropped_details += dropped;
+    stats.limited_cells += limited_cells;
+    stats.limited_blocks += limited_blocks;
+    finish_error_stats(stats.error, sum_sq, max_err, finite);
+    stats.original_bytes = original_bytes;
+}
+
+}  // namespace detail
+
+namespace {
+
+using namespace detail;
+
 // Every block of a lossless file, coded exactly.
 template <class T>
 std::vector<BlockOut> encode_lossless(const T* src, const Plan& plan, const EncodeOptions& opt,
@@ -98,25 +121,6 @@ std::vector<BlockOut> encode_lossless(const T* src, const Plan& plan, const Enco
         if (worker == 0 && opt.progress && (d & 255) == 0) opt.progress(0.9 * double(d) / double(nblocks));
     });
     return out;
-}
-
-// The statistics summed over the blocks, and the error against the original.
-// (stats.error already holds the input's statistics, over its `finite` finite voxels.)
-void finish_stats(const VolumeView& vol, const std::vector<BlockOut>& blocks, uint64_t finite,
-                  EncodeStats& stats) {
-    double sum_sq = 0, max_err = 0;
-    for (const BlockOut& b : blocks) {
-        sum_sq += b.sum_sq_err;
-        max_err = std::max(max_err, b.max_err);
-        stats.exact_blocks += b.exact;
-        stats.stored_blocks += b.stored;
-        stats.hidden_blocks += b.hidden;
-        stats.dropped_details += b.dropped;
-        stats.limited_cells += b.limited_cells;
-        stats.limited_blocks += b.limited_exact;
-    }
-    finish_error_stats(stats.error, sum_sq, max_err, finite);
-    stats.original_bytes = vol.bytes();
 }
 
 template <class T>
@@ -143,7 +147,9 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
     auto bytes = write_file(plan, vol, opt, blocks, stats);
     if (!bytes.ok()) return bytes.status();
     enc.bytes = std::move(bytes).value();
-    finish_stats(vol, blocks, finite, stats);
+    BlockTally tally;
+    for (const BlockOut& b : blocks) tally.add(b);
+    tally.finish(finite, vol.bytes(), stats);
     stats.file_bytes = enc.bytes.size();
     stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (opt.progress) opt.progress(1.0);
@@ -153,7 +159,7 @@ Result<Encoded> encode_typed(const VolumeView& vol, const EncodeOptions& opt) {
 }  // namespace
 
 Result<Encoded> encode(const VolumeView& vol, const EncodeOptions& opt) {
-    WVOL_RETURN_IF_ERROR(check_options(vol, opt));
+    WVOL_RETURN_IF_ERROR(check_options(vol, opt, true));
     return by_type(vol.type, [&](auto tag) { return encode_typed<decltype(tag)>(vol, opt); });
 }
 

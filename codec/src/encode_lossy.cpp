@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 
 #include "block_gather.h"
@@ -116,22 +117,28 @@ Threshold choose_threshold(Transformed& t, uint64_t nblocks, std::vector<uint8_t
     return select_threshold(t.coefs, nblocks, n_keep, t.hist_visible, opt.threads);
 }
 
+}  // namespace
+
+void StepInputs::add(const Transformed& t, uint64_t nblocks) {
+    for (uint64_t b = 0; b < nblocks; ++b)
+        for (int l = 0; l < 3; ++l) gmax[l] = std::max(gmax[l], t.maxabs[b * 3 + l]);
+    smallest_bits = std::min(smallest_bits, t.smallest_bits);
+}
+
 // Pass 3: the steps, in value units; float32 as stored, so that encoder and decoder use
 // the same numbers.
-void choose_steps(const Transformed& t, uint64_t nblocks, const Threshold& th, bool is_float,
-                  double step_ratio, Plan& plan, EncodeStats& stats) {
+void choose_steps(const StepInputs& in, const Threshold& th, bool is_float, double step_ratio, Plan& plan,
+                  EncodeStats& stats) {
     float tmag;
     std::memcpy(&tmag, &th.bits, 4);
     stats.threshold = std::isfinite(tmag) ? tmag : 0;
-    float gmax[3] = {0, 0, 0};
-    for (uint64_t b = 0; b < nblocks; ++b)
-        for (int l = 0; l < 3; ++l) gmax[l] = std::max(gmax[l], t.maxabs[b * 3 + l]);
+    const float* gmax = in.gmax;
     double delta = step_ratio * double(stats.threshold);
-    if (th.bits == 0 && is_float && t.smallest_bits != UINT32_MAX) {
+    if (th.bits == 0 && is_float && in.smallest_bits != UINT32_MAX) {
         // Every detail is kept, so no threshold sets the scale: take the smallest nonzero
         // magnitude, its low 16 bits cleared (wvol.md, "Steps"), else tiny data
         // (subnormals) would be quantized with a step far above its whole range.
-        const uint32_t top = t.smallest_bits & 0xFFFF0000u;
+        const uint32_t top = in.smallest_bits & 0xFFFF0000u;
         const uint32_t bits = top ? top : 1;
         float m;
         std::memcpy(&m, &bits, 4);
@@ -149,6 +156,8 @@ void choose_steps(const Transformed& t, uint64_t nblocks, const Threshold& th, b
     plan.step_l2 = step_for(delta / kWeightL2, gmax[1]);
     plan.step_avg = step_for(delta / kWeightL2, gmax[0]);
 }
+
+namespace {
 
 // Pass 4 for one cell's 64 coefficients `cc`: quantized into avg_q and cq, and `deq` the
 // values the decoder will see; `tie_index` counts the ties met so far. A hidden block
@@ -281,6 +290,31 @@ void code_block(const T* src, const BlockGrid& grid, const Transformed& t, uint6
 }  // namespace
 
 template <class T>
+void code_blocks_at(const T* src, const Plan& plan, const Transformed& t, const Threshold& th,
+                    const uint64_t* tie_base, uint64_t tie_offset, const std::vector<uint8_t>& hidden,
+                    const CellLimits& limits, const EncodeOptions& opt, std::vector<BlockOut>& out,
+                    const std::function<bool(uint64_t)>& wanted, const std::function<void(int)>& done) {
+    const BlockGrid& grid = plan.grid;
+    parallel_for(grid.count(), opt.threads, 4, [&](uint64_t b, int worker) {
+        BlockOut& bo = out[b];
+        if (wanted && !wanted(b)) return;
+        if (t.exact[b]) {
+            encode_exact(src, grid, b, true, bo, t.exact[b] == 2);
+            return;
+        }
+        const bool drop = !hidden.empty() && hidden[b];
+        code_block(src, grid, t, b, plan, th, tie_offset + tie_base[b], drop, limits, bo);
+        // Noise at a high keep can cost more than the voxels: then exact is also smaller.
+        // (A hidden block's record is never longer than its normal one, so it only turns
+        // exact where the normal encode does too.)
+        if (!bo.exact && bo.record.size() > stored_record_bytes(grid.extent(b), sizeof(T)))
+            encode_exact(src, grid, b, true, bo);
+        bo.hidden = drop && !bo.exact;
+        if (done) done(worker);
+    });
+}
+
+template <class T>
 std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std::vector<uint8_t>& hidden,
                                   bool spend, double keep, double step_ratio, const CellLimits& limits,
                                   const EncodeOptions& opt, EncodeStats& stats, double progress_from,
@@ -289,30 +323,24 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
     const uint64_t nblocks = grid.count();
     const uint64_t nchunks = (nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
     const Threshold th = choose_threshold(t, nblocks, hidden, spend, keep, opt, stats);
-    choose_steps(t, nblocks, th, std::is_same_v<T, float>, step_ratio, plan, stats);
+    StepInputs steps;
+    steps.add(t, nblocks);
+    choose_steps(steps, th, std::is_same_v<T, float>, step_ratio, plan, stats);
     const std::vector<uint64_t> tie_base = tie_bases(t.coefs, nblocks, th, opt.threads);
 
     std::vector<BlockOut> out(nblocks);
-    std::atomic<uint64_t> done{0};
-    parallel_for(nblocks, opt.threads, 4, [&](uint64_t b, int worker) {
-        BlockOut& bo = out[b];
-        if (!chunk_sampled(b / opt.blocks_per_chunk, nchunks, sample_every)) return;
-        if (t.exact[b]) {
-            encode_exact(src, grid, b, true, bo, t.exact[b] == 2);
-            return;
-        }
-        const bool drop = !hidden.empty() && hidden[b];
-        code_block(src, grid, t, b, plan, th, tie_base[b], drop, limits, bo);
-        // Noise at a high keep can cost more than the voxels: then exact is also smaller.
-        // (A hidden block's record is never longer than its normal one, so it only turns
-        // exact where the normal encode does too.)
-        if (!bo.exact && bo.record.size() > stored_record_bytes(grid.extent(b), sizeof(T)))
-            encode_exact(src, grid, b, true, bo);
-        bo.hidden = drop && !bo.exact;
-        const uint64_t d = ++done;
-        if (worker == 0 && opt.progress && (d & 255) == 0)
-            opt.progress(progress_from + (progress_to - progress_from) * double(d) / double(nblocks));
-    });
+    std::atomic<uint64_t> coded{0};
+    std::function<bool(uint64_t)> wanted;
+    if (sample_every > 1)
+        wanted = [&](uint64_t b) { return chunk_sampled(b / opt.blocks_per_chunk, nchunks, sample_every); };
+    std::function<void(int)> done;
+    if (opt.progress)
+        done = [&](int worker) {
+            const uint64_t d = ++coded;
+            if (worker == 0 && (d & 255) == 0)
+                opt.progress(progress_from + (progress_to - progress_from) * double(d) / double(nblocks));
+        };
+    code_blocks_at(src, plan, t, th, tie_base.data(), 0, hidden, limits, opt, out, wanted, done);
     return out;
 }
 
@@ -320,7 +348,11 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
     template Transformed transform_blocks(const T*, const BlockGrid&, const std::vector<uint8_t>&, bool, int);   \
     template std::vector<BlockOut> code_blocks(const T*, Plan&, Transformed&, std::vector<uint8_t>&, bool,       \
                                                double, double, const CellLimits&, const EncodeOptions&,          \
-                                               EncodeStats&, double, double, uint32_t);
+                                               EncodeStats&, double, double, uint32_t);                          \
+    template void code_blocks_at(const T*, const Plan&, const Transformed&, const Threshold&, const uint64_t*,    \
+                                 uint64_t, const std::vector<uint8_t>&, const CellLimits&, const EncodeOptions&,  \
+                                 std::vector<BlockOut>&, const std::function<bool(uint64_t)>&,                   \
+                                 const std::function<void(int)>&);
 WVOL_LOSSY_PASSES(uint8_t)
 WVOL_LOSSY_PASSES(int16_t)
 WVOL_LOSSY_PASSES(uint16_t)

@@ -186,9 +186,10 @@ Result<std::vector<BlockOut>> code_to_bound(Runner<T>& r) {
     return r.settle(best_keep, -1, {});  // (the runs were sampled: code every block)
 }
 
-// The limits every lossy encode meets: the bound when asked and, in a file of major 3, the
-// output clamped to the input's range, so that no decoded voxel leaves it (ringing at an
-// edge into -1024 HU air, or padding, goes no lower).
+}  // namespace
+
+// The output range keeps every decoded voxel inside the input's: ringing at an edge into
+// -1024 HU air, or into padding, goes no lower.
 CellLimits cell_limits(const EncodeOptions& opt, const ErrorStats& range, uint64_t finite, Plan& plan) {
     CellLimits lim;
     plan.max_error = opt.max_error;
@@ -200,8 +201,6 @@ CellLimits cell_limits(const EncodeOptions& opt, const ErrorStats& range, uint64
     if (opt.max_error > 0) lim.max_error = opt.max_error;
     return lim;
 }
-
-}  // namespace
 
 template <class T>
 Result<std::vector<BlockOut>> encode_lossy(const T* src, Plan& plan, const EncodeOptions& opt, uint64_t finite,

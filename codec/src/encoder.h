@@ -53,6 +53,24 @@ struct Plan {
     uint32_t header_bytes = kHeaderBytes;
 };
 
+// The caller's volume and options (kInvalidArgument, or kTooLarge for the voxel limit);
+// `need_data` false for a streaming encode, which reads the voxels itself.
+Status check_options(const VolumeView& vol, const EncodeOptions& opt, bool need_data);
+
+// The file's grid, transform and header size: minor 2 for a scene, minor 1 for a placement
+// other than the default, else minor 0 (formats/wvol.md, "Header").
+Plan plan_file(const VolumeView& vol, const EncodeOptions& opt);
+
+// The statistics summed over coded blocks, for EncodeStats.
+struct BlockTally {
+    double sum_sq = 0, max_err = 0;
+    uint64_t exact = 0, stored = 0, hidden = 0, dropped = 0, limited_cells = 0, limited_blocks = 0;
+    void add(const BlockOut& b);
+    // Into stats, with the error against the original (stats.error holding the input's
+    // statistics over its `finite` finite voxels).
+    void finish(uint64_t finite, uint64_t original_bytes, EncodeStats& stats) const;
+};
+
 // Every block of `src` coded lossily: steps and threshold chosen into `plan`, detail
 // counts into `stats`, whose `error` holds the input's statistics (original_stats, over its
 // `finite` finite voxels) on the way in. Instantiated for the four voxel types.
@@ -71,6 +89,41 @@ inline bool chunk_sampled(uint64_t ci, uint64_t nchunks, uint32_t every) {
 // With sample_every = n > 1, on every n-th chunk only, scaled up: an estimate to compare.
 Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
                                      const std::vector<BlockOut>& blocks, uint32_t sample_every = 1);
+
+// What the header says of the blocks and chunks.
+struct FileTotals {
+    bool any_exact = false;  // major 2 then, else 1
+    bool any_model = false;  // major 3 then
+    uint64_t kept = 0;
+    uint32_t chunks = 0;
+    uint64_t payload_bytes = 0, file_bytes = 0;
+};
+
+// The file written as its blocks arrive, in block order, all at once (write_file) or a
+// layer at a time (encode_stream.cpp): each complete chunk is compressed, in parallel,
+// and written past the tables at once; finish() writes the last chunk, then the header,
+// the block index, the chunk table and the index checksum at offset 0. Holds 16 bytes a
+// block and 32 a chunk, and the records of one incomplete chunk.
+class FileWriter {
+public:
+    FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks);
+    // The next n blocks (only those of an incomplete chunk are copied).
+    Status add(const BlockOut* blocks, uint64_t n);
+    // `plan` with its steps, `vol` for the geometry; stats.kept_details and file_bytes set.
+    Status finish(const Plan& plan, const VolumeView& vol, EncodeStats& stats);
+
+private:
+    Status write_chunks(const BlockOut* blocks, uint64_t n);
+
+    const EncodeOptions& opt_;
+    FileSink& sink_;
+    uint64_t nblocks_, nchunks_;
+    uint32_t header_bytes_;
+    std::vector<uint8_t> index_, chunk_table_;
+    std::vector<BlockOut> pending_;
+    uint64_t next_block_ = 0, next_chunk_ = 0, at_ = 0;
+    FileTotals totals_;
+};
 
 // The file of `blocks`: chunks compressed, then header (with `vol`'s geometry and the
 // options' scene), block index, chunk table and index checksum.

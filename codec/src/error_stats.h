@@ -13,9 +13,30 @@
 
 namespace wvol::detail {
 
-// Original-volume statistics for PSNR and SNR, over the finite voxels; returns their count.
+// Count, mean, squared deviations and range of values seen part by part, merged with
+// Chan's parallel variance formula.
+struct RunningStats {
+    double count = 0, mean = 0, m2 = 0, mn = INFINITY, mx = -INFINITY;
+    // A part of nb values: their mean mb, squared deviations m2b and range.
+    void merge(double nb, double mb, double m2b, double lo, double hi) {
+        const double delta = mb - mean, tot = count + nb;
+        mean += delta * nb / tot;
+        m2 += m2b + delta * delta * count * nb / tot;
+        count = tot;
+        mn = std::min(mn, lo);
+        mx = std::max(mx, hi);
+    }
+    // The input's fields of e: range and variance (0 for no values).
+    void into(ErrorStats& e) const {
+        e.original_min = count > 0 ? mn : 0;
+        e.original_max = count > 0 ? mx : 0;
+        e.original_variance = count > 0 ? std::max(0.0, m2 / count) : 0;
+    }
+};
+
+// The finite voxels of v[0, n) merged into acc.
 template <class T>
-uint64_t original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
+void add_original_stats(const T* v, uint64_t n, int threads, RunningStats& acc) {
     const uint64_t kGrain = 1 << 20;
     uint64_t parts = (n + kGrain - 1) / kGrain;
     std::vector<double> sums(parts), sq(parts), mins(parts), maxs(parts), shifts(parts);
@@ -58,26 +79,20 @@ uint64_t original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
         shifts[p] = shift;
         counts[p] = count;
     });
-    // Merge with Chan's parallel variance formula.
-    double count = 0, mean = 0, m2 = 0;
-    e.original_min = INFINITY;
-    e.original_max = -INFINITY;
     for (uint64_t p = 0; p < parts; ++p) {
         if (!counts[p]) continue;
-        double nb = double(counts[p]);
-        double mb = shifts[p] + sums[p] / nb;
-        double m2b = sq[p] - sums[p] * sums[p] / nb;
-        double delta = mb - mean;
-        double tot = count + nb;
-        mean += delta * nb / tot;
-        m2 += m2b + delta * delta * count * nb / tot;
-        count = tot;
-        e.original_min = std::min(e.original_min, mins[p]);
-        e.original_max = std::max(e.original_max, maxs[p]);
+        const double nb = double(counts[p]);
+        acc.merge(nb, shifts[p] + sums[p] / nb, sq[p] - sums[p] * sums[p] / nb, mins[p], maxs[p]);
     }
-    if (count == 0) e.original_min = e.original_max = 0;
-    e.original_variance = count > 0 ? std::max(0.0, m2 / count) : 0;
-    return uint64_t(count);
+}
+
+// Original-volume statistics for PSNR and SNR, over the finite voxels; returns their count.
+template <class T>
+uint64_t original_stats(const T* v, uint64_t n, int threads, ErrorStats& e) {
+    RunningStats acc;
+    add_original_stats(v, n, threads, acc);
+    acc.into(e);
+    return uint64_t(acc.count);
 }
 
 // The error measures from the summed squared error and the largest error over n voxels,

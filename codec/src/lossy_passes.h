@@ -10,10 +10,12 @@
 
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "buffer.h"
 #include "encoder.h"
+#include "threshold.h"
 
 namespace wvol::detail {
 
@@ -40,6 +42,35 @@ struct CellLimits {
 template <class T>
 Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vector<uint8_t>& hidden,
                              bool spend, int threads);
+
+// The limits every lossy encode meets, and the header fields they set in `plan`: the
+// bound when asked and, in a file of major 3, the output clamped to the input's finite
+// range (`range`, over `finite` voxels).
+CellLimits cell_limits(const EncodeOptions& opt, const ErrorStats& range, uint64_t finite, Plan& plan);
+
+// What the steps are chosen from besides the threshold, gathered over transformed blocks:
+// the largest |average|, |level-2| and |level-1| coefficient, and the smallest nonzero
+// weighted magnitude's bits.
+struct StepInputs {
+    float gmax[3] = {0, 0, 0};
+    uint32_t smallest_bits = UINT32_MAX;
+    void add(const Transformed& t, uint64_t nblocks);
+};
+
+// Pass 3: the quantization steps into `plan`, step_ratio x the threshold (stats.threshold
+// set too).
+void choose_steps(const StepInputs& in, const Threshold& th, bool is_float, double step_ratio, Plan& plan,
+                  EncodeStats& stats);
+
+// Pass 4 over the blocks of plan.grid transformed in `t`: each one's record into `out`.
+// Block b's ties before it are tie_offset + tie_base[b] (threshold.h, tie_bases);
+// `wanted`, when set, picks the blocks to code, and `done` is called after each block
+// coded, with its worker. A streaming encode calls it on one layer of blocks at a time.
+template <class T>
+void code_blocks_at(const T* src, const Plan& plan, const Transformed& t, const Threshold& th,
+                    const uint64_t* tie_base, uint64_t tie_offset, const std::vector<uint8_t>& hidden,
+                    const CellLimits& limits, const EncodeOptions& opt, std::vector<BlockOut>& out,
+                    const std::function<bool(uint64_t)>& wanted, const std::function<void(int)>& done);
 
 // Passes 2 to 4 at one keep percentage, the steps step_ratio x the threshold: every block's
 // record, min-max header and error. Progress goes from progress_from to progress_to. With

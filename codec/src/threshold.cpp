@@ -91,6 +91,41 @@ Threshold select_threshold(const HugeBuffer<float>& coefs, uint64_t nblocks, uin
     return t;
 }
 
+ThresholdStart threshold_from_first_digit(const uint64_t* h, uint64_t n_keep) {
+    ThresholdStart s;
+    if (n_keep == 0) {
+        s.final = true;
+        s.t.bits = 0x7F800000u;
+        return s;
+    }
+    int64_t bucket = (int64_t(1) << kDigits[0].width) - 1;
+    for (; bucket >= 0; --bucket) {
+        if (s.above + h[bucket] >= n_keep) break;
+        s.above += h[bucket];
+    }
+    if (bucket < 0) {
+        s.final = true;  // fewer nonzero details than requested: keep them all
+        s.t.bits = 0;
+        return s;
+    }
+    s.first = uint32_t(bucket);
+    return s;
+}
+
+Threshold threshold_from_low_bits(const ThresholdStart& start, const uint64_t* low, uint64_t n_keep) {
+    if (start.final) return start.t;
+    uint64_t above = start.above;
+    int64_t v = int64_t(kLowBuckets) - 1;
+    for (; v > 0; --v) {
+        if (above + low[v] >= n_keep) break;
+        above += low[v];
+    }
+    Threshold t;
+    t.bits = start.first << kDigits[0].shift | uint32_t(v);
+    t.ties_needed = n_keep - above;
+    return t;
+}
+
 std::vector<uint64_t> kept_per_block(const HugeBuffer<float>& coefs, uint64_t nblocks, const Threshold& th,
                                      int threads) {
     std::vector<uint64_t> above(nblocks), ties(nblocks);

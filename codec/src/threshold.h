@@ -62,6 +62,21 @@ void sum_histograms(std::vector<uint64_t>& scratch);
 Threshold select_threshold(const HugeBuffer<float>& coefs, uint64_t nblocks, uint64_t n_keep,
                            std::vector<uint64_t>& scratch, int threads);
 
+// The same threshold when the coefficients cannot be held at once (a streaming encode):
+// from the first digit's histogram over all of them (`first_digit`, kBuckets counts),
+// either final, or the first digit it lies in and the magnitudes known to be above it,
+// for a second look at the remaining 20 bits (kLowBuckets counts of that digit's
+// magnitudes, threshold_from_low_bits).
+struct ThresholdStart {
+    bool final = false;
+    Threshold t;          // when final
+    uint32_t first = 0;   // else: its first digit
+    uint64_t above = 0;   // and the magnitudes above that digit
+};
+constexpr size_t kLowBuckets = size_t(1) << kDigits[0].shift;
+ThresholdStart threshold_from_first_digit(const uint64_t* first_digit, uint64_t n_keep);
+Threshold threshold_from_low_bits(const ThresholdStart& start, const uint64_t* low, uint64_t n_keep);
+
 // Details the threshold keeps in each block, ties handed out in block order as the
 // quantizer hands them out.
 std::vector<uint64_t> kept_per_block(const HugeBuffer<float>& coefs, uint64_t nblocks, const Threshold& th,

@@ -11,6 +11,7 @@
 #include <limits>
 #include <new>
 
+#include "check.h"
 #include "encoder.h"
 #include "layout.h"
 #include "parallel.h"
@@ -27,15 +28,15 @@ struct Chunk {
     uint64_t hash = 0;
 };
 
-// Blocks [b0, b1) as one chunk: their records concatenated (each one's offset into
+// Blocks [0, n) as one chunk: their records concatenated (each one's offset into
 // rec_offset when given) and compressed. Keeps the smallest of the model, zstd and the
 // records as they are; `try_zstd` false leaves zstd out where the model runs (an estimate:
 // zstd only ever shrinks the chunk further). False when zstd fails (out of memory).
-bool compress_chunk(const std::vector<BlockOut>& blocks, uint64_t b0, uint64_t b1, const EncodeOptions& opt,
-                    bool try_zstd, ZSTD_CCtx*& cctx, Chunk& ch, uint32_t* rec_offset) {
+bool compress_chunk(const BlockOut* blocks, uint64_t n, const EncodeOptions& opt, bool try_zstd, ZSTD_CCtx*& cctx,
+                    Chunk& ch, uint32_t* rec_offset) {
     std::vector<uint8_t> raw;
     std::vector<uint32_t> sizes;
-    for (uint64_t b = b0; b < b1; ++b) {
+    for (uint64_t b = 0; b < n; ++b) {
         if (rec_offset) rec_offset[b] = uint32_t(raw.size());
         raw.insert(raw.end(), blocks[b].record.begin(), blocks[b].record.end());
         sizes.push_back(uint32_t(blocks[b].record.size()));
@@ -68,18 +69,19 @@ bool compress_chunk(const std::vector<BlockOut>& blocks, uint64_t b0, uint64_t b
     return true;
 }
 
-// Chunks 0, every, 2 every, ... of `blocks` compressed in parallel into `chunks` (one each;
-// every = 1: all of them). rec_offset, when given, gets each record's offset in its chunk.
-Status compress_chunks(const std::vector<BlockOut>& blocks, const EncodeOptions& opt, bool try_zstd,
+// Chunks 0, every, 2 every, ... of the nblocks `blocks` compressed in parallel into
+// `chunks` (one each; every = 1: all of them). rec_offset, when given, gets each record's
+// offset in its chunk.
+Status compress_chunks(const BlockOut* blocks, uint64_t nblocks, const EncodeOptions& opt, bool try_zstd,
                        std::vector<Chunk>& chunks, uint32_t* rec_offset, uint32_t every = 1) {
-    const uint64_t nblocks = blocks.size();
     const uint32_t bpc = opt.blocks_per_chunk;
     std::atomic<bool> failed{false};
     const int workers = resolve_threads(opt.threads);
     std::vector<ZSTD_CCtx*> ctx(size_t(workers), nullptr);
     parallel_for(chunks.size(), workers, 1, [&](uint64_t ci, int w) {
         const uint64_t b0 = ci * every * bpc, b1 = std::min(nblocks, b0 + bpc);
-        if (!compress_chunk(blocks, b0, b1, opt, try_zstd, ctx[size_t(w)], chunks[ci], rec_offset))
+        if (!compress_chunk(blocks + b0, b1 - b0, opt, try_zstd, ctx[size_t(w)], chunks[ci],
+                            rec_offset ? rec_offset + b0 : nullptr))
             failed = true;
     });
     for (auto* c : ctx) ZSTD_freeCCtx(c);
@@ -91,17 +93,8 @@ uint64_t table_end_offset(const Plan& plan, uint64_t nblocks, uint64_t nchunks) 
     return plan.header_bytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
 }
 
-// What the header says of the blocks and chunks.
-struct Totals {
-    bool any_exact = false;  // major 2 then, else 1
-    bool any_model = false;  // major 3 then
-    uint64_t kept = 0;
-    uint32_t chunks = 0;
-    uint64_t payload_bytes = 0, file_bytes = 0;
-};
-
 // The header at h, all but the index checksum: fields, geometry (minor 1) and scene (minor 2).
-void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt, const Totals& totals,
+void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt, const FileTotals& totals,
                   uint8_t* h) {
     std::memcpy(h, kMagic, 8);
     put_u16(h + hdr::kMajor, totals.any_model || plan.max_error > 0 || plan.clamp ? kMajorVersion
@@ -138,31 +131,6 @@ void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& 
     if (plan.minor >= 2) write_scene(opt.scene, plan.header_bytes, h);
 }
 
-// The block index and the chunk table after the header, the chunks after them.
-void write_tables(const Plan& plan, const std::vector<BlockOut>& blocks, const std::vector<Chunk>& chunks,
-                  const std::vector<uint32_t>& rec_offset, uint64_t table_end, uint8_t* file) {
-    uint8_t* index = file + plan.header_bytes;
-    for (uint64_t b = 0; b < blocks.size(); ++b) {
-        uint8_t* e = index + b * kIndexEntryBytes;
-        put_u32(e, rec_offset[b]);
-        put_u32(e + 4, uint32_t(blocks[b].record.size()));
-        put_f32(e + 8, blocks[b].min);
-        put_f32(e + 12, blocks[b].max);
-    }
-    uint8_t* table = index + blocks.size() * kIndexEntryBytes;
-    uint64_t at = table_end + kChecksumBytes;
-    for (uint64_t ci = 0; ci < chunks.size(); ++ci) {
-        uint8_t* e = table + ci * kChunkEntryBytes;
-        put_u64(e, at);
-        put_u32(e + 8, uint32_t(chunks[ci].stored.size()));
-        put_u32(e + 12, chunks[ci].raw_size);
-        put_u64(e + 16, chunks[ci].hash);
-        e[24] = uint8_t(chunks[ci].codec);
-        std::memcpy(file + at, chunks[ci].stored.data(), chunks[ci].stored.size());
-        at += chunks[ci].stored.size();
-    }
-}
-
 }  // namespace
 
 Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
@@ -172,7 +140,7 @@ Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
     if (!chunk_sampled(1, nchunks, sample_every)) {
         const uint64_t bpc = opt.blocks_per_chunk;
         std::vector<Chunk> chunks((nchunks + sample_every - 1) / sample_every);
-        WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, false, chunks, nullptr, sample_every));
+        WVOL_RETURN_IF_ERROR(compress_chunks(blocks.data(), blocks.size(), opt, false, chunks, nullptr, sample_every));
         uint64_t bytes = 0, sampled_blocks = 0;
         for (uint64_t i = 0; i < chunks.size(); ++i) {
             bytes += chunks[i].stored.size();
@@ -182,46 +150,116 @@ Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
         return tables + uint64_t(double(bytes) * double(blocks.size()) / double(sampled_blocks));
     }
     std::vector<Chunk> chunks(nchunks);
-    WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, false, chunks, nullptr));
+    WVOL_RETURN_IF_ERROR(compress_chunks(blocks.data(), blocks.size(), opt, false, chunks, nullptr));
     uint64_t bytes = tables;
     for (const Chunk& ch : chunks) bytes += ch.stored.size();
     return bytes;
 }
 
+FileWriter::FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks)
+    : opt_(opt), sink_(sink), nblocks_(nblocks),
+      nchunks_((nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk),
+      header_bytes_(plan.header_bytes) {
+    index_.assign(nblocks * kIndexEntryBytes, 0);
+    chunk_table_.assign(nchunks_ * kChunkEntryBytes, 0);
+    at_ = table_end_offset(plan, nblocks, nchunks_) + kChecksumBytes;
+}
+
+Status FileWriter::write_chunks(const BlockOut* blocks, uint64_t n) {
+    const uint32_t bpc = opt_.blocks_per_chunk;
+    std::vector<Chunk> chunks((n + bpc - 1) / bpc);
+    std::vector<uint32_t> rec_offset(n);
+    WVOL_RETURN_IF_ERROR(compress_chunks(blocks, n, opt_, true, chunks, rec_offset.data()));
+    for (uint64_t i = 0; i < n; ++i) {
+        uint8_t* e = index_.data() + (next_block_ + i) * kIndexEntryBytes;
+        put_u32(e, rec_offset[i]);
+        put_u32(e + 4, uint32_t(blocks[i].record.size()));
+        put_f32(e + 8, blocks[i].min);
+        put_f32(e + 12, blocks[i].max);
+        totals_.any_exact |= blocks[i].exact;
+        totals_.kept += blocks[i].kept;
+    }
+    next_block_ += n;
+    for (const Chunk& ch : chunks) {
+        uint8_t* e = chunk_table_.data() + next_chunk_++ * kChunkEntryBytes;
+        put_u64(e, at_);
+        put_u32(e + 8, uint32_t(ch.stored.size()));
+        put_u32(e + 12, ch.raw_size);
+        put_u64(e + 16, XXH64(ch.stored.data(), ch.stored.size(), 0));
+        e[24] = uint8_t(ch.codec);
+        WVOL_RETURN_IF_ERROR(sink_.write_at(at_, ch.stored.data(), ch.stored.size()));
+        at_ += ch.stored.size();
+        totals_.payload_bytes += ch.raw_size;
+        totals_.any_model |= ch.codec == ChunkCodec::kModel;
+    }
+    return Status::Ok();
+}
+
+Status FileWriter::add(const BlockOut* blocks, uint64_t n) {
+    const uint32_t bpc = opt_.blocks_per_chunk;
+    if (!pending_.empty()) {
+        const uint64_t take = std::min<uint64_t>(n, bpc - pending_.size());
+        pending_.insert(pending_.end(), blocks, blocks + take);
+        blocks += take, n -= take;
+        if (pending_.size() < bpc) return Status::Ok();
+        WVOL_RETURN_IF_ERROR(write_chunks(pending_.data(), pending_.size()));
+        pending_.clear();
+    }
+    const uint64_t whole = n / bpc * bpc;
+    if (whole) WVOL_RETURN_IF_ERROR(write_chunks(blocks, whole));
+    pending_.assign(blocks + whole, blocks + n);
+    return Status::Ok();
+}
+
+Status FileWriter::finish(const Plan& plan, const VolumeView& vol, EncodeStats& stats) {
+    if (!pending_.empty()) WVOL_RETURN_IF_ERROR(write_chunks(pending_.data(), pending_.size()));
+    pending_.clear();
+    if (next_block_ != nblocks_) return Status(ErrorCode::kInvalidArgument, message("the writer was given ", next_block_, " of ", nblocks_, " blocks"));
+    totals_.chunks = uint32_t(nchunks_);
+    totals_.file_bytes = at_;
+    stats.kept_details = totals_.kept;
+    stats.file_bytes = at_;
+    const uint64_t table_end = table_end_offset(plan, nblocks_, nchunks_);
+    std::vector<uint8_t> head(table_end + kChecksumBytes, 0);
+    write_header(plan, vol, opt_, totals_, head.data());
+    std::memcpy(head.data() + header_bytes_, index_.data(), index_.size());
+    std::memcpy(head.data() + header_bytes_ + index_.size(), chunk_table_.data(), chunk_table_.size());
+    put_u64(head.data() + table_end, XXH64(head.data(), table_end, 0));
+    return sink_.write_at(0, head.data(), head.size());
+}
+
+namespace {
+
+// The file in memory: chunks land past the tables, the tables last at offset 0.
+class VectorSink final : public FileSink {
+public:
+    explicit VectorSink(std::vector<uint8_t>& out) : out_(out) {}
+    Status write_at(uint64_t offset, const void* data, size_t n) override {
+        try {
+            if (out_.size() < offset + n) out_.resize(offset + n);
+        } catch (const std::bad_alloc&) {
+            return Status(ErrorCode::kOutOfMemory, "cannot allocate the output file");
+        }
+        std::memcpy(out_.data() + offset, data, n);
+        return Status::Ok();
+    }
+
+private:
+    std::vector<uint8_t>& out_;
+};
+
+}  // namespace
+
 Result<std::vector<uint8_t>> write_file(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt,
                                         const std::vector<BlockOut>& blocks, EncodeStats& stats) {
-    const uint64_t nblocks = blocks.size();
-    const uint64_t nchunks = (nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
+    const uint64_t nchunks = (blocks.size() + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
     if (nchunks > std::numeric_limits<uint32_t>::max())
         return Status(ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
-    std::vector<Chunk> chunks(nchunks);
-    std::vector<uint32_t> rec_offset(nblocks);
-    WVOL_RETURN_IF_ERROR(compress_chunks(blocks, opt, true, chunks, rec_offset.data()));
-    for (Chunk& ch : chunks) ch.hash = XXH64(ch.stored.data(), ch.stored.size(), 0);
-
-    const uint64_t table_end = table_end_offset(plan, nblocks, nchunks);
-    Totals totals;
-    totals.chunks = uint32_t(nchunks);
-    totals.file_bytes = table_end + kChecksumBytes;
-    for (const Chunk& ch : chunks) {
-        totals.file_bytes += ch.stored.size();
-        totals.payload_bytes += ch.raw_size;
-        totals.any_model |= ch.codec == ChunkCodec::kModel;
-    }
-    for (const BlockOut& b : blocks) {
-        totals.any_exact |= b.exact;
-        totals.kept += b.kept;
-    }
-    stats.kept_details = totals.kept;
     std::vector<uint8_t> out;
-    try {
-        out.assign(totals.file_bytes, 0);
-    } catch (const std::bad_alloc&) {
-        return Status(ErrorCode::kOutOfMemory, "cannot allocate the output file");
-    }
-    write_header(plan, vol, opt, totals, out.data());
-    write_tables(plan, blocks, chunks, rec_offset, table_end, out.data());
-    put_u64(out.data() + table_end, XXH64(out.data(), table_end, 0));
+    VectorSink sink(out);
+    FileWriter w(plan, opt, sink, blocks.size());
+    WVOL_RETURN_IF_ERROR(w.add(blocks.data(), blocks.size()));
+    WVOL_RETURN_IF_ERROR(w.finish(plan, vol, stats));
     return out;
 }
 

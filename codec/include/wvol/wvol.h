@@ -151,6 +151,36 @@ struct Encoded {
 // formats/wvol.md). A scene with `lossless` is kInvalidArgument.
 Result<Encoded> encode(const VolumeView& volume, const EncodeOptions& options);
 
+// Streaming encode, for volumes larger than memory. The volume is read in z order, a slab
+// of whole xy slices at a time, and the file written chunk by chunk: memory holds one
+// 16-slice slab, its coefficients and records, and 16 bytes a block.
+//
+// A volume's voxels, slab by slab. A lossless encode reads it once; a lossy one three
+// times (the input's range and the threshold's first digit; the threshold's last bits;
+// the records), each pass from z = 0 upward in slabs of 16 slices (fewer at the end).
+class SlabReader {
+public:
+    virtual ~SlabReader() = default;
+    // Slices [z0, z0 + nz) into `out`: nz * dims.x * dims.y voxels, x fastest, native order.
+    virtual Status read(uint32_t z0, uint32_t nz, void* out) = 0;
+};
+
+// Where a streaming encode writes its file: the chunks at increasing offsets past the
+// tables, then the header and tables at offset 0. Every byte of the file is written once.
+class FileSink {
+public:
+    virtual ~FileSink() = default;
+    virtual Status write_at(uint64_t offset, const void* data, size_t n) = 0;
+};
+
+// The file encode() gives for this volume, byte for byte, read through `reader` and
+// written to `sink`. `shape` gives dims, type and geometry; its data pointer is unused.
+// Lossless, or lossy at a keep_percent (with max_error or not). Quality and size targets,
+// a bound without a keep, and scenes need the whole volume: kUnsupported. The stats are
+// encode()'s but for rounding in the error's last digits (sums in another order).
+Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader, FileSink& sink,
+                                     const EncodeOptions& options);
+
 // Computes ErrorStats of `decoded` against `original` (same dims and type), over the
 // voxels whose original is finite; a finite voxel decoded as NaN counts as infinite error.
 ErrorStats compare_volumes(const VolumeView& original, const VolumeView& decoded);
