@@ -4,7 +4,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 add_executable(wvol
-  main_wvol.cpp app.cpp common.cpp decode_against.cpp progress.cpp
+  main_wvol.cpp app.cpp common.cpp decode_against.cpp encode_streaming.cpp progress.cpp
   cmd_encode.cpp cmd_decode.cpp cmd_info.cpp cmd_check.cpp cmd_phantom.cpp
   cmd_render.cpp render_args.cpp render_output.cpp
   cmd_report.cpp cmd_view.cpp

@@ -7,6 +7,7 @@
 
 #include "app.h"
 #include "commands.h"
+#include "encode_streaming.h"
 #include "progress.h"
 #include "wvol/eval/quality.h"
 #include "wvol/eval/timing.h"
@@ -33,6 +34,7 @@ struct EncodeArgs {
     std::string scene_name;
     bool scene_spend = false;
     std::string entropy = "model";
+    bool stream = false;
 };
 
 void add_flags(CLI::App& app, EncodeArgs& a) {
@@ -102,6 +104,10 @@ void add_flags(CLI::App& app, EncodeArgs& a) {
                    "--scene files: the preset to pick in a file holding several");
     app.add_flag("--scene-spend", a.scene_spend,
                  "spend the details hidden blocks give up on the visible ones");
+    app.add_flag("--stream", a.stream,
+                 "read the input 16 slices at a time and write the file as it goes, for volumes larger "
+                 "than memory (raw or NRRD input; --lossless or --keep, with --max-error or not): the same "
+                 "file, the input read three times when lossy");
 }
 
 // The checks that need no input; -1 when they pass, else the exit code.
@@ -120,6 +126,12 @@ int check_args(const EncodeArgs& a, std::vector<render::TransferFunction>& scene
         if (!tf.ok()) return report_error(tool, s, tf.status());
         scene_tfs.push_back(std::move(tf).value());
     }
+    if (a.stream && (a.rmse > 0 || a.psnr > 0 || a.size > 0 || a.ratio > 0 || !a.scene_args.empty() ||
+                     (a.max_error > 0 && !a.keep_given)))
+        return report_error(tool, "",
+                            "--stream encodes at a --keep or --lossless: quality and size targets, a bound "
+                            "without a keep, and scenes need the whole volume"),
+               kExitUsage;
     if (!a.raw_opts.given()) return -1;
     raw = a.raw_opts.layout();
     if (!raw) return report_error(tool, "", RawInputOptions::kIncomplete), kExitUsage;
@@ -239,6 +251,51 @@ void print_summary(const EncodeArgs& a, const io::Volume& vol, const EncodeStats
                  scene_part.c_str(), st.seconds);
 }
 
+EncodeOptions encode_options(const EncodeArgs& a, const io::Volume& vol,
+                             const std::vector<render::TransferFunction>& scene_tfs) {
+    EncodeOptions opt;
+    opt.keep_percent = a.keep;
+    opt.target_rmse = a.rmse;
+    opt.target_psnr_db = a.psnr;
+    opt.target_bytes = a.ratio > 0 ? uint64_t(double(vol.view().bytes()) / a.ratio) : a.size;
+    opt.max_error = a.max_error;
+    // The bound alone chooses the keep.
+    if (a.max_error > 0 && !a.keep_given) opt.keep_percent = 0;
+    opt.lossless = a.lossless;
+    opt.threads = a.threads;
+    opt.zstd_level = a.level;
+    opt.entropy = a.entropy == "zstd" ? EntropyStage::kZstd : EntropyStage::kModel;
+    opt.max_voxels = a.max_voxels;
+    if (!scene_tfs.empty()) {
+        opt.scene = render::make_scene(scene_tfs);
+        opt.spend_on_visible = a.scene_spend;
+    }
+    return opt;
+}
+
+// --stream: the input read slab by slab, the file written as it goes (encode_streaming.h).
+int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw, eval::Clock::time_point t_read) {
+    auto stream = io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
+    if (!stream.ok()) return report_error(a.tool, a.input, stream.status());
+    const io::Volume& shape = (*stream)->shape();
+    const double read_seconds = eval::seconds_since(t_read);  // the header only
+    EncodeOptions opt = encode_options(a, shape, {});
+    ProgressBar bar("encoding", !a.quiet && !a.no_progress && stderr_is_tty());
+    opt.progress = [&](double f) { bar.update(f); };
+    if (a.verbose) print_verbose(a, shape, opt, "");
+    bool output_failed = false;
+    auto st = encode_streaming_to(**stream, a.output, a.force, opt, output_failed);
+    bar.finish();
+    if (!st.ok()) return report_error(a.tool, output_failed ? a.output : a.input, st.status());
+    if (!a.quiet) print_summary(a, shape, *st, "");
+    if (a.json) {
+        nlohmann::json j = encode_json(a, shape, nullptr, *st, opt, {}, read_seconds);
+        j["stream"] = true;
+        std::cout << j.dump() << std::endl;
+    }
+    return kExitOk;
+}
+
 }  // namespace
 
 int cmd_encode(int argc, char** argv) {
@@ -264,6 +321,7 @@ int cmd_encode(int argc, char** argv) {
     if (!a.series.empty() && !dicom)
         return report_error(a.tool, a.input, "--series applies to a directory of DICOM slices only"),
                kExitUsage;
+    if (a.stream) return encode_streamed(a, raw, t_read);
     io::DicomReport dicom_report;
     auto vol = dicom ? io::read_dicom_series(a.input, io::DicomOptions{a.series},
                                              io::ReadLimits{a.max_voxels}, &dicom_report)
@@ -278,24 +336,8 @@ int cmd_encode(int argc, char** argv) {
                      dicom_report.min_gap, dicom_report.max_gap);
     const double read_seconds = eval::seconds_since(t_read);
 
-    EncodeOptions opt;
-    opt.keep_percent = a.keep;
-    opt.target_rmse = a.rmse;
-    opt.target_psnr_db = a.psnr;
-    opt.target_bytes = a.ratio > 0 ? uint64_t(double(vol->view().bytes()) / a.ratio) : a.size;
+    EncodeOptions opt = encode_options(a, *vol, scene_tfs);
     if (a.ratio > 0 && opt.target_bytes == 0) return report_error(a.tool, a.input, "--ratio leaves no bytes");
-    opt.max_error = a.max_error;
-    // The bound alone chooses the keep.
-    if (a.max_error > 0 && !a.keep_given) opt.keep_percent = 0;
-    opt.lossless = a.lossless;
-    opt.threads = a.threads;
-    opt.zstd_level = a.level;
-    opt.entropy = a.entropy == "zstd" ? EntropyStage::kZstd : EntropyStage::kModel;
-    opt.max_voxels = a.max_voxels;
-    if (!scene_tfs.empty()) {
-        opt.scene = render::make_scene(scene_tfs);
-        opt.spend_on_visible = a.scene_spend;
-    }
     ProgressBar bar("encoding", !a.quiet && !a.no_progress && stderr_is_tty());
     opt.progress = [&](double f) { bar.update(f); };
     if (a.verbose) print_verbose(a, *vol, opt, scene_label);

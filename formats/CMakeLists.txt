@@ -27,6 +27,7 @@ add_library(wvol_formats
   io/src/nifti_write.cpp
   io/src/dicom.cpp
   io/src/raw.cpp
+  io/src/volume_stream.cpp
   io/src/png.cpp
   io/src/jpeg.cpp
   io/src/image.cpp

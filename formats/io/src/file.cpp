@@ -252,6 +252,25 @@ Status AtomicFile::write(const void* bytes, size_t size) {
     return Status::Ok();
 }
 
+Status AtomicFile::write_at(uint64_t offset, const void* bytes, size_t size) {
+    if (fd_ < 0) return Status(ErrorCode::kInvalidArgument, "write to an output that is not open");
+    const auto* p = static_cast<const uint8_t*>(bytes);
+    while (size > 0) {
+        const size_t chunk = std::min<size_t>(size, size_t(1) << 30);
+        ssize_t n = ::pwrite(fd_, p, chunk, off_t(offset));
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) {
+            int err = n < 0 ? errno : EIO;
+            abandon();
+            return detail::errno_status("write failed", err);
+        }
+        p += n;
+        offset += uint64_t(n);
+        size -= size_t(n);
+    }
+    return Status::Ok();
+}
+
 Status AtomicFile::commit() {
     if (fd_ < 0) return Status(ErrorCode::kInvalidArgument, "commit of an output that is not open");
     // Delayed allocation can report ENOSPC only here, so fsync errors are real errors.

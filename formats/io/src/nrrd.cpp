@@ -488,6 +488,47 @@ Status read_data(detail::VoxelSource& src, const Header& h, Volume& v) {
 
 }  // namespace
 
+namespace detail {
+
+Status open_nrrd_stream(const std::string& path, const ReadLimits& limits, VolumeLayout& layout,
+                        StreamSource& src) {
+    WVOL_RETURN_IF_ERROR(src.header_file.open(path));
+    if (!src.header_file.regular()) return unsupported("NRRD input must be a regular file");
+    auto raw = read_header(src.header_file);
+    if (!raw.ok()) return raw.status();
+    auto h = interpret(*raw, limits);
+    if (!h.ok()) return h.status();
+    WVOL_RETURN_IF_ERROR(locate_voxels(src.header_file, path, raw->header_end, h->data_file, src.voxels));
+    layout = *h;
+    uint64_t start = src.voxels.start;
+    if (h->line_skip > 0) {
+        auto skipped = skip_lines(*src.voxels.file, start, h->line_skip, src.voxels.what);
+        if (!skipped.ok()) return skipped.status();
+        start = *skipped;
+    }
+    src.gzip = h->gzip;
+    if (h->gzip) {
+        src.voxels.what = "gzip " + src.voxels.what;
+        src.offset = start;
+        src.skip = uint64_t(h->byte_skip);
+        return Status::Ok();
+    }
+    // As read_raw: byte skip -1 takes the last bytes of the file; the size is checked now.
+    const uint64_t file_size = src.voxels.file->size();
+    uint64_t have = 0;
+    if (h->byte_skip < 0) {
+        have = file_size - std::min(file_size, start);
+        src.offset = file_size - std::min<uint64_t>(file_size, h->bytes);
+    } else {
+        src.offset = start + uint64_t(h->byte_skip);
+        have = file_size > src.offset ? file_size - src.offset : 0;
+    }
+    if (have < h->bytes) return Status(ErrorCode::kTruncated, need_message(src.voxels.what, have, h->bytes));
+    return Status::Ok();
+}
+
+}  // namespace detail
+
 Result<Volume> read_nrrd(const std::string& path, const ReadLimits& limits) {
     return detail::read_header_and_voxels(path, limits, "NRRD", read_header, interpret, read_data);
 }

@@ -73,6 +73,17 @@ struct VoxelSource {
 Status locate_voxels(InputFile& header_file, const std::string& header_path, uint64_t header_end,
                      const std::optional<std::string>& data_file, VoxelSource& out);
 
+// Where a file's voxels are for VolumeStream: raw bytes from `offset` of *voxels.file, or
+// a gzip stream from there whose first `skip` inflated bytes are dropped. Never moved once
+// filled (voxels.file may point at header_file).
+struct StreamSource {
+    InputFile header_file;
+    VoxelSource voxels;
+    uint64_t offset = 0;
+    bool gzip = false;
+    uint64_t skip = 0;
+};
+
 // A volume's shape, geometry and byte order as a header gives them.
 struct VolumeLayout {
     VoxelType type = VoxelType::kU8;
@@ -114,6 +125,11 @@ Result<Volume> read_header_and_voxels(const std::string& path, const ReadLimits&
     to_host_order(v, *header);
     return v;
 }
+
+// An NRRD file's layout and where its voxels are, checked as read_nrrd checks them
+// (nrrd.cpp), for VolumeStream.
+Status open_nrrd_stream(const std::string& path, const ReadLimits& limits, VolumeLayout& layout,
+                        StreamSource& src);
 
 // Writes a detached header at `path` and its data file at `data_path` (named `data_name`
 // in messages). Both are opened first, so that an existing header is refused before any

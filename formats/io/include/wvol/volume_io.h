@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -107,6 +108,29 @@ Result<Volume> read_raw(const std::string& path, const RawLayout& layout,
 Result<Volume> read_volume(const std::string& path, const std::optional<RawLayout>& raw,
                            const ReadLimits& limits = {});
 
+// A volume file read slab by slab, for a streaming encode: its shape and geometry are
+// read and checked at open as read_volume() checks them, the voxels when asked, a range of
+// whole slices at a time in the host's byte order. Raw and NRRD (raw and gzip, attached or
+// detached); other formats are kUnsupported (read them whole). Reads go from slice 0
+// upward and may start again at 0 (another pass; gzip data is then inflated again).
+class VolumeStream {
+public:
+    static Result<std::unique_ptr<VolumeStream>> open(const std::string& path, const std::optional<RawLayout>& raw,
+                                                      const ReadLimits& limits = {});
+    ~VolumeStream();
+    // Type, dims and geometry; no data.
+    const Volume& shape() const;
+    // Slices [z0, z0 + nz) into out (nz * dims.x * dims.y voxels). z0 is 0 or where the
+    // last read ended. A file cut short is kTruncated, naming the data and what it holds.
+    Status read(uint32_t z0, uint32_t nz, void* out);
+
+    struct Impl;
+
+private:
+    explicit VolumeStream(std::unique_ptr<Impl> impl);
+    std::unique_ptr<Impl> impl_;
+};
+
 struct WriteOptions {
     bool overwrite = false;  // without it, an existing output is an error (kIo)
 };
@@ -136,6 +160,8 @@ public:
 
     Status open(const std::string& path, const WriteOptions& options = {});
     Status write(const void* bytes, size_t size);
+    // At `offset` of the temporary (pwrite), for outputs written out of order.
+    Status write_at(uint64_t offset, const void* bytes, size_t size);
     Status commit();  // flush, fsync, rename
     void abandon();
     const std::string& temp_path() const { return temp_path_; }

@@ -1,0 +1,106 @@
+// VolumeStream (volume_io.h): raw and NRRD voxels read a slab of slices at a time.
+#include <algorithm>
+#include <memory>
+
+#include "endian.h"
+#include "inflate.h"
+#include "voxel_data.h"
+#include "wvol/volume_io.h"
+
+namespace wvol::io {
+
+struct VolumeStream::Impl {
+    Volume shape;
+    detail::VolumeLayout layout;
+    detail::StreamSource src;
+    std::unique_ptr<detail::Inflater> gzip;  // the pass under way
+    uint32_t next_z = 0;
+
+    uint64_t slice_bytes() const { return uint64_t(shape.dims.x) * shape.dims.y * voxel_size(shape.type); }
+
+    // gzip: inflates on from the last read, or from the start for a read at slice 0.
+    Status inflate(uint32_t z0, uint8_t* out, uint64_t n) {
+        if (z0 == 0) {
+            detail::Inflater::Options options;
+            options.invalid = src.voxels.what + " is not valid gzip data";
+            gzip = std::make_unique<detail::Inflater>(*src.voxels.file, src.offset, std::move(options));
+            WVOL_RETURN_IF_ERROR(gzip->start());
+            auto skipped = gzip->skip(src.skip);
+            if (!skipped.ok()) return skipped.status();
+            if (*skipped < src.skip) return short_data(0);
+        }
+        auto got = gzip->read(out, n);
+        if (!got.ok()) return got.status();
+        if (*got < n) return short_data(z0 * slice_bytes() + *got);
+        return Status::Ok();
+    }
+    Status short_data(uint64_t have) const {
+        return Status(ErrorCode::kTruncated, src.voxels.what + " decompresses to " + std::to_string(have) +
+                                                 " bytes, sizes need " + std::to_string(layout.bytes));
+    }
+};
+
+VolumeStream::VolumeStream(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+VolumeStream::~VolumeStream() = default;
+
+const Volume& VolumeStream::shape() const { return impl_->shape; }
+
+Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path,
+                                                         const std::optional<RawLayout>& raw,
+                                                         const ReadLimits& limits) {
+    auto impl = std::make_unique<Impl>();
+    const std::string ext = path.size() >= 5 ? path.substr(path.size() - 5) : "";
+    const bool nrrd = ext == ".nrrd" || ext == ".nhdr" || ext == ".NRRD" || ext == ".NHDR";
+    if (nrrd && !raw) {
+        WVOL_RETURN_IF_ERROR(detail::open_nrrd_stream(path, limits, impl->layout, impl->src));
+    } else if (raw) {
+        const RawLayout& r = *raw;
+        if (!voxel_size(r.type)) return Status(ErrorCode::kUnsupported, "unsupported voxel type");
+        if (r.dims.x < 1 || r.dims.y < 1 || r.dims.z < 1) return Status(ErrorCode::kInvalidArgument, "dimensions must be at least 1");
+        if (r.dims.count() > limits.max_voxels)
+            return Status(ErrorCode::kTooLarge, std::to_string(r.dims.count()) + " voxels exceed the limit of " +
+                                                    std::to_string(limits.max_voxels));
+        WVOL_RETURN_IF_ERROR(impl->src.header_file.open(path));
+        impl->src.voxels.file = &impl->src.header_file;
+        impl->src.voxels.what = "raw data";
+        impl->layout.type = r.type;
+        impl->layout.sizes[0] = r.dims.x, impl->layout.sizes[1] = r.dims.y, impl->layout.sizes[2] = r.dims.z;
+        impl->layout.bytes = size_t(r.dims.count() * voxel_size(r.type));
+        impl->layout.big_endian = r.big_endian;
+        const uint64_t size = impl->src.header_file.size();
+        if (impl->src.header_file.regular() && size != impl->layout.bytes)
+            return Status(ErrorCode::kInvalidArgument, "file has " + std::to_string(size) + " bytes, " +
+                                                           std::to_string(r.dims.x) + "x" + std::to_string(r.dims.y) +
+                                                           "x" + std::to_string(r.dims.z) + " needs " +
+                                                           std::to_string(impl->layout.bytes));
+    } else {
+        return Status(ErrorCode::kUnsupported, "streaming reads raw and NRRD input (read other formats whole)");
+    }
+    impl->shape = detail::empty_volume(impl->layout);
+    return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));
+}
+
+Status VolumeStream::read(uint32_t z0, uint32_t nz, void* out) {
+    Impl& m = *impl_;
+    const Dims d = m.shape.dims;
+    if (nz == 0 || z0 > d.z || nz > d.z - z0 || (z0 != 0 && z0 != m.next_z))
+        return Status(ErrorCode::kInvalidArgument, "slices must be read in order, from 0");
+    const uint64_t n = uint64_t(nz) * m.slice_bytes();
+    auto* bytes = static_cast<uint8_t*>(out);
+    if (m.src.gzip) {
+        WVOL_RETURN_IF_ERROR(m.inflate(z0, bytes, n));
+    } else {
+        auto got = m.src.voxels.file->read_at(m.src.offset + uint64_t(z0) * m.slice_bytes(), bytes, n);
+        if (!got.ok()) return got.status();
+        if (*got < n)
+            return Status(ErrorCode::kTruncated, m.src.voxels.what + " ends at slice " +
+                                                     std::to_string(z0 + *got / m.slice_bytes()) + " of " +
+                                                     std::to_string(d.z) + " (the file shrank)");
+    }
+    const size_t width = voxel_size(m.shape.type);
+    if (m.layout.big_endian != detail::kHostBigEndian) detail::swap_bytes(bytes, n / width, width);
+    m.next_z = z0 + nz;
+    return Status::Ok();
+}
+
+}  // namespace wvol::io
