@@ -91,17 +91,33 @@ int cmd_decode(int argc, char** argv) {
     out.dims = {box.x1 - box.x0, box.y1 - box.y0, box.z1 - box.z0};
     place(info, box, level, out);
     const uint64_t out_bytes = out.dims.count() * voxel_size(info.type);
-    try {
-        out.data.resize(out_bytes);
-    } catch (const std::bad_alloc&) {
-        return report_error(
-            tool, input, "not enough memory for the decoded volume (" + human_bytes(double(out_bytes)) + ")");
+    // Slab by slab (16 slices of the output at a time), so the decoded volume is never
+    // held whole; NIfTI is written whole.
+    Status decode_status;  // a failed decode, told apart from a failed write
+    Status s = io::write_volume_slices(
+        output, out.view(),
+        [&](uint32_t z0, uint32_t nz, void* slab) {
+            Box b = box;
+            b.z0 = box.z0 + z0;
+            b.z1 = b.z0 + nz;
+            decode_status = vol->region(b, slab, size_t(out.dims.x) * out.dims.y * nz * voxel_size(info.type),
+                                        level, threads);
+            return decode_status;
+        },
+        io::WriteOptions{force});
+    if (s.code() == ErrorCode::kUnsupported) {
+        try {
+            out.data.resize(out_bytes);
+        } catch (const std::bad_alloc&) {
+            return report_error(tool, input,
+                                "not enough memory for the decoded volume (" + human_bytes(double(out_bytes)) + ")");
+        }
+        decode_status = vol->region(box, out.data.data(), out.data.size(), level, threads);
+        s = decode_status.ok() ? io::write_volume(output, out.view(), io::WriteOptions{force}) : decode_status;
     }
-    Status s = vol->region(box, out.data.data(), out.data.size(), level, threads);
-    if (!s.ok()) return report_error(tool, input, s);
-    const double seconds = eval::seconds_since(t0);
-    s = io::write_volume(output, out.view(), io::WriteOptions{force});
+    if (!decode_status.ok()) return report_error(tool, input, decode_status);
     if (!s.ok()) return report_error(tool, output, s);
+    const double seconds = eval::seconds_since(t0);
     if (!quiet)
         std::fprintf(stderr, "%s: %s -> %s: %ux%ux%u %s, %s, %.2f s\n", tool.c_str(), input.c_str(),
                      output.c_str(), out.dims.x, out.dims.y, out.dims.z, voxel_type_name(info.type),

@@ -25,6 +25,7 @@
 #include "wvol/image_io.h"
 #include "wvol/signals.h"  // the tools' signal handlers
 #include "temp_dir.h"
+#include "volume_io_util.h"
 #include "wvol/volume_io.h"
 
 namespace fs = std::filesystem;
@@ -36,76 +37,7 @@ using namespace wvol::io;
 namespace {
 
 using wvol::test::TempDir;
-
-// A fresh directory per test case, removed afterwards.
-
-void put(const std::string& path, const std::string& bytes) {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f.write(bytes.data(), std::streamsize(bytes.size()));
-    REQUIRE(f.good());
-}
-
-std::string get(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-}
-
-std::string as_string(const std::vector<uint8_t>& v) { return std::string(v.begin(), v.end()); }
-
-size_t width(VoxelType t) {
-    switch (t) {
-        case VoxelType::kU8: return 1;
-        case VoxelType::kI16:
-        case VoxelType::kU16: return 2;
-        case VoxelType::kF32: return 4;
-    }
-    return 0;
-}
-
-// Deterministic noise; the bytes are compared, never interpreted.
-Volume make_volume(VoxelType type, Dims dims, uint32_t seed = 1) {
-    Volume v;
-    v.type = type;
-    v.dims = dims;
-    v.data.resize(size_t(dims.count()) * width(type));
-    uint32_t s = seed * 2654435761u + 12345u;
-    for (auto& b : v.data) {
-        s = s * 1103515245u + 12345u;
-        b = uint8_t(s >> 24);
-    }
-    return v;
-}
-
-// Each element's bytes reversed: the big-endian file form of a little-endian buffer.
-std::string reversed_elements(const std::vector<uint8_t>& data, size_t w) {
-    std::string out(data.begin(), data.end());
-    for (size_t i = 0; i + w <= out.size(); i += w) std::reverse(out.begin() + long(i), out.begin() + long(i + w));
-    return out;
-}
-
-std::string compress(const std::string& data, int window_bits = 31) {
-    z_stream zs{};
-    REQUIRE(deflateInit2(&zs, 6, Z_DEFLATED, window_bits, 8, Z_DEFAULT_STRATEGY) == Z_OK);
-    std::string out(deflateBound(&zs, uLong(data.size())) + 64, '\0');
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
-    zs.avail_in = uInt(data.size());
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    zs.avail_out = uInt(out.size());
-    REQUIRE(deflate(&zs, Z_FINISH) == Z_STREAM_END);
-    out.resize(zs.total_out);
-    deflateEnd(&zs);
-    return out;
-}
-
-std::string header(const std::string& type, const std::string& sizes, const std::string& encoding,
-                   const std::string& endian, const std::string& extra = "") {
-    std::string h = "NRRD0004\ntype: " + type + "\ndimension: 3\nsizes: " + sizes +
-                    "\nencoding: " + encoding + "\n";
-    if (!endian.empty()) h += "endian: " + endian + "\n";
-    return h + extra;
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using namespace wvol::test::io_util;
 
 const VoxelType kAllTypes[] = {VoxelType::kU8, VoxelType::kI16, VoxelType::kU16, VoxelType::kF32};
 

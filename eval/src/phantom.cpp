@@ -405,64 +405,73 @@ void fill_normals(uint64_t key, uint64_t g0, size_t n, float* out) {
     }
 }
 
-void fill_slab(const Head& head, uint32_t size, uint64_t seed, uint32_t z0, uint32_t z1,
-               uint8_t* data) {
-    const float step = kField / float(size);
-    auto coord = [&](uint32_t i) { return (float(i) + 0.5f) * step - 0.5f * kField; };
+// Slices [z0, z1) into `out`, which holds slices from `zbase` on. The head is at the scale
+// of the largest side (`nmax` voxels span kField), centred on every axis; for a cube this
+// is the same arithmetic as one scale for all.
+void fill_slab(const Head& head, Dims d, uint32_t nmax, uint64_t seed, uint32_t z0, uint32_t z1, uint32_t zbase,
+               int16_t* out) {
+    const float step = kField / float(nmax);
+    auto coord = [&](uint32_t i, uint32_t n) {
+        return (float(i) + 0.5f) * step - 0.5f * kField * (float(n) / float(nmax));
+    };
     const uint64_t key = splitmix64(seed ^ 0x5EEDC0DEull);
-    std::vector<float> noise(size);
-    std::vector<int16_t> row(size);
+    std::vector<float> noise(d.x);
     for (uint32_t z = z0; z < z1; ++z) {
-        for (uint32_t y = 0; y < size; ++y) {
-            const float py = coord(y), pz = coord(z);
-            const uint64_t g0 = (uint64_t(z) * size + y) * size;
-            fill_normals(key, g0, size, noise.data());
+        for (uint32_t y = 0; y < d.y; ++y) {
+            const float py = coord(y, d.y), pz = coord(z, d.z);
+            const uint64_t g0 = (uint64_t(z) * d.y + y) * d.x;
+            fill_normals(key, g0, d.x, noise.data());
             float x0 = 0, x1 = -1;
             bool hit = head.row_extent(py, pz, x0, x1);
-            for (uint32_t x = 0; x < size; ++x) {
-                const float px = coord(x);
+            int16_t* row = out + (uint64_t(z - zbase) * d.y + y) * d.x;
+            for (uint32_t x = 0; x < d.x; ++x) {
+                const float px = coord(x, d.x);
                 float v = (hit && px >= x0 && px <= x1) ? head.eval({px, py, pz}) : kAir;
                 // Air is quieter than tissue, as on a real scanner's reconstruction.
                 float sigma = 3 + 5 * clamp01((v + 1000) / 200);
                 float hu = std::clamp(v + sigma * noise[x], -1024.0f, 3071.0f);
                 row[x] = int16_t(std::floor(hu + 0.5f));
             }
-            std::memcpy(data + g0 * sizeof(int16_t), row.data(), size * sizeof(int16_t));
         }
     }
 }
 
 }  // namespace
 
-io::Volume make_head_phantom(const PhantomOptions& options) {
-    io::Volume vol;
-    vol.type = VoxelType::kI16;
-    const uint32_t n = options.size;
-    vol.dims = {n, n, n};
-    for (double& s : vol.spacing) s = 1.0;
-    vol.data.resize(size_t(vol.dims.count()) * sizeof(int16_t));
-    if (n == 0) return vol;
+Dims phantom_dims(const PhantomOptions& o) {
+    return o.dims.x && o.dims.y && o.dims.z ? o.dims : Dims{o.size, o.size, o.size};
+}
 
-    const Head head(n);
+void head_phantom_slices(const PhantomOptions& options, uint32_t z0, uint32_t z1, int16_t* out) {
+    const Dims d = phantom_dims(options);
+    if (z1 <= z0 || d.count() == 0) return;
+    const uint32_t nmax = std::max({d.x, d.y, d.z});
+    const Head head(nmax);
+    const uint32_t n = z1 - z0;
     const uint32_t threads = std::min<uint32_t>(uint32_t(resolve_threads(0)), n);
+    auto part = [&](uint32_t t) { return z0 + uint32_t(uint64_t(n) * t / threads); };
     std::vector<std::thread> pool;
-    uint32_t inline_from = threads;  // slabs that could not get a thread run here
+    uint32_t inline_from = threads;  // parts that could not get a thread run here
     for (uint32_t t = 1; t < threads; ++t) {
-        uint32_t z0 = uint32_t(uint64_t(n) * t / threads);
-        uint32_t z1 = uint32_t(uint64_t(n) * (t + 1) / threads);
         try {
-            pool.emplace_back(fill_slab, std::cref(head), n, options.seed, z0, z1,
-                              vol.data.data());
+            pool.emplace_back(fill_slab, std::cref(head), d, nmax, options.seed, part(t), part(t + 1), z0, out);
         } catch (const std::system_error&) {
             inline_from = t;
             break;
         }
     }
-    fill_slab(head, n, options.seed, 0, uint32_t(uint64_t(n) / threads), vol.data.data());
-    for (uint32_t t = inline_from; t < threads; ++t)
-        fill_slab(head, n, options.seed, uint32_t(uint64_t(n) * t / threads),
-                  uint32_t(uint64_t(n) * (t + 1) / threads), vol.data.data());
+    fill_slab(head, d, nmax, options.seed, part(0), part(1), z0, out);
+    for (uint32_t t = inline_from; t < threads; ++t) fill_slab(head, d, nmax, options.seed, part(t), part(t + 1), z0, out);
     for (std::thread& th : pool) th.join();
+}
+
+io::Volume make_head_phantom(const PhantomOptions& options) {
+    io::Volume vol;
+    vol.type = VoxelType::kI16;
+    vol.dims = phantom_dims(options);
+    for (double& s : vol.spacing) s = 1.0;
+    vol.data.resize(size_t(vol.dims.count()) * sizeof(int16_t));
+    head_phantom_slices(options, 0, vol.dims.z, reinterpret_cast<int16_t*>(vol.data.data()));
     return vol;
 }
 

@@ -126,7 +126,11 @@ std::string nrrd_header(const VolumeView& volume, const std::string& data_file);
 
 // Writers chosen by write_volume (raw.cpp) after it has checked dims and data: .mha/.mhd
 // (metaimage.cpp) and .nii/.nii.gz (nifti.cpp). `path` keeps its extension.
-Status write_metaimage(const std::string& path, const VolumeView& volume, const WriteOptions& options);
+Status write_metaimage(const std::string& path, const VolumeView& volume, const SliceFill& fill,
+                       const WriteOptions& options);
+// The voxels fill() gives, slab by slab, to `file`: little-endian (NRRD, raw) or in the
+// host's order (MetaImage, which declares it).
+Status write_slices(AtomicFile& file, const VolumeView& shape, const SliceFill& fill, bool little_endian);
 Status write_nifti(const std::string& path, const VolumeView& volume, const WriteOptions& options);
 
 // Geometry every writer checks first: spacing finite and > 0, origin and direction finite.

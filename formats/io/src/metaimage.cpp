@@ -453,15 +453,15 @@ std::string metaimage_header(const VolumeView& v, const std::string& data_file) 
 
 }  // namespace
 
-Status write_metaimage(const std::string& path, const VolumeView& volume, const WriteOptions& options) {
-    const size_t bytes = volume.bytes();
+Status write_metaimage(const std::string& path, const VolumeView& volume, const SliceFill& fill,
+                       const WriteOptions& options) {
     const bool inline_data = path.size() >= 4 && lower(path.substr(path.size() - 4)) == ".mha";
     if (inline_data) {
         const std::string header = metaimage_header(volume, "");
         AtomicFile file;
         WVOL_RETURN_IF_ERROR(file.open(path, options));
         WVOL_RETURN_IF_ERROR(file.write(header.data(), header.size()));
-        WVOL_RETURN_IF_ERROR(file.write(volume.data, bytes));
+        WVOL_RETURN_IF_ERROR(write_slices(file, volume, fill, false));
         return file.commit();
     }
 
@@ -470,7 +470,7 @@ Status write_metaimage(const std::string& path, const VolumeView& volume, const 
     const size_t slash = data_path.rfind('/');
     const std::string data_name = slash == std::string::npos ? data_path : data_path.substr(slash + 1);
     return write_detached(path, metaimage_header(volume, data_name), data_path, data_name, options,
-                          [&](AtomicFile& data) { return data.write(volume.data, bytes); });
+                          [&](AtomicFile& data) { return write_slices(data, volume, fill, false); });
 }
 
 }  // namespace detail

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -37,27 +38,6 @@ bool is_directory(const std::string& path) {
 
 std::string dims_text(const Dims& d) {
     return std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
-}
-
-// Voxels go out little-endian whatever the host order is.
-Status write_voxels(AtomicFile& file, const VolumeView& v, size_t bytes) {
-    const size_t width = voxel_size(v.type);
-    if (!detail::kHostBigEndian || width == 1) return file.write(v.data, bytes);
-    std::vector<uint8_t> chunk;
-    try {
-        chunk.resize(std::min<size_t>(bytes, size_t(1) << 20));
-    } catch (const std::bad_alloc&) {
-        return Status(ErrorCode::kOutOfMemory, "cannot allocate a write buffer");
-    }
-    const auto* p = static_cast<const uint8_t*>(v.data);
-    for (size_t done = 0; done < bytes;) {
-        const size_t n = std::min(chunk.size(), bytes - done);
-        std::copy(p + done, p + done + n, chunk.data());
-        detail::swap_bytes(chunk.data(), n / width, width);
-        WVOL_RETURN_IF_ERROR(file.write(chunk.data(), n));
-        done += n;
-    }
-    return Status::Ok();
 }
 
 Result<size_t> checked_view_bytes(const VolumeView& v) {
@@ -141,44 +121,82 @@ Result<Volume> read_volume(const std::string& path, const std::optional<RawLayou
     return read_raw(path, *raw, limits);
 }
 
-Status write_volume(const std::string& path, const VolumeView& volume,
-                    const WriteOptions& options) {
+namespace detail {
+
+Status write_slices(AtomicFile& file, const VolumeView& shape, const SliceFill& fill, bool little_endian) {
+    const size_t width = voxel_size(shape.type);
+    const uint64_t slice = uint64_t(shape.dims.x) * shape.dims.y;
+    std::vector<uint8_t> buf;
+    try {
+        buf.resize(size_t(std::min<uint64_t>(shape.dims.z, 16) * slice * width));
+    } catch (const std::bad_alloc&) {
+        return Status(ErrorCode::kOutOfMemory, "cannot allocate a slab of 16 slices");
+    }
+    for (uint32_t z0 = 0; z0 < shape.dims.z; z0 += 16) {
+        const uint32_t nz = std::min<uint32_t>(16, shape.dims.z - z0);
+        const size_t n = size_t(nz * slice * width);
+        WVOL_RETURN_IF_ERROR(fill(z0, nz, buf.data()));
+        if (little_endian && kHostBigEndian && width > 1) swap_bytes(buf.data(), n / width, width);
+        WVOL_RETURN_IF_ERROR(file.write(buf.data(), n));
+    }
+    return Status::Ok();
+}
+
+}  // namespace detail
+
+Status write_volume_slices(const std::string& path, const VolumeView& shape, const SliceFill& fill,
+                           const WriteOptions& options) {
     const std::string ext = extension(path);
-    if (ext != ".raw" && ext != ".nrrd" && ext != ".nhdr" && ext != ".mha" && ext != ".mhd" &&
-        ext != ".nii" && ext != ".nii.gz") {
+    if (ext == ".nii" || ext == ".nii.gz")
+        return Status(ErrorCode::kUnsupported, "NIfTI output is written whole, not slab by slab");
+    if (ext != ".raw" && ext != ".nrrd" && ext != ".nhdr" && ext != ".mha" && ext != ".mhd") {
         return Status(ErrorCode::kInvalidArgument,
                       "unknown output extension \"" + ext +
                           "\" (use .nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz or .raw)");
     }
-    auto bytes = checked_view_bytes(volume);
+    VolumeView checked = shape;
+    checked.data = &checked;  // (the shape's data are not used)
+    auto bytes = checked_view_bytes(checked);
     if (!bytes.ok()) return bytes.status();
-    if (ext != ".raw") WVOL_RETURN_IF_ERROR(detail::check_geometry(volume));
-    if (ext == ".mha" || ext == ".mhd") return detail::write_metaimage(path, volume, options);
-    if (ext == ".nii" || ext == ".nii.gz") return detail::write_nifti(path, volume, options);
-
-    if (ext == ".raw") {
+    if (ext != ".raw") WVOL_RETURN_IF_ERROR(detail::check_geometry(shape));
+    if (ext == ".mha" || ext == ".mhd") return detail::write_metaimage(path, shape, fill, options);
+    if (ext == ".raw" || ext == ".nrrd") {
         AtomicFile file;
         WVOL_RETURN_IF_ERROR(file.open(path, options));
-        WVOL_RETURN_IF_ERROR(write_voxels(file, volume, *bytes));
+        if (ext == ".nrrd") {
+            const std::string header = detail::nrrd_header(shape, "");
+            WVOL_RETURN_IF_ERROR(file.write(header.data(), header.size()));
+        }
+        WVOL_RETURN_IF_ERROR(detail::write_slices(file, shape, fill, true));
         return file.commit();
     }
-
-    if (ext == ".nrrd") {
-        const std::string header = detail::nrrd_header(volume, "");
-        AtomicFile file;
-        WVOL_RETURN_IF_ERROR(file.open(path, options));
-        WVOL_RETURN_IF_ERROR(file.write(header.data(), header.size()));
-        WVOL_RETURN_IF_ERROR(write_voxels(file, volume, *bytes));
-        return file.commit();
-    }
-
     // .nhdr: the data go to <stem>.raw beside the header.
     const std::string data_path = path.substr(0, path.size() - ext.size()) + ".raw";
     const size_t slash = data_path.rfind('/');
     const std::string data_name =
         slash == std::string::npos ? data_path : data_path.substr(slash + 1);
-    return detail::write_detached(path, detail::nrrd_header(volume, data_name), data_path, data_name, options,
-                                  [&](AtomicFile& data) { return write_voxels(data, volume, *bytes); });
+    return detail::write_detached(path, detail::nrrd_header(shape, data_name), data_path, data_name, options,
+                                  [&](AtomicFile& data) { return detail::write_slices(data, shape, fill, true); });
+}
+
+Status write_volume(const std::string& path, const VolumeView& volume,
+                    const WriteOptions& options) {
+    const std::string ext = extension(path);
+    auto bytes = checked_view_bytes(volume);
+    if (!bytes.ok()) return bytes.status();
+    if (ext == ".nii" || ext == ".nii.gz") {
+        WVOL_RETURN_IF_ERROR(detail::check_geometry(volume));
+        return detail::write_nifti(path, volume, options);
+    }
+    const size_t slice = size_t(volume.dims.x) * volume.dims.y * voxel_size(volume.type);
+    const auto* data = static_cast<const uint8_t*>(volume.data);
+    return write_volume_slices(
+        path, volume,
+        [&](uint32_t z0, uint32_t nz, void* out) {
+            std::memcpy(out, data + size_t(z0) * slice, size_t(nz) * slice);
+            return Status::Ok();
+        },
+        options);
 }
 
 }  // namespace wvol::io

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -141,6 +142,15 @@ struct WriteOptions {
 // by extension. Geometry goes into every format but raw.
 Status write_volume(const std::string& path, const VolumeView& volume,
                     const WriteOptions& options = {});
+
+// write_volume for a volume produced slab by slab (a streaming decode, a large phantom):
+// fill(z0, nz, out) gives slices [z0, z0 + nz) in host order (nz * dims.x * dims.y voxels),
+// z0 rising from 0 in steps of at most 16 slices; `shape` gives dims, type and geometry,
+// its data unused. .raw, .nrrd, .nhdr, .mha and .mhd; NIfTI is kUnsupported (write_volume
+// writes it whole). A failed fill leaves no output.
+using SliceFill = std::function<Status(uint32_t z0, uint32_t nz, void* out)>;
+Status write_volume_slices(const std::string& path, const VolumeView& shape, const SliceFill& fill,
+                           const WriteOptions& options = {});
 
 // Writes `bytes` to a temporary file beside `path`, fsyncs, then renames it over `path`.
 // On any failure (including ENOSPC / EFBIG) the temporary is removed and `path` is left
