@@ -82,7 +82,11 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TAR
 add_test(NAME cli_memory_limit COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/memory_limit_test.sh $<TARGET_FILE_DIR:wvol>)
 # Every `wvol bench` command and the charts, on a small phantom (needs gnuplot and VTK).
 add_test(NAME cli_bench COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bench_test.sh $<TARGET_FILE_DIR:wvol> ${PROJECT_SOURCE_DIR})
-set_tests_properties(cli_memory_limit cli_bench PROPERTIES SKIP_RETURN_CODE 77)
+# A 2 GiB generated volume encoded with --stream under ulimit -v 512 MiB (release-only: the
+# sanitizers' shadow memory cannot start under such a limit, and it is a minute of CPU).
+add_test(NAME cli_stream_memory COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/stream_memory_test.sh $<TARGET_FILE_DIR:wvol>)
+set_tests_properties(cli_stream_memory PROPERTIES LABELS release-only TIMEOUT 600)
+set_tests_properties(cli_memory_limit cli_bench cli_stream_memory PROPERTIES SKIP_RETURN_CODE 77)
 # Scene-aware encoding: wvol-encode --scene, then wvol info showing the scene.
 add_test(NAME cli_scene COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/scene_test.sh $<TARGET_FILE_DIR:wvol>)
 
