@@ -106,7 +106,7 @@ void add_flags(CLI::App& app, EncodeArgs& a) {
                  "spend the details hidden blocks give up on the visible ones");
     app.add_flag("--stream", a.stream,
                  "read the input 16 slices at a time and write the file as it goes, for volumes larger "
-                 "than memory (raw or NRRD input; --lossless or --keep, with --max-error or not): the same "
+                 "than memory (raw, NRRD or MetaImage input; --lossless or --keep, with --max-error or not): the same "
                  "file, the input read three times when lossy");
 }
 

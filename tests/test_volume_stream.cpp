@@ -1,5 +1,5 @@
-// formats/io slab by slab: VolumeStream gives read_volume's voxels for raw and NRRD (raw,
-// gzip, big-endian, skips), again on a second pass, and fails one line on cut data;
+// formats/io slab by slab: VolumeStream gives read_volume's voxels for raw, NRRD (raw,
+// gzip, big-endian, skips) and MetaImage (inline, zlib in a data file), again on a second pass, and fails one line on cut data;
 // write_volume_slices writes write_volume's files and leaves nothing when its source
 // fails; the phantom's slabs are make_head_phantom's voxels.
 #include <doctest/doctest.h>
@@ -52,7 +52,16 @@ TEST_SUITE("stream") {
             put(dir.file("g.raw.gz"), compress("abc" + reversed_elements(v.data, width(type))));
             put(dir.file("s.nrrd"), header(tname, "7 5 19", "raw", "little", "byte skip: -1\n") + "\njunk" + data);
             put(dir.file("v.raw"), data);
-            for (const std::string name : {"r.nrrd", "g.nhdr", "s.nrrd", "v.raw"}) {
+            const char* mtype = type == VoxelType::kU8    ? "MET_UCHAR"
+                                : type == VoxelType::kI16 ? "MET_SHORT"
+                                : type == VoxelType::kU16 ? "MET_USHORT"
+                                                          : "MET_FLOAT";
+            const std::string mh = std::string("ObjectType = Image\nNDims = 3\nDimSize = 7 5 19\nElementType = ") +
+                                   mtype + "\nBinaryDataByteOrderMSB = False\n";
+            put(dir.file("m.mha"), mh + "ElementDataFile = LOCAL\n" + data);
+            put(dir.file("z.mhd"), mh + "CompressedData = True\nElementDataFile = z.zraw\n");
+            put(dir.file("z.zraw"), compress(data, 15));
+            for (const std::string name : {"r.nrrd", "g.nhdr", "s.nrrd", "v.raw", "m.mha", "z.mhd"}) {
                 CAPTURE(name);
                 std::optional<RawLayout> raw;
                 if (name == "v.raw") raw = RawLayout{{7, 5, 19}, type, false};
@@ -87,8 +96,9 @@ TEST_SUITE("stream") {
         REQUIRE(ok.ok());
         CHECK((*ok)->read(16, 4, buf.data()).code() == ErrorCode::kInvalidArgument);  // not from 0
         CHECK((*ok)->read(0, 41, buf.data()).code() == ErrorCode::kInvalidArgument);
-        auto mha = VolumeStream::open(dir.file("x.mha"), std::nullopt);
-        CHECK(mha.status().code() == ErrorCode::kUnsupported);
+        put(dir.file("x.nii"), std::string(400, '\0'));
+        auto nii = VolumeStream::open(dir.file("x.nii"), std::nullopt);
+        CHECK(nii.status().code() == ErrorCode::kUnsupported);
         put(dir.file("short.raw"), data.substr(0, 100));
         auto raw = VolumeStream::open(dir.file("short.raw"), RawLayout{{8, 8, 40}, VoxelType::kI16, false});
         CHECK(raw.status().code() == ErrorCode::kInvalidArgument);

@@ -393,6 +393,56 @@ Status read_data(detail::VoxelSource& src, const Header& h, Volume& v) {
 
 }  // namespace
 
+namespace detail {
+
+Status open_metaimage_stream(const std::string& path, const ReadLimits& limits, VolumeLayout& layout,
+                             StreamSource& src) {
+    WVOL_RETURN_IF_ERROR(src.header_file.open(path));
+    if (!src.header_file.regular()) return unsupported("MetaImage input must be a regular file");
+    auto raw = read_header(src.header_file);
+    if (!raw.ok()) return raw.status();
+    auto h = interpret(*raw, limits);
+    if (!h.ok()) return h.status();
+    WVOL_RETURN_IF_ERROR(locate_voxels(src.header_file, path, raw->header_end, h->data_file, src.voxels));
+    layout = *h;
+    // As read_data and read_stored, checked now but for what only inflating tells.
+    std::string& what = src.voxels.what;
+    if (h->compressed) what = "compressed " + what;
+    uint64_t start = src.voxels.start;
+    if (h->header_size > 0) {
+        if (!h->data_file && uint64_t(h->header_size) < start)
+            return Status::Corrupt("HeaderSize " + std::to_string(h->header_size) +
+                                   " points inside the header, which ends at byte " + std::to_string(start));
+        start = uint64_t(h->header_size);
+    }
+    const uint64_t file_size = src.voxels.file->size();
+    const uint64_t available = file_size - std::min(file_size, start);
+    if (h->compressed) {
+        src.compressed = true;
+        src.offset = start;
+        src.inflate.members = false;
+        src.inflate.length = available;
+        if (h->compressed_size) {
+            if (*h->compressed_size > available)
+                return Status(ErrorCode::kTruncated, what + " has " + std::to_string(available) +
+                                                         " bytes, CompressedDataSize is " +
+                                                         std::to_string(*h->compressed_size));
+            src.inflate.length = *h->compressed_size;
+        }
+        src.inflate.invalid = what + " is not valid zlib data";
+        src.inflate.codec = "zlib";
+        src.inflate.cut = what + " ends within its compressed data";
+        return Status::Ok();
+    }
+    if (available < h->bytes)
+        return Status(ErrorCode::kTruncated,
+                      need_message(what, available, h->bytes) + (h->header_size > 0 ? " (after HeaderSize)" : ""));
+    src.offset = h->header_size < 0 ? file_size - h->bytes : start;
+    return Status::Ok();
+}
+
+}  // namespace detail
+
 Result<Volume> read_metaimage(const std::string& path, const ReadLimits& limits) {
     return detail::read_header_and_voxels(path, limits, "MetaImage", read_header, interpret, read_data);
 }

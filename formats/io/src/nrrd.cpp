@@ -506,11 +506,12 @@ Status open_nrrd_stream(const std::string& path, const ReadLimits& limits, Volum
         if (!skipped.ok()) return skipped.status();
         start = *skipped;
     }
-    src.gzip = h->gzip;
+    src.compressed = h->gzip;
     if (h->gzip) {
         src.voxels.what = "gzip " + src.voxels.what;
         src.offset = start;
         src.skip = uint64_t(h->byte_skip);
+        src.inflate.invalid = src.voxels.what + " is not valid gzip data";
         return Status::Ok();
     }
     // As read_raw: byte skip -1 takes the last bytes of the file; the size is checked now.

@@ -1,5 +1,6 @@
-// VolumeStream (volume_io.h): raw and NRRD voxels read a slab of slices at a time.
+// VolumeStream (volume_io.h): raw, NRRD and MetaImage voxels read a slab of slices at a time.
 #include <algorithm>
+#include <cctype>
 #include <memory>
 
 #include "endian.h"
@@ -13,17 +14,15 @@ struct VolumeStream::Impl {
     Volume shape;
     detail::VolumeLayout layout;
     detail::StreamSource src;
-    std::unique_ptr<detail::Inflater> gzip;  // the pass under way
+    std::unique_ptr<detail::Inflater> gzip;  // the pass under way (gzip or zlib)
     uint32_t next_z = 0;
 
     uint64_t slice_bytes() const { return uint64_t(shape.dims.x) * shape.dims.y * voxel_size(shape.type); }
 
-    // gzip: inflates on from the last read, or from the start for a read at slice 0.
+    // Compressed: inflates on from the last read, or from the start for a read at slice 0.
     Status inflate(uint32_t z0, uint8_t* out, uint64_t n) {
         if (z0 == 0) {
-            detail::Inflater::Options options;
-            options.invalid = src.voxels.what + " is not valid gzip data";
-            gzip = std::make_unique<detail::Inflater>(*src.voxels.file, src.offset, std::move(options));
+            gzip = std::make_unique<detail::Inflater>(*src.voxels.file, src.offset, src.inflate);
             WVOL_RETURN_IF_ERROR(gzip->start());
             auto skipped = gzip->skip(src.skip);
             if (!skipped.ok()) return skipped.status();
@@ -36,7 +35,7 @@ struct VolumeStream::Impl {
     }
     Status short_data(uint64_t have) const {
         return Status(ErrorCode::kTruncated, src.voxels.what + " decompresses to " + std::to_string(have) +
-                                                 " bytes, sizes need " + std::to_string(layout.bytes));
+                                                 " bytes, the header needs " + std::to_string(layout.bytes));
     }
 };
 
@@ -49,10 +48,13 @@ Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path
                                                          const std::optional<RawLayout>& raw,
                                                          const ReadLimits& limits) {
     auto impl = std::make_unique<Impl>();
-    const std::string ext = path.size() >= 5 ? path.substr(path.size() - 5) : "";
-    const bool nrrd = ext == ".nrrd" || ext == ".nhdr" || ext == ".NRRD" || ext == ".NHDR";
-    if (nrrd && !raw) {
+    const size_t slash = path.rfind('/'), dot = path.rfind('.');
+    std::string ext = dot != std::string::npos && (slash == std::string::npos || dot > slash) ? path.substr(dot) : "";
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (!raw && (ext == ".nrrd" || ext == ".nhdr")) {
         WVOL_RETURN_IF_ERROR(detail::open_nrrd_stream(path, limits, impl->layout, impl->src));
+    } else if (!raw && (ext == ".mha" || ext == ".mhd")) {
+        WVOL_RETURN_IF_ERROR(detail::open_metaimage_stream(path, limits, impl->layout, impl->src));
     } else if (raw) {
         const RawLayout& r = *raw;
         if (!voxel_size(r.type)) return Status(ErrorCode::kUnsupported, "unsupported voxel type");
@@ -74,7 +76,7 @@ Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path
                                                            "x" + std::to_string(r.dims.z) + " needs " +
                                                            std::to_string(impl->layout.bytes));
     } else {
-        return Status(ErrorCode::kUnsupported, "streaming reads raw and NRRD input (read other formats whole)");
+        return Status(ErrorCode::kUnsupported, "streaming reads raw, NRRD and MetaImage input (read other formats whole)");
     }
     impl->shape = detail::empty_volume(impl->layout);
     return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));
@@ -87,7 +89,7 @@ Status VolumeStream::read(uint32_t z0, uint32_t nz, void* out) {
         return Status(ErrorCode::kInvalidArgument, "slices must be read in order, from 0");
     const uint64_t n = uint64_t(nz) * m.slice_bytes();
     auto* bytes = static_cast<uint8_t*>(out);
-    if (m.src.gzip) {
+    if (m.src.compressed) {
         WVOL_RETURN_IF_ERROR(m.inflate(z0, bytes, n));
     } else {
         auto got = m.src.voxels.file->read_at(m.src.offset + uint64_t(z0) * m.slice_bytes(), bytes, n);

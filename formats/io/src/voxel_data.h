@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "endian.h"
+#include "inflate.h"
 #include "wvol/volume_io.h"
 
 namespace wvol::io::detail {
@@ -74,13 +75,14 @@ Status locate_voxels(InputFile& header_file, const std::string& header_path, uin
                      const std::optional<std::string>& data_file, VoxelSource& out);
 
 // Where a file's voxels are for VolumeStream: raw bytes from `offset` of *voxels.file, or
-// a gzip stream from there whose first `skip` inflated bytes are dropped. Never moved once
-// filled (voxels.file may point at header_file).
+// a compressed stream from there (inflated with `inflate`) whose first `skip` inflated
+// bytes are dropped. Never moved once filled (voxels.file may point at header_file).
 struct StreamSource {
     InputFile header_file;
     VoxelSource voxels;
     uint64_t offset = 0;
-    bool gzip = false;
+    bool compressed = false;
+    Inflater::Options inflate;
     uint64_t skip = 0;
 };
 
@@ -130,6 +132,10 @@ Result<Volume> read_header_and_voxels(const std::string& path, const ReadLimits&
 // (nrrd.cpp), for VolumeStream.
 Status open_nrrd_stream(const std::string& path, const ReadLimits& limits, VolumeLayout& layout,
                         StreamSource& src);
+
+// The same for MetaImage (metaimage.cpp).
+Status open_metaimage_stream(const std::string& path, const ReadLimits& limits, VolumeLayout& layout,
+                             StreamSource& src);
 
 // Writes a detached header at `path` and its data file at `data_path` (named `data_name`
 // in messages). Both are opened first, so that an existing header is refused before any

@@ -111,8 +111,9 @@ Result<Volume> read_volume(const std::string& path, const std::optional<RawLayou
 
 // A volume file read slab by slab, for a streaming encode: its shape and geometry are
 // read and checked at open as read_volume() checks them, the voxels when asked, a range of
-// whole slices at a time in the host's byte order. Raw and NRRD (raw and gzip, attached or
-// detached); other formats are kUnsupported (read them whole). Reads go from slice 0
+// whole slices at a time in the host's byte order. Raw, NRRD (raw and gzip, attached or
+// detached) and MetaImage (raw and zlib, .mha and .mhd); other formats are kUnsupported
+// (read them whole). Reads go from slice 0
 // upward and may start again at 0 (another pass; gzip data is then inflated again).
 class VolumeStream {
 public:
