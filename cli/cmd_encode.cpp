@@ -1,5 +1,7 @@
 // `wvol encode IN -o OUT.wvol` (also `wvol-encode`): any volume file, a DICOM series or raw
 // voxels into a .wvol, lossy or lossless, optionally for a scene.
+#include <sys/resource.h>
+
 #include <cctype>
 #include <cstdio>
 #include <iostream>
@@ -35,7 +37,18 @@ struct EncodeArgs {
     bool scene_spend = false;
     std::string entropy = "model";
     bool stream = false;
+    uint64_t memory = 0;  // --memory, 0: no cap
 };
+
+// What --memory counts for the program itself (its code, libraries and heap at start:
+// about 22 MB resident here) on top of the codec's bounds.
+constexpr uint64_t kProgramBytes = uint64_t(32) << 20;
+
+// Options a streaming encode takes: a keep or lossless, no target, no scene.
+bool streamable(const EncodeArgs& a) {
+    return a.rmse == 0 && a.psnr == 0 && a.size == 0 && a.ratio == 0 && a.scene_args.empty() &&
+           !(a.max_error > 0 && !a.keep_given);
+}
 
 void add_flags(CLI::App& app, EncodeArgs& a) {
     app.add_option("INPUT", a.input,
@@ -108,6 +121,11 @@ void add_flags(CLI::App& app, EncodeArgs& a) {
                  "read the input 16 slices at a time and write the file as it goes, for volumes larger "
                  "than memory (raw, NRRD or MetaImage input; --lossless or --keep, with --max-error or not): the same "
                  "file, the input read three times when lossy");
+    app.add_option("--memory", a.memory,
+                   "cap on the encoder's memory (suffixes k, M, G, Ki, Mi, Gi): encode in memory when that "
+                   "fits, else --stream when the input and options allow, else refuse (by the encoder's upper "
+                   "bounds, plus 32 MiB for the program); the JSON reports the bound and the peak resident size")
+        ->transform(CLI::AsSizeValue(true));
 }
 
 // The checks that need no input; -1 when they pass, else the exit code.
@@ -126,8 +144,7 @@ int check_args(const EncodeArgs& a, std::vector<render::TransferFunction>& scene
         if (!tf.ok()) return report_error(tool, s, tf.status());
         scene_tfs.push_back(std::move(tf).value());
     }
-    if (a.stream && (a.rmse > 0 || a.psnr > 0 || a.size > 0 || a.ratio > 0 || !a.scene_args.empty() ||
-                     (a.max_error > 0 && !a.keep_given)))
+    if (a.stream && !streamable(a))
         return report_error(tool, "",
                             "--stream encodes at a --keep or --lossless: quality and size targets, a bound "
                             "without a keep, and scenes need the whole volume"),
@@ -203,6 +220,9 @@ nlohmann::json encode_json(const EncodeArgs& a, const io::Volume& vol, const io:
     j["bits_per_voxel"] = eval::bits_per_voxel(double(st.file_bytes), vol.dims.count());
     j["encode_seconds"] = st.seconds;
     j["read_seconds"] = read_seconds;
+    if (a.memory > 0) j["memory_limit"] = a.memory;
+    struct rusage ru {};
+    if (getrusage(RUSAGE_SELF, &ru) == 0) j["peak_rss_bytes"] = uint64_t(ru.ru_maxrss) * 1024;
     j["threads"] = a.threads;
     j["psnr_db"] = json_number(st.error.psnr_db);
     j["snr_db"] = json_number(st.error.snr_db);
@@ -280,6 +300,11 @@ int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw
     const io::Volume& shape = (*stream)->shape();
     const double read_seconds = eval::seconds_since(t_read);  // the header only
     EncodeOptions opt = encode_options(a, shape, {});
+    const uint64_t memory_bound = kProgramBytes + encode_streaming_memory_bound(shape.view(), opt);
+    if (a.memory > 0 && memory_bound > a.memory)
+        return report_error(a.tool, a.input,
+                            "needs about " + human_bytes(double(memory_bound)) + " streamed, above --memory " +
+                                human_bytes(double(a.memory)));
     ProgressBar bar("encoding", !a.quiet && !a.no_progress && stderr_is_tty());
     opt.progress = [&](double f) { bar.update(f); };
     if (a.verbose) print_verbose(a, shape, opt, "");
@@ -291,6 +316,7 @@ int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw
     if (a.json) {
         nlohmann::json j = encode_json(a, shape, nullptr, *st, opt, {}, read_seconds);
         j["stream"] = true;
+        j["memory_bound"] = memory_bound;
         std::cout << j.dump() << std::endl;
     }
     return kExitOk;
@@ -322,6 +348,26 @@ int cmd_encode(int argc, char** argv) {
         return report_error(a.tool, a.input, "--series applies to a directory of DICOM slices only"),
                kExitUsage;
     if (a.stream) return encode_streamed(a, raw, t_read);
+    if (a.memory > 0) {
+        // Streamable input tells its shape from its header: stream when memory is short.
+        auto probe = io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
+        if (probe.ok()) {
+            const VolumeView shape = (*probe)->shape().view();
+            EncodeOptions o = encode_options(a, (*probe)->shape(), scene_tfs);
+            const uint64_t in_memory = kProgramBytes + shape.bytes() + encode_memory_bound(shape, o);
+            if (in_memory > a.memory) {
+                const uint64_t streaming = kProgramBytes + encode_streaming_memory_bound(shape, o);
+                if (!streamable(a) || streaming > a.memory)
+                    return report_error(a.tool, a.input,
+                                        "needs about " + human_bytes(double(in_memory)) + " to encode in memory" +
+                                            (streamable(a) ? " and " + human_bytes(double(streaming)) + " streamed"
+                                                           : " (these options need the whole volume)") +
+                                            ", above --memory " + human_bytes(double(a.memory)));
+                probe->reset();
+                return encode_streamed(a, raw, t_read);
+            }
+        }
+    }
     io::DicomReport dicom_report;
     auto vol = dicom ? io::read_dicom_series(a.input, io::DicomOptions{a.series},
                                              io::ReadLimits{a.max_voxels}, &dicom_report)
@@ -338,6 +384,11 @@ int cmd_encode(int argc, char** argv) {
 
     EncodeOptions opt = encode_options(a, *vol, scene_tfs);
     if (a.ratio > 0 && opt.target_bytes == 0) return report_error(a.tool, a.input, "--ratio leaves no bytes");
+    const uint64_t memory_bound = kProgramBytes + vol->view().bytes() + encode_memory_bound(vol->view(), opt);
+    if (a.memory > 0 && memory_bound > a.memory)
+        return report_error(a.tool, a.input,
+                            "needs about " + human_bytes(double(memory_bound)) + " to encode, above --memory " +
+                                human_bytes(double(a.memory)) + " (and its format cannot be streamed)");
     ProgressBar bar("encoding", !a.quiet && !a.no_progress && stderr_is_tty());
     opt.progress = [&](double f) { bar.update(f); };
     if (a.verbose) print_verbose(a, *vol, opt, scene_label);
@@ -347,11 +398,13 @@ int cmd_encode(int argc, char** argv) {
     Status s = write_output(a, enc->bytes);
     if (!s.ok()) return report_error(a.tool, a.output, s);
     if (!a.quiet) print_summary(a, *vol, enc->stats, scene_label);
-    if (a.json)
-        std::cout << encode_json(a, *vol, dicom ? &dicom_report : nullptr, enc->stats, opt, scene_tfs,
-                                 read_seconds)
-                         .dump()
-                  << std::endl;
+    if (a.json) {
+        nlohmann::json j = encode_json(a, *vol, dicom ? &dicom_report : nullptr, enc->stats, opt, scene_tfs,
+                                       read_seconds);
+        j["stream"] = false;
+        j["memory_bound"] = memory_bound;
+        std::cout << j.dump() << std::endl;
+    }
     return kExitOk;
 }
 

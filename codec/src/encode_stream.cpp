@@ -168,6 +168,41 @@ private:
 
 }  // namespace
 
+namespace {
+
+// Per thread: a chunk's records (each at most a stored block's), its zstd bound and its
+// modelled form, and the model's contexts.
+uint64_t chunk_buffers(const VolumeView& shape, const EncodeOptions& opt) {
+    const uint64_t stored = 1 + uint64_t(kBlockVoxels) * voxel_size(shape.type);
+    return uint64_t(resolve_threads(opt.threads)) * (3 * opt.blocks_per_chunk * stored + (1u << 20));
+}
+
+}  // namespace
+
+uint64_t encode_memory_bound(const VolumeView& shape, const EncodeOptions& opt) {
+    const uint64_t voxels = shape.dims.count(), bytes = voxels * voxel_size(shape.type);
+    const uint64_t blocks = BlockGrid(shape.dims).count();
+    // Coefficients (lossy); records and the file, each at most the voxels plus 17 bytes a
+    // block; 64 bytes of per-block bookkeeping.
+    const uint64_t coefs = opt.lossless ? 0 : blocks * kBlockVoxels * 4;
+    return coefs + 2 * (bytes + 17 * blocks) + 64 * blocks + chunk_buffers(shape, opt);
+}
+
+uint64_t encode_streaming_memory_bound(const VolumeView& shape, const EncodeOptions& opt) {
+    const BlockGrid grid(shape.dims);
+    const uint64_t layer_blocks = uint64_t(grid.nx) * grid.ny;
+    const uint64_t w = voxel_size(shape.type);
+    const uint64_t slab = uint64_t(shape.dims.x) * shape.dims.y * kBlockEdge * w;
+    // The layer's coefficients, and the second pass's candidates (at most one a detail);
+    // its records (at most stored blocks) and bookkeeping; the low-bits histogram.
+    const uint64_t coefs = opt.lossless ? 0 : layer_blocks * kBlockVoxels * 4 * 2 + (kLowBuckets * 8);
+    const uint64_t records = layer_blocks * (1 + kBlockVoxels * w + 256);
+    const uint64_t tables = grid.count() * kIndexEntryBytes +
+                            (grid.count() / opt.blocks_per_chunk + 1) * kChunkEntryBytes;
+    const uint64_t pending = opt.blocks_per_chunk * (1 + kBlockVoxels * w + 256);
+    return slab + coefs + records + tables + pending + chunk_buffers(shape, opt);
+}
+
 Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader, FileSink& sink,
                                      const EncodeOptions& opt) {
     WVOL_RETURN_IF_ERROR(check_options(shape, opt, false));

@@ -79,6 +79,18 @@ for args in "--keep 7" "--lossless" "--keep 3 --max-error 40"; do
 done
 "$bin/wvol-encode" head.raw --dims 40 40 40 --type i16 -o str.wvol --keep 7 --stream -f -q && cmp -s k7.wvol str.wvol &&
   ok "--stream of raw input: the same file" || bad "--stream of raw input: the same file"
+# --memory: in memory when that fits, streamed when not, refused when neither fits (a
+# 256^3 head: about 175 MB in memory, 30 MB streamed, by the encoder's bounds).
+"$bin/wvol" phantom -o h256.nrrd --size 256 -q
+"$bin/wvol-encode" h256.nrrd -o h256.wvol -q --keep 7
+"$bin/wvol-encode" h256.nrrd -o mm.wvol -f -q --keep 7 --memory 400M --json > out.txt 2> err.txt &&
+  grep -q '"stream":false' out.txt && grep -q '"memory_limit":400000000' out.txt && grep -q '"peak_rss_bytes":' out.txt &&
+  cmp -s mm.wvol h256.wvol && ok "--memory 400M: in memory, the same file" || bad "--memory 400M: in memory" "$(cat out.txt err.txt)"
+"$bin/wvol-encode" h256.nrrd -o mm.wvol -f -q --keep 7 --memory 100M --json > out.txt 2> err.txt &&
+  grep -q '"stream":true' out.txt && cmp -s mm.wvol h256.wvol && ok "--memory 100M: streamed, the same file" || bad "--memory 100M: streamed" "$(cat out.txt err.txt)"
+expect_fail "--memory too small for either" 1 "h256.nrrd: needs about .* streamed, above --memory" "$bin/wvol-encode" h256.nrrd -o x.wvol --keep 7 --memory 10M
+expect_fail "--memory too small for options that need the whole volume" 1 "h256.nrrd: .*these options need the whole volume" "$bin/wvol-encode" h256.nrrd -o x.wvol --rmse 3 --memory 100M
+rm -f h256.nrrd h256.wvol mm.wvol
 expect_fail "--stream with a quality target is a usage error" 2 "need the whole volume" "$bin/wvol-encode" head.nrrd -o x.wvol --stream --rmse 3
 expect_fail "--stream with a bound alone is a usage error" 2 "need the whole volume" "$bin/wvol-encode" head.nrrd -o x.wvol --stream --max-error 3
 "$bin/wvol-decode" k7.wvol -o head.nii -f -q

@@ -181,6 +181,14 @@ public:
 Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader, FileSink& sink,
                                      const EncodeOptions& options);
 
+// Upper bounds of the memory an encode of `shape` with `options` holds besides its input,
+// for a caller choosing between the two (wvol-encode --memory): encode() holds every
+// coefficient (4 bytes a voxel), every record and the file; encode_streaming one slab, its
+// layer's coefficients and records, 16 bytes a block, 32 a chunk and each thread's chunk
+// buffers.
+uint64_t encode_memory_bound(const VolumeView& shape, const EncodeOptions& options);
+uint64_t encode_streaming_memory_bound(const VolumeView& shape, const EncodeOptions& options);
+
 // Computes ErrorStats of `decoded` against `original` (same dims and type), over the
 // voxels whose original is finite; a finite voxel decoded as NaN counts as infinite error.
 ErrorStats compare_volumes(const VolumeView& original, const VolumeView& decoded);
