@@ -2,8 +2,11 @@
 // every voxel type, depths that are not a multiple of 16, chunks spanning layers, lossless,
 // lossy at keeps from a few coefficients to all, bounded, with either entropy stage, on
 // the adversarial cases and on real CT; what it refuses; a failing reader or sink.
+#include <barrier>
 #include <cstring>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "data_files.h"
@@ -83,9 +86,163 @@ void check_modes(const VolumeView& v) {
     }
 }
 
+// Members of a group encode as threads of one process, meeting at a barrier for each
+// collective: the MPI group's logic without MPI.
+struct Bus {
+    explicit Bus(int n) : size(n), meet(n), u(n), f(n), m(n), d(n), b(n) {}
+    int size;
+    std::barrier<> meet;
+    std::vector<std::vector<uint64_t>> u;
+    std::vector<std::vector<float>> f;
+    std::vector<std::vector<uint32_t>> m;
+    std::vector<std::vector<double>> d;
+    std::vector<std::vector<uint8_t>> b;
+    std::mutex sink_mu;
+    std::vector<uint8_t> file;
+};
+
+class ThreadMember final : public EncodeGroup {
+public:
+    ThreadMember(Bus& bus, int rank) : bus_(bus), rank_(rank) {}
+    int rank() const override { return rank_; }
+    int size() const override { return bus_.size; }
+    Status sum(uint64_t* v, size_t n) override {
+        return reduce(bus_.u, v, n, [](uint64_t a, uint64_t b) { return a + b; });
+    }
+    Status max(float* v, size_t n) override {
+        return reduce(bus_.f, v, n, [](float a, float b) { return std::max(a, b); });
+    }
+    Status min(uint32_t* v, size_t n) override {
+        return reduce(bus_.m, v, n, [](uint32_t a, uint32_t b) { return std::min(a, b); });
+    }
+    Status all_gather(const double* v, size_t n, double* all) override {
+        bus_.d[rank_].assign(v, v + n);
+        bus_.meet.arrive_and_wait();
+        for (int r = 0; r < bus_.size; ++r) std::copy(bus_.d[r].begin(), bus_.d[r].end(), all + r * n);
+        bus_.meet.arrive_and_wait();
+        return Status::Ok();
+    }
+    Status exclusive_sum(uint64_t v, uint64_t& below) override {
+        bus_.u[rank_].assign(1, v);
+        bus_.meet.arrive_and_wait();
+        below = 0;
+        for (int r = 0; r < rank_; ++r) below += bus_.u[r][0];
+        bus_.meet.arrive_and_wait();
+        return Status::Ok();
+    }
+    Status gather_bytes(const std::vector<uint8_t>& mine, std::vector<uint8_t>& all) override {
+        bus_.b[rank_] = mine;
+        bus_.meet.arrive_and_wait();
+        all.clear();
+        if (rank_ == 0)
+            for (const auto& part : bus_.b) all.insert(all.end(), part.begin(), part.end());
+        bus_.meet.arrive_and_wait();
+        return Status::Ok();
+    }
+
+private:
+    template <class V, class Op>
+    Status reduce(std::vector<std::vector<V>>& slots, V* v, size_t n, Op op) {
+        slots[rank_].assign(v, v + n);
+        bus_.meet.arrive_and_wait();
+        for (size_t i = 0; i < n; ++i)
+            for (int r = 0; r < bus_.size; ++r) v[i] = r == 0 ? slots[0][i] : op(v[i], slots[r][i]);
+        bus_.meet.arrive_and_wait();
+        return Status::Ok();
+    }
+    Bus& bus_;
+    int rank_;
+};
+
+class SharedSink final : public FileSink {
+public:
+    explicit SharedSink(Bus& bus) : bus_(bus) {}
+    Status write_at(uint64_t offset, const void* data, size_t n) override {
+        std::lock_guard<std::mutex> lock(bus_.sink_mu);
+        if (bus_.file.size() < offset + n) bus_.file.resize(offset + n);
+        std::memcpy(bus_.file.data() + offset, data, n);
+        return Status::Ok();
+    }
+
+private:
+    Bus& bus_;
+};
+
+// Any slab of a volume in memory, in whatever order a member asks.
+class SliceReader final : public SlabReader {
+public:
+    explicit SliceReader(const VolumeView& v) : v_(v) {}
+    Status read(uint32_t z0, uint32_t nz, void* out) override {
+        const size_t slice = size_t(v_.dims.x) * v_.dims.y * voxel_size(v_.type);
+        std::memcpy(out, static_cast<const uint8_t*>(v_.data) + z0 * slice, nz * slice);
+        return Status::Ok();
+    }
+
+private:
+    const VolumeView& v_;
+};
+
+// The file of a group of n members, and every member's stats.
+std::vector<uint8_t> group_encode(const VolumeView& v, const EncodeOptions& o, int n,
+                                  std::vector<EncodeStats>& stats) {
+    Bus bus(n);
+    stats.assign(size_t(n), {});
+    std::vector<Status> status(static_cast<size_t>(n));
+    std::vector<std::thread> members;
+    for (int r = 0; r < n; ++r)
+        members.emplace_back([&, r] {
+            ThreadMember group(bus, r);
+            SliceReader reader(v);
+            SharedSink sink(bus);
+            EncodeOptions mo = o;
+            mo.threads = 1;
+            auto s = encode_streaming(v, reader, sink, mo, group);
+            status[size_t(r)] = s.ok() ? Status::Ok() : s.status();
+            if (s.ok()) stats[size_t(r)] = *s;
+        });
+    for (auto& t : members) t.join();
+    for (const Status& s : status) REQUIRE_MESSAGE(s.ok(), s.message());
+    return bus.file;
+}
+
+void check_group(const VolumeView& v, const EncodeOptions& o) {
+    const Encoded e = must_encode(v, o);
+    for (int n : {1, 2, 3, 4}) {
+        CAPTURE(n);
+        std::vector<EncodeStats> stats;
+        const std::vector<uint8_t> file = group_encode(v, o, n, stats);
+        REQUIRE(file.size() == e.bytes.size());
+        CHECK(file == e.bytes);
+        for (const EncodeStats& s : stats) {
+            CHECK(s.file_bytes == e.bytes.size());
+            CHECK(s.kept_details == e.stats.kept_details);
+            CHECK(s.exact_blocks == e.stats.exact_blocks);
+            CHECK(s.error.max_abs_error == e.stats.error.max_abs_error);
+            CHECK(s.error.rmse == doctest::Approx(e.stats.error.rmse).epsilon(1e-9));
+        }
+    }
+}
+
 }  // namespace
 
 TEST_SUITE("stream") {
+    TEST_CASE("a group encode gives encode()'s bytes for 1 to 4 members") {
+        for (VoxelType type : {VoxelType::kU8, VoxelType::kI16, VoxelType::kF32}) {
+            CAPTURE(int(type));
+            const test::TestVolume t = test::make_volume(type, {40, 24, 100}, 17, true);
+            check_group(t.view(), test::lossy(7));
+            check_group(t.view(), test::lossless());
+        }
+        const test::TestVolume t = test::make_volume(VoxelType::kI16, {50, 40, 45}, 3);
+        EncodeOptions o = test::lossy(5);
+        o.blocks_per_chunk = 5;  // 12 blocks a layer: members take units of 5 layers
+        check_group(t.view(), o);
+        o.max_error = 20;
+        check_group(t.view(), o);
+        check_group(t.view(), test::lossy(100));
+        check_group(t.view(), test::lossy(0.01));
+    }
+
     TEST_CASE("streaming gives encode()'s bytes for every type, mode and depth") {
         for (VoxelType type : {VoxelType::kU8, VoxelType::kI16, VoxelType::kU16, VoxelType::kF32}) {
             for (Dims d : {Dims{40, 24, 37}, Dims{17, 33, 16}, Dims{8, 8, 3}}) {

@@ -8,7 +8,9 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <new>
+#include <numeric>
 
 #include "check.h"
 #include "dispatch.h"
@@ -25,28 +27,62 @@ namespace {
 
 using namespace detail;
 
+// A group of one: every collective is the identity.
+class Solo final : public EncodeGroup {
+public:
+    int rank() const override { return 0; }
+    int size() const override { return 1; }
+    Status sum(uint64_t*, size_t) override { return Status::Ok(); }
+    Status max(float*, size_t) override { return Status::Ok(); }
+    Status min(uint32_t*, size_t) override { return Status::Ok(); }
+    Status all_gather(const double* v, size_t n, double* all) override {
+        std::copy(v, v + n, all);
+        return Status::Ok();
+    }
+    Status exclusive_sum(uint64_t, uint64_t& below) override {
+        below = 0;
+        return Status::Ok();
+    }
+    Status gather_bytes(const std::vector<uint8_t>& mine, std::vector<uint8_t>& all) override {
+        all = mine;
+        return Status::Ok();
+    }
+};
+
 template <class T>
 class Streamer {
 public:
-    Streamer(const VolumeView& shape, SlabReader& reader, FileSink& sink, const EncodeOptions& opt)
-        : shape_(shape), reader_(reader), opt_(opt), plan_(plan_file(shape, opt)),
-          writer_(plan_, opt, sink, plan_.grid.count()) {}
+    Streamer(const VolumeView& shape, SlabReader& reader, FileSink& sink, const EncodeOptions& opt,
+             EncodeGroup& group)
+        : shape_(shape), reader_(reader), sink_(sink), opt_(opt), group_(group), plan_(plan_file(shape, opt)) {
+        // Members take whole units of layers that start on a chunk's first block.
+        const uint64_t layer_blocks = uint64_t(plan_.grid.nx) * plan_.grid.ny, bpc = opt.blocks_per_chunk;
+        const uint64_t unit = bpc / std::gcd(layer_blocks, bpc), layers = plan_.grid.nz;
+        const uint64_t units = (layers + unit - 1) / unit, n = uint64_t(group.size()), r = uint64_t(group.rank());
+        l0_ = uint32_t(std::min(layers, units * r / n * unit));
+        l1_ = uint32_t(std::min(layers, units * (r + 1) / n * unit));
+        const uint64_t here = (l1_ - l0_) * layer_blocks;
+        if (group.size() == 1)
+            writer_ = std::make_unique<FileWriter>(plan_, opt, sink, plan_.grid.count());
+        else
+            writer_ = std::make_unique<FileWriter>(plan_, opt, part_, plan_.grid.count(), here, 0);
+    }
 
     Result<EncodeStats> run() {
         const auto t0 = std::chrono::steady_clock::now();
         stats_.detail_slots = plan_.grid.count() * kDetailsPerBlock;
         WVOL_RETURN_IF_ERROR(opt_.lossless ? lossless() : lossy());
+        if (opt_.lossless) WVOL_RETURN_IF_ERROR(merge_input());
         input_.into(stats_.error);
+        WVOL_RETURN_IF_ERROR(merge_tally());
         tally_.finish(uint64_t(input_.count), shape_.bytes(), stats_);
-        WVOL_RETURN_IF_ERROR(writer_.finish(plan_, shape_, stats_));
+        WVOL_RETURN_IF_ERROR(group_.size() == 1 ? writer_->finish(plan_, shape_, stats_) : finish_part());
         stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (opt_.progress) opt_.progress(1.0);
         return stats_;
     }
 
 private:
-    uint32_t layers() const { return plan_.grid.nz; }
-
     // Layer l's slab into buf_, and its grid (a volume of dims.x x dims.y x its slices).
     Status read_layer(uint32_t l, BlockGrid& lg) {
         const uint32_t z0 = l * kBlockEdge, nz = std::min(kBlockEdge, shape_.dims.z - z0);
@@ -60,17 +96,88 @@ private:
     }
 
     void progress(int pass, int passes, uint32_t l) const {
-        if (opt_.progress) opt_.progress(0.98 * (pass + double(l + 1) / layers()) / passes);
+        if (opt_.progress && l1_ > l0_) opt_.progress(0.98 * (pass + double(l + 1 - l0_) / (l1_ - l0_)) / passes);
     }
 
     // The layer's blocks to the file, and their statistics.
     Status emit(const std::vector<BlockOut>& out) {
         for (const BlockOut& b : out) tally_.add(b);
-        return writer_.add(out.data(), out.size());
+        return writer_->add(out.data(), out.size());
+    }
+
+    // The members' input statistics, merged in rank order.
+    Status merge_input() {
+        if (group_.size() == 1) return Status::Ok();
+        const double mine[5] = {input_.count, input_.mean, input_.m2, input_.mn, input_.mx};
+        std::vector<double> all(5 * size_t(group_.size()));
+        WVOL_RETURN_IF_ERROR(group_.all_gather(mine, 5, all.data()));
+        RunningStats merged;
+        for (size_t r = 0; r < size_t(group_.size()); ++r) {
+            const double* p = all.data() + 5 * r;
+            if (p[0] > 0) merged.merge(p[0], p[1], p[2], p[3], p[4]);
+        }
+        input_ = merged;
+        return Status::Ok();
+    }
+
+    Status merge_tally() {
+        if (group_.size() == 1) return Status::Ok();
+        const BlockTally& t = tally_;
+        const double mine[8] = {t.sum_sq, t.max_err, double(t.exact), double(t.stored), double(t.hidden),
+                                double(t.dropped), double(t.limited_cells), double(t.limited_blocks)};
+        std::vector<double> all(8 * size_t(group_.size()));
+        WVOL_RETURN_IF_ERROR(group_.all_gather(mine, 8, all.data()));
+        BlockTally sum;
+        for (size_t r = 0; r < size_t(group_.size()); ++r) {
+            const double* p = all.data() + 8 * r;
+            sum.sum_sq += p[0];
+            sum.max_err = std::max(sum.max_err, p[1]);
+            sum.exact += uint64_t(p[2]), sum.stored += uint64_t(p[3]), sum.hidden += uint64_t(p[4]);
+            sum.dropped += uint64_t(p[5]), sum.limited_cells += uint64_t(p[6]), sum.limited_blocks += uint64_t(p[7]);
+        }
+        tally_ = sum;
+        return Status::Ok();
+    }
+
+    // A member's chunks to their place in the file, then rank 0 writes the tables of all.
+    Status finish_part() {
+        WVOL_RETURN_IF_ERROR(writer_->flush());
+        const uint64_t data_start =
+            table_end_offset(plan_, plan_.grid.count(), (plan_.grid.count() + opt_.blocks_per_chunk - 1) /
+                                                            opt_.blocks_per_chunk) +
+            kChecksumBytes;
+        uint64_t below = 0;
+        WVOL_RETURN_IF_ERROR(group_.exclusive_sum(part_.bytes.size(), below));
+        if (!part_.bytes.empty())
+            WVOL_RETURN_IF_ERROR(sink_.write_at(data_start + below, part_.bytes.data(), part_.bytes.size()));
+        writer_->shift_chunks(data_start + below);
+        const FileTotals& t = writer_->totals();
+        const double mine[5] = {double(t.any_exact), double(t.any_model), double(t.kept), double(t.payload_bytes),
+                                double(part_.bytes.size())};
+        std::vector<double> all(5 * size_t(group_.size()));
+        WVOL_RETURN_IF_ERROR(group_.all_gather(mine, 5, all.data()));
+        FileTotals totals;
+        uint64_t data_bytes = 0;
+        for (size_t r = 0; r < size_t(group_.size()); ++r) {
+            const double* p = all.data() + 5 * r;
+            FileTotals o;
+            o.any_exact = p[0] != 0, o.any_model = p[1] != 0, o.kept = uint64_t(p[2]), o.payload_bytes = uint64_t(p[3]);
+            totals.merge(o);
+            data_bytes += uint64_t(p[4]);
+        }
+        totals.chunks = uint32_t((plan_.grid.count() + opt_.blocks_per_chunk - 1) / opt_.blocks_per_chunk);
+        totals.file_bytes = data_start + data_bytes;
+        stats_.kept_details = totals.kept;
+        stats_.file_bytes = totals.file_bytes;
+        std::vector<uint8_t> index, chunks;
+        WVOL_RETURN_IF_ERROR(group_.gather_bytes(writer_->index(), index));
+        WVOL_RETURN_IF_ERROR(group_.gather_bytes(writer_->chunk_table(), chunks));
+        if (group_.rank() != 0) return Status::Ok();
+        return write_head(plan_, shape_, opt_, sink_, totals, index, chunks);
     }
 
     Status lossless() {
-        for (uint32_t l = 0; l < layers(); ++l) {
+        for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(read_layer(l, lg));
             add_original_stats(buf_.data(), buf_.size(), opt_.threads, input_);
@@ -87,7 +194,7 @@ private:
     // Pass 1: the input's statistics, the steps' inputs and the threshold's first digit.
     Status first_pass(std::vector<uint64_t>& first_digit, StepInputs& steps) {
         first_digit.assign(kBuckets, 0);
-        for (uint32_t l = 0; l < layers(); ++l) {
+        for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(read_layer(l, lg));
             add_original_stats(buf_.data(), buf_.size(), opt_.threads, input_);
@@ -96,14 +203,17 @@ private:
             steps.add(t, lg.count());
             progress(0, 3, l);
         }
-        return Status::Ok();
+        WVOL_RETURN_IF_ERROR(group_.sum(first_digit.data(), kBuckets));
+        WVOL_RETURN_IF_ERROR(group_.max(steps.gmax, 3));
+        WVOL_RETURN_IF_ERROR(group_.min(&steps.smallest_bits, 1));
+        return merge_input();
     }
 
-    // Pass 2: the other 20 bits of the magnitudes whose first digit is start.first.
+    // Pass 2: the other 20 bits of this member's magnitudes whose first digit is start.first.
     Status second_pass(const ThresholdStart& start, std::vector<uint64_t>& low) {
         low.assign(kLowBuckets, 0);
         const int workers = resolve_threads(opt_.threads);
-        for (uint32_t l = 0; l < layers(); ++l) {
+        for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(read_layer(l, lg));
             const Transformed t = transform_blocks(buf_.data(), lg, {}, false, opt_.threads);
@@ -128,8 +238,17 @@ private:
         const double want = std::clamp(opt_.keep_percent, 0.0, 100.0) / 100.0 * double(stats_.detail_slots);
         const uint64_t n_keep = uint64_t(std::llround(want));
         const ThresholdStart start = threshold_from_first_digit(first_digit.data(), n_keep);
-        if (!start.final) WVOL_RETURN_IF_ERROR(second_pass(start, low));
-        const Threshold th = threshold_from_low_bits(start, low.data(), n_keep);
+        uint64_t ties_before = 0;  // ties at the threshold in the members ranked below
+        Threshold th = start.t;
+        if (!start.final) {
+            WVOL_RETURN_IF_ERROR(second_pass(start, low));
+            std::vector<uint64_t> mine = low;
+            WVOL_RETURN_IF_ERROR(group_.sum(low.data(), kLowBuckets));
+            th = threshold_from_low_bits(start, low.data(), n_keep);
+            // Every magnitude equal to the threshold shares its first digit: this member's
+            // ties are its own histogram's count there.
+            WVOL_RETURN_IF_ERROR(group_.exclusive_sum(mine[th.bits & (kLowBuckets - 1)], ties_before));
+        }
         choose_steps(steps, th, std::is_same_v<T, float>, opt_.step_ratio, plan_, stats_);
         ErrorStats range;
         input_.into(range);
@@ -137,8 +256,7 @@ private:
         stats_.keep_percent = opt_.keep_percent;
 
         // Pass 3: each layer coded, its ties at the threshold after those of the layers before.
-        uint64_t ties_before = 0;
-        for (uint32_t l = 0; l < layers(); ++l) {
+        for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(read_layer(l, lg));
             Transformed t = transform_blocks(buf_.data(), lg, {}, false, opt_.threads);
@@ -157,9 +275,13 @@ private:
 
     const VolumeView& shape_;
     SlabReader& reader_;
+    FileSink& sink_;
     const EncodeOptions& opt_;
+    EncodeGroup& group_;
     Plan plan_;
-    FileWriter writer_;
+    uint32_t l0_ = 0, l1_ = 0;  // this member's layers
+    MemorySink part_;           // a member's chunks, until their place in the file is known
+    std::unique_ptr<FileWriter> writer_;
     std::vector<T> buf_;
     RunningStats input_;
     BlockTally tally_;
@@ -204,7 +326,7 @@ uint64_t encode_streaming_memory_bound(const VolumeView& shape, const EncodeOpti
 }
 
 Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader, FileSink& sink,
-                                     const EncodeOptions& opt) {
+                                     const EncodeOptions& opt, EncodeGroup& group) {
     WVOL_RETURN_IF_ERROR(check_options(shape, opt, false));
     WVOL_ERROR_IF(opt.target_rmse > 0 || opt.target_psnr_db > 0 || opt.target_bytes > 0, ErrorCode::kUnsupported,
                   "a quality or size target needs the whole volume: encode it in memory");
@@ -216,11 +338,17 @@ Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader
     WVOL_ERROR_IF(nchunks > UINT32_MAX, ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
     try {
         return by_type(shape.type, [&](auto tag) -> Result<EncodeStats> {
-            return Streamer<decltype(tag)>(shape, reader, sink, opt).run();
+            return Streamer<decltype(tag)>(shape, reader, sink, opt, group).run();
         });
     } catch (const std::bad_alloc&) {
         return Status(ErrorCode::kOutOfMemory, "out of memory while encoding a slab");
     }
+}
+
+Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader, FileSink& sink,
+                                     const EncodeOptions& opt) {
+    Solo solo;
+    return encode_streaming(shape, reader, sink, opt, solo);
 }
 
 }  // namespace wvol

@@ -14,6 +14,8 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
+#include <new>
 #include <vector>
 
 #include "layout.h"
@@ -90,6 +92,9 @@ inline bool chunk_sampled(uint64_t ci, uint64_t nchunks, uint32_t every) {
 Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
                                      const std::vector<BlockOut>& blocks, uint32_t sample_every = 1);
 
+// Where a file's tables end (its index checksum follows, then the chunks).
+uint64_t table_end_offset(const Plan& plan, uint64_t nblocks, uint64_t nchunks);
+
 // What the header says of the blocks and chunks.
 struct FileTotals {
     bool any_exact = false;  // major 2 then, else 1
@@ -97,6 +102,23 @@ struct FileTotals {
     uint64_t kept = 0;
     uint32_t chunks = 0;
     uint64_t payload_bytes = 0, file_bytes = 0;
+    // Another part's blocks and chunks (a member of a group encode).
+    void merge(const FileTotals& o);
+};
+
+// A file in memory: chunks land past the tables, the tables last at offset 0.
+class MemorySink final : public FileSink {
+public:
+    Status write_at(uint64_t offset, const void* data, size_t n) override {
+        try {
+            if (bytes.size() < offset + n) bytes.resize(offset + n);
+        } catch (const std::bad_alloc&) {
+            return Status(ErrorCode::kOutOfMemory, "cannot allocate the output file");
+        }
+        std::memcpy(bytes.data() + offset, data, n);
+        return Status::Ok();
+    }
+    std::vector<uint8_t> bytes;
 };
 
 // The file written as its blocks arrive, in block order, all at once (write_file) or a
@@ -107,23 +129,42 @@ struct FileTotals {
 class FileWriter {
 public:
     FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks);
+    // A part of the file (a member of a group encode): blocks_here of the nblocks, a whole
+    // number of chunks, whose bytes go to `sink` from data_offset on.
+    FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks, uint64_t blocks_here,
+               uint64_t data_offset);
     // The next n blocks (only those of an incomplete chunk are copied).
     Status add(const BlockOut* blocks, uint64_t n);
+    // The last chunk written; all blocks_here must have been added.
+    Status flush();
     // `plan` with its steps, `vol` for the geometry; stats.kept_details and file_bytes set.
     Status finish(const Plan& plan, const VolumeView& vol, EncodeStats& stats);
+
+    // A part's tables, and its chunks' offsets moved by `by` (to where its bytes land).
+    const std::vector<uint8_t>& index() const { return index_; }
+    const std::vector<uint8_t>& chunk_table() const { return chunk_table_; }
+    const FileTotals& totals() const { return totals_; }
+    uint64_t end_offset() const { return at_; }
+    void shift_chunks(uint64_t by);
 
 private:
     Status write_chunks(const BlockOut* blocks, uint64_t n);
 
     const EncodeOptions& opt_;
     FileSink& sink_;
-    uint64_t nblocks_, nchunks_;
+    uint64_t blocks_here_, nchunks_;
     uint32_t header_bytes_;
     std::vector<uint8_t> index_, chunk_table_;
     std::vector<BlockOut> pending_;
     uint64_t next_block_ = 0, next_chunk_ = 0, at_ = 0;
     FileTotals totals_;
 };
+
+// The header, the block index, the chunk table (all of the file's) and the index checksum,
+// at offset 0 of `sink`.
+Status write_head(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt, FileSink& sink,
+                  const FileTotals& totals, const std::vector<uint8_t>& index,
+                  const std::vector<uint8_t>& chunk_table);
 
 // The file of `blocks`: chunks compressed, then header (with `vol`'s geometry and the
 // options' scene), block index, chunk table and index checksum.

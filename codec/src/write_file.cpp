@@ -89,9 +89,6 @@ Status compress_chunks(const BlockOut* blocks, uint64_t nblocks, const EncodeOpt
     return Status::Ok();
 }
 
-uint64_t table_end_offset(const Plan& plan, uint64_t nblocks, uint64_t nchunks) {
-    return plan.header_bytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
-}
 
 // The header at h, all but the index checksum: fields, geometry (minor 1) and scene (minor 2).
 void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt, const FileTotals& totals,
@@ -133,6 +130,10 @@ void write_header(const Plan& plan, const VolumeView& vol, const EncodeOptions& 
 
 }  // namespace
 
+uint64_t table_end_offset(const Plan& plan, uint64_t nblocks, uint64_t nchunks) {
+    return plan.header_bytes + nblocks * kIndexEntryBytes + nchunks * kChunkEntryBytes;
+}
+
 Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
                                      const std::vector<BlockOut>& blocks, uint32_t sample_every) {
     const uint64_t nchunks = (blocks.size() + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
@@ -157,12 +158,51 @@ Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
 }
 
 FileWriter::FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks)
-    : opt_(opt), sink_(sink), nblocks_(nblocks),
+    : FileWriter(plan, opt, sink, nblocks, nblocks, table_end_offset(plan, nblocks, (nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk) + kChecksumBytes) {}
+
+FileWriter::FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks,
+                       uint64_t blocks_here, uint64_t data_offset)
+    : opt_(opt), sink_(sink), blocks_here_(blocks_here),
       nchunks_((nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk),
-      header_bytes_(plan.header_bytes) {
-    index_.assign(nblocks * kIndexEntryBytes, 0);
-    chunk_table_.assign(nchunks_ * kChunkEntryBytes, 0);
-    at_ = table_end_offset(plan, nblocks, nchunks_) + kChecksumBytes;
+      header_bytes_(plan.header_bytes), at_(data_offset) {
+    index_.assign(blocks_here * kIndexEntryBytes, 0);
+    chunk_table_.assign((blocks_here + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk * kChunkEntryBytes, 0);
+}
+
+Status FileWriter::flush() {
+    if (!pending_.empty()) WVOL_RETURN_IF_ERROR(write_chunks(pending_.data(), pending_.size()));
+    pending_.clear();
+    if (next_block_ != blocks_here_)
+        return Status(ErrorCode::kInvalidArgument,
+                      message("the writer was given ", next_block_, " of ", blocks_here_, " blocks"));
+    return Status::Ok();
+}
+
+void FileWriter::shift_chunks(uint64_t by) {
+    for (uint64_t c = 0; c < next_chunk_; ++c) {
+        uint8_t* e = chunk_table_.data() + c * kChunkEntryBytes;
+        put_u64(e, get_u64(e) + by);
+    }
+}
+
+void FileTotals::merge(const FileTotals& o) {
+    any_exact |= o.any_exact;
+    any_model |= o.any_model;
+    kept += o.kept;
+    payload_bytes += o.payload_bytes;
+}
+
+Status write_head(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt, FileSink& sink,
+                  const FileTotals& totals, const std::vector<uint8_t>& index,
+                  const std::vector<uint8_t>& chunk_table) {
+    const uint64_t nblocks = index.size() / kIndexEntryBytes, nchunks = chunk_table.size() / kChunkEntryBytes;
+    const uint64_t table_end = table_end_offset(plan, nblocks, nchunks);
+    std::vector<uint8_t> head(table_end + kChecksumBytes, 0);
+    write_header(plan, vol, opt, totals, head.data());
+    std::memcpy(head.data() + plan.header_bytes, index.data(), index.size());
+    std::memcpy(head.data() + plan.header_bytes + index.size(), chunk_table.data(), chunk_table.size());
+    put_u64(head.data() + table_end, XXH64(head.data(), table_end, 0));
+    return sink.write_at(0, head.data(), head.size());
 }
 
 Status FileWriter::write_chunks(const BlockOut* blocks, uint64_t n) {
@@ -212,55 +252,24 @@ Status FileWriter::add(const BlockOut* blocks, uint64_t n) {
 }
 
 Status FileWriter::finish(const Plan& plan, const VolumeView& vol, EncodeStats& stats) {
-    if (!pending_.empty()) WVOL_RETURN_IF_ERROR(write_chunks(pending_.data(), pending_.size()));
-    pending_.clear();
-    if (next_block_ != nblocks_) return Status(ErrorCode::kInvalidArgument, message("the writer was given ", next_block_, " of ", nblocks_, " blocks"));
+    WVOL_RETURN_IF_ERROR(flush());
     totals_.chunks = uint32_t(nchunks_);
     totals_.file_bytes = at_;
     stats.kept_details = totals_.kept;
     stats.file_bytes = at_;
-    const uint64_t table_end = table_end_offset(plan, nblocks_, nchunks_);
-    std::vector<uint8_t> head(table_end + kChecksumBytes, 0);
-    write_header(plan, vol, opt_, totals_, head.data());
-    std::memcpy(head.data() + header_bytes_, index_.data(), index_.size());
-    std::memcpy(head.data() + header_bytes_ + index_.size(), chunk_table_.data(), chunk_table_.size());
-    put_u64(head.data() + table_end, XXH64(head.data(), table_end, 0));
-    return sink_.write_at(0, head.data(), head.size());
+    return write_head(plan, vol, opt_, sink_, totals_, index_, chunk_table_);
 }
-
-namespace {
-
-// The file in memory: chunks land past the tables, the tables last at offset 0.
-class VectorSink final : public FileSink {
-public:
-    explicit VectorSink(std::vector<uint8_t>& out) : out_(out) {}
-    Status write_at(uint64_t offset, const void* data, size_t n) override {
-        try {
-            if (out_.size() < offset + n) out_.resize(offset + n);
-        } catch (const std::bad_alloc&) {
-            return Status(ErrorCode::kOutOfMemory, "cannot allocate the output file");
-        }
-        std::memcpy(out_.data() + offset, data, n);
-        return Status::Ok();
-    }
-
-private:
-    std::vector<uint8_t>& out_;
-};
-
-}  // namespace
 
 Result<std::vector<uint8_t>> write_file(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt,
                                         const std::vector<BlockOut>& blocks, EncodeStats& stats) {
     const uint64_t nchunks = (blocks.size() + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
     if (nchunks > std::numeric_limits<uint32_t>::max())
         return Status(ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
-    std::vector<uint8_t> out;
-    VectorSink sink(out);
+    MemorySink sink;
     FileWriter w(plan, opt, sink, blocks.size());
     WVOL_RETURN_IF_ERROR(w.add(blocks.data(), blocks.size()));
     WVOL_RETURN_IF_ERROR(w.finish(plan, vol, stats));
-    return out;
+    return std::move(sink.bytes);
 }
 
 }  // namespace wvol::detail

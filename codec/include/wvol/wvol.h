@@ -181,6 +181,34 @@ public:
 Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader, FileSink& sink,
                                      const EncodeOptions& options);
 
+// The collective steps of a streaming encode spread over a group of processes (the tools
+// implement them over MPI; the codec knows no MPI). Every member calls each in the same
+// order; a failed one fails the encode on every member.
+class EncodeGroup {
+public:
+    virtual ~EncodeGroup() = default;
+    virtual int rank() const = 0;
+    virtual int size() const = 0;
+    // Element-wise over the members, the result on every member.
+    virtual Status sum(uint64_t* values, size_t n) = 0;
+    virtual Status max(float* values, size_t n) = 0;
+    virtual Status min(uint32_t* values, size_t n) = 0;
+    // Every member's n values in rank order (size() * n), on every member.
+    virtual Status all_gather(const double* values, size_t n, double* all) = 0;
+    // The sum of `value` over the members ranked below this one.
+    virtual Status exclusive_sum(uint64_t value, uint64_t& below) = 0;
+    // Every member's bytes, concatenated in rank order, on rank 0 (empty elsewhere).
+    virtual Status gather_bytes(const std::vector<uint8_t>& mine, std::vector<uint8_t>& all) = 0;
+};
+
+// encode_streaming spread over `group`: each member reads its share of the layers of
+// blocks through its own reader, so that each writes whole chunks, and writes their bytes
+// to its sink at their place in the file; rank 0 writes the header and tables last. The
+// sinks write into one file (each member's bytes once). The file is encode()'s, byte for
+// byte, for any group size; every member returns the same stats.
+Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader, FileSink& sink,
+                                     const EncodeOptions& options, EncodeGroup& group);
+
 // Upper bounds of the memory an encode of `shape` with `options` holds besides its input,
 // for a caller choosing between the two (wvol-encode --memory): encode() holds every
 // coefficient (4 bytes a voxel), every record and the file; encode_streaming one slab, its
