@@ -1,6 +1,8 @@
 // `wvol encode IN -o OUT.wvol` (also `wvol-encode`): any volume file, a DICOM series or raw
 // voxels into a .wvol, lossy or lossless, optionally for a scene.
+#include <fcntl.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <cctype>
 #include <cstdio>
@@ -12,6 +14,7 @@
 #include "encode_streaming.h"
 #include "progress.h"
 #include "wvol/eval/quality.h"
+#include "wvol/distributed.h"
 #include "wvol/eval/timing.h"
 #include "wvol/scene.h"
 #include "wvol/volume_io.h"
@@ -294,7 +297,30 @@ EncodeOptions encode_options(const EncodeArgs& a, const io::Volume& vol,
 }
 
 // --stream: the input read slab by slab, the file written as it goes (encode_streaming.h).
-int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw, eval::Clock::time_point t_read) {
+// Under MPI, ranks other than 0 keep stderr quiet while every rank checks the same
+// arguments; speak() gives it back for the encode, whose failures are each rank's own.
+class RankVoice {
+public:
+    explicit RankVoice(const render::Distributed& dist) {
+        if (!dist.active() || dist.rank() == 0) return;
+        saved_ = ::dup(STDERR_FILENO);
+        const int null = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
+        if (null >= 0) ::dup2(null, STDERR_FILENO), ::close(null);
+    }
+    ~RankVoice() { speak(); }
+    void speak() {
+        if (saved_ < 0) return;
+        ::dup2(saved_, STDERR_FILENO);
+        ::close(saved_);
+        saved_ = -1;
+    }
+
+private:
+    int saved_ = -1;
+};
+
+int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw, eval::Clock::time_point t_read,
+                    render::Distributed& dist, RankVoice& voice) {
     auto stream = io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
     if (!stream.ok()) return report_error(a.tool, a.input, stream.status());
     const io::Volume& shape = (*stream)->shape();
@@ -309,7 +335,8 @@ int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw
     opt.progress = [&](double f) { bar.update(f); };
     if (a.verbose) print_verbose(a, shape, opt, "");
     bool output_failed = false;
-    auto st = encode_streaming_to(**stream, a.output, a.force, opt, output_failed);
+    voice.speak();
+    auto st = encode_streaming_to(**stream, a.output, a.force, opt, output_failed, dist, a.tool, a.input);
     bar.finish();
     if (!st.ok()) return report_error(a.tool, output_failed ? a.output : a.input, st.status());
     if (!a.quiet) print_summary(a, shape, *st, "");
@@ -333,6 +360,14 @@ int cmd_encode(int argc, char** argv) {
     add_flags(app, a);
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
     a.keep_given = app.count("--keep") > 0;
+    // Under mpirun the ranks share one streaming encode; they check the same arguments, so
+    // only rank 0 speaks until the encode (where a rank's own failure is its to report).
+    render::Distributed dist;
+    RankVoice voice(dist);
+    if (dist.active()) {
+        a.stream = true;
+        if (dist.rank() != 0) a.quiet = true, a.json = false, a.no_progress = true;
+    }
     std::vector<render::TransferFunction> scene_tfs;
     std::optional<io::RawLayout> raw;
     if (int rc = check_args(a, scene_tfs, raw); rc >= 0) return rc;
@@ -347,7 +382,7 @@ int cmd_encode(int argc, char** argv) {
     if (!a.series.empty() && !dicom)
         return report_error(a.tool, a.input, "--series applies to a directory of DICOM slices only"),
                kExitUsage;
-    if (a.stream) return encode_streamed(a, raw, t_read);
+    if (a.stream) return encode_streamed(a, raw, t_read, dist, voice);
     if (a.memory > 0) {
         // Streamable input tells its shape from its header: stream when memory is short.
         auto probe = io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
@@ -364,7 +399,7 @@ int cmd_encode(int argc, char** argv) {
                                                            : " (these options need the whole volume)") +
                                             ", above --memory " + human_bytes(double(a.memory)));
                 probe->reset();
-                return encode_streamed(a, raw, t_read);
+                return encode_streamed(a, raw, t_read, dist, voice);
             }
         }
     }

@@ -47,7 +47,7 @@ target_compile_options(wvol_render PRIVATE ${WVOL_WARNINGS})
 # The MPI tile pool (wvol/distributed.h), for the tools: apart, so that wvol_render needs
 # no MPI; without WVOL_WITH_MPI it is the one-rank stand-in.
 if(WVOL_BUILD_TOOLS)
-  add_library(wvol_render_mpi src/distributed.cpp)
+  add_library(wvol_render_mpi src/distributed.cpp src/distributed_encode.cpp)
   target_link_libraries(wvol_render_mpi PUBLIC wvol_render PRIVATE wvol_formats)
   target_compile_options(wvol_render_mpi PRIVATE ${WVOL_WARNINGS})
   if(WVOL_WITH_MPI)

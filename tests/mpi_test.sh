@@ -99,5 +99,35 @@ if [[ $rc -eq 1 && $(grep -c "already exists" "$work/err") -eq 1 && ! -s "$work/
   pass "existing output without -f: refused once"
 else fail "existing output: rc $rc"; cat "$work/err"; fi
 
+# Encoding over ranks: the one-process file, byte for byte, on 1, 2 and 4 ranks (lossy,
+# lossless, bounded; gzip NRRD input; 37 slices, so the last rank's share is short).
+"$wvol" phantom -o "$work/deep.nrrd" --size 40x48x37 -q
+{ printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 64 64 64\nendian: little\nencoding: gzip\ndata file: head.raw.gz\n'; } > "$work/headgz.nhdr"
+gzip -c "$work/head.raw" > "$work/head.raw.gz"
+for in in head.nhdr headgz.nhdr deep.nrrd; do
+  for mode in "--keep 7" "--lossless" "--keep 3 --max-error 30"; do
+    "$wvol" encode "$work/$in" -o "$work/one.wvol" -f -q $mode || fail "one-process encode $in $mode"
+    for n in 1 2 4; do
+      if run_mpi "$n" "$wvol" encode "$work/$in" -o "$work/ranks.wvol" -f -q -T 1 $mode 2>"$work/err" &&
+         cmp -s "$work/one.wvol" "$work/ranks.wvol"; then
+        pass "encode $in $mode on $n ranks: the one-process file"
+      else
+        fail "encode $in $mode on $n ranks"; cat "$work/err"
+      fi
+    done
+  done
+done
+run_mpi 2 "$wvol" encode "$work/head.nhdr" -o "$work/x.wvol" --rmse 3 >/dev/null 2>"$work/err"; rc=$?
+if [[ $rc -eq 2 && $(grep -c "need the whole volume" "$work/err") -eq 1 ]]; then pass "encode over ranks refuses a target, once"
+else fail "encode over ranks with a target: rc $rc"; cat "$work/err"; fi
+# A slab one rank cannot read: the job ends with that rank's message, no output, no temporary.
+head -c $(( $(stat -c %s "$work/head.raw.gz") / 2 )) "$work/head.raw.gz" > "$work/cut.raw.gz"
+sed 's/head.raw.gz/cut.raw.gz/' "$work/headgz.nhdr" > "$work/cut.nhdr"
+run_mpi 2 "$wvol" encode "$work/cut.nhdr" -o "$work/cut.wvol" --keep 7 >/dev/null 2>"$work/err"; rc=$?
+if [[ $rc -ne 0 && $rc -ne 124 && ! -e "$work/cut.wvol" ]] && grep -q "cut.nhdr: .*gzip" "$work/err" &&
+   ! ls -a "$work" | grep -q '\.tmp\.'; then
+  pass "a cut input ends the encode on every rank (rc $rc), no output"
+else fail "cut input over ranks: rc $rc"; cat "$work/err"; ls -a "$work"; fi
+
 echo "$fails failed"
 [[ $fails -eq 0 ]]

@@ -94,8 +94,17 @@ TEST_SUITE("stream") {
         put(dir.file("ok.nrrd"), header("short", "8 8 40", "raw", "little") + "\n" + data);
         auto ok = VolumeStream::open(dir.file("ok.nrrd"), std::nullopt);
         REQUIRE(ok.ok());
-        CHECK((*ok)->read(16, 4, buf.data()).code() == ErrorCode::kInvalidArgument);  // not from 0
         CHECK((*ok)->read(0, 41, buf.data()).code() == ErrorCode::kInvalidArgument);
+        // Out of order: any slab, raw or inflated again (or on) to it.
+        put(dir.file("gz.nrrd"), header("short", "8 8 40", "gzip", "little") + "\n" + compress(data));
+        auto gzok = VolumeStream::open(dir.file("gz.nrrd"), std::nullopt);
+        REQUIRE(gzok.ok());
+        for (VolumeStream* vs : {ok->get(), gzok->get()})
+            for (uint32_t z : {20u, 5u, 30u, 31u, 0u}) {
+                CAPTURE(z);
+                REQUIRE(vs->read(z, 3, buf.data()).ok());
+                CHECK(std::memcmp(buf.data(), data.data() + z * 128, 3 * 128) == 0);
+            }
         put(dir.file("x.nii"), std::string(400, '\0'));
         auto nii = VolumeStream::open(dir.file("x.nii"), std::nullopt);
         CHECK(nii.status().code() == ErrorCode::kUnsupported);

@@ -19,14 +19,22 @@ struct VolumeStream::Impl {
 
     uint64_t slice_bytes() const { return uint64_t(shape.dims.x) * shape.dims.y * voxel_size(shape.type); }
 
-    // Compressed: inflates on from the last read, or from the start for a read at slice 0.
+    // Compressed: inflates on from the last read; a read before it starts from the top
+    // again, one past it skips what lies between.
     Status inflate(uint32_t z0, uint8_t* out, uint64_t n) {
-        if (z0 == 0) {
+        if (!gzip || z0 < next_z) {
             gzip = std::make_unique<detail::Inflater>(*src.voxels.file, src.offset, src.inflate);
             WVOL_RETURN_IF_ERROR(gzip->start());
             auto skipped = gzip->skip(src.skip);
             if (!skipped.ok()) return skipped.status();
             if (*skipped < src.skip) return short_data(0);
+            next_z = 0;
+        }
+        if (z0 > next_z) {
+            const uint64_t gap = uint64_t(z0 - next_z) * slice_bytes();
+            auto skipped = gzip->skip(gap);
+            if (!skipped.ok()) return skipped.status();
+            if (*skipped < gap) return short_data(next_z * slice_bytes() + *skipped);
         }
         auto got = gzip->read(out, n);
         if (!got.ok()) return got.status();
@@ -85,8 +93,8 @@ Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path
 Status VolumeStream::read(uint32_t z0, uint32_t nz, void* out) {
     Impl& m = *impl_;
     const Dims d = m.shape.dims;
-    if (nz == 0 || z0 > d.z || nz > d.z - z0 || (z0 != 0 && z0 != m.next_z))
-        return Status(ErrorCode::kInvalidArgument, "slices must be read in order, from 0");
+    if (nz == 0 || z0 > d.z || nz > d.z - z0)
+        return Status(ErrorCode::kInvalidArgument, "slices past the volume's end");
     const uint64_t n = uint64_t(nz) * m.slice_bytes();
     auto* bytes = static_cast<uint8_t*>(out);
     if (m.src.compressed) {

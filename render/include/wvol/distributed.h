@@ -1,6 +1,7 @@
 // wvol render: distributed rendering over MPI (the paper's scheme). The compressed volume
 // is replicated on every rank, ranks take tiles from one dynamic pool (a TilePool for
-// VolumeRenderer::render), and finished tiles go to rank 0.
+// VolumeRenderer::render), and finished tiles go to rank 0. The same session serves the
+// tools' encode over ranks (encode_group).
 //
 // Library wvol_render_mpi, apart from wvol_render so that the renderer needs no MPI. Built
 // without WVOL_WITH_MPI, or in a process not started by mpirun/mpiexec, it is a one-rank
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "wvol/render.h"
+#include "wvol/wvol.h"
 
 namespace wvol::render {
 
@@ -52,6 +54,14 @@ public:
     std::vector<double> gather(double value);
     int sum(int value);
     void barrier();
+
+    // The tools' other uses of the ranks (distributed_encode.cpp): the collectives of a
+    // streaming encode over all ranks (wvol.h, EncodeGroup); rank 0's string on every
+    // rank; and a failure the other ranks cannot learn of in time (they wait in a
+    // collective): `message` printed by this rank, then the whole job ended with exit 1.
+    std::unique_ptr<EncodeGroup> encode_group();
+    std::string broadcast(const std::string& from_rank0);
+    [[noreturn]] void abort(const std::string& message);
 
 private:
     int rank_ = 0, size_ = 1;

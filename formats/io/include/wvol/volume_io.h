@@ -113,8 +113,9 @@ Result<Volume> read_volume(const std::string& path, const std::optional<RawLayou
 // read and checked at open as read_volume() checks them, the voxels when asked, a range of
 // whole slices at a time in the host's byte order. Raw, NRRD (raw and gzip, attached or
 // detached) and MetaImage (raw and zlib, .mha and .mhd); other formats are kUnsupported
-// (read them whole). Reads go from slice 0
-// upward and may start again at 0 (another pass; gzip data is then inflated again).
+// (read them whole). Reads may come in any order, but compressed data is read in order:
+// a read before the last one's end inflates from the top again, one past it inflates and
+// drops what lies between, so in-order reads (a pass, or a rank's share) are the cheap ones.
 class VolumeStream {
 public:
     static Result<std::unique_ptr<VolumeStream>> open(const std::string& path, const std::optional<RawLayout>& raw,
@@ -122,8 +123,8 @@ public:
     ~VolumeStream();
     // Type, dims and geometry; no data.
     const Volume& shape() const;
-    // Slices [z0, z0 + nz) into out (nz * dims.x * dims.y voxels). z0 is 0 or where the
-    // last read ended. A file cut short is kTruncated, naming the data and what it holds.
+    // Slices [z0, z0 + nz) into out (nz * dims.x * dims.y voxels). A file cut short is
+    // kTruncated, naming the data and what it holds.
     Status read(uint32_t z0, uint32_t nz, void* out);
 
     struct Impl;
