@@ -8,9 +8,11 @@
 // exact; and without spend_on_visible every other block decodes exactly as without the
 // scene, and a hidden block that was lossy keeps the same averages. A quarter of them are
 // encoded under a max-error bound (EncodeOptions::max_error), which every voxel must meet;
-// every lossy file of major 3 decodes inside the input's finite range.
+// every lossy file of major 3 decodes inside the input's finite range. Each encode that a
+// streaming encode can do is done streamed too, and must give the same bytes.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -144,7 +146,32 @@ Case read_case(const uint8_t* data, size_t size) {
     return c;
 }
 
-// Encodes on `threads` and on the other count (the bytes must match), validates and opens.
+// The volume in memory as a streaming encode reads it, and the file it writes.
+class ViewReader final : public wvol::SlabReader {
+public:
+    explicit ViewReader(const wvol::VolumeView& v) : v_(v) {}
+    wvol::Status read(uint32_t z0, uint32_t nz, void* out) override {
+        const size_t slice = size_t(v_.dims.x) * v_.dims.y * wvol::voxel_size(v_.type);
+        std::memcpy(out, static_cast<const uint8_t*>(v_.data) + z0 * slice, nz * slice);
+        return wvol::Status::Ok();
+    }
+
+private:
+    const wvol::VolumeView& v_;
+};
+
+class BytesSink final : public wvol::FileSink {
+public:
+    wvol::Status write_at(uint64_t offset, const void* data, size_t n) override {
+        if (bytes.size() < offset + n) bytes.resize(offset + n);
+        std::memcpy(bytes.data() + offset, data, n);
+        return wvol::Status::Ok();
+    }
+    std::vector<uint8_t> bytes;
+};
+
+// Encodes on `threads` and on the other count (the bytes must match), and streamed (the
+// bytes must match again: encode_streaming), validates and opens.
 wvol::Result<wvol::CompressedVolume> encode_twice(const wvol::VolumeView& view, wvol::EncodeOptions eo,
                                                  std::vector<uint8_t>& bytes, wvol::EncodeStats* stats) {
     auto a = wvol::encode(view, eo);
@@ -152,6 +179,13 @@ wvol::Result<wvol::CompressedVolume> encode_twice(const wvol::VolumeView& view, 
     eo.threads = eo.threads == 1 ? 2 : 1;
     auto b = wvol::encode(view, eo);
     WVOL_FUZZ_CHECK(b.ok() && a->bytes == b->bytes);
+    if (eo.target_rmse == 0 && eo.target_psnr_db == 0 && eo.target_bytes == 0 && eo.scene.visible.empty() &&
+        (eo.lossless || eo.keep_percent > 0)) {
+        ViewReader reader(view);
+        BytesSink sink;
+        auto s = wvol::encode_streaming(view, reader, sink, eo);
+        WVOL_FUZZ_CHECK(s.ok() && sink.bytes == a->bytes);
+    }
     bytes = std::move(a->bytes);
     if (stats) *stats = a->stats;
     wvol::OpenOptions o;
