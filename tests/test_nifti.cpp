@@ -16,6 +16,7 @@
 
 #include "data_files.h"
 #include "temp_dir.h"
+#include "volume_io_util.h"
 #include "wvol/volume_io.h"
 
 using wvol::Dims;
@@ -121,19 +122,8 @@ std::vector<T> values_of(const Volume& v) {
     return out;
 }
 
-std::string gzip(const std::string& data) {
-    z_stream zs{};
-    REQUIRE(deflateInit2(&zs, 6, Z_DEFLATED, 31, 8, Z_DEFAULT_STRATEGY) == Z_OK);
-    std::string out(deflateBound(&zs, uLong(data.size())) + 64, '\0');
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
-    zs.avail_in = uInt(data.size());
-    zs.next_out = reinterpret_cast<Bytef*>(out.data());
-    zs.avail_out = uInt(out.size());
-    REQUIRE(deflate(&zs, Z_FINISH) == Z_STREAM_END);
-    out.resize(zs.total_out);
-    deflateEnd(&zs);
-    return out;
-}
+// gzip members, as .nii.gz files hold them.
+std::string gzip(const std::string& data) { return wvol::test::io_util::compress(data, 31); }
 
 std::string gunzip(const std::string& data) {
     z_stream zs{};

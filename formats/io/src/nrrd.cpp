@@ -492,13 +492,8 @@ namespace detail {
 
 Status open_nrrd_stream(const std::string& path, const ReadLimits& limits, VolumeLayout& layout,
                         StreamSource& src) {
-    WVOL_RETURN_IF_ERROR(src.header_file.open(path));
-    if (!src.header_file.regular()) return unsupported("NRRD input must be a regular file");
-    auto raw = read_header(src.header_file);
-    if (!raw.ok()) return raw.status();
-    auto h = interpret(*raw, limits);
+    auto h = open_header_stream<Header>(path, limits, "NRRD", read_header, interpret, src);
     if (!h.ok()) return h.status();
-    WVOL_RETURN_IF_ERROR(locate_voxels(src.header_file, path, raw->header_end, h->data_file, src.voxels));
     layout = *h;
     uint64_t start = src.voxels.start;
     if (h->line_skip > 0) {

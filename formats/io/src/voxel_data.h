@@ -128,6 +128,21 @@ Result<Volume> read_header_and_voxels(const std::string& path, const ReadLimits&
     return v;
 }
 
+// read_header_and_voxels' first half, for VolumeStream: the header read and interpreted
+// and the voxels located into `src`, the interpreted header returned.
+template <class Header, class ReadHeader, class Interpret>
+Result<Header> open_header_stream(const std::string& path, const ReadLimits& limits, const char* format,
+                                  ReadHeader read_header, Interpret interpret, StreamSource& src) {
+    WVOL_RETURN_IF_ERROR(src.header_file.open(path));
+    if (!src.header_file.regular()) return unsupported(std::string(format) + " input must be a regular file");
+    auto raw = read_header(src.header_file);
+    if (!raw.ok()) return raw.status();
+    auto header = interpret(*raw, limits);
+    if (!header.ok()) return header.status();
+    WVOL_RETURN_IF_ERROR(locate_voxels(src.header_file, path, raw->header_end, header->data_file, src.voxels));
+    return header;
+}
+
 // An NRRD file's layout and where its voxels are, checked as read_nrrd checks them
 // (nrrd.cpp), for VolumeStream.
 Status open_nrrd_stream(const std::string& path, const ReadLimits& limits, VolumeLayout& layout,
