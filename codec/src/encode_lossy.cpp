@@ -58,11 +58,13 @@ void transform_block(const T* src, const BlockGrid& grid, uint64_t b, float* blk
 // Pass 1. With a scene and spend_on_visible, a second histogram leaves the hidden blocks
 // out: the normal threshold is still wanted, for dropped_details.
 template <class T>
-Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vector<uint8_t>& hidden,
-                             bool spend, int threads) {
+void transform_blocks(const T* src, const BlockGrid& grid, const std::vector<uint8_t>& hidden, bool spend,
+                      int threads, Transformed& t) {
     const uint64_t nblocks = grid.count();
-    Transformed t;
-    t.coefs = HugeBuffer<float>(nblocks * kBlockVoxels);
+    // A buffer of the right size is reused (a streaming encode's layers): then exact blocks'
+    // coefficients must be cleared, fresh pages arrive zero.
+    const bool reused = t.coefs.size() == nblocks * kBlockVoxels;
+    if (!reused) t.coefs = HugeBuffer<float>(nblocks * kBlockVoxels);
     t.maxabs.assign(nblocks * 3, 0.0f);
     const int workers = parallel_workers(nblocks, threads, 4);
     t.hist.assign(size_t(workers) * kBuckets, 0);  // per worker, then summed
@@ -80,6 +82,7 @@ Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vec
             t.exact[b] = constant ? 2 : 1;
             // Its coefficients stay the zeros the buffer arrives with: writing them would
             // fault in pages that runs of constant blocks (air) otherwise never touch.
+            if (reused) std::fill(blk, blk + kBlockVoxels, 0.0f);
             return;
         }
         uint64_t* hv = spend && !hidden[b] ? t.hist_visible.data() + size_t(worker) * kBuckets : nullptr;
@@ -88,6 +91,13 @@ Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vec
     });
     sum_histograms(t.hist);
     t.smallest_bits = *std::min_element(smallest.begin(), smallest.end());
+}
+
+template <class T>
+Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vector<uint8_t>& hidden,
+                             bool spend, int threads) {
+    Transformed t;
+    transform_blocks(src, grid, hidden, spend, threads, t);
     return t;
 }
 
@@ -346,6 +356,8 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
 
 #define WVOL_LOSSY_PASSES(T)                                                                              \
     template Transformed transform_blocks(const T*, const BlockGrid&, const std::vector<uint8_t>&, bool, int);   \
+    template void transform_blocks(const T*, const BlockGrid&, const std::vector<uint8_t>&, bool, int,            \
+                                   Transformed&);                                                                \
     template std::vector<BlockOut> code_blocks(const T*, Plan&, Transformed&, std::vector<uint8_t>&, bool,       \
                                                double, double, const CellLimits&, const EncodeOptions&,          \
                                                EncodeStats&, double, double, uint32_t);                          \

@@ -198,7 +198,8 @@ private:
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(read_layer(l, lg));
             add_original_stats(buf_.data(), buf_.size(), opt_.threads, input_);
-            const Transformed t = transform_blocks(buf_.data(), lg, {}, false, opt_.threads);
+            transform_blocks(buf_.data(), lg, {}, false, opt_.threads, t_);
+            const Transformed& t = t_;
             for (size_t i = 0; i < kBuckets; ++i) first_digit[i] += t.hist[i];
             steps.add(t, lg.count());
             progress(0, 3, l);
@@ -216,7 +217,8 @@ private:
         for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(read_layer(l, lg));
-            const Transformed t = transform_blocks(buf_.data(), lg, {}, false, opt_.threads);
+            transform_blocks(buf_.data(), lg, {}, false, opt_.threads, t_);
+            const Transformed& t = t_;
             std::vector<std::vector<uint32_t>> found(static_cast<size_t>(workers));
             parallel_for(lg.count(), workers, 16, [&](uint64_t b, int w) {
                 for_each_weighted_bits(t.coefs.data() + b * kBlockVoxels, [&](uint32_t bits) {
@@ -259,7 +261,8 @@ private:
         for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(read_layer(l, lg));
-            Transformed t = transform_blocks(buf_.data(), lg, {}, false, opt_.threads);
+            transform_blocks(buf_.data(), lg, {}, false, opt_.threads, t_);
+            const Transformed& t = t_;
             const std::vector<uint64_t> tie_base = tie_bases(t.coefs, lg.count(), th, opt_.threads);
             Plan layer_plan = plan_;
             layer_plan.grid = lg;
@@ -283,6 +286,7 @@ private:
     MemorySink part_;           // a member's chunks, until their place in the file is known
     std::unique_ptr<FileWriter> writer_;
     std::vector<T> buf_;
+    Transformed t_;  // one layer's, reused by every layer and pass
     RunningStats input_;
     BlockTally tally_;
     EncodeStats stats_;

@@ -42,6 +42,11 @@ struct CellLimits {
 template <class T>
 Transformed transform_blocks(const T* src, const BlockGrid& grid, const std::vector<uint8_t>& hidden,
                              bool spend, int threads);
+// The same into `t`, whose coefficient buffer is reused when its size fits (a streaming
+// encode's layers, which would otherwise fault in fresh pages for every layer and pass).
+template <class T>
+void transform_blocks(const T* src, const BlockGrid& grid, const std::vector<uint8_t>& hidden, bool spend,
+                      int threads, Transformed& t);
 
 // The limits every lossy encode meets, and the header fields they set in `plan`: the
 // bound when asked and, in a file of major 3, the output clamped to the input's finite
