@@ -319,9 +319,11 @@ private:
     int saved_ = -1;
 };
 
+// `opened`: the input's stream when the caller has opened it already (--memory's probe).
 int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw, eval::Clock::time_point t_read,
-                    render::Distributed& dist, RankVoice& voice) {
-    auto stream = io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
+                    render::Distributed& dist, RankVoice& voice, std::unique_ptr<io::VolumeStream> opened = nullptr) {
+    auto stream = opened ? Result<std::unique_ptr<io::VolumeStream>>(std::move(opened))
+                         : io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
     if (!stream.ok()) return report_error(a.tool, a.input, stream.status());
     const io::Volume& shape = (*stream)->shape();
     const double read_seconds = eval::seconds_since(t_read);  // the header only
@@ -398,8 +400,7 @@ int cmd_encode(int argc, char** argv) {
                                             (streamable(a) ? " and " + human_bytes(double(streaming)) + " streamed"
                                                            : " (these options need the whole volume)") +
                                             ", above --memory " + human_bytes(double(a.memory)));
-                probe->reset();
-                return encode_streamed(a, raw, t_read, dist, voice);
+                return encode_streamed(a, raw, t_read, dist, voice, std::move(probe).value());
             }
         }
     }

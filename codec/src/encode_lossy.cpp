@@ -331,7 +331,7 @@ std::vector<BlockOut> code_blocks(const T* src, Plan& plan, Transformed& t, std:
                                   double progress_to, uint32_t sample_every) {
     const BlockGrid& grid = plan.grid;
     const uint64_t nblocks = grid.count();
-    const uint64_t nchunks = (nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
+    const uint64_t nchunks = chunk_count(nblocks, opt.blocks_per_chunk);
     const Threshold th = choose_threshold(t, nblocks, hidden, spend, keep, opt, stats);
     StepInputs steps;
     steps.add(t, nblocks);

@@ -65,7 +65,7 @@ public:
         if (group.size() == 1)
             writer_ = std::make_unique<FileWriter>(plan_, opt, sink, plan_.grid.count());
         else
-            writer_ = std::make_unique<FileWriter>(plan_, opt, part_, plan_.grid.count(), here, 0);
+            writer_ = std::make_unique<FileWriter>(opt, part_, plan_.grid.count(), here, 0);
     }
 
     Result<EncodeStats> run() {
@@ -93,6 +93,13 @@ private:
             return Status(ErrorCode::kOutOfMemory, message("cannot allocate a slab of ", lg.dims.count(), " voxels"));
         }
         return reader_.read(z0, nz, buf_.data());
+    }
+
+    // read_layer, then its blocks transformed into t_.
+    Status transform_layer(uint32_t l, BlockGrid& lg) {
+        WVOL_RETURN_IF_ERROR(read_layer(l, lg));
+        transform_blocks(buf_.data(), lg, {}, false, opt_.threads, t_);
+        return Status::Ok();
     }
 
     void progress(int pass, int passes, uint32_t l) const {
@@ -142,10 +149,7 @@ private:
     // A member's chunks to their place in the file, then rank 0 writes the tables of all.
     Status finish_part() {
         WVOL_RETURN_IF_ERROR(writer_->flush());
-        const uint64_t data_start =
-            table_end_offset(plan_, plan_.grid.count(), (plan_.grid.count() + opt_.blocks_per_chunk - 1) /
-                                                            opt_.blocks_per_chunk) +
-            kChecksumBytes;
+        const uint64_t data_start = chunks_start(plan_, plan_.grid.count(), opt_.blocks_per_chunk);
         uint64_t below = 0;
         WVOL_RETURN_IF_ERROR(group_.exclusive_sum(part_.bytes.size(), below));
         if (!part_.bytes.empty())
@@ -165,7 +169,7 @@ private:
             totals.merge(o);
             data_bytes += uint64_t(p[4]);
         }
-        totals.chunks = uint32_t((plan_.grid.count() + opt_.blocks_per_chunk - 1) / opt_.blocks_per_chunk);
+        totals.chunks = uint32_t(chunk_count(plan_.grid.count(), opt_.blocks_per_chunk));
         totals.file_bytes = data_start + data_bytes;
         stats_.kept_details = totals.kept;
         stats_.file_bytes = totals.file_bytes;
@@ -196,12 +200,10 @@ private:
         first_digit.assign(kBuckets, 0);
         for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
-            WVOL_RETURN_IF_ERROR(read_layer(l, lg));
+            WVOL_RETURN_IF_ERROR(transform_layer(l, lg));
             add_original_stats(buf_.data(), buf_.size(), opt_.threads, input_);
-            transform_blocks(buf_.data(), lg, {}, false, opt_.threads, t_);
-            const Transformed& t = t_;
-            for (size_t i = 0; i < kBuckets; ++i) first_digit[i] += t.hist[i];
-            steps.add(t, lg.count());
+            for (size_t i = 0; i < kBuckets; ++i) first_digit[i] += t_.hist[i];
+            steps.add(t_, lg.count());
             progress(0, 3, l);
         }
         WVOL_RETURN_IF_ERROR(group_.sum(first_digit.data(), kBuckets));
@@ -216,12 +218,10 @@ private:
         const int workers = resolve_threads(opt_.threads);
         for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
-            WVOL_RETURN_IF_ERROR(read_layer(l, lg));
-            transform_blocks(buf_.data(), lg, {}, false, opt_.threads, t_);
-            const Transformed& t = t_;
+            WVOL_RETURN_IF_ERROR(transform_layer(l, lg));
             std::vector<std::vector<uint32_t>> found(static_cast<size_t>(workers));
             parallel_for(lg.count(), workers, 16, [&](uint64_t b, int w) {
-                for_each_weighted_bits(t.coefs.data() + b * kBlockVoxels, [&](uint32_t bits) {
+                for_each_weighted_bits(t_.coefs.data() + b * kBlockVoxels, [&](uint32_t bits) {
                     if (bits != 0 && (bits >> kDigits[0].shift) == start.first)
                         found[size_t(w)].push_back(bits & uint32_t(kLowBuckets - 1));
                 });
@@ -260,14 +260,12 @@ private:
         // Pass 3: each layer coded, its ties at the threshold after those of the layers before.
         for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
-            WVOL_RETURN_IF_ERROR(read_layer(l, lg));
-            transform_blocks(buf_.data(), lg, {}, false, opt_.threads, t_);
-            const Transformed& t = t_;
-            const std::vector<uint64_t> tie_base = tie_bases(t.coefs, lg.count(), th, opt_.threads);
+            WVOL_RETURN_IF_ERROR(transform_layer(l, lg));
+            const std::vector<uint64_t> tie_base = tie_bases(t_.coefs, lg.count(), th, opt_.threads);
             Plan layer_plan = plan_;
             layer_plan.grid = lg;
             std::vector<BlockOut> out(lg.count());
-            code_blocks_at(buf_.data(), layer_plan, t, th, tie_base.data(), ties_before, {}, limits, opt_, out, {},
+            code_blocks_at(buf_.data(), layer_plan, t_, th, tie_base.data(), ties_before, {}, limits, opt_, out, {},
                            {});
             ties_before += tie_base[lg.count()];
             WVOL_RETURN_IF_ERROR(emit(out));
@@ -338,7 +336,7 @@ Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader
                   "a bound without a keep percentage needs the whole volume: give a keep");
     WVOL_ERROR_IF(!opt.scene.visible.empty(), ErrorCode::kUnsupported,
                   "a scene needs the whole volume: encode it in memory");
-    const uint64_t nchunks = (BlockGrid(shape.dims).count() + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
+    const uint64_t nchunks = chunk_count(BlockGrid(shape.dims).count(), opt.blocks_per_chunk);
     WVOL_ERROR_IF(nchunks > UINT32_MAX, ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
     try {
         return by_type(shape.type, [&](auto tag) -> Result<EncodeStats> {

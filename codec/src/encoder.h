@@ -92,8 +92,16 @@ inline bool chunk_sampled(uint64_t ci, uint64_t nchunks, uint32_t every) {
 Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
                                      const std::vector<BlockOut>& blocks, uint32_t sample_every = 1);
 
+// Chunks of nblocks blocks, bpc a chunk.
+inline uint64_t chunk_count(uint64_t nblocks, uint32_t bpc) { return (nblocks + bpc - 1) / bpc; }
+
 // Where a file's tables end (its index checksum follows, then the chunks).
 uint64_t table_end_offset(const Plan& plan, uint64_t nblocks, uint64_t nchunks);
+
+// Where the chunks of a file of nblocks blocks begin: past the tables and the checksum.
+inline uint64_t chunks_start(const Plan& plan, uint64_t nblocks, uint32_t bpc) {
+    return table_end_offset(plan, nblocks, chunk_count(nblocks, bpc)) + kChecksumBytes;
+}
 
 // What the header says of the blocks and chunks.
 struct FileTotals {
@@ -131,7 +139,7 @@ public:
     FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks);
     // A part of the file (a member of a group encode): blocks_here of the nblocks, a whole
     // number of chunks, whose bytes go to `sink` from data_offset on.
-    FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks, uint64_t blocks_here,
+    FileWriter(const EncodeOptions& opt, FileSink& sink, uint64_t nblocks, uint64_t blocks_here,
                uint64_t data_offset);
     // The next n blocks (only those of an incomplete chunk are copied).
     Status add(const BlockOut* blocks, uint64_t n);
@@ -144,7 +152,6 @@ public:
     const std::vector<uint8_t>& index() const { return index_; }
     const std::vector<uint8_t>& chunk_table() const { return chunk_table_; }
     const FileTotals& totals() const { return totals_; }
-    uint64_t end_offset() const { return at_; }
     void shift_chunks(uint64_t by);
 
 private:
@@ -153,7 +160,6 @@ private:
     const EncodeOptions& opt_;
     FileSink& sink_;
     uint64_t blocks_here_, nchunks_;
-    uint32_t header_bytes_;
     std::vector<uint8_t> index_, chunk_table_;
     std::vector<BlockOut> pending_;
     uint64_t next_block_ = 0, next_chunk_ = 0, at_ = 0;

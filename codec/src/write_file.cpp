@@ -136,8 +136,8 @@ uint64_t table_end_offset(const Plan& plan, uint64_t nblocks, uint64_t nchunks) 
 
 Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
                                      const std::vector<BlockOut>& blocks, uint32_t sample_every) {
-    const uint64_t nchunks = (blocks.size() + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
-    const uint64_t tables = table_end_offset(plan, blocks.size(), nchunks) + kChecksumBytes;
+    const uint64_t nchunks = chunk_count(blocks.size(), opt.blocks_per_chunk);
+    const uint64_t tables = chunks_start(plan, blocks.size(), opt.blocks_per_chunk);
     if (!chunk_sampled(1, nchunks, sample_every)) {
         const uint64_t bpc = opt.blocks_per_chunk;
         std::vector<Chunk> chunks((nchunks + sample_every - 1) / sample_every);
@@ -158,15 +158,14 @@ Result<uint64_t> estimate_file_bytes(const Plan& plan, const EncodeOptions& opt,
 }
 
 FileWriter::FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks)
-    : FileWriter(plan, opt, sink, nblocks, nblocks, table_end_offset(plan, nblocks, (nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk) + kChecksumBytes) {}
+    : FileWriter(opt, sink, nblocks, nblocks, chunks_start(plan, nblocks, opt.blocks_per_chunk)) {}
 
-FileWriter::FileWriter(const Plan& plan, const EncodeOptions& opt, FileSink& sink, uint64_t nblocks,
-                       uint64_t blocks_here, uint64_t data_offset)
+FileWriter::FileWriter(const EncodeOptions& opt, FileSink& sink, uint64_t nblocks, uint64_t blocks_here,
+                       uint64_t data_offset)
     : opt_(opt), sink_(sink), blocks_here_(blocks_here),
-      nchunks_((nblocks + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk),
-      header_bytes_(plan.header_bytes), at_(data_offset) {
+      nchunks_(chunk_count(nblocks, opt.blocks_per_chunk)), at_(data_offset) {
     index_.assign(blocks_here * kIndexEntryBytes, 0);
-    chunk_table_.assign((blocks_here + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk * kChunkEntryBytes, 0);
+    chunk_table_.assign(chunk_count(blocks_here, opt.blocks_per_chunk) * kChunkEntryBytes, 0);
 }
 
 Status FileWriter::flush() {
@@ -207,7 +206,7 @@ Status write_head(const Plan& plan, const VolumeView& vol, const EncodeOptions& 
 
 Status FileWriter::write_chunks(const BlockOut* blocks, uint64_t n) {
     const uint32_t bpc = opt_.blocks_per_chunk;
-    std::vector<Chunk> chunks((n + bpc - 1) / bpc);
+    std::vector<Chunk> chunks(chunk_count(n, bpc));
     std::vector<uint32_t> rec_offset(n);
     WVOL_RETURN_IF_ERROR(compress_chunks(blocks, n, opt_, true, chunks, rec_offset.data()));
     for (uint64_t i = 0; i < n; ++i) {
@@ -262,7 +261,7 @@ Status FileWriter::finish(const Plan& plan, const VolumeView& vol, EncodeStats& 
 
 Result<std::vector<uint8_t>> write_file(const Plan& plan, const VolumeView& vol, const EncodeOptions& opt,
                                         const std::vector<BlockOut>& blocks, EncodeStats& stats) {
-    const uint64_t nchunks = (blocks.size() + opt.blocks_per_chunk - 1) / opt.blocks_per_chunk;
+    const uint64_t nchunks = chunk_count(blocks.size(), opt.blocks_per_chunk);
     if (nchunks > std::numeric_limits<uint32_t>::max())
         return Status(ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
     MemorySink sink;

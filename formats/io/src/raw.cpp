@@ -40,7 +40,8 @@ std::string dims_text(const Dims& d) {
     return std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
 }
 
-Result<size_t> checked_view_bytes(const VolumeView& v) {
+// The bytes a volume of v's dims and type holds (its data not looked at).
+Result<size_t> checked_shape_bytes(const VolumeView& v) {
     if (v.dims.x == 0 || v.dims.y == 0 || v.dims.z == 0) {
         return Status(ErrorCode::kInvalidArgument,
                       "volume dims must be at least 1 (got " + dims_text(v.dims) + ")");
@@ -50,7 +51,12 @@ Result<size_t> checked_view_bytes(const VolumeView& v) {
     unlimited.max_voxels = UINT64_MAX;
     auto bytes = detail::checked_volume_bytes(sizes, v.type, unlimited);
     if (!bytes.ok()) return Status(ErrorCode::kInvalidArgument, bytes.status().message());
-    if (v.data == nullptr) return Status(ErrorCode::kInvalidArgument, "volume has no data");
+    return bytes;
+}
+
+Result<size_t> checked_view_bytes(const VolumeView& v) {
+    auto bytes = checked_shape_bytes(v);
+    if (bytes.ok() && v.data == nullptr) return Status(ErrorCode::kInvalidArgument, "volume has no data");
     return bytes;
 }
 
@@ -154,9 +160,7 @@ Status write_volume_slices(const std::string& path, const VolumeView& shape, con
                       "unknown output extension \"" + ext +
                           "\" (use .nrrd, .nhdr, .mha, .mhd, .nii, .nii.gz or .raw)");
     }
-    VolumeView checked = shape;
-    checked.data = &checked;  // (the shape's data are not used)
-    auto bytes = checked_view_bytes(checked);
+    auto bytes = checked_shape_bytes(shape);
     if (!bytes.ok()) return bytes.status();
     if (ext != ".raw") WVOL_RETURN_IF_ERROR(detail::check_geometry(shape));
     if (ext == ".mha" || ext == ".mhd") return detail::write_metaimage(path, shape, fill, options);
