@@ -63,13 +63,24 @@ inline void add_max_voxels_option(CLI::App& app, uint64_t& max_voxels) {
     app.add_option("--max-voxels", max_voxels, "refuse volumes with more voxels (default 2^34)");
 }
 
+// Shared option: --cache, a lazy open (OpenOptions::lazy) with a chunk cache of that size
+// (0: eager, the default).
+inline void add_cache_option(CLI::App& app, uint64_t& cache_bytes) {
+    app.add_option("--cache", cache_bytes,
+                   "open lazily, holding at most SIZE of expanded chunks (e.g. 1G; suffixes k, M, G = 1000^n, "
+                   "Ki, Mi, Gi = 1024^n): for files whose in-memory form does not fit; 0 = expand all at open")
+        ->transform(CLI::AsSizeValue(true));
+}
+
 // How the commands open a .wvol whose cells they do not query one by one: without the
-// cell ranges' extra decode pass at open.
-inline OpenOptions open_options(uint64_t max_voxels, int threads = 0) {
+// cell ranges' extra decode pass at open; lazily with a cache of cache_bytes when nonzero.
+inline OpenOptions open_options(uint64_t max_voxels, int threads = 0, uint64_t cache_bytes = 0) {
     OpenOptions oo;
     oo.cell_ranges = false;
     oo.max_voxels = max_voxels;
     oo.threads = threads;
+    oo.lazy = cache_bytes > 0;
+    if (oo.lazy) oo.cache_bytes = cache_bytes;
     return oo;
 }
 

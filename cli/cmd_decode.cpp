@@ -59,6 +59,7 @@ int cmd_decode(int argc, char** argv) {
     bool force = false, quiet = false;
     int threads = 0;
     uint64_t max_voxels = kDefaultMaxVoxels;
+    uint64_t cache_bytes = 0;
     std::string region_text;
     int level = 0;
     app.add_option("INPUT", input, "input .wvol file")->required();
@@ -74,13 +75,14 @@ int cmd_decode(int argc, char** argv) {
     app.add_flag("-f,--force", force, "overwrite an existing output");
     app.add_flag("-q,--quiet", quiet, "no summary line");
     add_max_voxels_option(app, max_voxels);
+    add_cache_option(app, cache_bytes);
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
     if (!force && path_exists(output))
         return report_error(tool, output, "already exists (use -f to overwrite)");
     install_signal_handlers();
 
     const auto t0 = eval::now();
-    auto vol = CompressedVolume::open(input, open_options(max_voxels, threads));
+    auto vol = CompressedVolume::open(input, open_options(max_voxels, threads, cache_bytes));
     if (!vol.ok()) return report_error(tool, input, vol.status());
     const VolumeInfo& info = vol->info();
     Box box;

@@ -56,9 +56,11 @@ struct Input {
 };
 
 bool open_wvol(const RenderArgs& a, render::Distributed& dist, QuietStderr& quiet, Input& in) {
-    OpenOptions oo;  // with cell ranges: the renderer skips cells by them
+    OpenOptions oo;  // with cell ranges (eager only): the renderer skips cells by them
     oo.threads = a.threads;
     oo.max_voxels = a.max_voxels;
+    oo.lazy = a.cache_bytes > 0;
+    if (oo.lazy) oo.cache_bytes = a.cache_bytes;
     Result<CompressedVolume> v = Status(ErrorCode::kIo, "not opened");
     const auto t_rep = std::chrono::steady_clock::now();
     if (dist.active() && a.replicate == "broadcast") {
@@ -254,6 +256,7 @@ int cmd_render(int argc, char** argv) {
     r.replicate_s = in.replicate_s;
     r.frames = a.frames;
     r.ranks = dist.size();
+    if (in.cv && in.cv->info().lazy) r.lazy = true, r.cache = in.cv->cache_stats();
     if (a.json)
         print_render_json(r);
     else if (a.stats)

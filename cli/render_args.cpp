@@ -88,6 +88,7 @@ void add_render_flags(CLI::App& app, RenderArgs& a) {
     app.add_flag("--exr-float", a.exr_float, "EXR with 32-bit float channels (default half)");
     a.raw_opts.add(app, "INPUT");
     add_max_voxels_option(app, a.max_voxels);
+    add_cache_option(app, a.cache_bytes);
     app.add_option("--replicate", a.replicate,
                    "under mpirun: broadcast (rank 0 reads the .wvol and sends its bytes) or read (every rank "
                    "reads it)")

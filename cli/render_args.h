@@ -19,6 +19,7 @@ struct RenderArgs {
     int threads = 0, frames = 0;
     RawInputOptions raw_opts;
     uint64_t max_voxels = kDefaultMaxVoxels;
+    uint64_t cache_bytes = 0;  // --cache: a lazy open
 };
 
 void add_render_flags(CLI::App& app, RenderArgs& a);

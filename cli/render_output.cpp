@@ -1,5 +1,7 @@
 #include "render_output.h"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -73,6 +75,11 @@ void print_render_json(const RenderReport& r) {
     j["tiles_stopped_opaque"] = st.tiles_stopped_opaque;
     j["tile_seconds"] = tile_seconds(r);
     if (r.ranks > 1) add_ranks(r, j);
+    if (r.lazy)
+        j["cache"] = {{"capacity_bytes", r.cache.capacity}, {"expansions", r.cache.expansions},
+                      {"evictions", r.cache.evictions}, {"peak_bytes", r.cache.peak_bytes}};
+    struct rusage ru;
+    if (getrusage(RUSAGE_SELF, &ru) == 0) j["peak_rss_bytes"] = uint64_t(ru.ru_maxrss) * 1024;
     std::printf("%s\n", j.dump(1).c_str());
 }
 

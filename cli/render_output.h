@@ -19,6 +19,8 @@ struct RenderReport {
     std::vector<render::RenderStats::TileTime> last_tile_times;
     int ranks = 1;                                               // > 1 under mpirun
     std::vector<double> rank_tiles, rank_render_s, rank_comm_s;  // per rank, last frame
+    bool lazy = false;  // --cache: the file opened lazily, with this cache
+    CacheStats cache;
 };
 
 void print_render_json(const RenderReport& r);

@@ -2,7 +2,7 @@
 set(WVOL_ENCODER_SOURCES src/encode.cpp src/encode_lossy.cpp src/encode_targets.cpp src/threshold.cpp src/scene_encode.cpp
   src/write_record.cpp src/write_file.cpp src/encode_stream.cpp src/record_model.cpp src/record_syntax.cpp src/error_stats.cpp)
 set(WVOL_DECODER_SOURCES src/open.cpp src/read_header.cpp src/read_tables.cpp src/expand_record.cpp
-  src/access.cpp)
+  src/read_chunks.cpp src/chunk_cache.cpp src/open_lazy.cpp src/access.cpp)
 set(WVOL_CODEC_SOURCES src/status.cpp src/types.cpp ${WVOL_ENCODER_SOURCES} ${WVOL_DECODER_SOURCES})
 function(wvol_codec_library name)
   add_library(${name} ${WVOL_CODEC_SOURCES})

@@ -33,6 +33,7 @@ add_executable(wvol_tests
   test_bounds.cpp
   test_stream.cpp
   test_volume_stream.cpp
+  test_lazy.cpp
 )
 target_link_libraries(wvol_tests PRIVATE wvol_eval wvol_codec wvol_formats wvol_render doctest::doctest ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 # The renderer's internal headers (tf_table.h), for its unit tests.
@@ -44,7 +45,7 @@ target_compile_definitions(wvol_tests PRIVATE
 # The concurrent-reader and multi-threaded tests alone, for `make test-tsan`: they need
 # neither the tools nor the other suites, so the ThreadSanitizer build stays small.
 if(WVOL_TSAN)
-  add_executable(wvol_tsan_tests test_main.cpp test_access.cpp test_codec.cpp test_render.cpp)
+  add_executable(wvol_tsan_tests test_main.cpp test_access.cpp test_codec.cpp test_render.cpp test_lazy.cpp)
   target_link_libraries(wvol_tsan_tests PRIVATE wvol_codec wvol_render doctest::doctest Threads::Threads)
   target_include_directories(wvol_tsan_tests PRIVATE ${PROJECT_SOURCE_DIR}/render/src)
   target_compile_definitions(wvol_tsan_tests PRIVATE

@@ -1,6 +1,8 @@
 // Access timings of one file for A/B builds of the codec (bench/ab/README.md): open (1 thread),
 // full decode (1 thread), 1M random voxel(),
-// 1M voxels(), 200k random cell(); RUNS times, medians. argv: FILE.wvol RUNS
+// 1M voxels(), 200k random cell(); RUNS times, medians. argv: FILE.wvol RUNS [CACHE_BYTES]
+// With CACHE_BYTES the file is opened lazily (OpenOptions::lazy) with that cache; the
+// decode then warms it, so the reads after it are warm where the cache holds the volume.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -17,6 +19,7 @@ int main(int argc, char** argv) {
     double sink = 0;
     for (int r = 0; r < runs; ++r) {
         wvol::OpenOptions oo; oo.threads = 1; oo.cell_ranges = false;
+        if (argc > 3) { oo.lazy = true; oo.cache_bytes = std::strtoull(argv[3], nullptr, 10); }
         auto t0 = clk::now();
         auto cv = wvol::CompressedVolume::open(argv[1], oo);
         t_open.push_back(sec(t0));

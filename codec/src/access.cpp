@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "block_decode.h"
+#include "chunk_cache.h"
 #include "check.h"
 #include "dispatch.h"
 #include "parallel.h"
@@ -70,6 +71,10 @@ void decode_box(const VolumeImpl& vol, const Box& box, int level, T* out, int th
 // ahead, payloads kAhead2 ahead (once their entry has arrived), and values computed last.
 template <class T>
 void gather(const VolumeImpl& vol, const uint32_t* xyz, size_t n, double* out) {
+    if (vol.lazy) {
+        for (size_t i = 0; i < n; ++i) out[i] = double(voxel_typed<T>(vol, xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], 0));
+        return;
+    }
     constexpr size_t kAhead1 = 16, kAhead2 = 8;
     auto entry_of = [&](size_t i) -> const CellEntry& {
         const uint32_t x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
@@ -142,7 +147,7 @@ Status CompressedVolume::region(const Box& box, void* out, size_t out_bytes, int
                   "output buffer has the wrong size");
     by_type(v.info.type,
             [&](auto tag) { decode_box(v, box, level, static_cast<decltype(tag)*>(out), threads); });
-    return Status::Ok();
+    return read_error();
 }
 
 void CompressedVolume::cell(uint32_t cx, uint32_t cy, uint32_t cz, void* out, int level) const {
@@ -183,7 +188,17 @@ float CompressedVolume::cell_max(uint32_t cx, uint32_t cy, uint32_t cz) const {
 }
 
 Status CompressedVolume::verify_headers() const {
-    return by_type(impl_->info.type, [&](auto tag) { return verify_block_headers<decltype(tag)>(*impl_); });
+    const Status s = by_type(impl_->info.type, [&](auto tag) { return verify_block_headers<decltype(tag)>(*impl_); });
+    const Status e = read_error();
+    return e.ok() ? s : e;
+}
+
+Status CompressedVolume::read_error() const {
+    return impl_->lazy ? impl_->lazy->first_error() : Status::Ok();
+}
+
+CacheStats CompressedVolume::cache_stats() const {
+    return impl_->lazy ? impl_->lazy->stats() : CacheStats{};
 }
 
 Status validate(const uint8_t* data, size_t size, const OpenOptions& options) {

@@ -11,6 +11,7 @@
 #include <type_traits>
 
 #include "cell_decode.h"
+#include "chunk_cache.h"
 #include "parallel.h"
 #include "volume_impl.h"
 
@@ -54,54 +55,63 @@ void mean_down(const T* in, int n, const Dims& inside, int level, T* out) {
             }
 }
 
-inline bool exact_in_lossy(const VolumeImpl& vol, uint64_t b) {
-    return !vol.lossless() && (vol.block_code[b] & kLiftingBlock);
+inline bool exact_in_lossy(const VolumeImpl& vol, uint8_t code) {
+    return !vol.lossless() && (code & kLiftingBlock);
 }
 
-// A whole block at `level` into out (edge 16 >> level, x fastest), padding included.
+// Block b (entries bd) at `level` into out (edge 16 >> level, x fastest), padding included.
 template <class T>
-void decode_block(const VolumeImpl& vol, uint64_t b, int level, T* out) {
-    if (level > 0 && exact_in_lossy(vol, b)) {
+void decode_block_data(const VolumeImpl& vol, const BlockData& bd, uint64_t b, int level, T* out) {
+    if (level > 0 && exact_in_lossy(vol, bd.code)) {
         alignas(64) T full[kBlockVoxels];
-        decode_block(vol, b, 0, full);
+        decode_block_data(vol, bd, b, 0, full);
         mean_down(full, int(kBlockEdge), vol.grid.extent(b), level, out);
         return;
     }
-    const CellEntry* cells = vol.cells.data() + b * kCellsPerBlock;
-    const uint8_t* payload = vol.blocks[b].payload;
     with_level(level, [&](auto lv) {
         constexpr int L = decltype(lv)::value;
         constexpr size_t edge = size_t(kBlockEdge) >> L, cell_edge = size_t(kCellEdge) >> L;
         constexpr size_t sy = edge, sz = edge * edge;
-        with_arith(vol, vol.block_code[b], [&](const auto& ar, auto vtag) {
+        with_arith(vol, bd.code, [&](const auto& ar, auto vtag) {
             using V = decltype(vtag);
             for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
                 const GridCoord k = cell_in_block(c);
                 T* o = out + cell_edge * (k.x + sy * k.y + sz * k.z);
-                decode_cell<L, T, V>(ar, cells[c], payload, o, sy, sz);
+                decode_cell<L, T, V>(ar, bd.cells[c], bd.payload, o, sy, sz);
             }
         });
     });
 }
 
-// Cell (cx, cy, cz) at `level` into out (edge 4 >> level, x fastest), padding included.
 template <class T>
-void decode_cell_at(const VolumeImpl& vol, uint32_t cx, uint32_t cy, uint32_t cz, int level, T* out) {
-    const uint64_t b = vol.grid.id(cx >> 2, cy >> 2, cz >> 2);
-    if (level > 0 && exact_in_lossy(vol, b)) {
+void decode_block(const VolumeImpl& vol, uint64_t b, int level, T* out) {
+    with_block(vol, b, [&](const BlockData& bd) { decode_block_data(vol, bd, b, level, out); });
+}
+
+// Cell (cx, cy, cz) of a block with entries bd at `level` into out (edge 4 >> level, x
+// fastest), padding included.
+template <class T>
+void decode_cell_data(const VolumeImpl& vol, const BlockData& bd, uint32_t cx, uint32_t cy, uint32_t cz, int level,
+                      T* out) {
+    if (level > 0 && exact_in_lossy(vol, bd.code)) {
         T full[64];
-        decode_cell_at(vol, cx, cy, cz, 0, full);
+        decode_cell_data(vol, bd, cx, cy, cz, 0, full);
         mean_down(full, int(kCellEdge), vol.grid.cell_extent(cx, cy, cz), level, out);
         return;
     }
     with_level(level, [&](auto lv) {
         constexpr int L = decltype(lv)::value;
         constexpr size_t n = size_t(kCellEdge) >> L;
-        with_arith(vol, vol.block_code[b], [&](const auto& ar, auto vtag) {
-            decode_cell<L, T, decltype(vtag)>(ar, vol.cells[b * kCellsPerBlock + cell_index(cx, cy, cz)],
-                                              vol.blocks[b].payload, out, n, n * n);
+        with_arith(vol, bd.code, [&](const auto& ar, auto vtag) {
+            decode_cell<L, T, decltype(vtag)>(ar, bd.cells[cell_index(cx, cy, cz)], bd.payload, out, n, n * n);
         });
     });
+}
+
+template <class T>
+void decode_cell_at(const VolumeImpl& vol, uint32_t cx, uint32_t cy, uint32_t cz, int level, T* out) {
+    with_block(vol, vol.grid.id(cx >> 2, cy >> 2, cz >> 2),
+               [&](const BlockData& bd) { decode_cell_data(vol, bd, cx, cy, cz, level, out); });
 }
 
 // The value at (x, y, z) of `level` (level coordinates).
@@ -119,26 +129,28 @@ T voxel_typed(const VolumeImpl& vol, uint32_t x, uint32_t y, uint32_t z, int lev
     } else if (level == 1) {
         g = int(x & 1) | int(y & 1) << 1 | int(z & 1) << 2;
     }
-    const CellEntry& e = vol.cells[b * kCellsPerBlock + cell_index(cx, cy, cz)];
-    const int code = vol.block_code[b];
-    if (level > 0 && exact_in_lossy(vol, b)) {
-        T cell[64], means[8];
-        decode_cell_at(vol, cx, cy, cz, 0, cell);
-        mean_down(cell, int(kCellEdge), vol.grid.cell_extent(cx, cy, cz), level, means);
-        return means[level == 1 ? g : 0];
-    }
-    const int wl = code & kValueWidthMask;
-    const uint8_t* payload = vol.blocks[b].payload;
-    if (vol.lossless() || (code & kLiftingBlock))
-        return voxel_in_cell<T>(LosslessArith{}, e, payload, wl, level, g, pos);
-    return voxel_in_cell<T>(LossyArith{vol.step_l2, vol.step_l1, vol.clamp_min, vol.clamp_max}, e, payload, wl, level, g, pos);
+    return with_block(vol, b, [&](const BlockData& bd) -> T {
+        const CellEntry& e = bd.cells[cell_index(cx, cy, cz)];
+        const int code = bd.code;
+        if (level > 0 && exact_in_lossy(vol, bd.code)) {
+            T cell[64], means[8];
+            decode_cell_data(vol, bd, cx, cy, cz, 0, cell);
+            mean_down(cell, int(kCellEdge), vol.grid.cell_extent(cx, cy, cz), level, means);
+            return means[level == 1 ? g : 0];
+        }
+        const int wl = code & kValueWidthMask;
+        if (vol.lossless() || (code & kLiftingBlock))
+            return voxel_in_cell<T>(LosslessArith{}, e, bd.payload, wl, level, g, pos);
+        return voxel_in_cell<T>(LossyArith{vol.step_l2, vol.step_l1, vol.clamp_min, vol.clamp_max}, e, bd.payload,
+                                wl, level, g, pos);
+    });
 }
 
 // Decodes every block at level 0, in parallel, and calls fn(b, voxels, extent) with the
 // extent of the block that lies inside the volume.
 template <class T, class Fn>
 void for_each_decoded_block(const VolumeImpl& vol, int threads, Fn&& fn) {
-    parallel_for(vol.blocks.size(), threads, 8, [&](uint64_t b, int) {
+    parallel_for(vol.grid.count(), threads, 8, [&](uint64_t b, int) {
         alignas(64) T buf[kBlockVoxels];
         decode_block(vol, b, 0, buf);
         fn(b, static_cast<const T*>(buf), vol.grid.extent(b));

@@ -1,12 +1,11 @@
-// Reader: opening a .wvol file (wvol.h, CompressedVolume::open and from_bytes). The file is
-// validated completely before it is used: the header (read_header.h), the tables and every
+// Reader: opening a .wvol file eagerly (wvol.h, CompressedVolume::open and from_bytes; the
+// lazy open is open_lazy.h's). The file is validated completely before it is used: the header (read_header.h), the tables and every
 // checksum (read_tables.h); then the zstd layer is undone once, chunk by chunk in
 // parallel, each record expanded into the random-access form (expand_record.h), and the
 // chunks' payloads gathered into one buffer (volume_impl.h).
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
-#define ZSTD_STATIC_LINKING_ONLY  // ZSTD_getFrameHeader, for the frame's window size
 #include <zstd.h>
 
 #include <algorithm>
@@ -19,11 +18,11 @@
 #include "block_decode.h"
 #include "check.h"
 #include "dispatch.h"
-#include "expand_record.h"
+#include "open_lazy.h"
+#include "read_chunks.h"
 #include "parallel.h"
 #include "read_header.h"
 #include "read_tables.h"
-#include "record_model.h"
 #include "volume_impl.h"
 #include "wvol/wvol.h"
 
@@ -31,97 +30,6 @@ namespace wvol {
 namespace {
 
 using namespace detail;
-
-// The volume as far as header and tables describe it, its entries allocated for expansion.
-std::shared_ptr<VolumeImpl> new_volume(const FileHeader& h, FileTables& t) {
-    auto vol = std::make_shared<VolumeImpl>();
-    VolumeInfo& info = vol->info;
-    const uint64_t nblocks = h.grid.count();
-    info.version_major = h.major;
-    info.version_minor = h.minor;
-    info.dims = h.grid.dims;
-    info.type = h.type;
-    std::copy(h.spacing, h.spacing + 3, info.spacing);
-    std::copy(h.origin, h.origin + 3, info.origin);
-    std::copy(h.direction, h.direction + 9, info.direction);
-    info.scene_visible = h.scene_visible;
-    info.scene_description = h.scene_description;
-    info.lossless = h.lossless();
-    info.keep_percent = h.keep_percent;
-    info.max_error = h.max_error;
-    info.kept_details = h.kept_details;
-    info.detail_slots = nblocks * kDetailsPerBlock;
-    info.block_grid = {h.grid.nx, h.grid.ny, h.grid.nz};
-    info.blocks = nblocks;
-    vol->transform = h.transform;
-    vol->step_avg = h.step_avg;
-    vol->step_l2 = h.step_l2;
-    vol->step_l1 = h.step_l1;
-    vol->clamp_min = h.clamp_min;
-    vol->clamp_max = h.clamp_max;
-    // Within the type's range: LossyArith::out clamps once.
-    by_type(h.type, [&](auto tag) { range_within_type<decltype(tag)>(vol->clamp_min, vol->clamp_max); });
-    vol->grid = h.grid;
-    vol->cells = HugeBuffer<CellEntry>(nblocks * kCellsPerBlock);
-    vol->blocks.resize(nblocks);
-    vol->block_code.resize(nblocks);
-    vol->block_min = std::move(t.block_min);
-    vol->block_max = std::move(t.block_max);
-    return vol;
-}
-
-// Checks 36-37 and the window limit: a zstd chunk is one frame of the declared sizes,
-// inflated into `raw`.
-Status inflate_chunk(const uint8_t* stored, const ChunkEntry& c, uint64_t ci, ZSTD_DCtx*& dctx,
-                     std::vector<uint8_t>& raw) {
-    const unsigned long long fcs = ZSTD_getFrameContentSize(stored, c.stored);
-    ZSTD_frameHeader frame;
-    WVOL_CORRUPT_IF(fcs != c.raw || ZSTD_findFrameCompressedSize(stored, c.stored) != c.stored ||
-                        ZSTD_getFrameHeader(&frame, stored, c.stored) != 0,
-                    "chunk ", ci, " is not one zstd frame of the declared size");
-    // The one-shot decoder does not apply the window limit that streaming decoders keep,
-    // so the spec's limit is checked here.
-    WVOL_CORRUPT_IF(frame.windowSize > kMaxZstdWindow, "chunk ", ci, " declares a zstd window of ",
-                    frame.windowSize, " bytes, above the limit of ", kMaxZstdWindow);
-    raw.resize(c.raw);
-    if (!dctx) dctx = ZSTD_createDCtx();
-    WVOL_ERROR_IF(!dctx, ErrorCode::kOutOfMemory, "out of memory for a zstd context");
-    const size_t n = ZSTD_decompressDCtx(dctx, raw.data(), raw.size(), stored, c.stored);
-    WVOL_CORRUPT_IF(ZSTD_isError(n) || n != c.raw, "chunk ", ci, " does not decompress");
-    return Status::Ok();
-}
-
-// Chunk ci's payload, inflated, and its records expanded (checks 36-43).
-Status expand_chunk(const uint8_t* data, const FileHeader& h, const FileTables& t, uint64_t ci,
-                    ZSTD_DCtx*& dctx, VolumeImpl& vol, ChunkExpansion& out) {
-    const ChunkEntry& c = t.chunks[ci];
-    const uint8_t* payload = data + c.offset;
-    std::vector<uint8_t> raw;
-    const uint64_t b0 = ci * h.blocks_per_chunk, b1 = std::min(h.grid.count(), b0 + h.blocks_per_chunk);
-    if (c.codec == uint8_t(ChunkCodec::kZstd)) {
-        WVOL_RETURN_IF_ERROR(inflate_chunk(payload, c, ci, dctx, raw));
-        payload = raw.data();
-    } else if (c.codec == uint8_t(ChunkCodec::kModel)) {
-        const std::vector<uint32_t> sizes(t.record_size.begin() + b0, t.record_size.begin() + b1);
-        std::vector<uint32_t> stored_sizes;
-        for (uint64_t b = b0; b < b1; ++b)
-            stored_sizes.push_back(uint32_t(stored_record_bytes(h.grid.extent(b), voxel_size(h.type))));
-        const Status s = model_decode_chunk(payload, c.stored, sizes, stored_sizes, raw);
-        if (!s.ok()) return Status(s.code(), message("chunk ", ci, ": ", s.message()));
-        payload = raw.data();
-    }
-    out.offsets.reserve(b1 - b0);
-    RecordContext ctx{h.lossless(), h.major >= 2, h.type, {}, h.step_avg, h.clamp_min, h.clamp_max};
-    for (uint64_t b = b0; b < b1; ++b) {
-        ctx.extent = h.grid.extent(b);
-        const BlockSlot slot{vol.cells.data() + b * kCellsPerBlock, vol.blocks[b], vol.block_code[b]};
-        const Status s = expand_record(payload + t.record_offset[b], t.record_size[b], ctx, slot, out);
-        if (!s.ok()) return Status(s.code(), message("block ", b, ": ", s.message()));
-    }
-    // Readers load 8 bytes at a time past a cell's last value: keep that in bounds.
-    out.arena.resize(out.arena.size() + kArenaPadWords, 0);
-    return Status::Ok();
-}
 
 // Every chunk, in parallel. One status per chunk, so the error reported is the first
 // chunk's whatever the timing.
@@ -135,8 +43,11 @@ Status expand_chunks(const uint8_t* data, const FileHeader& h, const FileTables&
     // thread may get no malloc arena at all, so building the message there would throw again.
     std::vector<uint8_t> out_of_memory(nchunks, 0);
     parallel_for(nchunks, workers, 1, [&](uint64_t ci, int w) {
+        const uint64_t b0 = ci * h.blocks_per_chunk;
+        const ChunkTarget target{vol.cells.data() + b0 * kCellsPerBlock, vol.blocks.data() + b0,
+                                 vol.block_code.data() + b0};
         try {
-            status[ci] = expand_chunk(data, h, t, ci, dctx[size_t(w)], vol, chunks[ci]);
+            status[ci] = expand_chunk(data + t.chunks[ci].offset, h, t, ci, dctx[size_t(w)], target, chunks[ci]);
         } catch (const std::bad_alloc&) {
             out_of_memory[ci] = 1;
         }
@@ -197,7 +108,7 @@ Result<std::shared_ptr<VolumeImpl>> parse(const uint8_t* data, size_t size, cons
     auto tables = read_tables(data, size, h);
     if (!tables.ok()) return tables.status();
     const int workers = resolve_threads(opt.threads);
-    std::shared_ptr<VolumeImpl> vol = new_volume(h, *tables);
+    std::shared_ptr<VolumeImpl> vol = new_volume(h, *tables, true);
     WVOL_RETURN_IF_ERROR(verify_chunk_checksums(data, tables->chunks, workers));
     std::vector<ChunkExpansion> chunks;
     WVOL_RETURN_IF_ERROR(expand_chunks(data, h, *tables, workers, *vol, chunks));
@@ -224,7 +135,13 @@ void compute_cell_ranges(VolumeImpl& vol, int threads) {
     });
 }
 
-Result<std::vector<uint8_t>> read_whole_file(const std::string& path, uint64_t max_bytes) {
+struct OpenFile {
+    int fd = -1;
+    uint64_t size = 0;
+};
+
+// A regular file of at most max_bytes, open for reading.
+Result<OpenFile> open_regular_file(const std::string& path, uint64_t max_bytes) {
     int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) return Status(ErrorCode::kIo, std::string("cannot open: ") + std::strerror(errno));
     struct stat st;
@@ -236,9 +153,16 @@ Result<std::vector<uint8_t>> read_whole_file(const std::string& path, uint64_t m
         ::close(fd);
         return Status(ErrorCode::kTooLarge, "file is larger than the limit");
     }
+    return OpenFile{fd, uint64_t(st.st_size)};
+}
+
+Result<std::vector<uint8_t>> read_whole_file(const std::string& path, uint64_t max_bytes) {
+    auto file = open_regular_file(path, max_bytes);
+    if (!file.ok()) return file.status();
+    const int fd = file->fd;
     std::vector<uint8_t> buf;
     try {
-        buf.resize(size_t(st.st_size));
+        buf.resize(size_t(file->size));
     } catch (const std::bad_alloc&) {
         ::close(fd);
         return Status(ErrorCode::kOutOfMemory, "cannot allocate memory for the file");
@@ -267,12 +191,18 @@ CompressedVolume::CompressedVolume(std::shared_ptr<const detail::VolumeImpl> imp
 Result<CompressedVolume> CompressedVolume::from_bytes(const uint8_t* data, size_t size,
                                                       const OpenOptions& options) {
     try {
+        if (options.lazy) {
+            auto impl = open_lazy(memory_source(std::vector<uint8_t>(data, data + size)), size, options);
+            if (!impl.ok()) return impl.status();
+            return CompressedVolume(std::move(impl).value());
+        }
         auto impl = parse(data, size, options);
         if (!impl.ok()) return impl.status();
         std::shared_ptr<VolumeImpl> v = std::move(impl).value();
         if (options.cell_ranges) {
             by_type(v->info.type, [&](auto tag) { compute_cell_ranges<decltype(tag)>(*v, options.threads); });
             v->info.memory_bytes += v->cells.size() * 2 * sizeof(float);
+            v->info.cell_ranges = true;
         }
         return CompressedVolume(std::move(v));
     } catch (const std::bad_alloc&) {
@@ -281,6 +211,17 @@ Result<CompressedVolume> CompressedVolume::from_bytes(const uint8_t* data, size_
 }
 
 Result<CompressedVolume> CompressedVolume::open(const std::string& path, const OpenOptions& options) {
+    if (options.lazy) {
+        try {
+            auto file = open_regular_file(path, options.max_file_bytes);
+            if (!file.ok()) return file.status();
+            auto impl = open_lazy(file_source(file->fd), file->size, options);
+            if (!impl.ok()) return impl.status();
+            return CompressedVolume(std::move(impl).value());
+        } catch (const std::bad_alloc&) {
+            return Status(ErrorCode::kOutOfMemory, "out of memory while opening");
+        }
+    }
     auto bytes = read_whole_file(path, options.max_file_bytes);
     if (!bytes.ok()) return bytes.status();
     return from_bytes(bytes->data(), bytes->size(), options);

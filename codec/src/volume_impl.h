@@ -90,6 +90,16 @@ inline V load_value(const uint8_t* values, uint32_t i) {
     return v;
 }
 
+// One block's part of the random-access form, wherever it lives (the volume's arrays, or a
+// lazily opened volume's chunk cache: chunk_cache.h, with_block).
+struct BlockData {
+    const CellEntry* cells;  // its 64 entries
+    const uint8_t* payload;
+    uint8_t code;            // block_code
+};
+
+class ChunkCache;
+
 class VolumeImpl {
 public:
     VolumeInfo info;
@@ -105,6 +115,9 @@ public:
     std::vector<float> block_min, block_max;
     std::vector<float> cell_min, cell_max;  // in-volume voxels only
     HugeBuffer<uint64_t> payloads;
+    // Lazily opened (OpenOptions::lazy): the blocks' entries come from this cache, and
+    // cells, blocks, block_code, payloads and the cell ranges stay empty. Null when eager.
+    std::shared_ptr<ChunkCache> lazy;
 
     bool lossless() const { return transform == Transform::kHaarLifting; }
 };

@@ -4,23 +4,6 @@
 #include <cmath>
 
 namespace wvol::render::detail {
-namespace {
-
-// Cells' widened range: cells (cx, cy, cz) +-1 (cell units), clipped to the grid.
-void widened_range(const Source& s, int64_t cx, int64_t cy, int64_t cz, float& mn, float& mx) {
-    const int64_t ncx = int64_t(s.grid.nx) * 4, ncy = int64_t(s.grid.ny) * 4, ncz = int64_t(s.grid.nz) * 4;
-    mn = INFINITY;
-    mx = -INFINITY;
-    for (int64_t z = std::max<int64_t>(cz - 1, 0); z <= std::min(cz + 1, ncz - 1); ++z)
-        for (int64_t y = std::max<int64_t>(cy - 1, 0); y <= std::min(cy + 1, ncy - 1); ++y)
-            for (int64_t x = std::max<int64_t>(cx - 1, 0); x <= std::min(cx + 1, ncx - 1); ++x) {
-                const size_t i = size_t(s.grid.cell_id(uint32_t(x), uint32_t(y), uint32_t(z)));
-                mn = std::min(mn, s.cmin[i]);
-                mx = std::max(mx, s.cmax[i]);
-            }
-}
-
-}  // namespace
 
 bool LodState::plan(const Frame& f) {
     const Source& s = f.src;
@@ -86,39 +69,40 @@ void LodState::frame_took(const RenderOptions& opt, double seconds) {
 
 void LodState::build_ranges(const Source& s) {
     if (!jmin.empty() || s.blocks() == 0) return;
-    std::vector<float> cmin(s.cmin.size()), cmax(s.cmax.size());
-    for (uint64_t b = 0; b < s.blocks(); ++b) {
-        const GridCoord o = s.grid.coords(b);
-        for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
-            const GridCoord q = cell_in_block(c);
-            widened_range(s, 4 * int64_t(o.x) + q.x, 4 * int64_t(o.y) + q.y, 4 * int64_t(o.z) + q.z,
-                          cmin[b * kCellsPerBlock + c], cmax[b * kCellsPerBlock + c]);
-        }
-    }
-    join_cell_ranges(s.grid, cmin, cmax, jmin, jmax);
-    tree.build(s.grid, jmin, jmax);
+    // The widened ranges (+-1 around), joined like the plain ones.
+    std::vector<float> wmin, wmax;
+    join_ranges(s.grid, s.range_shift, s.cmin, s.cmax, 1, wmin, wmax);
+    join_ranges(s.grid, s.range_shift, wmin, wmax, 0, jmin, jmax);
+    range_shift = s.range_shift;
+    tree.build(s.grid, range_shift, jmin, jmax);
 }
 
-void join_cell_ranges(const BlockGrid& g, const std::vector<float>& cmin, const std::vector<float>& cmax,
-                      std::vector<float>& jmin, std::vector<float>& jmax) {
+void join_ranges(const BlockGrid& g, int range_shift, const std::vector<float>& cmin,
+                 const std::vector<float>& cmax, int below, std::vector<float>& jmin, std::vector<float>& jmax) {
     jmin.resize(cmin.size());
     jmax.resize(cmax.size());
-    const uint32_t ncx = g.nx * 4, ncy = g.ny * 4, ncz = g.nz * 4;
+    // Units: cells (4 a block) or blocks.
+    const uint32_t per = range_shift ? 4 : 1;
+    const int64_t nx = int64_t(g.nx) * per, ny = int64_t(g.ny) * per, nz = int64_t(g.nz) * per;
+    auto index = [&](int64_t x, int64_t y, int64_t z) {
+        return range_shift ? size_t(g.cell_id(uint32_t(x), uint32_t(y), uint32_t(z)))
+                           : size_t(g.id(uint32_t(x), uint32_t(y), uint32_t(z)));
+    };
     for (uint64_t b = 0; b < g.count(); ++b) {
         const GridCoord o = g.coords(b);
-        for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
-            const GridCoord q = cell_in_block(c);
-            const uint32_t cx = 4 * o.x + q.x, cy = 4 * o.y + q.y, cz = 4 * o.z + q.z;
+        for (uint32_t c = 0; c < (range_shift ? kCellsPerBlock : 1u); ++c) {
+            const GridCoord q = range_shift ? cell_in_block(c) : GridCoord{0, 0, 0};
+            const int64_t cx = int64_t(per) * o.x + q.x, cy = int64_t(per) * o.y + q.y, cz = int64_t(per) * o.z + q.z;
             float mn = INFINITY, mx = -INFINITY;
-            for (uint32_t z = cz; z < std::min(cz + 2, ncz); ++z)
-                for (uint32_t y = cy; y < std::min(cy + 2, ncy); ++y)
-                    for (uint32_t x = cx; x < std::min(cx + 2, ncx); ++x) {
-                        const size_t i = size_t(g.cell_id(x, y, z));
+            for (int64_t z = std::max<int64_t>(cz - below, 0); z <= std::min(cz + 1, nz - 1); ++z)
+                for (int64_t y = std::max<int64_t>(cy - below, 0); y <= std::min(cy + 1, ny - 1); ++y)
+                    for (int64_t x = std::max<int64_t>(cx - below, 0); x <= std::min(cx + 1, nx - 1); ++x) {
+                        const size_t i = index(x, y, z);
                         mn = std::min(mn, cmin[i]);
                         mx = std::max(mx, cmax[i]);
                     }
-            jmin[b * kCellsPerBlock + c] = mn;
-            jmax[b * kCellsPerBlock + c] = mx;
+            jmin[(b << range_shift) + c] = mn;
+            jmax[(b << range_shift) + c] = mx;
         }
     }
 }

@@ -15,16 +15,21 @@ namespace wvol::render::detail {
 // What a frame's level of detail gives the tiles: each block's level, its voxel footprint in
 // pixels, and the ranges to cull with: per cell c (index 64 b + c) the joined range of the
 // cells c .. c + 1 on each axis, what a sample in cell c can read.
+// With range_shift 0 (a source without cell ranges) they are per block, index b: the joined
+// range of blocks b .. b + 1 on each axis, which holds every cell's.
 struct LodPlan {
     const uint8_t* level = nullptr;  // null: every block at level 0
     const float* voxel_px = nullptr;
     const float* jmin = nullptr;
     const float* jmax = nullptr;
+    int range_shift = 6;
 };
 
-// The joined ranges of LodPlan from per-cell ranges `cmin`, `cmax`.
-void join_cell_ranges(const BlockGrid& g, const std::vector<float>& cmin, const std::vector<float>& cmax,
-                      std::vector<float>& jmin, std::vector<float>& jmax);
+// The joined ranges of LodPlan from the source's ranges `cmin`, `cmax` (per cell, or per
+// block with range_shift 0): each cell's or block's joined with its upper neighbours'
+// (`below` 0) or with every neighbour's (`below` 1, the widened ranges).
+void join_ranges(const BlockGrid& g, int range_shift, const std::vector<float>& cmin,
+                 const std::vector<float>& cmax, int below, std::vector<float>& jmin, std::vector<float>& jmax);
 
 // Kept by the VolumeRenderer between frames.
 struct LodState {
@@ -34,6 +39,7 @@ struct LodState {
     // sample blends those cells' averages), and the octree over them: built at the first
     // frame that uses levels.
     std::vector<float> jmin, jmax;
+    int range_shift = 6;  // the source's
     MinMaxOctree tree;
 
     // Under a time budget: the factor on lod_error the last frames settled on, the factor
@@ -54,7 +60,7 @@ struct LodState {
     void frame_took(const RenderOptions& options, double seconds);
     // The widened ranges and their octree, once.
     void build_ranges(const Source& s);
-    LodPlan view() const { return {level.data(), voxel_px.data(), jmin.data(), jmax.data()}; }
+    LodPlan view() const { return {level.data(), voxel_px.data(), jmin.data(), jmax.data(), range_shift}; }
 };
 
 }  // namespace wvol::render::detail

@@ -5,22 +5,24 @@
 
 namespace wvol::render::detail {
 
-void MinMaxOctree::build(const BlockGrid& g, const std::vector<float>& jmin, const std::vector<float>& jmax) {
-    sample_ranges(g, jmin, jmax);
+void MinMaxOctree::build(const BlockGrid& g, int range_shift, const std::vector<float>& jmin,
+                         const std::vector<float>& jmax) {
+    sample_ranges(g, range_shift, jmin, jmax);
     uint32_t size = 1;
     while (size < std::max({g.nx, g.ny, g.nz})) size *= 2;
     nodes.clear();
     make(g, 0, 0, 0, size);
 }
 
-void MinMaxOctree::sample_ranges(const BlockGrid& g, const std::vector<float>& jmin,
+void MinMaxOctree::sample_ranges(const BlockGrid& g, int range_shift, const std::vector<float>& jmin,
                                  const std::vector<float>& jmax) {
     smin.assign(g.count(), INFINITY);
     smax.assign(g.count(), -INFINITY);
+    const uint64_t per = uint64_t(1) << range_shift;
     for (uint64_t b = 0; b < g.count(); ++b)
-        for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
-            smin[b] = std::min(smin[b], jmin[b * kCellsPerBlock + c]);
-            smax[b] = std::max(smax[b], jmax[b * kCellsPerBlock + c]);
+        for (uint64_t c = 0; c < per; ++c) {
+            smin[b] = std::min(smin[b], jmin[b * per + c]);
+            smax[b] = std::max(smax[b], jmax[b * per + c]);
         }
 }
 

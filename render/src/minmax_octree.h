@@ -24,11 +24,13 @@ public:
     std::vector<Node> nodes;        // nodes[0] is the root (none for an empty grid)
     std::vector<float> smin, smax;  // per block: the sample range
 
-    // From the joined cell ranges (64 per block, index 64 b + c).
-    void build(const BlockGrid& g, const std::vector<float>& jmin, const std::vector<float>& jmax);
+    // From the joined ranges (LodPlan's: 64 per block, index 64 b + c, or with range_shift
+    // 0 one per block).
+    void build(const BlockGrid& g, int range_shift, const std::vector<float>& jmin, const std::vector<float>& jmax);
 
 private:
-    void sample_ranges(const BlockGrid& g, const std::vector<float>& jmin, const std::vector<float>& jmax);
+    void sample_ranges(const BlockGrid& g, int range_shift, const std::vector<float>& jmin,
+                       const std::vector<float>& jmax);
     int32_t make(const BlockGrid& g, uint32_t x0, uint32_t y0, uint32_t z0, uint32_t size);
 };
 

@@ -76,11 +76,14 @@ WVOL_LOOP_STEP void live_rays(const Frame& f, Worker& w, Footprint fp, V3 lo, V3
 // It depends on the block and the TF alone: computed once per frame and thread.
 WVOL_LOOP_STEP uint64_t visible_cells(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b) {
     if (w.cells_frame[b] == w.frame) return w.cells_of[b];
-    const float* mn = lod.jmin + b * kCellsPerBlock;
-    const float* mx = lod.jmax + b * kCellsPerBlock;
+    const float* mn = lod.jmin + (b << lod.range_shift);
+    const float* mx = lod.jmax + (b << lod.range_shift);
     uint64_t visible = 0;
-    for (uint32_t c = 0; c < kCellsPerBlock; ++c)
-        if (mn[c] <= mx[c] && f.lut.visible(mn[c], mx[c])) visible |= uint64_t(1) << c;
+    if (lod.range_shift == 0)  // one range for the block's cells
+        visible = mn[0] <= mx[0] && f.lut.visible(mn[0], mx[0]) ? ~uint64_t(0) : 0;
+    else
+        for (uint32_t c = 0; c < kCellsPerBlock; ++c)
+            if (mn[c] <= mx[c] && f.lut.visible(mn[c], mx[c])) visible |= uint64_t(1) << c;
     w.cells_of[b] = visible;
     w.cells_frame[b] = w.frame;
     return visible;

@@ -103,11 +103,11 @@ void plan_culling(State& state, const Frame& f, const MinMaxOctree*& tree, LodPl
     tree = &state.tree;
     if (f.opt.method != Method::kObjectOrder) return;
     if (!state.tree_built) {
-        join_cell_ranges(src.grid, src.cmin, src.cmax, state.jmin, state.jmax);
-        state.tree.build(src.grid, state.jmin, state.jmax);
+        join_ranges(src.grid, src.range_shift, src.cmin, src.cmax, 0, state.jmin, state.jmax);
+        state.tree.build(src.grid, src.range_shift, state.jmin, state.jmax);
         state.tree_built = true;
     }
-    lod = {nullptr, nullptr, state.jmin.data(), state.jmax.data()};
+    lod = {nullptr, nullptr, state.jmin.data(), state.jmax.data(), src.range_shift};
     if ((f.opt.lod != 0 || !f.opt.lod_blocks.empty()) && state.lod.plan(f)) {
         state.lod.build_ranges(src);
         lod = state.lod.view();
@@ -282,7 +282,10 @@ VolumeRenderer& VolumeRenderer::operator=(VolumeRenderer&&) noexcept = default;
 Result<Image> VolumeRenderer::render(const Camera& camera, const TransferFunction& tf,
                                      const RenderOptions& options, RenderStats* stats, TilePool* pool) {
     if (!impl_->state.src) return Status(ErrorCode::kInvalidArgument, "no voxel data");
-    return run(impl_->state, camera, tf, options, stats, pool);
+    auto img = run(impl_->state, camera, tf, options, stats, pool);
+    // A lazily opened file's damaged chunk read as zeros: the image is not the volume's.
+    if (img.ok()) WVOL_RETURN_IF_ERROR(impl_->state.src->read_error());
+    return img;
 }
 
 Result<Image> render(const CompressedVolume& volume, const Camera& camera, const TransferFunction& tf,

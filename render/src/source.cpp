@@ -49,6 +49,12 @@ public:
                     bmin[grid.id(x, y, z)] = cv.block_min(x, y, z);
                     bmax[grid.id(x, y, z)] = cv.block_max(x, y, z);
                 }
+        if (!info.cell_ranges) {
+            range_shift = 0;
+            cmin = bmin;
+            cmax = bmax;
+            return;
+        }
         cmin.resize(blocks() * kCellsPerBlock);
         cmax.resize(blocks() * kCellsPerBlock);
         for (uint64_t b = 0; b < blocks(); ++b) {
@@ -61,6 +67,7 @@ public:
         }
     }
     float voxel(uint32_t x, uint32_t y, uint32_t z) const override { return float(cv_.voxel(x, y, z)); }
+    Status read_error() const override { return cv_.read_error(); }
     void cell(uint64_t b, int c, float* block_out) const override {
         with_voxel_type(cv_.info().type, [&](auto t) { convert_cell<decltype(t)>(b, c, block_out); });
     }

@@ -24,8 +24,11 @@ public:
     double direction[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     std::vector<float> bmin, bmax;  // per block, from the headers (compressed) or a scan (raw)
     // Per cell, index 64 b + c (c: x fastest in the block): the range of its in-volume
-    // voxels (+inf, -inf for none); the block's range where the volume has no cell ranges.
+    // voxels (+inf, -inf for none). A volume without cell ranges (VolumeInfo::cell_ranges)
+    // has one per block, index b: range_shift 0 (16 bytes a block where per cell 4 KiB would
+    // be; a 16 GiB volume's would not fit beside it).
     std::vector<float> cmin, cmax;
+    int range_shift = 6;
 
     uint64_t blocks() const { return grid.count(); }
     // Cell c of block b as floats, written into `block_out`, the block's 16^3 layout.
@@ -36,6 +39,8 @@ public:
     virtual void level1_cell(uint64_t b, int c, float* coarse_out) const = 0;
     // One voxel (the ray-order reference).
     virtual float voxel(uint32_t x, uint32_t y, uint32_t z) const = 0;
+    // A lazily opened file's first unreadable chunk (CompressedVolume::read_error).
+    virtual Status read_error() const { return Status::Ok(); }
 };
 
 // Through the volume's public random-access API; `volume` must outlive the source.

@@ -232,6 +232,26 @@ struct OpenOptions {
     // Per-cell decoded min-max for cell_min()/cell_max(): one decode pass at open and
     // 8 bytes per cell. Without it those calls return the block's range.
     bool cell_ranges = true;
+    // Lazy open, for files whose random-access form does not fit in memory: open() reads
+    // and checks only the header and tables (16 bytes a block); a chunk is read, checked
+    // against its checksum and expanded when a read first touches it, into a cache of at
+    // most cache_bytes of expanded chunks, the least recently used evicted. Every read
+    // works as on an eagerly opened volume and gives the same values, from any thread. The
+    // cache may exceed cache_bytes by the chunks the threads are reading (each thread keeps
+    // its last four) and always holds the newest. cell_ranges does not apply: cell_min()
+    // and cell_max() give the block's range. Errors in a chunk are found when it is read:
+    // see read_error(). The eager form is faster where it fits.
+    bool lazy = false;
+    uint64_t cache_bytes = uint64_t(256) << 20;
+};
+
+// A lazily opened volume's chunk cache (OpenOptions::lazy); zeros for an eager volume.
+struct CacheStats {
+    uint64_t capacity = 0;
+    uint64_t expansions = 0;  // chunks read and expanded (each miss)
+    uint64_t evictions = 0;
+    uint64_t resident_bytes = 0, peak_bytes = 0;  // expanded chunks held by the cache
+    uint32_t resident_chunks = 0;
 };
 
 // A half-open box [x0, x1) x [y0, y1) x [z0, z1), in the coordinates of a level.
@@ -274,7 +294,14 @@ struct VolumeInfo {
     } record_bytes;
     uint32_t chunks = 0;
     uint64_t file_bytes = 0;
-    uint64_t memory_bytes = 0;    // the random-access in-memory form
+    // The random-access in-memory form; lazily opened, the tables plus the cache's bound.
+    uint64_t memory_bytes = 0;
+    // Opened lazily (OpenOptions::lazy): the counts that need every record expanded
+    // (empty_blocks, exact_blocks, record_bytes) are then zero, and kept_details is the header's.
+    bool lazy = false;
+    // cell_min() and cell_max() give each cell's own range (OpenOptions::cell_ranges, eager
+    // only), else its block's.
+    bool cell_ranges = false;
     uint64_t original_bytes = 0;
     double ratio() const { return file_bytes ? double(original_bytes) / double(file_bytes) : 0; }
     double bits_per_voxel() const {
@@ -342,6 +369,12 @@ public:
 
     // Decodes every block and checks that its min-max header is exact (kCorrupt if not).
     Status verify_headers() const;
+
+    // Lazily opened volumes: the first chunk that could not be read or failed its checks
+    // (its voxels then read as zero coefficients, never out of bounds); Ok while none has,
+    // and always for an eager volume. decode(), region() and verify_headers() return it.
+    Status read_error() const;
+    CacheStats cache_stats() const;
 
 private:
     explicit CompressedVolume(std::shared_ptr<const detail::VolumeImpl> impl);

@@ -1,0 +1,212 @@
+// The chunk cache of lazily opened volumes (chunk_cache.h).
+#include "chunk_cache.h"
+
+#include <unistd.h>
+#include <xxhash.h>
+#include <zstd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <new>
+#include <thread>
+
+#include "check.h"
+#include "read_chunks.h"
+
+namespace wvol::detail {
+namespace {
+
+class FileSource final : public ByteSource {
+public:
+    explicit FileSource(int fd) : fd_(fd) {}
+    ~FileSource() override { ::close(fd_); }
+    Status read(uint64_t offset, size_t n, uint8_t* out) const override {
+        size_t got = 0;
+        while (got < n) {
+            const ssize_t r = ::pread(fd_, out + got, n - got, off_t(offset + got));
+            if (r < 0 && errno == EINTR) continue;
+            if (r < 0) return Status(ErrorCode::kIo, message("read failed: ", std::strerror(errno)));
+            WVOL_ERROR_IF(r == 0, ErrorCode::kTruncated, "file is truncated at byte ", offset + got,
+                          " (changed since it was opened?)");
+            got += size_t(r);
+        }
+        return Status::Ok();
+    }
+
+private:
+    int fd_;
+};
+
+class MemorySource final : public ByteSource {
+public:
+    explicit MemorySource(std::vector<uint8_t> bytes) : bytes_(std::move(bytes)) {}
+    Status read(uint64_t offset, size_t n, uint8_t* out) const override {
+        WVOL_ERROR_IF(offset > bytes_.size() || n > bytes_.size() - offset, ErrorCode::kTruncated,
+                      "read past the end of the bytes");
+        if (n) std::memcpy(out, bytes_.data() + offset, n);
+        return Status::Ok();
+    }
+
+private:
+    std::vector<uint8_t> bytes_;
+};
+
+std::atomic<uint64_t> next_cache_id{1};
+
+struct DctxFree {
+    void operator()(ZSTD_DCtx* d) const { ZSTD_freeDCtx(d); }
+};
+
+}  // namespace
+
+std::unique_ptr<ByteSource> file_source(int fd) { return std::make_unique<FileSource>(fd); }
+std::unique_ptr<ByteSource> memory_source(std::vector<uint8_t> bytes) {
+    return std::make_unique<MemorySource>(std::move(bytes));
+}
+
+ChunkCache::ChunkCache(std::unique_ptr<ByteSource> source, FileHeader header, FileTables tables, uint64_t capacity)
+    : source_(std::move(source)),
+      h_(std::move(header)),
+      t_(std::move(tables)),
+      capacity_(capacity),
+      bpc_(h_.blocks_per_chunk),
+      id_(next_cache_id.fetch_add(1)),
+      shards_(new std::mutex[kShards]),
+      slots_(new Slot[h_.chunk_count]) {
+    stats_.capacity = capacity;
+}
+
+ChunkCache::ThreadPins& ChunkCache::thread_pins() {
+    thread_local ThreadPins pins;
+    return pins;
+}
+
+const ChunkForm& ChunkCache::pin_slow(uint32_t ci) const {
+    std::shared_ptr<const ChunkForm> f;
+    {
+        std::lock_guard<std::mutex> lock(shard(ci));
+        f = slots_[ci].owner;
+    }
+    if (f)
+        slots_[ci].stamp.store(clock_.fetch_add(1, std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    else
+        f = insert(ci, expand(ci));
+    ThreadPins& tp = thread_pins();
+    Pin& p = tp.pin[tp.next];
+    tp.next = (tp.next + 1) % kThreadPins;
+    p.owner = id_;
+    p.ci = ci;
+    p.form = std::move(f);
+    return *p.form;
+}
+
+Status ChunkCache::read_and_expand(uint32_t ci, ChunkForm& f) const {
+    const ChunkEntry& c = t_.chunks[ci];
+    thread_local std::vector<uint8_t> stored;
+    thread_local std::unique_ptr<ZSTD_DCtx, DctxFree> dctx_owner;
+    stored.resize(c.stored);
+    WVOL_RETURN_IF_ERROR(source_->read(c.offset, c.stored, stored.data()));
+    WVOL_ERROR_IF(XXH64(stored.data(), c.stored, 0) != c.hash, ErrorCode::kChecksumMismatch, "chunk ", ci,
+                  " checksum mismatch");
+    ZSTD_DCtx* dctx = dctx_owner.get();
+    ChunkExpansion ex;
+    const Status s = expand_chunk(stored.data(), h_, t_, ci, dctx, {f.cells.data(), f.refs.data(), f.code.data()}, ex);
+    if (dctx != dctx_owner.get()) dctx_owner.reset(dctx);
+    WVOL_RETURN_IF_ERROR(s);
+    f.arena = std::move(ex.arena);
+    for (size_t i = 0; i < ex.offsets.size(); ++i)
+        f.refs[i].payload = reinterpret_cast<const uint8_t*>(f.arena.data() + ex.offsets[i]);
+    // A large scratch buffer (an exact chunk of float blocks) is not kept between reads.
+    if (stored.capacity() > (size_t(8) << 20)) std::vector<uint8_t>().swap(stored);
+    return Status::Ok();
+}
+
+std::shared_ptr<const ChunkForm> ChunkCache::expand(uint32_t ci) const {
+    auto f = std::make_shared<ChunkForm>();
+    const uint64_t b0 = uint64_t(ci) * bpc_, nb = std::min(h_.grid.count(), b0 + bpc_) - b0;
+    Status s;
+    try {
+        f->cells.assign(nb * kCellsPerBlock, CellEntry{});
+        f->refs.assign(nb, BlockRef{});
+        f->code.assign(nb, 0);
+        s = read_and_expand(ci, *f);
+    } catch (const std::bad_alloc&) {
+        s = Status(ErrorCode::kOutOfMemory, message("out of memory while expanding chunk ", ci));
+    }
+    if (!s.ok()) {
+        // Its blocks read as zero coefficients, so that no read can fault; first_error says why.
+        for (CellEntry& e : f->cells) {
+            e.avg_i = 0;
+            e.offset = kNoDetails;
+        }
+        std::fill(f->refs.begin(), f->refs.end(), BlockRef{});
+        std::fill(f->code.begin(), f->code.end(), uint8_t(0));
+        std::vector<uint64_t>().swap(f->arena);
+        std::lock_guard<std::mutex> lock(mu_);
+        if (first_error_.ok()) first_error_ = s;
+    }
+    return f;
+}
+
+std::shared_ptr<const ChunkForm> ChunkCache::insert(uint32_t ci, std::shared_ptr<const ChunkForm> form) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    Slot& slot = slots_[ci];
+    {
+        std::lock_guard<std::mutex> slot_lock(shard(ci));
+        // Another thread expanded it meanwhile: theirs is the one cached.
+        if (slot.owner) return slot.owner;
+        slot.owner = form;
+    }
+    slot.form.store(form.get(), std::memory_order_seq_cst);
+    slot.stamp.store(clock_.fetch_add(1, std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    resident_.push_back(ci);
+    bytes_ += form->bytes();
+    ++stats_.expansions;
+    while (bytes_ > capacity_ && resident_.size() > 1) {
+        size_t oldest = 0;
+        uint64_t oldest_stamp = UINT64_MAX;
+        for (size_t i = 0; i < resident_.size(); ++i) {
+            const uint64_t s = slots_[resident_[i]].stamp.load(std::memory_order_relaxed);
+            if (resident_[i] != ci && s < oldest_stamp) {
+                oldest_stamp = s;
+                oldest = i;
+            }
+        }
+        evict(oldest);
+    }
+    stats_.peak_bytes = std::max(stats_.peak_bytes, bytes_);
+    return form;
+}
+
+// Under mu_: resident_[k] out of the cache, once no unpinned read is in it.
+void ChunkCache::evict(size_t k) const {
+    const uint32_t victim = resident_[k];
+    resident_[k] = resident_.back();
+    resident_.pop_back();
+    Slot& slot = slots_[victim];
+    slot.form.store(nullptr, std::memory_order_seq_cst);
+    while (slot.readers.load(std::memory_order_seq_cst) != 0) std::this_thread::yield();
+    std::shared_ptr<const ChunkForm> gone;
+    {
+        std::lock_guard<std::mutex> slot_lock(shard(victim));
+        gone.swap(slot.owner);
+    }
+    bytes_ -= gone->bytes();
+    ++stats_.evictions;
+}
+
+Status ChunkCache::first_error() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return first_error_;
+}
+
+CacheStats ChunkCache::stats() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    CacheStats s = stats_;
+    s.resident_bytes = bytes_;
+    s.resident_chunks = uint32_t(resident_.size());
+    return s;
+}
+
+}  // namespace wvol::detail

@@ -1,0 +1,152 @@
+// Lazily opened volumes (OpenOptions::lazy): only the header and tables are read at open;
+// a chunk is read, checked against its checksum and expanded into the random-access form
+// (read_chunks.h) when a read first touches one of its blocks, and kept in a cache of at
+// most `cache_bytes` of expanded chunks, the least recently used evicted.
+//
+// Reads of resident chunks take no lock: a read counts itself in the chunk's slot, which
+// eviction waits out. A thread that reads one chunk again pins it (shared ownership): its
+// last kThreadPins chunks are then read without even the count, and eviction never frees
+// them under it. So the cache may exceed its bound by those chunks, at most kThreadPins a
+// thread, and always holds at least the newest chunk.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <utility>
+#include <vector>
+
+#include "read_tables.h"
+#include "volume_impl.h"
+
+namespace wvol::detail {
+
+// A file's bytes, read at any offset from any thread.
+class ByteSource {
+public:
+    virtual ~ByteSource() = default;
+    virtual Status read(uint64_t offset, size_t n, uint8_t* out) const = 0;
+};
+// Reads through pread(2); owns and closes `fd`.
+std::unique_ptr<ByteSource> file_source(int fd);
+std::unique_ptr<ByteSource> memory_source(std::vector<uint8_t> bytes);
+
+// One chunk's blocks in the random-access form (volume_impl.h), entries indexed from the
+// chunk's first block.
+struct ChunkForm {
+    std::vector<CellEntry> cells;  // 64 a block
+    std::vector<BlockRef> refs;
+    std::vector<uint8_t> code;
+    std::vector<uint64_t> arena;   // the payloads refs point into
+    uint64_t bytes() const {
+        return cells.size() * sizeof(CellEntry) + refs.size() * sizeof(BlockRef) + code.size() +
+               arena.size() * 8 + sizeof(ChunkForm);
+    }
+};
+
+class ChunkCache {
+public:
+    ChunkCache(std::unique_ptr<ByteSource> source, FileHeader header, FileTables tables, uint64_t capacity);
+
+    // fn(BlockData) with block b's entries, valid while fn runs. fn reads that block alone.
+    template <class Fn>
+    decltype(auto) visit(uint64_t b, Fn&& fn) const {
+        const uint32_t ci = uint32_t(b / bpc_);
+        const uint64_t i = b - uint64_t(ci) * bpc_;
+        ThreadPins& tp = thread_pins();
+        for (const Pin& p : tp.pin)
+            if (p.owner == id_ && p.ci == ci) {
+                touch(ci);
+                return fn(entries(*p.form, i));
+            }
+        // Resident: read under the slot's reader count, which eviction waits out (a read
+        // that sees the form counted before eviction took it, so eviction sees the count).
+        Slot& slot = slots_[ci];
+        if (!(tp.free_owner == id_ && tp.free_ci == ci)) {
+            slot.readers.fetch_add(1, std::memory_order_seq_cst);
+            if (const ChunkForm* f = slot.form.load(std::memory_order_seq_cst)) {
+                struct Leave {
+                    std::atomic<uint32_t>& readers;
+                    ~Leave() { readers.fetch_sub(1, std::memory_order_release); }
+                } leave{slot.readers};
+                tp.free_owner = id_;
+                tp.free_ci = ci;
+                touch(ci);
+                return fn(entries(*f, i));
+            }
+            slot.readers.fetch_sub(1, std::memory_order_release);
+        }
+        // A miss, or the second read of a chunk in a row: pinned for this thread's next reads.
+        return fn(entries(pin_slow(ci), i));
+    }
+    // The first chunk that could not be read or expanded (its blocks then read as zero
+    // coefficients); Ok while there is none.
+    Status first_error() const;
+    CacheStats stats() const;
+
+    static constexpr int kThreadPins = 4;
+
+private:
+    struct Pin {
+        uint64_t owner = 0;  // the cache's id_: addresses are reused, ids never
+        uint32_t ci = 0;
+        std::shared_ptr<const ChunkForm> form;
+    };
+    struct ThreadPins {
+        Pin pin[kThreadPins];
+        int next = 0;
+        uint64_t free_owner = 0;  // the chunk last read without a pin
+        uint32_t free_ci = 0;
+    };
+    // Chunk ci's state; one cache line each, so that threads reading neighbouring chunks
+    // do not contend.
+    struct alignas(64) Slot {
+        std::shared_ptr<const ChunkForm> owner;  // under shard(ci)
+        std::atomic<const ChunkForm*> form{nullptr};  // owner's, while resident
+        std::atomic<uint32_t> readers{0};
+        std::atomic<uint64_t> stamp{0};  // clock_ at the last read
+    };
+    static ThreadPins& thread_pins();
+    static BlockData entries(const ChunkForm& f, uint64_t i) {
+        return {f.cells.data() + i * kCellsPerBlock, f.refs[i].payload, f.code[i]};
+    }
+    void touch(uint32_t ci) const {
+        const uint64_t now = clock_.load(std::memory_order_relaxed);
+        std::atomic<uint64_t>& stamp = slots_[ci].stamp;
+        if (stamp.load(std::memory_order_relaxed) != now) stamp.store(now, std::memory_order_relaxed);
+    }
+    const ChunkForm& pin_slow(uint32_t ci) const;
+    std::shared_ptr<const ChunkForm> expand(uint32_t ci) const;
+    Status read_and_expand(uint32_t ci, ChunkForm& form) const;
+    std::shared_ptr<const ChunkForm> insert(uint32_t ci, std::shared_ptr<const ChunkForm> form) const;
+    void evict(size_t resident_index) const;
+    std::mutex& shard(uint32_t ci) const { return shards_[ci % kShards]; }
+
+    static constexpr uint32_t kShards = 64;
+    const std::unique_ptr<ByteSource> source_;
+    const FileHeader h_;
+    const FileTables t_;
+    const uint64_t capacity_;
+    const uint64_t bpc_;
+    const uint64_t id_;
+    // resident_, bytes_, stats_ and first_error_ under mu_, taken before a shard.
+    mutable std::unique_ptr<std::mutex[]> shards_;
+    mutable std::unique_ptr<Slot[]> slots_;
+    mutable std::atomic<uint64_t> clock_{1};
+    mutable std::mutex mu_;
+    mutable std::vector<uint32_t> resident_;
+    mutable uint64_t bytes_ = 0;
+    mutable CacheStats stats_;
+    mutable Status first_error_;
+};
+
+// fn(BlockData) for block b, from the eager form or through the cache.
+template <class Fn>
+inline decltype(auto) with_block(const VolumeImpl& vol, uint64_t b, Fn&& fn) {
+    if (!vol.lazy) [[likely]]
+        return fn(BlockData{vol.cells.data() + b * kCellsPerBlock, vol.blocks[b].payload, vol.block_code[b]});
+    return vol.lazy->visit(b, std::forward<Fn>(fn));
+}
+
+}  // namespace wvol::detail
