@@ -47,10 +47,9 @@ struct EncodeArgs {
 // about 22 MB resident here) on top of the codec's bounds.
 constexpr uint64_t kProgramBytes = uint64_t(32) << 20;
 
-// Options a streaming encode takes: a keep or lossless, no target, no scene.
+// Options a streaming encode takes: a keep or lossless, no target.
 bool streamable(const EncodeArgs& a) {
-    return a.rmse == 0 && a.psnr == 0 && a.size == 0 && a.ratio == 0 && a.scene_args.empty() &&
-           !(a.max_error > 0 && !a.keep_given);
+    return a.rmse == 0 && a.psnr == 0 && a.size == 0 && a.ratio == 0 && !(a.max_error > 0 && !a.keep_given);
 }
 
 void add_flags(CLI::App& app, EncodeArgs& a) {
@@ -149,8 +148,8 @@ int check_args(const EncodeArgs& a, std::vector<render::TransferFunction>& scene
     }
     if (a.stream && !streamable(a))
         return report_error(tool, "",
-                            "--stream encodes at a --keep or --lossless: quality and size targets, a bound "
-                            "without a keep, and scenes need the whole volume"),
+                            "--stream encodes at a --keep or --lossless: quality and size targets and a bound "
+                            "without a keep need the whole volume"),
                kExitUsage;
     if (!a.raw_opts.given()) return -1;
     raw = a.raw_opts.layout();
@@ -319,15 +318,22 @@ private:
     int saved_ = -1;
 };
 
+// The scene's transfer functions, and their names for the summary ("skin, bone").
+struct SceneArgs {
+    std::vector<render::TransferFunction> tfs;
+    std::string label;
+};
+
 // `opened`: the input's stream when the caller has opened it already (--memory's probe).
-int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw, eval::Clock::time_point t_read,
-                    render::Distributed& dist, RankVoice& voice, std::unique_ptr<io::VolumeStream> opened = nullptr) {
+int encode_streamed(const EncodeArgs& a, const SceneArgs& scene, const std::optional<io::RawLayout>& raw,
+                    eval::Clock::time_point t_read, render::Distributed& dist, RankVoice& voice,
+                    std::unique_ptr<io::VolumeStream> opened = nullptr) {
     auto stream = opened ? Result<std::unique_ptr<io::VolumeStream>>(std::move(opened))
                          : io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
     if (!stream.ok()) return report_error(a.tool, a.input, stream.status());
     const io::Volume& shape = (*stream)->shape();
     const double read_seconds = eval::seconds_since(t_read);  // the header only
-    EncodeOptions opt = encode_options(a, shape, {});
+    EncodeOptions opt = encode_options(a, shape, scene.tfs);
     const uint64_t memory_bound = kProgramBytes + encode_streaming_memory_bound(shape.view(), opt);
     if (a.memory > 0 && memory_bound > a.memory)
         return report_error(a.tool, a.input,
@@ -335,15 +341,15 @@ int encode_streamed(const EncodeArgs& a, const std::optional<io::RawLayout>& raw
                                 human_bytes(double(a.memory)));
     ProgressBar bar("encoding", !a.quiet && !a.no_progress && stderr_is_tty());
     opt.progress = [&](double f) { bar.update(f); };
-    if (a.verbose) print_verbose(a, shape, opt, "");
+    if (a.verbose) print_verbose(a, shape, opt, scene.label);
     bool output_failed = false;
     voice.speak();
     auto st = encode_streaming_to(**stream, a.output, a.force, opt, output_failed, dist, a.tool, a.input);
     bar.finish();
     if (!st.ok()) return report_error(a.tool, output_failed ? a.output : a.input, st.status());
-    if (!a.quiet) print_summary(a, shape, *st, "");
+    if (!a.quiet) print_summary(a, shape, *st, scene.label);
     if (a.json) {
-        nlohmann::json j = encode_json(a, shape, nullptr, *st, opt, {}, read_seconds);
+        nlohmann::json j = encode_json(a, shape, nullptr, *st, opt, scene.tfs, read_seconds);
         j["stream"] = true;
         j["memory_bound"] = memory_bound;
         std::cout << j.dump() << std::endl;
@@ -370,11 +376,12 @@ int cmd_encode(int argc, char** argv) {
         a.stream = true;
         if (dist.rank() != 0) a.quiet = true, a.json = false, a.no_progress = true;
     }
-    std::vector<render::TransferFunction> scene_tfs;
+    SceneArgs scene;
     std::optional<io::RawLayout> raw;
-    if (int rc = check_args(a, scene_tfs, raw); rc >= 0) return rc;
-    std::string scene_label;  // "skin, bone"
-    for (const auto& tf : scene_tfs) scene_label += (scene_label.empty() ? "" : ", ") + tf.name;
+    if (int rc = check_args(a, scene.tfs, raw); rc >= 0) return rc;
+    const std::vector<render::TransferFunction>& scene_tfs = scene.tfs;
+    const std::string& scene_label = scene.label;
+    for (const auto& tf : scene_tfs) scene.label += (scene.label.empty() ? "" : ", ") + tf.name;
     if (!a.force && path_exists(a.output))
         return report_error(a.tool, a.output, "already exists (use -f to overwrite)");
     install_signal_handlers();
@@ -384,7 +391,7 @@ int cmd_encode(int argc, char** argv) {
     if (!a.series.empty() && !dicom)
         return report_error(a.tool, a.input, "--series applies to a directory of DICOM slices only"),
                kExitUsage;
-    if (a.stream) return encode_streamed(a, raw, t_read, dist, voice);
+    if (a.stream) return encode_streamed(a, scene, raw, t_read, dist, voice);
     if (a.memory > 0) {
         // Streamable input tells its shape from its header: stream when memory is short.
         auto probe = io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
@@ -400,7 +407,7 @@ int cmd_encode(int argc, char** argv) {
                                             (streamable(a) ? " and " + human_bytes(double(streaming)) + " streamed"
                                                            : " (these options need the whole volume)") +
                                             ", above --memory " + human_bytes(double(a.memory)));
-                return encode_streamed(a, raw, t_read, dist, voice, std::move(probe).value());
+                return encode_streamed(a, scene, raw, t_read, dist, voice, std::move(probe).value());
             }
         }
     }

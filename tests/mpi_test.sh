@@ -117,6 +117,16 @@ for in in head.nhdr headgz.nhdr deep.nrrd; do
     done
   done
 done
+# A scene: the blocks' ranges are joined over the ranks before any is hidden.
+"$wvol" encode "$work/head.nhdr" -o "$work/one.wvol" -f -q --keep 5 --scene skin --scene-spend || fail "one-process scene encode"
+for n in 2 4; do
+  if run_mpi "$n" "$wvol" encode "$work/head.nhdr" -o "$work/ranks.wvol" -f -q -T 1 --keep 5 --scene skin --scene-spend \
+       2>"$work/err" && cmp -s "$work/one.wvol" "$work/ranks.wvol"; then
+    pass "encode with a scene on $n ranks: the one-process file"
+  else
+    fail "encode with a scene on $n ranks"; cat "$work/err"
+  fi
+done
 run_mpi 2 "$wvol" encode "$work/head.nhdr" -o "$work/x.wvol" --rmse 3 >/dev/null 2>"$work/err"; rc=$?
 if [[ $rc -eq 2 && $(grep -c "need the whole volume" "$work/err") -eq 1 ]]; then pass "encode over ranks refuses a target, once"
 else fail "encode over ranks with a target: rc $rc"; cat "$work/err"; fi

@@ -13,6 +13,7 @@
 #include "doctest/doctest.h"
 #include "test_util.h"
 #include "wvol/eval/stability.h"
+#include "wvol/block_grid.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -71,6 +72,8 @@ void check_same(const VolumeView& v, const EncodeOptions& o, int want_passes) {
     CHECK(s->kept_details == e.stats.kept_details);
     CHECK(s->exact_blocks == e.stats.exact_blocks);
     CHECK(s->limited_cells == e.stats.limited_cells);
+    CHECK(s->hidden_blocks == e.stats.hidden_blocks);
+    CHECK(s->dropped_details == e.stats.dropped_details);
     CHECK(s->threshold == e.stats.threshold);
     CHECK(s->error.max_abs_error == e.stats.error.max_abs_error);
     CHECK(s->error.original_min == e.stats.error.original_min);
@@ -217,15 +220,65 @@ void check_group(const VolumeView& v, const EncodeOptions& o) {
             CHECK(s.file_bytes == e.bytes.size());
             CHECK(s.kept_details == e.stats.kept_details);
             CHECK(s.exact_blocks == e.stats.exact_blocks);
+            CHECK(s.hidden_blocks == e.stats.hidden_blocks);
+            CHECK(s.dropped_details == e.stats.dropped_details);
             CHECK(s.error.max_abs_error == e.stats.error.max_abs_error);
             CHECK(s.error.rmse == doctest::Approx(e.stats.error.rmse).epsilon(1e-9));
         }
     }
 }
 
+// A ramp along z with texture: a scene of [lo, hi] hides the blocks whose neighbourhood
+// lies outside it, and leaves the ones near it.
+test::TestVolume ramp(VoxelType type, Dims d, double per_slice) {
+    test::TestVolume t{type, d, std::vector<uint8_t>(d.count() * voxel_size(type))};
+    uint64_t i = 0;
+    for (uint32_t z = 0; z < d.z; ++z)
+        for (uint32_t y = 0; y < d.y; ++y)
+            for (uint32_t x = 0; x < d.x; ++x, ++i) {
+                const double v = per_slice * z + double((x * 7 + y * 3 + z) % 11);
+                switch (type) {
+                    case VoxelType::kU8: t.set<uint8_t>(i, uint8_t(std::min(v, 255.0))); break;
+                    case VoxelType::kI16: t.set<int16_t>(i, int16_t(v - 1000)); break;
+                    case VoxelType::kU16: t.set<uint16_t>(i, uint16_t(v)); break;
+                    case VoxelType::kF32: t.set<float>(i, float(v) * 0.5f); break;
+                }
+            }
+    return t;
+}
+
 }  // namespace
 
 TEST_SUITE("stream") {
+    TEST_CASE("streaming with a scene gives encode()'s bytes, spending on the visible or not") {
+        const Dims d{72, 56, 75};  // 5 layers, the last of 11 slices
+        for (VoxelType type : {VoxelType::kU8, VoxelType::kI16, VoxelType::kU16, VoxelType::kF32}) {
+            CAPTURE(int(type));
+            const double per = type == VoxelType::kU8 ? 3 : 40;
+            const test::TestVolume t = ramp(type, d, per);
+            const double scale = type == VoxelType::kF32 ? 0.5 : 1, shift = type == VoxelType::kI16 ? -1000 : 0;
+            EncodeOptions o = test::lossy(5);
+            o.blocks_per_chunk = 4;
+            // Slices 30..40 visible: layers 1..2 and their neighbours shown, 4 hidden.
+            o.scene.visible = {{(per * 30 + shift) * scale, (per * 40 + shift) * scale}};
+            o.scene.description = "test";
+            for (bool spend : {false, true}) {
+                CAPTURE(spend);
+                o.spend_on_visible = spend;
+                const Encoded e = must_encode(t.view(), o);
+                CHECK(e.stats.hidden_blocks > 0);
+                CHECK(e.stats.hidden_blocks < BlockGrid(d).count());
+                CHECK(e.stats.dropped_details > 0);
+                check_same(t.view(), o, spend ? 4 : 3);
+                check_group(t.view(), o);
+            }
+            o.max_error = 4 * scale;
+            check_same(t.view(), o, 4);
+            o.spend_on_visible = false;
+            check_same(t.view(), o, 3);
+        }
+    }
+
     TEST_CASE("a group encode gives encode()'s bytes for 1 to 4 members") {
         for (VoxelType type : {VoxelType::kU8, VoxelType::kI16, VoxelType::kF32}) {
             CAPTURE(int(type));
@@ -297,9 +350,6 @@ TEST_SUITE("stream") {
         o = {};
         o.keep_percent = 0;  // the bound alone: its keep searched
         o.max_error = 3;
-        CHECK(code(o) == ErrorCode::kUnsupported);
-        o = test::lossy(7);
-        o.scene.visible = {{100, 200}};
         CHECK(code(o) == ErrorCode::kUnsupported);
         CHECK(code(test::lossy(0)) == ErrorCode::kInvalidArgument);
 

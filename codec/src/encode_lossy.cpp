@@ -90,6 +90,7 @@ void transform_blocks(const T* src, const BlockGrid& grid, const std::vector<uin
                         hv, smallest[size_t(worker)]);
     });
     sum_histograms(t.hist);
+    sum_histograms(t.hist_visible);
     t.smallest_bits = *std::min_element(smallest.begin(), smallest.end());
 }
 
@@ -123,7 +124,6 @@ Threshold choose_threshold(Transformed& t, uint64_t nblocks, std::vector<uint8_t
         for (uint32_t c = 0; c < kCellsPerBlock; ++c)
             std::fill(blk + c * kCoefsPerCell + 1, blk + (c + 1) * kCoefsPerCell, 0.0f);
     });
-    sum_histograms(t.hist_visible);
     return select_threshold(t.coefs, nblocks, n_keep, t.hist_visible, opt.threads);
 }
 

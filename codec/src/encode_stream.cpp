@@ -4,6 +4,9 @@
 // same; what spans layers is gathered between passes: the input's statistics and the
 // threshold (pass 1: its first digit; pass 2: its other 20 bits), and the ties at the
 // threshold, handed out in block order as the layers arrive (pass 3, which codes them).
+// With a scene, a block's neighbours in the layers above and below decide whether it is
+// hidden: the blocks' ranges are gathered in pass 1 (or, with spend_on_visible, whose
+// thresholds need them, in a pass 0 that only reads).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -19,6 +22,7 @@
 #include "exact_block.h"
 #include "lossy_passes.h"
 #include "parallel.h"
+#include "scene_encode.h"
 #include "threshold.h"
 #include "wvol/wvol.h"
 
@@ -95,11 +99,62 @@ private:
         return reader_.read(z0, nz, buf_.data());
     }
 
-    // read_layer, then its blocks transformed into t_.
+    // read_layer, then its blocks transformed into t_ (with spend, the visible blocks'
+    // first digits in t_.hist_visible too).
     Status transform_layer(uint32_t l, BlockGrid& lg) {
         WVOL_RETURN_IF_ERROR(read_layer(l, lg));
-        transform_blocks(buf_.data(), lg, {}, false, opt_.threads, t_);
+        transform_blocks(buf_.data(), lg, layer_hidden(l, lg), spend(), opt_.threads, t_);
         return Status::Ok();
+    }
+
+    bool scene() const { return !opt_.scene.visible.empty(); }
+    bool spend() const { return scene() && opt_.spend_on_visible; }
+    uint64_t layer_blocks() const { return uint64_t(plan_.grid.nx) * plan_.grid.ny; }
+    // Layer l's part of hidden_ (empty before it is known, and without a scene).
+    std::vector<uint8_t> layer_hidden(uint32_t l, const BlockGrid& lg) const {
+        if (hidden_.empty()) return {};
+        const auto first = hidden_.begin() + std::ptrdiff_t(l * layer_blocks());
+        return std::vector<uint8_t>(first, first + std::ptrdiff_t(lg.count()));
+    }
+
+    // The ranges of the slab's blocks, into lo_ and hi_ (those of the other members' stay
+    // +inf, -inf).
+    void add_ranges(uint32_t l, const BlockGrid& lg) {
+        start_ranges();
+        const uint64_t first = l * layer_blocks();
+        block_ranges(buf_.data(), lg, opt_.threads, lo_.data() + first, hi_.data() + first);
+    }
+
+    void start_ranges() {
+        if (!lo_.empty()) return;
+        lo_.assign(plan_.grid.count(), INFINITY);
+        hi_.assign(plan_.grid.count(), -INFINITY);
+    }
+
+    // Every member's ranges joined (the others' blocks are +inf, -inf here), then hidden_.
+    Status find_hidden() {
+        const uint64_t n = plan_.grid.count();
+        start_ranges();  // a member without layers
+        if (group_.size() > 1) {
+            std::vector<float> joined(2 * n);
+            for (uint64_t b = 0; b < n; ++b) joined[b] = -lo_[b], joined[n + b] = hi_[b];
+            WVOL_RETURN_IF_ERROR(group_.max(joined.data(), joined.size()));
+            for (uint64_t b = 0; b < n; ++b) lo_[b] = -joined[b], hi_[b] = joined[n + b];
+        }
+        hidden_ = hidden_from_ranges(plan_.grid, lo_, hi_, opt_.scene.visible, opt_.threads);
+        std::vector<float>().swap(lo_);
+        std::vector<float>().swap(hi_);
+        return Status::Ok();
+    }
+
+    // Pass 0 (spend_on_visible): the ranges alone, so that pass 1 knows the hidden blocks.
+    Status range_pass() {
+        for (uint32_t l = l0_; l < l1_; ++l) {
+            BlockGrid lg;
+            WVOL_RETURN_IF_ERROR(read_layer(l, lg));
+            add_ranges(l, lg);
+        }
+        return find_hidden();
     }
 
     void progress(int pass, int passes, uint32_t l) const {
@@ -195,62 +250,131 @@ private:
         return Status::Ok();
     }
 
-    // Pass 1: the input's statistics, the steps' inputs and the threshold's first digit.
-    Status first_pass(std::vector<uint64_t>& first_digit, StepInputs& steps) {
+    // Pass 1: the input's statistics, the steps' inputs and the threshold's first digit
+    // (with spend, the visible blocks' too); with a scene, the blocks' ranges.
+    Status first_pass(std::vector<uint64_t>& first_digit, std::vector<uint64_t>& visible_digit,
+                      StepInputs& steps) {
         first_digit.assign(kBuckets, 0);
+        visible_digit.assign(spend() ? kBuckets : 0, 0);
         for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(transform_layer(l, lg));
             add_original_stats(buf_.data(), buf_.size(), opt_.threads, input_);
+            if (scene() && !spend()) add_ranges(l, lg);
             for (size_t i = 0; i < kBuckets; ++i) first_digit[i] += t_.hist[i];
+            for (size_t i = 0; i < visible_digit.size(); ++i) visible_digit[i] += t_.hist_visible[i];
             steps.add(t_, lg.count());
             progress(0, 3, l);
         }
         WVOL_RETURN_IF_ERROR(group_.sum(first_digit.data(), kBuckets));
+        if (spend()) WVOL_RETURN_IF_ERROR(group_.sum(visible_digit.data(), kBuckets));
         WVOL_RETURN_IF_ERROR(group_.max(steps.gmax, 3));
         WVOL_RETURN_IF_ERROR(group_.min(&steps.smallest_bits, 1));
+        if (scene() && !spend()) WVOL_RETURN_IF_ERROR(find_hidden());
         return merge_input();
     }
 
-    // Pass 2: the other 20 bits of this member's magnitudes whose first digit is start.first.
-    Status second_pass(const ThresholdStart& start, std::vector<uint64_t>& low) {
-        low.assign(kLowBuckets, 0);
+    // One threshold's search: where pass 1 left it, and the low bits pass 2 gathers.
+    struct Search {
+        ThresholdStart start;
+        bool visible_only = false;  // spend's: the hidden blocks' details left out
+        std::vector<uint64_t> low;
+    };
+
+    // Pass 2: the other 20 bits of this member's magnitudes whose first digit is each
+    // unfinished search's.
+    Status second_pass(std::vector<Search*> searches) {
+        for (Search* s : searches) s->low.assign(kLowBuckets, 0);
         const int workers = resolve_threads(opt_.threads);
         for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(transform_layer(l, lg));
-            std::vector<std::vector<uint32_t>> found(static_cast<size_t>(workers));
-            parallel_for(lg.count(), workers, 16, [&](uint64_t b, int w) {
-                for_each_weighted_bits(t_.coefs.data() + b * kBlockVoxels, [&](uint32_t bits) {
-                    if (bits != 0 && (bits >> kDigits[0].shift) == start.first)
-                        found[size_t(w)].push_back(bits & uint32_t(kLowBuckets - 1));
+            const uint64_t first = l * layer_blocks();
+            for (Search* s : searches) {
+                std::vector<std::vector<uint32_t>> found(static_cast<size_t>(workers));
+                parallel_for(lg.count(), workers, 16, [&](uint64_t b, int w) {
+                    if (s->visible_only && hidden_[first + b]) return;
+                    for_each_weighted_bits(t_.coefs.data() + b * kBlockVoxels, [&](uint32_t bits) {
+                        if (bits != 0 && (bits >> kDigits[0].shift) == s->start.first)
+                            found[size_t(w)].push_back(bits & uint32_t(kLowBuckets - 1));
+                    });
                 });
-            });
-            for (const auto& f : found)
-                for (const uint32_t v : f) ++low[v];
+                for (const auto& f : found)
+                    for (const uint32_t v : f) ++s->low[v];
+            }
             progress(1, 3, l);
         }
         return Status::Ok();
     }
 
+    // The search's threshold over the members; `ties_before` the ties at it in the members
+    // ranked below this one.
+    Status settle(Search& s, uint64_t n_keep, Threshold& th, uint64_t& ties_before) {
+        ties_before = 0;
+        th = s.start.t;
+        if (s.start.final) return Status::Ok();
+        std::vector<uint64_t> mine = s.low;
+        WVOL_RETURN_IF_ERROR(group_.sum(s.low.data(), kLowBuckets));
+        th = threshold_from_low_bits(s.start, s.low.data(), n_keep);
+        // Every magnitude equal to the threshold shares its first digit: this member's
+        // ties are its own histogram's count there.
+        return group_.exclusive_sum(mine[th.bits & (kLowBuckets - 1)], ties_before);
+    }
+
+    // With spend: the details the normal threshold `th` would keep in the layer's hidden
+    // blocks (kept_per_block's count, ties in block order after `ties_before` others),
+    // which the visible blocks are given instead. Then those details are cleared.
+    uint64_t drop_hidden(const BlockGrid& lg, const std::vector<uint8_t>& hidden, const Threshold& th,
+                         uint64_t& ties_before) {
+        const uint64_t n = lg.count();
+        std::vector<uint64_t> above(n), ties(n);
+        parallel_for(n, opt_.threads, 16, [&](uint64_t b, int) {
+            uint64_t a = 0, t = 0;
+            for_each_weighted_bits(t_.coefs.data() + b * kBlockVoxels, [&](uint32_t bits) {
+                a += bits > th.bits && bits != 0;
+                t += bits == th.bits;
+            });
+            above[b] = a;
+            ties[b] = th.ties_needed ? t : 0;
+        });
+        uint64_t dropped = 0;
+        for (uint64_t b = 0; b < n; ++b) {
+            const uint64_t left = th.ties_needed > ties_before ? th.ties_needed - ties_before : 0;
+            const uint64_t t = std::min(left, ties[b]);
+            ties_before += ties[b];
+            if (!hidden[b] || t_.exact[b]) continue;  // an exact block stays exact: not hidden
+            dropped += above[b] + t;
+            float* blk = t_.coefs.data() + b * kBlockVoxels;
+            for (uint32_t c = 0; c < kCellsPerBlock; ++c)
+                std::fill(blk + c * kCoefsPerCell + 1, blk + (c + 1) * kCoefsPerCell, 0.0f);
+        }
+        return dropped;
+    }
+
     Status lossy() {
-        std::vector<uint64_t> first_digit, low;
+        std::vector<uint64_t> first_digit, visible_digit;
         StepInputs steps;
-        WVOL_RETURN_IF_ERROR(first_pass(first_digit, steps));
+        if (spend()) WVOL_RETURN_IF_ERROR(range_pass());
+        WVOL_RETURN_IF_ERROR(first_pass(first_digit, visible_digit, steps));
         const double want = std::clamp(opt_.keep_percent, 0.0, 100.0) / 100.0 * double(stats_.detail_slots);
         const uint64_t n_keep = uint64_t(std::llround(want));
-        const ThresholdStart start = threshold_from_first_digit(first_digit.data(), n_keep);
-        uint64_t ties_before = 0;  // ties at the threshold in the members ranked below
-        Threshold th = start.t;
-        if (!start.final) {
-            WVOL_RETURN_IF_ERROR(second_pass(start, low));
-            std::vector<uint64_t> mine = low;
-            WVOL_RETURN_IF_ERROR(group_.sum(low.data(), kLowBuckets));
-            th = threshold_from_low_bits(start, low.data(), n_keep);
-            // Every magnitude equal to the threshold shares its first digit: this member's
-            // ties are its own histogram's count there.
-            WVOL_RETURN_IF_ERROR(group_.exclusive_sum(mine[th.bits & (kLowBuckets - 1)], ties_before));
+        Search normal{threshold_from_first_digit(first_digit.data(), n_keep)};
+        Search visible;  // spend's
+        std::vector<Search*> open;
+        if (!normal.start.final) open.push_back(&normal);
+        if (spend()) {
+            visible.start = threshold_from_first_digit(visible_digit.data(), n_keep);
+            visible.visible_only = true;
+            if (!visible.start.final) open.push_back(&visible);
         }
+        if (!open.empty()) WVOL_RETURN_IF_ERROR(second_pass(open));
+        // The ties at each threshold in the members ranked below, then in the layers before.
+        uint64_t ties_before = 0, normal_ties_before = 0;
+        Threshold th, normal_th;
+        WVOL_RETURN_IF_ERROR(settle(normal, n_keep, normal_th, normal_ties_before));
+        th = normal_th;
+        ties_before = normal_ties_before;
+        if (spend()) WVOL_RETURN_IF_ERROR(settle(visible, n_keep, th, ties_before));
         choose_steps(steps, th, std::is_same_v<T, float>, opt_.step_ratio, plan_, stats_);
         ErrorStats range;
         input_.into(range);
@@ -261,12 +385,14 @@ private:
         for (uint32_t l = l0_; l < l1_; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(transform_layer(l, lg));
+            const std::vector<uint8_t> hidden = layer_hidden(l, lg);
+            if (spend()) tally_.dropped += drop_hidden(lg, hidden, normal_th, normal_ties_before);
             const std::vector<uint64_t> tie_base = tie_bases(t_.coefs, lg.count(), th, opt_.threads);
             Plan layer_plan = plan_;
             layer_plan.grid = lg;
             std::vector<BlockOut> out(lg.count());
-            code_blocks_at(buf_.data(), layer_plan, t_, th, tie_base.data(), ties_before, {}, limits, opt_, out, {},
-                           {});
+            code_blocks_at(buf_.data(), layer_plan, t_, th, tie_base.data(), ties_before, hidden, limits, opt_, out,
+                           {}, {});
             ties_before += tie_base[lg.count()];
             WVOL_RETURN_IF_ERROR(emit(out));
             progress(2, 3, l);
@@ -285,6 +411,8 @@ private:
     std::unique_ptr<FileWriter> writer_;
     std::vector<T> buf_;
     Transformed t_;  // one layer's, reused by every layer and pass
+    std::vector<float> lo_, hi_;   // per block, the input's ranges, until hidden_ is known
+    std::vector<uint8_t> hidden_;  // per block, with a scene: hidden from it
     RunningStats input_;
     BlockTally tally_;
     EncodeStats stats_;
@@ -321,8 +449,11 @@ uint64_t encode_streaming_memory_bound(const VolumeView& shape, const EncodeOpti
     // its records (at most stored blocks) and bookkeeping; the low-bits histogram.
     const uint64_t coefs = opt.lossless ? 0 : layer_blocks * kBlockVoxels * 4 * 2 + (kLowBuckets * 8);
     const uint64_t records = layer_blocks * (1 + kBlockVoxels * w + 256);
+    // With a scene, each block's range and whether it is hidden (over ranks, the ranges
+    // joined: 8 bytes more).
+    const uint64_t scene = opt.scene.visible.empty() ? 0 : grid.count() * 17;
     const uint64_t tables = grid.count() * kIndexEntryBytes +
-                            (grid.count() / opt.blocks_per_chunk + 1) * kChunkEntryBytes;
+                            (grid.count() / opt.blocks_per_chunk + 1) * kChunkEntryBytes + scene;
     const uint64_t pending = opt.blocks_per_chunk * (1 + kBlockVoxels * w + 256);
     return slab + coefs + records + tables + pending + chunk_buffers(shape, opt);
 }
@@ -334,8 +465,6 @@ Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader
                   "a quality or size target needs the whole volume: encode it in memory");
     WVOL_ERROR_IF(!opt.lossless && opt.keep_percent == 0, ErrorCode::kUnsupported,
                   "a bound without a keep percentage needs the whole volume: give a keep");
-    WVOL_ERROR_IF(!opt.scene.visible.empty(), ErrorCode::kUnsupported,
-                  "a scene needs the whole volume: encode it in memory");
     const uint64_t nchunks = chunk_count(BlockGrid(shape.dims).count(), opt.blocks_per_chunk);
     WVOL_ERROR_IF(nchunks > UINT32_MAX, ErrorCode::kTooLarge, "too many chunks; raise blocks_per_chunk");
     try {

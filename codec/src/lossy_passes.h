@@ -24,8 +24,10 @@ struct Transformed {
     HugeBuffer<float> coefs;              // kBlockVoxels per block: 64 cells of 64 coefficients
     std::vector<float> maxabs;            // per block: largest |average|, |level-2|, |level-1| coefficient
     std::vector<uint8_t> exact;           // per block: to be coded exactly (2: a constant block)
-    std::vector<uint64_t> hist;           // first digits of the weighted magnitudes (threshold.h)
-    std::vector<uint64_t> hist_visible;   // the same over the blocks a scene leaves visible
+    // First digits of the weighted magnitudes (threshold.h), summed into the first kBuckets;
+    // with spend_on_visible, the same over the blocks a scene leaves visible.
+    std::vector<uint64_t> hist;
+    std::vector<uint64_t> hist_visible;
     uint32_t smallest_bits = UINT32_MAX;  // the smallest nonzero weighted magnitude's bits
 };
 

@@ -23,18 +23,13 @@ inline bool meets(float mn, float mx, const std::vector<ValueInterval>& visible)
     return false;
 }
 
-// Per block, 1 when the scene hides it: the range of the original voxels of its
-// 27-neighbourhood, NaN left out, meets no visible interval.
-template <class T>
-std::vector<uint8_t> scene_hidden(const T* src, const BlockGrid& grid,
-                                  const std::vector<ValueInterval>& visible, int threads) {
-    const uint64_t nblocks = grid.count();
-    std::vector<float> lo(nblocks), hi(nblocks);
-    parallel_for(nblocks, threads, 4, [&](uint64_t b, int) {
-        block_voxel_range(src, grid.dims, grid.origin(b), grid.extent(b), lo[b], hi[b]);
-    });
-    std::vector<uint8_t> hidden(nblocks);
-    parallel_for(nblocks, threads, 16, [&](uint64_t b, int) {
+// Per block, 1 when the scene hides it: the range [lo, hi] of the original voxels of its
+// 27-neighbourhood (per block, NaN left out) meets no visible interval.
+inline std::vector<uint8_t> hidden_from_ranges(const BlockGrid& grid, const std::vector<float>& lo,
+                                               const std::vector<float>& hi,
+                                               const std::vector<ValueInterval>& visible, int threads) {
+    std::vector<uint8_t> hidden(grid.count());
+    parallel_for(grid.count(), threads, 16, [&](uint64_t b, int) {
         const GridCoord k = grid.coords(b);
         float mn = std::numeric_limits<float>::infinity(), mx = -mn;
         for (uint32_t z = k.z ? k.z - 1 : 0; z <= std::min(k.z + 1, grid.nz - 1); ++z)
@@ -47,6 +42,23 @@ std::vector<uint8_t> scene_hidden(const T* src, const BlockGrid& grid,
         hidden[b] = !meets(mn, mx, visible);
     });
     return hidden;
+}
+
+// The range of each block's original voxels (NaN left out; +inf, -inf when all are NaN)
+// into lo[b] and hi[b].
+template <class T>
+void block_ranges(const T* src, const BlockGrid& grid, int threads, float* lo, float* hi) {
+    parallel_for(grid.count(), threads, 4, [&](uint64_t b, int) {
+        block_voxel_range(src, grid.dims, grid.origin(b), grid.extent(b), lo[b], hi[b]);
+    });
+}
+
+template <class T>
+std::vector<uint8_t> scene_hidden(const T* src, const BlockGrid& grid,
+                                  const std::vector<ValueInterval>& visible, int threads) {
+    std::vector<float> lo(grid.count()), hi(grid.count());
+    block_ranges(src, grid, threads, lo.data(), hi.data());
+    return hidden_from_ranges(grid, lo, hi, visible, threads);
 }
 
 // The scene options (kInvalidArgument): intervals and description within the section's

@@ -71,7 +71,7 @@ expect_fail "--max-error with --lossless is a usage error" 2 "" "$bin/wvol-encod
 "$bin/wvol-decode" ll.wvol -o head.mha -f -q
 { printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 40 40 37\nendian: little\nencoding: raw\n\n'; head -c 118400 head.raw; } > deep.nrrd  # 37 slices
 { printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 40 40 40\nendian: little\nencoding: gzip\n\n'; gzip -c head.raw; } > headgz.nrrd
-for args in "--keep 7" "--lossless" "--keep 3 --max-error 40"; do
+for args in "--keep 7" "--lossless" "--keep 3 --max-error 40" "--keep 5 --scene bone" "--keep 5 --scene bone --scene-spend"; do
   for in in head.nrrd headgz.nrrd deep.nrrd head.mha; do
     "$bin/wvol-encode" "$in" -o mem.wvol $args -f -q && "$bin/wvol-encode" "$in" -o str.wvol $args --stream -f -q &&
       cmp -s mem.wvol str.wvol && ok "--stream $args on $in: the same file" || bad "--stream $args on $in: the same file"
@@ -294,6 +294,19 @@ expect_ok "render the original to EXR" "$bin/wvol" render head.nrrd -o r.exr --s
 [[ -s r.exr ]] && head -c 4 r.exr | od -An -tx1 | grep -q "76 2f 31 01" && ok "render writes an EXR" || bad "render writes an EXR"
 expect_ok "render --json" "$bin/wvol" render k7.wvol -o r.png --size 64x96 -f --json
 json_ok out.txt && grep -q '"samples"' out.txt && grep -q '"tiles_per_thread"' out.txt && ok "render --json parses" || bad "render --json" "$(head -c 300 out.txt)"
+# --cache: opened lazily, with a cache smaller than one chunk: the same image and voxels.
+"$bin/wvol" render k7.wvol -o lazy.png --size 64x96 --tile 16 -T 2 --cache 1 --json > out.txt && cmp -s r.png lazy.png &&
+  grep -q '"evictions"' out.txt && ok "render --cache 1: the same image" || bad "render --cache 1: the same image" "$(cat out.txt)"
+"$bin/wvol-decode" k7.wvol -o eager.nrrd -q && "$bin/wvol-decode" k7.wvol -o lazy.nrrd -q --cache 1 -T 2 &&
+  cmp -s eager.nrrd lazy.nrrd && ok "decode --cache 1: the same voxels" || bad "decode --cache 1: the same voxels"
+# A chunk damaged past the tables: a lazy open succeeds, the read that meets it fails.
+cp k7.wvol lazybad.wvol && printf '\x5a' | dd of=lazybad.wvol bs=1 seek=$(( $(stat -c %s k7.wvol) - 3 )) conv=notrunc 2> /dev/null
+expect_fail "decode --cache of a damaged chunk" 1 "lazybad.wvol: chunk [0-9]* checksum mismatch" "$bin/wvol-decode" lazybad.wvol -o lazybad.nrrd --cache 1M
+[[ ! -e lazybad.nrrd ]] && ok "decode --cache of a damaged chunk leaves no output" || bad "decode --cache of a damaged chunk left an output"
+expect_fail "render --cache of a damaged chunk" 1 "lazybad.wvol: chunk [0-9]* checksum mismatch" "$bin/wvol" render lazybad.wvol -o lazybad.png --size 64x96 --cache 1M
+[[ ! -e lazybad.png ]] && ok "render --cache of a damaged chunk leaves no image" || bad "render --cache of a damaged chunk left an image"
+expect_fail "render: bad --cache" 2 "" "$bin/wvol" render k7.wvol -o r3.png --cache lots
+rm -f lazy.png eager.nrrd lazy.nrrd lazybad.wvol
 expect_fail "render refuses an existing image" 1 "r.png: already exists" "$bin/wvol" render k7.wvol -o r.png --size 64x96
 expect_fail "render: unknown transfer function" 1 "nosuch: is neither a preset" "$bin/wvol" render k7.wvol -o r2.png --tf nosuch
 echo "not json" > bad_tf.json

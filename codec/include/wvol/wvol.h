@@ -153,11 +153,12 @@ Result<Encoded> encode(const VolumeView& volume, const EncodeOptions& options);
 
 // Streaming encode, for volumes larger than memory. The volume is read in z order, a slab
 // of whole xy slices at a time, and the file written chunk by chunk: memory holds one
-// 16-slice slab, its coefficients and records, and 16 bytes a block.
+// 16-slice slab, its coefficients and records, and 16 bytes a block (33 with a scene).
 //
 // A volume's voxels, slab by slab. A lossless encode reads it once; a lossy one three
 // times (the input's range and the threshold's first digit; the threshold's last bits;
-// the records), each pass from z = 0 upward in slabs of 16 slices (fewer at the end).
+// the records), four with a scene and spend_on_visible (the blocks' ranges first), each
+// pass from z = 0 upward in slabs of 16 slices (fewer at the end).
 class SlabReader {
 public:
     virtual ~SlabReader() = default;
@@ -175,8 +176,8 @@ public:
 
 // The file encode() gives for this volume, byte for byte, read through `reader` and
 // written to `sink`. `shape` gives dims, type and geometry; its data pointer is unused.
-// Lossless, or lossy at a keep_percent (with max_error or not). Quality and size targets,
-// a bound without a keep, and scenes need the whole volume: kUnsupported. The stats are
+// Lossless, or lossy at a keep_percent (with max_error, a scene, or both). Quality and size
+// targets and a bound without a keep need the whole volume: kUnsupported. The stats are
 // encode()'s but for rounding in the error's last digits (sums in another order).
 Result<EncodeStats> encode_streaming(const VolumeView& shape, SlabReader& reader, FileSink& sink,
                                      const EncodeOptions& options);
