@@ -24,6 +24,7 @@ add_library(wvol_formats
   io/src/nrrd.cpp
   io/src/metaimage.cpp
   io/src/nifti.cpp
+  io/src/nifti_header.cpp
   io/src/nifti_write.cpp
   io/src/dicom.cpp
   io/src/raw.cpp

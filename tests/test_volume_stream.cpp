@@ -5,6 +5,7 @@
 #include <doctest/doctest.h>
 
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -107,7 +108,10 @@ TEST_SUITE("stream") {
             }
         put(dir.file("x.nii"), std::string(400, '\0'));
         auto nii = VolumeStream::open(dir.file("x.nii"), std::nullopt);
-        CHECK(nii.status().code() == ErrorCode::kUnsupported);
+        CHECK(nii.status().code() == ErrorCode::kBadMagic);
+        std::filesystem::create_directory(dir.file("series"));
+        auto series = VolumeStream::open(dir.file("series"), std::nullopt);
+        CHECK(series.status().code() == ErrorCode::kUnsupported);
         put(dir.file("short.raw"), data.substr(0, 100));
         auto raw = VolumeStream::open(dir.file("short.raw"), RawLayout{{8, 8, 40}, VoxelType::kI16, false});
         CHECK(raw.status().code() == ErrorCode::kInvalidArgument);

@@ -69,10 +69,11 @@ grep -q "bound:       every voxel within 6: holds" out.txt && ok "report confirm
 expect_fail "--max-error with --lossless is a usage error" 2 "" "$bin/wvol-encode" head.nrrd -o x.wvol --max-error 2 --lossless
 # --stream: the same file from the input read slab by slab; what it cannot do is refused.
 "$bin/wvol-decode" ll.wvol -o head.mha -f -q
+"$bin/wvol-decode" ll.wvol -o headll.nii.gz -f -q
 { printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 40 40 37\nendian: little\nencoding: raw\n\n'; head -c 118400 head.raw; } > deep.nrrd  # 37 slices
 { printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 40 40 40\nendian: little\nencoding: gzip\n\n'; gzip -c head.raw; } > headgz.nrrd
 for args in "--keep 7" "--lossless" "--keep 3 --max-error 40" "--keep 5 --scene bone" "--keep 5 --scene bone --scene-spend"; do
-  for in in head.nrrd headgz.nrrd deep.nrrd head.mha; do
+  for in in head.nrrd headgz.nrrd deep.nrrd head.mha headll.nii.gz; do
     "$bin/wvol-encode" "$in" -o mem.wvol $args -f -q && "$bin/wvol-encode" "$in" -o str.wvol $args --stream -f -q &&
       cmp -s mem.wvol str.wvol && ok "--stream $args on $in: the same file" || bad "--stream $args on $in: the same file"
   done
@@ -94,7 +95,10 @@ rm -f h256.nrrd h256.wvol mm.wvol
 expect_fail "--stream with a quality target is a usage error" 2 "need the whole volume" "$bin/wvol-encode" head.nrrd -o x.wvol --stream --rmse 3
 expect_fail "--stream with a bound alone is a usage error" 2 "need the whole volume" "$bin/wvol-encode" head.nrrd -o x.wvol --stream --max-error 3
 "$bin/wvol-decode" k7.wvol -o head.nii -f -q
-expect_fail "--stream of NIfTI input is refused" 1 "head.nii: streaming reads raw, NRRD and MetaImage input" "$bin/wvol-encode" head.nii -o x.wvol --stream
+"$bin/wvol-encode" head.nii -o mem.wvol --keep 7 -f -q && "$bin/wvol-encode" head.nii -o str.wvol --keep 7 --stream -f -q &&
+  cmp -s mem.wvol str.wvol && ok "--stream of lossy NIfTI input: the same file" || bad "--stream of lossy NIfTI input: the same file"
+mkdir -p series.d
+expect_fail "--stream of a DICOM series is refused" 1 "series.d: streaming reads raw, NRRD, MetaImage and NIfTI input" "$bin/wvol-encode" series.d -o x.wvol --stream
 head -c 40000 head.raw > cut.raw
 expect_fail "--stream of a raw file of the wrong size" 1 "cut.raw: file has 40000 bytes" "$bin/wvol-encode" cut.raw --dims 40 40 40 --type i16 -o x.wvol --stream
 { printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 40 40 40\nendian: little\nencoding: gzip\n\n'; gzip -c head.raw | head -c 20000; } > cutgz.nrrd

@@ -1,4 +1,5 @@
-// VolumeStream (volume_io.h): raw, NRRD and MetaImage voxels read a slab of slices at a time.
+// VolumeStream (volume_io.h): raw, NRRD, MetaImage and NIfTI voxels read a slab of slices
+// at a time.
 #include <algorithm>
 #include <cctype>
 #include <memory>
@@ -15,6 +16,7 @@ struct VolumeStream::Impl {
     detail::VolumeLayout layout;
     detail::StreamSource src;
     std::unique_ptr<detail::Inflater> gzip;  // the pass under way (gzip or zlib)
+    std::unique_ptr<detail::SlabSource> slabs;  // NIfTI: reads its slabs itself
     uint32_t next_z = 0;
 
     uint64_t slice_bytes() const { return uint64_t(shape.dims.x) * shape.dims.y * voxel_size(shape.type); }
@@ -59,6 +61,15 @@ Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path
     const size_t slash = path.rfind('/'), dot = path.rfind('.');
     std::string ext = dot != std::string::npos && (slash == std::string::npos || dot > slash) ? path.substr(dot) : "";
     for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    std::string lower = path;
+    for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const bool nifti = ext == ".nii" || (lower.size() >= 7 && lower.compare(lower.size() - 7, 7, ".nii.gz") == 0);
+    if (!raw && nifti) {
+        auto slabs = detail::open_nifti_stream(path, limits, impl->shape);
+        if (!slabs.ok()) return slabs.status();
+        impl->slabs = std::move(slabs).value();
+        return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));
+    }
     if (!raw && (ext == ".nrrd" || ext == ".nhdr")) {
         WVOL_RETURN_IF_ERROR(detail::open_nrrd_stream(path, limits, impl->layout, impl->src));
     } else if (!raw && (ext == ".mha" || ext == ".mhd")) {
@@ -84,7 +95,8 @@ Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path
                                                            "x" + std::to_string(r.dims.z) + " needs " +
                                                            std::to_string(impl->layout.bytes));
     } else {
-        return Status(ErrorCode::kUnsupported, "streaming reads raw, NRRD and MetaImage input (read other formats whole)");
+        return Status(ErrorCode::kUnsupported,
+                      "streaming reads raw, NRRD, MetaImage and NIfTI input (read other formats whole)");
     }
     impl->shape = detail::empty_volume(impl->layout);
     return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));
@@ -95,6 +107,11 @@ Status VolumeStream::read(uint32_t z0, uint32_t nz, void* out) {
     const Dims d = m.shape.dims;
     if (nz == 0 || z0 > d.z || nz > d.z - z0)
         return Status(ErrorCode::kInvalidArgument, "slices past the volume's end");
+    if (m.slabs) {
+        WVOL_RETURN_IF_ERROR(m.slabs->read(z0, nz, out));
+        m.next_z = z0 + nz;
+        return Status::Ok();
+    }
     const uint64_t n = uint64_t(nz) * m.slice_bytes();
     auto* bytes = static_cast<uint8_t*>(out);
     if (m.src.compressed) {

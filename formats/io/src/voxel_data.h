@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -142,6 +143,17 @@ Result<Header> open_header_stream(const std::string& path, const ReadLimits& lim
     WVOL_RETURN_IF_ERROR(locate_voxels(src.header_file, path, raw->header_end, header->data_file, src.voxels));
     return header;
 }
+
+// A format whose slabs take more than offsets into its data (NIfTI's conversion): read
+// as VolumeStream::read reads, in host order.
+class SlabSource {
+public:
+    virtual ~SlabSource() = default;
+    virtual Status read(uint32_t z0, uint32_t nz, void* out) = 0;
+};
+// `shape`: dims, type and geometry (no data).
+Result<std::unique_ptr<SlabSource>> open_nifti_stream(const std::string& path, const ReadLimits& limits,
+                                                      Volume& shape);
 
 // An NRRD file's layout and where its voxels are, checked as read_nrrd checks them
 // (nrrd.cpp), for VolumeStream.

@@ -112,8 +112,10 @@ Result<Volume> read_volume(const std::string& path, const std::optional<RawLayou
 // A volume file read slab by slab, for a streaming encode: its shape and geometry are
 // read and checked at open as read_volume() checks them, the voxels when asked, a range of
 // whole slices at a time in the host's byte order. Raw, NRRD (raw and gzip, attached or
-// detached) and MetaImage (raw and zlib, .mha and .mhd); other formats are kUnsupported
-// (read them whole). Reads may come in any order, but compressed data is read in order:
+// detached), MetaImage (raw and zlib, .mha and .mhd) and NIfTI (.nii, .nii.gz; stored
+// values that need converting are all looked at once at open, to choose the type as
+// read_volume does); DICOM series are kUnsupported (read them whole). Reads may come in
+// any order, but compressed data is read in order:
 // a read before the last one's end inflates from the top again, one past it inflates and
 // drops what lies between, so in-order reads (a pass, or a rank's share) are the cheap ones.
 class VolumeStream {
