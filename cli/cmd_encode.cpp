@@ -318,6 +318,15 @@ private:
     int saved_ = -1;
 };
 
+// Gaps and uneven slice spacing do not stop the encode, but the user must see them.
+void print_dicom_report(const EncodeArgs& a, const io::DicomReport& r) {
+    for (const std::string& w : r.warnings)
+        std::fprintf(stderr, "%s: %s: warning: %s\n", a.tool.c_str(), a.input.c_str(), w.c_str());
+    if (a.verbose)
+        std::fprintf(stderr, "%s: %s: DICOM series %s, %zu slices, gaps %g to %g mm\n", a.tool.c_str(),
+                     a.input.c_str(), r.series_uid.c_str(), r.slices, r.min_gap, r.max_gap);
+}
+
 // The scene's transfer functions, and their names for the summary ("skin, bone").
 struct SceneArgs {
     std::vector<render::TransferFunction> tfs;
@@ -329,9 +338,10 @@ int encode_streamed(const EncodeArgs& a, const SceneArgs& scene, const std::opti
                     eval::Clock::time_point t_read, render::Distributed& dist, RankVoice& voice,
                     std::unique_ptr<io::VolumeStream> opened = nullptr) {
     auto stream = opened ? Result<std::unique_ptr<io::VolumeStream>>(std::move(opened))
-                         : io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
+                         : io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels}, io::DicomOptions{a.series});
     if (!stream.ok()) return report_error(a.tool, a.input, stream.status());
     const io::Volume& shape = (*stream)->shape();
+    if (const io::DicomReport* dicom = (*stream)->dicom_report()) print_dicom_report(a, *dicom);
     const double read_seconds = eval::seconds_since(t_read);  // the header only
     EncodeOptions opt = encode_options(a, shape, scene.tfs);
     const uint64_t memory_bound = kProgramBytes + encode_streaming_memory_bound(shape.view(), opt);
@@ -349,7 +359,7 @@ int encode_streamed(const EncodeArgs& a, const SceneArgs& scene, const std::opti
     if (!st.ok()) return report_error(a.tool, output_failed ? a.output : a.input, st.status());
     if (!a.quiet) print_summary(a, shape, *st, scene.label);
     if (a.json) {
-        nlohmann::json j = encode_json(a, shape, nullptr, *st, opt, scene.tfs, read_seconds);
+        nlohmann::json j = encode_json(a, shape, (*stream)->dicom_report(), *st, opt, scene.tfs, read_seconds);
         j["stream"] = true;
         j["memory_bound"] = memory_bound;
         std::cout << j.dump() << std::endl;
@@ -394,7 +404,7 @@ int cmd_encode(int argc, char** argv) {
     if (a.stream) return encode_streamed(a, scene, raw, t_read, dist, voice);
     if (a.memory > 0) {
         // Streamable input tells its shape from its header: stream when memory is short.
-        auto probe = io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels});
+        auto probe = io::VolumeStream::open(a.input, raw, io::ReadLimits{a.max_voxels}, io::DicomOptions{a.series});
         if (probe.ok()) {
             const VolumeView shape = (*probe)->shape().view();
             EncodeOptions o = encode_options(a, (*probe)->shape(), scene_tfs);
@@ -416,13 +426,7 @@ int cmd_encode(int argc, char** argv) {
                                              io::ReadLimits{a.max_voxels}, &dicom_report)
                      : io::read_volume(a.input, raw, io::ReadLimits{a.max_voxels});
     if (!vol.ok()) return report_error(a.tool, a.input, vol.status());
-    // Gaps and uneven slice spacing do not stop the encode, but the user must see them.
-    for (const std::string& w : dicom_report.warnings)
-        std::fprintf(stderr, "%s: %s: warning: %s\n", a.tool.c_str(), a.input.c_str(), w.c_str());
-    if (dicom && a.verbose)
-        std::fprintf(stderr, "%s: %s: DICOM series %s, %zu slices, gaps %g to %g mm\n", a.tool.c_str(),
-                     a.input.c_str(), dicom_report.series_uid.c_str(), dicom_report.slices,
-                     dicom_report.min_gap, dicom_report.max_gap);
+    if (dicom) print_dicom_report(a, dicom_report);
     const double read_seconds = eval::seconds_since(t_read);
 
     EncodeOptions opt = encode_options(a, *vol, scene_tfs);

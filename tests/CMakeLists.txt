@@ -35,6 +35,7 @@ add_executable(wvol_tests
   test_volume_stream.cpp
   test_lazy.cpp
   test_nifti_stream.cpp
+  test_dicom_stream.cpp
 )
 target_link_libraries(wvol_tests PRIVATE wvol_eval wvol_codec wvol_formats wvol_render doctest::doctest ZLIB::ZLIB PNG::PNG OpenEXR::OpenEXR zstd::libzstd_shared PkgConfig::XXHASH Threads::Threads)
 # The renderer's internal headers (tf_table.h), for its unit tests.

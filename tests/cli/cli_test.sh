@@ -98,7 +98,7 @@ expect_fail "--stream with a bound alone is a usage error" 2 "need the whole vol
 "$bin/wvol-encode" head.nii -o mem.wvol --keep 7 -f -q && "$bin/wvol-encode" head.nii -o str.wvol --keep 7 --stream -f -q &&
   cmp -s mem.wvol str.wvol && ok "--stream of lossy NIfTI input: the same file" || bad "--stream of lossy NIfTI input: the same file"
 mkdir -p series.d
-expect_fail "--stream of a DICOM series is refused" 1 "series.d: streaming reads raw, NRRD, MetaImage and NIfTI input" "$bin/wvol-encode" series.d -o x.wvol --stream
+expect_fail "--stream of an empty DICOM directory" 1 "series.d: no DICOM image slices in the directory" "$bin/wvol-encode" series.d -o x.wvol --stream
 head -c 40000 head.raw > cut.raw
 expect_fail "--stream of a raw file of the wrong size" 1 "cut.raw: file has 40000 bytes" "$bin/wvol-encode" cut.raw --dims 40 40 40 --type i16 -o x.wvol --stream
 { printf 'NRRD0004\ntype: short\ndimension: 3\nsizes: 40 40 40\nendian: little\nencoding: gzip\n\n'; gzip -c head.raw | head -c 20000; } > cutgz.nrrd

@@ -11,6 +11,7 @@
 //   dicom_gdcm       the other compressed syntaxes, decoded by GDCM in a child process
 // This file lists the directory, chooses the series and rescales the stored values.
 #include "dicom_structure.h"
+#include "voxel_data.h"
 #include "wvol/volume_io.h"
 
 namespace wvol::io {
@@ -35,6 +36,7 @@ bool is_dicom_file(const std::string& path) {
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <new>
 #include <string>
 #include <utility>
@@ -168,32 +170,63 @@ bool integral(double d) {
     return std::floor(d) == d && std::fabs(d) < 2147483648.0;
 }
 
-// Decodes every slice's stored values into `stage`; returns whether the rescaled values
-// all fit i16 (integral slopes and intercepts, values in range).
-Result<bool> decode_slices(const std::vector<Slice>& slices, uint16_t* stage) {
-    const size_t pixels = size_t(slices.front().columns) * slices.front().rows;
-    std::vector<char> buffer;
+// Slice s's stored values into `stage` (a slice of 16-bit words, `buffer` its scratch);
+// whether its rescaled values fit i16 (integral slope and intercept, values in range).
+Result<bool> decode_one(const Slice& s, std::vector<char>& buffer, uint16_t* stage) {
+    auto range = guarded(s.file, [&] { return decode_slice(s, buffer, stage); });
+    if (!range.ok()) return range.status();
+    const double a = s.slope * range->first + s.intercept;
+    const double b = s.slope * range->second + s.intercept;
+    const double lo = std::min(a, b), hi = std::max(a, b);
+    if (!(lo >= -FLT_MAX && hi <= FLT_MAX)) {
+        return Status::Corrupt("slice file " + s.file + ": RescaleSlope " + number(s.slope) +
+                               " and RescaleIntercept " + number(s.intercept) +
+                               " take values beyond the float range");
+    }
+    return integral(s.slope) && integral(s.intercept) && lo >= -32768 && hi <= 32767;
+}
+
+Status slice_buffer(const Slice& first, std::vector<char>& buffer) {
     try {
-        buffer.resize(pixels * (slices.front().pixels.bits_allocated / 8));
+        buffer.resize(size_t(first.columns) * first.rows * (first.pixels.bits_allocated / 8));
     } catch (const std::bad_alloc&) {
         return Status(ErrorCode::kOutOfMemory, "cannot allocate a slice buffer");
     }
+    return Status::Ok();
+}
+
+// Decodes every slice's stored values into `stage`; returns whether the rescaled values
+// all fit i16.
+Result<bool> decode_slices(const std::vector<Slice>& slices, uint16_t* stage) {
+    const size_t pixels = size_t(slices.front().columns) * slices.front().rows;
+    std::vector<char> buffer;
+    WVOL_RETURN_IF_ERROR(slice_buffer(slices.front(), buffer));
     bool fits_i16 = true;
     for (size_t k = 0; k < slices.size(); ++k) {
-        const Slice& s = slices[k];
-        auto range = guarded(s.file, [&] { return decode_slice(s, buffer, stage + k * pixels); });
-        if (!range.ok()) return range.status();
-        const double a = s.slope * range->first + s.intercept;
-        const double b = s.slope * range->second + s.intercept;
-        const double lo = std::min(a, b), hi = std::max(a, b);
-        if (!(lo >= -FLT_MAX && hi <= FLT_MAX)) {
-            return Status::Corrupt("slice file " + s.file + ": RescaleSlope " + number(s.slope) +
-                                   " and RescaleIntercept " + number(s.intercept) +
-                                   " take values beyond the float range");
-        }
-        fits_i16 = fits_i16 && integral(s.slope) && integral(s.intercept) && lo >= -32768 && hi <= 32767;
+        auto fits = decode_one(slices[k], buffer, stage + k * pixels);
+        if (!fits.ok()) return fits.status();
+        fits_i16 = fits_i16 && *fits;
     }
     return fits_i16;
+}
+
+// A slice's staged stored values in modality units, as i16 or f32, into `out`. The f32
+// values are written from the end, so `out` may start where `stage` does (widening in place).
+void rescale_slice(const Slice& s, bool is_signed, VoxelType type, const uint16_t* stage, size_t pixels,
+                   uint8_t* out) {
+    auto stored = [&](size_t i) { return is_signed ? int32_t(int16_t(stage[i])) : int32_t(stage[i]); };
+    if (type == VoxelType::kI16) {
+        const int64_t slope = int64_t(s.slope), intercept = int64_t(s.intercept);
+        for (size_t i = 0; i < pixels; ++i) {
+            const int16_t v = int16_t(stored(i) * slope + intercept);
+            std::memcpy(out + 2 * i, &v, 2);
+        }
+        return;
+    }
+    for (size_t i = pixels; i-- > 0;) {
+        const float v = float(stored(i) * s.slope + s.intercept);
+        std::memcpy(out + 4 * i, &v, 4);
+    }
 }
 
 // The staged 16-bit stored values of v.data, rescaled to modality units: in place as i16
@@ -202,31 +235,17 @@ Status rescale(const std::vector<Slice>& slices, const uint64_t sizes[3], bool f
                const ReadLimits& limits, Volume& v) {
     const size_t pixels = size_t(sizes[0]) * sizes[1];
     const bool is_signed = slices.front().pixels.is_signed;
-    auto* stage = reinterpret_cast<uint16_t*>(v.data.data());
-    auto stored = [&](size_t i) { return is_signed ? int32_t(int16_t(stage[i])) : int32_t(stage[i]); };
-    if (fits_i16) {
-        v.type = VoxelType::kI16;
-        for (size_t k = 0; k < slices.size(); ++k) {
-            const int64_t slope = int64_t(slices[k].slope), intercept = int64_t(slices[k].intercept);
-            for (size_t i = k * pixels; i < (k + 1) * pixels; ++i) {
-                const int16_t out = int16_t(stored(i) * slope + intercept);
-                std::memcpy(&stage[i], &out, 2);
-            }
-        }
-        return Status::Ok();
+    v.type = fits_i16 ? VoxelType::kI16 : VoxelType::kF32;
+    if (!fits_i16) {
+        auto float_bytes = detail::checked_volume_bytes(sizes, VoxelType::kF32, limits);
+        if (!float_bytes.ok()) return float_bytes.status();
+        WVOL_RETURN_IF_ERROR(detail::allocate(v.data, *float_bytes));
     }
-    v.type = VoxelType::kF32;
-    auto float_bytes = detail::checked_volume_bytes(sizes, VoxelType::kF32, limits);
-    if (!float_bytes.ok()) return float_bytes.status();
-    WVOL_RETURN_IF_ERROR(detail::allocate(v.data, *float_bytes));
-    stage = reinterpret_cast<uint16_t*>(v.data.data());
-    // Widened from the end so that no 16-bit word is overwritten before it is read.
+    const size_t width = voxel_size(v.type);
+    // Widened from the last slice, so that no 16-bit word is overwritten before it is read.
     for (size_t k = slices.size(); k-- > 0;) {
-        const double slope = slices[k].slope, intercept = slices[k].intercept;
-        for (size_t i = (k + 1) * pixels; i-- > k * pixels;) {
-            const float out = float(stored(i) * slope + intercept);
-            std::memcpy(v.data.data() + 4 * i, &out, 4);
-        }
+        const auto* stage = reinterpret_cast<const uint16_t*>(v.data.data()) + k * pixels;
+        rescale_slice(slices[k], is_signed, v.type, stage, pixels, v.data.data() + k * pixels * width);
     }
     return Status::Ok();
 }
@@ -248,32 +267,89 @@ Result<SeriesMap> scan(const std::string& path, DicomReport& report, Source& sou
                   "not a directory: a DICOM series is read from the directory of its slices");
 }
 
-Result<Volume> read_series(const std::string& path, const DicomOptions& options, const ReadLimits& limits,
+// The chosen series' slices, sorted and checked, and the volume's dims and geometry.
+struct Series {
+    std::vector<Slice> slices;
+    uint64_t sizes[3] = {0, 0, 0};
+    Volume shape;  // no data
+};
+
+Result<Series> open_series(const std::string& path, const DicomOptions& options, const ReadLimits& limits,
                            DicomReport& report) {
     Source source = Source::kDirectory;
     auto series = scan(path, report, source);
     if (!series.ok()) return series.status();
     auto chosen = choose_series(*series, options, source == Source::kOneFile ? "file" : "directory");
     if (!chosen.ok()) return chosen.status();
-    std::vector<Slice>& slices = **chosen;
+    Series out;
+    out.slices = std::move(**chosen);
+    std::vector<Slice>& slices = out.slices;
     report.series_uid = slices.front().series_uid;
     report.slices = slices.size();
-
     WVOL_RETURN_IF_ERROR(check_agreement(slices));
-    const uint64_t sizes[3] = {slices.front().columns, slices.front().rows, slices.size()};
+    out.sizes[0] = slices.front().columns, out.sizes[1] = slices.front().rows, out.sizes[2] = slices.size();
     // Stored values are staged as 16-bit words, then rescaled in place or widened to f32.
-    auto staged_bytes = detail::checked_volume_bytes(sizes, VoxelType::kI16, limits);
+    auto staged_bytes = detail::checked_volume_bytes(out.sizes, VoxelType::kI16, limits);
     if (!staged_bytes.ok()) return staged_bytes.status();
+    out.shape.dims = Dims{uint32_t(out.sizes[0]), uint32_t(out.sizes[1]), uint32_t(out.sizes[2])};
+    WVOL_RETURN_IF_ERROR(arrange(slices, source, out.shape, report));
+    return out;
+}
 
-    Volume v;
-    v.dims = Dims{uint32_t(sizes[0]), uint32_t(sizes[1]), uint32_t(sizes[2])};
-    WVOL_RETURN_IF_ERROR(arrange(slices, source, v, report));
-    WVOL_RETURN_IF_ERROR(detail::allocate(v.data, *staged_bytes));
-    auto fits_i16 = decode_slices(slices, reinterpret_cast<uint16_t*>(v.data.data()));
+Result<Volume> read_series(const std::string& path, const DicomOptions& options, const ReadLimits& limits,
+                           DicomReport& report) {
+    auto series = open_series(path, options, limits, report);
+    if (!series.ok()) return series.status();
+    Volume v = std::move(series->shape);
+    WVOL_RETURN_IF_ERROR(detail::allocate(v.data, size_t(v.dims.count()) * 2));
+    auto fits_i16 = decode_slices(series->slices, reinterpret_cast<uint16_t*>(v.data.data()));
     if (!fits_i16.ok()) return fits_i16.status();
-    WVOL_RETURN_IF_ERROR(rescale(slices, sizes, *fits_i16, limits, v));
+    WVOL_RETURN_IF_ERROR(rescale(series->slices, series->sizes, *fits_i16, limits, v));
     return v;
 }
+
+// A series slab by slab: at open every slice is decoded once to choose the type as
+// read_series does; a read decodes its slices again and rescales them.
+class DicomSlabs final : public detail::SlabSource {
+public:
+    explicit DicomSlabs(Series series) : s_(std::move(series)) {}
+
+    Status choose_type(const ReadLimits& limits) {
+        WVOL_RETURN_IF_ERROR(slice_buffer(s_.slices.front(), buffer_));
+        WVOL_RETURN_IF_ERROR(detail::allocate(stage_, size_t(pixels()) * 2));
+        bool fits_i16 = true;
+        for (const Slice& slice : s_.slices) {
+            auto fits = decode_one(slice, buffer_, reinterpret_cast<uint16_t*>(stage_.data()));
+            if (!fits.ok()) return fits.status();
+            fits_i16 = fits_i16 && *fits;
+        }
+        s_.shape.type = fits_i16 ? VoxelType::kI16 : VoxelType::kF32;
+        if (!fits_i16) {
+            auto float_bytes = detail::checked_volume_bytes(s_.sizes, VoxelType::kF32, limits);
+            if (!float_bytes.ok()) return float_bytes.status();
+        }
+        return Status::Ok();
+    }
+    const Volume& shape() const { return s_.shape; }
+
+    Status read(uint32_t z0, uint32_t nz, void* out) override {
+        const size_t bytes = pixels() * voxel_size(s_.shape.type);
+        for (uint32_t k = z0; k < z0 + nz; ++k) {
+            auto* stage = reinterpret_cast<uint16_t*>(stage_.data());
+            auto fits = decode_one(s_.slices[k], buffer_, stage);
+            if (!fits.ok()) return fits.status();
+            rescale_slice(s_.slices[k], s_.slices.front().pixels.is_signed, s_.shape.type, stage, pixels(),
+                          static_cast<uint8_t*>(out) + (k - z0) * bytes);
+        }
+        return Status::Ok();
+    }
+
+private:
+    size_t pixels() const { return size_t(s_.sizes[0]) * s_.sizes[1]; }
+    Series s_;
+    std::vector<char> buffer_;
+    std::vector<uint8_t> stage_;
+};
 
 }  // namespace
 
@@ -281,9 +357,8 @@ bool dicom_supported() {
     return true;
 }
 
-Result<Volume> read_dicom_series(const std::string& directory, const DicomOptions& options,
-                                 const ReadLimits& limits, DicomReport* report) {
-    // GDCM prints its own warnings and errors to stderr; ours come back as values.
+// GDCM prints its own warnings and errors to stderr; ours come back as values.
+void quiet_gdcm() {
     static const bool quiet = [] {
         gdcm::Trace::WarningOff();
         gdcm::Trace::ErrorOff();
@@ -291,6 +366,34 @@ Result<Volume> read_dicom_series(const std::string& directory, const DicomOption
         return true;
     }();
     (void)quiet;
+}
+
+namespace detail {
+
+Result<std::unique_ptr<SlabSource>> open_dicom_stream(const std::string& path, const DicomOptions& options,
+                                                      const ReadLimits& limits, Volume& shape,
+                                                      DicomReport& report) {
+    quiet_gdcm();
+    report = DicomReport{};
+    try {
+        auto series = open_series(path, options, limits, report);
+        if (!series.ok()) return series.status();
+        auto slabs = std::make_unique<DicomSlabs>(std::move(series).value());
+        WVOL_RETURN_IF_ERROR(slabs->choose_type(limits));
+        shape = slabs->shape();
+        return std::unique_ptr<SlabSource>(std::move(slabs));
+    } catch (const std::bad_alloc&) {
+        return Status(ErrorCode::kOutOfMemory, "out of memory reading the DICOM series");
+    } catch (const std::exception& e) {
+        return Status::Corrupt(std::string("reading the DICOM series failed: ") + e.what());
+    }
+}
+
+}  // namespace detail
+
+Result<Volume> read_dicom_series(const std::string& directory, const DicomOptions& options,
+                                 const ReadLimits& limits, DicomReport* report) {
+    quiet_gdcm();
     DicomReport local;
     DicomReport& r = report ? *report : local;
     r = DicomReport{};
@@ -317,6 +420,14 @@ Result<Volume> read_dicom_series(const std::string&, const DicomOptions&, const 
     return Status(ErrorCode::kUnsupported,
                   "this build has no DICOM support: install libgdcm-dev and reconfigure");
 }
+
+namespace detail {
+Result<std::unique_ptr<SlabSource>> open_dicom_stream(const std::string&, const DicomOptions&, const ReadLimits&,
+                                                      Volume&, DicomReport&) {
+    return Status(ErrorCode::kUnsupported,
+                  "this build has no DICOM support: install libgdcm-dev and reconfigure");
+}
+}  // namespace detail
 
 }  // namespace wvol::io
 

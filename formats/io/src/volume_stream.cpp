@@ -1,8 +1,10 @@
-// VolumeStream (volume_io.h): raw, NRRD, MetaImage and NIfTI voxels read a slab of slices
-// at a time.
+// VolumeStream (volume_io.h): raw, NRRD, MetaImage, NIfTI and DICOM voxels read a slab of
+// slices at a time.
 #include <algorithm>
 #include <cctype>
+#include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "endian.h"
 #include "inflate.h"
@@ -16,7 +18,8 @@ struct VolumeStream::Impl {
     detail::VolumeLayout layout;
     detail::StreamSource src;
     std::unique_ptr<detail::Inflater> gzip;  // the pass under way (gzip or zlib)
-    std::unique_ptr<detail::SlabSource> slabs;  // NIfTI: reads its slabs itself
+    std::unique_ptr<detail::SlabSource> slabs;  // NIfTI and DICOM: read their slabs themselves
+    std::optional<DicomReport> dicom;
     uint32_t next_z = 0;
 
     uint64_t slice_bytes() const { return uint64_t(shape.dims.x) * shape.dims.y * voxel_size(shape.type); }
@@ -54,10 +57,20 @@ VolumeStream::~VolumeStream() = default;
 
 const Volume& VolumeStream::shape() const { return impl_->shape; }
 
+const DicomReport* VolumeStream::dicom_report() const { return impl_->dicom ? &*impl_->dicom : nullptr; }
+
 Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path,
                                                          const std::optional<RawLayout>& raw,
-                                                         const ReadLimits& limits) {
+                                                         const ReadLimits& limits, const DicomOptions& dicom) {
     auto impl = std::make_unique<Impl>();
+    std::error_code ec;
+    if (!raw && (std::filesystem::is_directory(path, ec) || is_dicom_file(path))) {
+        impl->dicom.emplace();
+        auto slabs = detail::open_dicom_stream(path, dicom, limits, impl->shape, *impl->dicom);
+        if (!slabs.ok()) return slabs.status();
+        impl->slabs = std::move(slabs).value();
+        return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));
+    }
     const size_t slash = path.rfind('/'), dot = path.rfind('.');
     std::string ext = dot != std::string::npos && (slash == std::string::npos || dot > slash) ? path.substr(dot) : "";
     for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
@@ -95,8 +108,7 @@ Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path
                                                            "x" + std::to_string(r.dims.z) + " needs " +
                                                            std::to_string(impl->layout.bytes));
     } else {
-        return Status(ErrorCode::kUnsupported,
-                      "streaming reads raw, NRRD, MetaImage and NIfTI input (read other formats whole)");
+        return Status(ErrorCode::kUnsupported, "streaming reads raw, NRRD, MetaImage, NIfTI and DICOM input");
     }
     impl->shape = detail::empty_volume(impl->layout);
     return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));

@@ -154,6 +154,11 @@ public:
 // `shape`: dims, type and geometry (no data).
 Result<std::unique_ptr<SlabSource>> open_nifti_stream(const std::string& path, const ReadLimits& limits,
                                                       Volume& shape);
+// A DICOM series (a directory, or one slice file): every slice decoded once at open to
+// choose read_dicom_series's type; `report` as read_dicom_series fills it (dicom.cpp).
+Result<std::unique_ptr<SlabSource>> open_dicom_stream(const std::string& path, const DicomOptions& options,
+                                                      const ReadLimits& limits, Volume& shape,
+                                                      DicomReport& report);
 
 // An NRRD file's layout and where its voxels are, checked as read_nrrd checks them
 // (nrrd.cpp), for VolumeStream.

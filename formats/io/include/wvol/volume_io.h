@@ -112,19 +112,23 @@ Result<Volume> read_volume(const std::string& path, const std::optional<RawLayou
 // A volume file read slab by slab, for a streaming encode: its shape and geometry are
 // read and checked at open as read_volume() checks them, the voxels when asked, a range of
 // whole slices at a time in the host's byte order. Raw, NRRD (raw and gzip, attached or
-// detached), MetaImage (raw and zlib, .mha and .mhd) and NIfTI (.nii, .nii.gz; stored
+// detached), MetaImage (raw and zlib, .mha and .mhd), NIfTI (.nii, .nii.gz; stored
 // values that need converting are all looked at once at open, to choose the type as
-// read_volume does); DICOM series are kUnsupported (read them whole). Reads may come in
-// any order, but compressed data is read in order:
+// read_volume does) and DICOM series (a directory or a slice file, read_dicom_series's
+// series: every slice is decoded once at open for the same reason, one slice's memory at
+// a time); other formats are kUnsupported. Reads may come in any order, but compressed
+// data is read in order:
 // a read before the last one's end inflates from the top again, one past it inflates and
 // drops what lies between, so in-order reads (a pass, or a rank's share) are the cheap ones.
 class VolumeStream {
 public:
     static Result<std::unique_ptr<VolumeStream>> open(const std::string& path, const std::optional<RawLayout>& raw,
-                                                      const ReadLimits& limits = {});
+                                                      const ReadLimits& limits = {}, const DicomOptions& dicom = {});
     ~VolumeStream();
     // Type, dims and geometry; no data.
     const Volume& shape() const;
+    // For a DICOM series, what read_dicom_series reports (its warnings); else null.
+    const DicomReport* dicom_report() const;
     // Slices [z0, z0 + nz) into out (nz * dims.x * dims.y voxels). A file cut short is
     // kTruncated, naming the data and what it holds.
     Status read(uint32_t z0, uint32_t nz, void* out);
