@@ -40,15 +40,18 @@ nlohmann::json info_json(const std::string& input, const CompressedVolume& vol) 
     j["block_grid"] = {i.block_grid.x, i.block_grid.y, i.block_grid.z};
     j["blocks"] = i.blocks;
     j["constant_blocks"] = i.constant_blocks;
-    j["empty_blocks"] = i.empty_blocks;
-    j["exact_blocks"] = i.exact_blocks;
-    j["record_bytes"] = {{"averages", i.record_bytes.averages},
-                         {"significance", i.record_bytes.significance},
-                         {"values", i.record_bytes.values},
-                         {"stored", i.record_bytes.stored}};
+    // Opened lazily (--lazy), the counts that need every chunk expanded are not known.
+    const auto known = [&](uint64_t v) { return i.lazy ? nlohmann::json(nullptr) : nlohmann::json(v); };
+    j["empty_blocks"] = known(i.empty_blocks);
+    j["exact_blocks"] = known(i.exact_blocks);
+    j["record_bytes"] = i.lazy ? nlohmann::json(nullptr)
+                               : nlohmann::json{{"averages", i.record_bytes.averages},
+                                                {"significance", i.record_bytes.significance},
+                                                {"values", i.record_bytes.values},
+                                                {"stored", i.record_bytes.stored}};
     j["chunks"] = i.chunks;
     j["file_bytes"] = i.file_bytes;
-    j["memory_bytes"] = i.memory_bytes;
+    j["memory_bytes"] = known(i.memory_bytes);
     j["original_bytes"] = i.original_bytes;
     j["ratio"] = eval::compression_ratio(double(i.original_bytes), double(i.file_bytes));
     j["bits_per_voxel"] = eval::bits_per_voxel(double(i.file_bytes), i.dims.count());
@@ -75,9 +78,12 @@ void print_contents(const CompressedVolume& vol) {
         std::printf(i.max_error > 0 ? "mode:        lossy, keep %g%%, every voxel within %g (recorded bound)\n"
                                     : "mode:        lossy, keep %g%%\n",
                     i.keep_percent, i.max_error);
-    std::printf("blocks:      %llu (%u x %u x %u), %llu constant, %llu without details\n",
-                (unsigned long long)i.blocks, i.block_grid.x, i.block_grid.y, i.block_grid.z,
-                (unsigned long long)i.constant_blocks, (unsigned long long)i.empty_blocks);
+    std::printf("blocks:      %llu (%u x %u x %u), %llu constant", (unsigned long long)i.blocks, i.block_grid.x,
+                i.block_grid.y, i.block_grid.z, (unsigned long long)i.constant_blocks);
+    if (i.lazy)
+        std::printf(" (--lazy: chunks not read, so details, exact blocks and record sizes not counted)\n");
+    else
+        std::printf(", %llu without details\n", (unsigned long long)i.empty_blocks);
     if (i.exact_blocks)
         std::printf("exact:       %llu blocks coded exactly (NaN/Inf, or cheaper verbatim than lossy)\n",
                     (unsigned long long)i.exact_blocks);
@@ -92,6 +98,7 @@ void print_contents(const CompressedVolume& vol) {
     }
     std::printf("kept:        %llu of %llu detail coefficients (%.3f%%)\n",
                 (unsigned long long)i.kept_details, (unsigned long long)i.detail_slots, kept_percent(i));
+    if (i.lazy) return;
     const auto& rb = i.record_bytes;
     const double total = double(rb.averages + rb.significance + rb.values + rb.stored);
     auto pct = [&](uint64_t v) { return total > 0 ? 100.0 * double(v) / total : 0.0; };
@@ -116,8 +123,9 @@ void print_info(const std::string& input, const CompressedVolume& vol) {
     print_contents(vol);
     std::printf("file size:   %llu bytes (%s)\n", (unsigned long long)i.file_bytes,
                 human_bytes(double(i.file_bytes)).c_str());
-    std::printf("in memory:   %llu bytes (%s)\n", (unsigned long long)i.memory_bytes,
-                human_bytes(double(i.memory_bytes)).c_str());
+    if (!i.lazy)
+        std::printf("in memory:   %llu bytes (%s)\n", (unsigned long long)i.memory_bytes,
+                    human_bytes(double(i.memory_bytes)).c_str());
     std::printf("original:    %llu bytes (%s)\n", (unsigned long long)i.original_bytes,
                 human_bytes(double(i.original_bytes)).c_str());
     std::printf("ratio:       %.2f:1\n",
@@ -131,13 +139,16 @@ int cmd_info(int argc, char** argv) {
     const std::string tool = argv[0];
     CLI::App app{"Describe a .wvol file.", tool};
     std::string input;
-    bool json = false;
+    bool json = false, lazy = false;
     uint64_t max_voxels = kDefaultMaxVoxels;
     app.add_option("FILE", input, ".wvol file")->required();
     app.add_flag("--json", json, "print one JSON object on stdout");
+    app.add_flag("--lazy", lazy,
+                 "read the header and tables only (instant at any size; the counts that need every chunk "
+                 "are left out)");
     add_max_voxels_option(app, max_voxels);
     if (int rc = parse_args(app, argc, argv); rc >= 0) return rc;
-    auto vol = CompressedVolume::open(input, open_options(max_voxels));
+    auto vol = CompressedVolume::open(input, open_options(max_voxels, 0, lazy ? 1 : 0));
     if (!vol.ok()) return report_error(tool, input, vol.status());
     if (json)
         std::cout << info_json(input, *vol).dump(2) << std::endl;

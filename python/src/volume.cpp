@@ -210,10 +210,12 @@ std::string repr(const Volume& v) {
            (v.level ? " level " + std::to_string(v.level) : "") + ">";
 }
 
-Volume open_volume(const std::string& path, int threads, bool cell_ranges) {
+Volume open_volume(const std::string& path, int threads, bool cell_ranges, uint64_t cache_bytes) {
     OpenOptions opt;
     opt.threads = threads;
     opt.cell_ranges = cell_ranges;
+    opt.lazy = cache_bytes > 0;
+    if (opt.lazy) opt.cache_bytes = cache_bytes;
     Result<CompressedVolume> r = [&] {
         py::gil_scoped_release release;
         return CompressedVolume::open(path, opt);
@@ -291,13 +293,17 @@ void bind_volume(py::module_& m) {
 
     m.def("_time_selection", &time_selection, py::arg("volume"), py::arg("key"), py::arg("repeats"));
     m.def("open", &open_volume, py::arg("path"), py::arg("threads") = 0, py::arg("cell_ranges") = false,
+          py::arg("cache_bytes") = 0,
           "Opens a .wvol file (read into memory, every checksum verified). `cell_ranges` adds per-cell "
-          "min-max (one decode pass at open) for rendering with finer culling.");
+          "min-max (one decode pass at open) for rendering with finer culling. `cache_bytes` > 0 opens "
+          "lazily, for files whose in-memory form does not fit: only the header and tables at open, each "
+          "chunk read, checked and expanded when first read, at most cache_bytes of them kept (least "
+          "recently used evicted); the same values, and a damaged chunk raises when read.");
     m.def(
         "read",
         [](const std::string& path, int level, int threads) {
             if (level < 0 || level > 2) throw py::value_error("level must be 0, 1 or 2");
-            Volume v = open_volume(path, threads, false);
+            Volume v = open_volume(path, threads, false, 0);
             v.level = level;
             return decode_all(v);
         },

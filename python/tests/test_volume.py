@@ -105,6 +105,17 @@ def test_histogram_from_headers(encoded):
     assert np.abs(np.cumsum(counts) - np.cumsum(full_counts)).max() < 0.1 * v.size
 
 
+def test_lazily_opened_slices_equal_eager_ones(encoded):
+    for dtype, mode in (("int16", "lossy"), ("float32", "lossless")):
+        _, path = encoded[(dtype, mode)]
+        eager = wvol.open(path)
+        lazy = wvol.open(path, cache_bytes=1)  # smaller than a chunk: every other read evicts
+        full = np.asarray(eager)
+        assert np.array_equal(np.asarray(lazy), full)
+        assert np.array_equal(lazy[5], full[5]) and np.array_equal(lazy[:, 7, ::3], full[:, 7, ::3])
+        assert np.array_equal(wvol.open(path, cache_bytes=1 << 30)[2:9], full[2:9])
+
+
 def test_eight_threads_slicing_one_volume(encoded):
     _, path = encoded[("int16", "lossy")]
     v = wvol.open(path)

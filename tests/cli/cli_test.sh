@@ -298,6 +298,10 @@ expect_ok "render the original to EXR" "$bin/wvol" render head.nrrd -o r.exr --s
 [[ -s r.exr ]] && head -c 4 r.exr | od -An -tx1 | grep -q "76 2f 31 01" && ok "render writes an EXR" || bad "render writes an EXR"
 expect_ok "render --json" "$bin/wvol" render k7.wvol -o r.png --size 64x96 -f --json
 json_ok out.txt && grep -q '"samples"' out.txt && grep -q '"tiles_per_thread"' out.txt && ok "render --json parses" || bad "render --json" "$(head -c 300 out.txt)"
+"$bin/wvol" info k7.wvol --lazy > out.txt && grep -q "not counted" out.txt && grep -q "^kept: " out.txt &&
+  ! grep -q "^records:" out.txt && ok "info --lazy: the header's figures" || bad "info --lazy" "$(cat out.txt)"
+"$bin/wvol" info k7.wvol --lazy --json > out.txt && json_ok out.txt && grep -q '"empty_blocks": null' out.txt &&
+  ok "info --lazy --json" || bad "info --lazy --json" "$(head -c 300 out.txt)"
 # --cache: opened lazily, with a cache smaller than one chunk: the same image and voxels.
 "$bin/wvol" render k7.wvol -o lazy.png --size 64x96 --tile 16 -T 2 --cache 1 --json > out.txt && cmp -s r.png lazy.png &&
   grep -q '"evictions"' out.txt && ok "render --cache 1: the same image" || bad "render --cache 1: the same image" "$(cat out.txt)"
