@@ -72,7 +72,7 @@ ChunkCache::ChunkCache(std::unique_ptr<ByteSource> source, FileHeader header, Fi
       capacity_(capacity),
       bpc_(h_.blocks_per_chunk),
       id_(next_cache_id.fetch_add(1)),
-      shards_(new std::mutex[kShards]),
+      shards_(new Shard[kShards]),
       slots_(new Slot[h_.chunk_count]) {
     stats_.capacity = capacity;
 }
@@ -84,12 +84,17 @@ ChunkCache::ThreadPins& ChunkCache::thread_pins() {
 
 const ChunkForm& ChunkCache::pin_slow(uint32_t ci) const {
     std::shared_ptr<const ChunkForm> f;
+    Slot& slot = slots_[ci];
     {
-        std::lock_guard<std::mutex> lock(shard(ci));
-        f = slots_[ci].owner;
+        // One thread expands a chunk; the others that want it meanwhile wait for its form
+        // (threads decoding neighbouring blocks want the same chunk at the same moment).
+        std::unique_lock<std::mutex> lock(shard(ci));
+        while (!slot.owner && slot.loading) shards_[ci % kShards].loaded.wait(lock);
+        f = slot.owner;
+        if (!f) slot.loading = true;
     }
     if (f)
-        slots_[ci].stamp.store(clock_.fetch_add(1, std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+        slot.stamp.store(clock_.fetch_add(1, std::memory_order_relaxed) + 1, std::memory_order_relaxed);
     else
         f = insert(ci, expand(ci));
     ThreadPins& tp = thread_pins();
@@ -154,10 +159,10 @@ std::shared_ptr<const ChunkForm> ChunkCache::insert(uint32_t ci, std::shared_ptr
     Slot& slot = slots_[ci];
     {
         std::lock_guard<std::mutex> slot_lock(shard(ci));
-        // Another thread expanded it meanwhile: theirs is the one cached.
-        if (slot.owner) return slot.owner;
+        slot.loading = false;
         slot.owner = form;
     }
+    shards_[ci % kShards].loaded.notify_all();
     slot.form.store(form.get(), std::memory_order_seq_cst);
     slot.stamp.store(clock_.fetch_add(1, std::memory_order_relaxed) + 1, std::memory_order_relaxed);
     resident_.push_back(ci);

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -102,7 +103,8 @@ private:
     // Chunk ci's state; one cache line each, so that threads reading neighbouring chunks
     // do not contend.
     struct alignas(64) Slot {
-        std::shared_ptr<const ChunkForm> owner;  // under shard(ci)
+        std::shared_ptr<const ChunkForm> owner;  // under shard(ci), as is loading
+        bool loading = false;  // a thread is expanding it: the others wait for its form
         std::atomic<const ChunkForm*> form{nullptr};  // owner's, while resident
         std::atomic<uint32_t> readers{0};
         std::atomic<uint64_t> stamp{0};  // clock_ at the last read
@@ -121,7 +123,11 @@ private:
     Status read_and_expand(uint32_t ci, ChunkForm& form) const;
     std::shared_ptr<const ChunkForm> insert(uint32_t ci, std::shared_ptr<const ChunkForm> form) const;
     void evict(size_t resident_index) const;
-    std::mutex& shard(uint32_t ci) const { return shards_[ci % kShards]; }
+    struct Shard {
+        std::mutex mu;
+        std::condition_variable loaded;
+    };
+    std::mutex& shard(uint32_t ci) const { return shards_[ci % kShards].mu; }
 
     static constexpr uint32_t kShards = 64;
     const std::unique_ptr<ByteSource> source_;
@@ -131,7 +137,7 @@ private:
     const uint64_t bpc_;
     const uint64_t id_;
     // resident_, bytes_, stats_ and first_error_ under mu_, taken before a shard.
-    mutable std::unique_ptr<std::mutex[]> shards_;
+    mutable std::unique_ptr<Shard[]> shards_;
     mutable std::unique_ptr<Slot[]> slots_;
     mutable std::atomic<uint64_t> clock_{1};
     mutable std::mutex mu_;

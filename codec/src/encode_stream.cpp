@@ -358,7 +358,8 @@ private:
         WVOL_RETURN_IF_ERROR(first_pass(first_digit, visible_digit, steps));
         const double want = std::clamp(opt_.keep_percent, 0.0, 100.0) / 100.0 * double(stats_.detail_slots);
         const uint64_t n_keep = uint64_t(std::llround(want));
-        Search normal{threshold_from_first_digit(first_digit.data(), n_keep)};
+        Search normal;
+        normal.start = threshold_from_first_digit(first_digit.data(), n_keep);
         Search visible;  // spend's
         std::vector<Search*> open;
         if (!normal.start.final) open.push_back(&normal);
