@@ -29,8 +29,11 @@ void decode_box(const VolumeImpl& vol, const Box& box, int level, T* out, int th
     const uint64_t ox = box.x1 - box.x0, oy = box.y1 - box.y0;
     // 32 blocks a grab: a thread started per call costs about what decoding a dozen partly
     // covered blocks does, so a small box (a 32^3 region touches at most 27) stays on the
-    // caller's thread; 1.4x faster on a batch of them than 8 a grab with 2 threads.
-    parallel_for(nx * ny * nz, threads, 32, [&](uint64_t i, int) {
+    // caller's thread; 1.4x faster on a batch of them than 8 a grab with 2 threads. Lazily
+    // opened, a chunk a grab at least: threads taking halves of one chunk would wait for
+    // each other's expansion of it, one expanding at a time.
+    const uint64_t grain = vol.lazy ? std::max<uint64_t>(32, vol.lazy->blocks_per_chunk()) : 32;
+    parallel_for(nx * ny * nz, threads, grain, [&](uint64_t i, int) {
         const uint32_t bx = bx0 + uint32_t(i % nx), by = by0 + uint32_t((i / nx) % ny),
                        bz = bz0 + uint32_t(i / (nx * ny));
         const uint32_t x0 = std::max(box.x0, bx * edge), x1 = std::min(box.x1, (bx + 1) * edge);

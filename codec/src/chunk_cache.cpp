@@ -71,6 +71,7 @@ ChunkCache::ChunkCache(std::unique_ptr<ByteSource> source, FileHeader header, Fi
       t_(std::move(tables)),
       capacity_(capacity),
       bpc_(h_.blocks_per_chunk),
+      layout_(bpc_),
       id_(next_cache_id.fetch_add(1)),
       shards_(new Shard[kShards]),
       slots_(new Slot[h_.chunk_count]) {
@@ -106,48 +107,61 @@ const ChunkForm& ChunkCache::pin_slow(uint32_t ci) const {
     return *p.form;
 }
 
+// A thread's scratch for one chunk's expansion, reused: only the form is allocated anew.
+struct ChunkScratch {
+    std::vector<uint8_t> stored;
+    std::unique_ptr<ZSTD_DCtx, DctxFree> dctx;
+    std::vector<CellEntry> cells;
+    std::vector<BlockRef> refs;
+    std::vector<uint8_t> code;
+};
+
 Status ChunkCache::read_and_expand(uint32_t ci, ChunkForm& f) const {
     const ChunkEntry& c = t_.chunks[ci];
-    thread_local std::vector<uint8_t> stored;
-    thread_local std::unique_ptr<ZSTD_DCtx, DctxFree> dctx_owner;
-    stored.resize(c.stored);
-    WVOL_RETURN_IF_ERROR(source_->read(c.offset, c.stored, stored.data()));
-    WVOL_ERROR_IF(XXH64(stored.data(), c.stored, 0) != c.hash, ErrorCode::kChecksumMismatch, "chunk ", ci,
+    thread_local ChunkScratch scratch;
+    ChunkScratch& sc = scratch;
+    const uint64_t b0 = uint64_t(ci) * bpc_, nb = std::min(h_.grid.count(), b0 + bpc_) - b0;
+    sc.stored.resize(c.stored);
+    WVOL_RETURN_IF_ERROR(source_->read(c.offset, c.stored, sc.stored.data()));
+    WVOL_ERROR_IF(XXH64(sc.stored.data(), c.stored, 0) != c.hash, ErrorCode::kChecksumMismatch, "chunk ", ci,
                   " checksum mismatch");
-    ZSTD_DCtx* dctx = dctx_owner.get();
+    sc.cells.assign(nb * kCellsPerBlock, CellEntry{});
+    sc.refs.assign(nb, BlockRef{});
+    sc.code.assign(nb, 0);
+    ZSTD_DCtx* dctx = sc.dctx.get();
     ChunkExpansion ex;
-    const Status s = expand_chunk(stored.data(), h_, t_, ci, dctx, {f.cells.data(), f.refs.data(), f.code.data()}, ex);
-    if (dctx != dctx_owner.get()) dctx_owner.reset(dctx);
-    WVOL_RETURN_IF_ERROR(s);
-    f.arena = std::move(ex.arena);
-    for (size_t i = 0; i < ex.offsets.size(); ++i)
-        f.refs[i].payload = reinterpret_cast<const uint8_t*>(f.arena.data() + ex.offsets[i]);
+    const Status s =
+        expand_chunk(sc.stored.data(), h_, t_, ci, dctx, {sc.cells.data(), sc.refs.data(), sc.code.data()}, ex);
+    if (dctx != sc.dctx.get()) sc.dctx.reset(dctx);
     // A large scratch buffer (an exact chunk of float blocks) is not kept between reads.
-    if (stored.capacity() > (size_t(8) << 20)) std::vector<uint8_t>().swap(stored);
+    if (sc.stored.capacity() > (size_t(8) << 20)) std::vector<uint8_t>().swap(sc.stored);
+    WVOL_RETURN_IF_ERROR(s);
+    // Into the form's one buffer (FormLayout), the payload pointers into its arena.
+    f.byte_size = layout_.arena_at + ex.arena.size() * 8;
+    f.words.reset(new uint64_t[(f.byte_size + 7) / 8]());
+    uint8_t* base = reinterpret_cast<uint8_t*>(f.words.get());
+    const uint8_t* arena = base + layout_.arena_at;
+    auto* blocks = reinterpret_cast<FormBlock*>(base);
+    for (size_t i = 0; i < nb; ++i) blocks[i] = {arena + ex.offsets[i] * 8, sc.code[i]};
+    std::memcpy(base + layout_.cells_at, sc.cells.data(), nb * kCellsPerBlock * sizeof(CellEntry));
+    if (!ex.arena.empty()) std::memcpy(base + layout_.arena_at, ex.arena.data(), ex.arena.size() * 8);
     return Status::Ok();
 }
 
 std::shared_ptr<const ChunkForm> ChunkCache::expand(uint32_t ci) const {
     auto f = std::make_shared<ChunkForm>();
-    const uint64_t b0 = uint64_t(ci) * bpc_, nb = std::min(h_.grid.count(), b0 + bpc_) - b0;
     Status s;
     try {
-        f->cells.assign(nb * kCellsPerBlock, CellEntry{});
-        f->refs.assign(nb, BlockRef{});
-        f->code.assign(nb, 0);
         s = read_and_expand(ci, *f);
     } catch (const std::bad_alloc&) {
         s = Status(ErrorCode::kOutOfMemory, message("out of memory while expanding chunk ", ci));
     }
     if (!s.ok()) {
         // Its blocks read as zero coefficients, so that no read can fault; first_error says why.
-        for (CellEntry& e : f->cells) {
-            e.avg_i = 0;
-            e.offset = kNoDetails;
-        }
-        std::fill(f->refs.begin(), f->refs.end(), BlockRef{});
-        std::fill(f->code.begin(), f->code.end(), uint8_t(0));
-        std::vector<uint64_t>().swap(f->arena);
+        f->byte_size = layout_.arena_at + kArenaPadWords * 8;
+        f->words.reset(new uint64_t[(f->byte_size + 7) / 8]());
+        auto* cells = reinterpret_cast<CellEntry*>(f->words.get() + layout_.cells_at / 8);
+        for (uint64_t c = 0; c < bpc_ * kCellsPerBlock; ++c) cells[c].offset = kNoDetails;
         std::lock_guard<std::mutex> lock(mu_);
         if (first_error_.ok()) first_error_ = s;
     }
@@ -163,33 +177,44 @@ std::shared_ptr<const ChunkForm> ChunkCache::insert(uint32_t ci, std::shared_ptr
         slot.owner = form;
     }
     shards_[ci % kShards].loaded.notify_all();
-    slot.form.store(form.get(), std::memory_order_seq_cst);
+    slot.form.store(form->base(), std::memory_order_seq_cst);
     slot.stamp.store(clock_.fetch_add(1, std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-    resident_.push_back(ci);
+    ++resident_;
+    slot.resident = true;
+    by_age_.push({slot.stamp.load(std::memory_order_relaxed), ci});
     bytes_ += form->bytes();
     ++stats_.expansions;
-    while (bytes_ > capacity_ && resident_.size() > 1) {
-        size_t oldest = 0;
-        uint64_t oldest_stamp = UINT64_MAX;
-        for (size_t i = 0; i < resident_.size(); ++i) {
-            const uint64_t s = slots_[resident_[i]].stamp.load(std::memory_order_relaxed);
-            if (resident_[i] != ci && s < oldest_stamp) {
-                oldest_stamp = s;
-                oldest = i;
-            }
-        }
-        evict(oldest);
-    }
+    while (bytes_ > capacity_ && resident_ > 1) evict_oldest(ci);
     stats_.peak_bytes = std::max(stats_.peak_bytes, bytes_);
     return form;
 }
 
-// Under mu_: resident_[k] out of the cache, once no unpinned read is in it.
-void ChunkCache::evict(size_t k) const {
-    const uint32_t victim = resident_[k];
-    resident_[k] = resident_.back();
-    resident_.pop_back();
+// Under mu_: the least recently read chunk but `keep` out of the cache, once no unpinned
+// read is in it. Reads move stamps without the lock, so by_age_ holds each chunk's stamp as
+// it was when pushed: an entry older than its chunk's stamp goes back in with the new one,
+// and entries of chunks gone since are dropped; each read costs at most one such push.
+void ChunkCache::evict_oldest(uint32_t keep) const {
+    std::vector<Age> kept;
+    uint32_t victim = 0;
+    for (;;) {
+        const Age top = by_age_.top();
+        by_age_.pop();
+        Slot& s = slots_[top.ci];
+        if (!s.resident) continue;
+        const uint64_t now = s.stamp.load(std::memory_order_relaxed);
+        if (top.ci == keep) {
+            kept.push_back({now, top.ci});
+        } else if (now != top.stamp) {
+            by_age_.push({now, top.ci});
+        } else {
+            victim = top.ci;
+            break;
+        }
+    }
+    for (const Age& k : kept) by_age_.push(k);
     Slot& slot = slots_[victim];
+    slot.resident = false;
+    --resident_;
     slot.form.store(nullptr, std::memory_order_seq_cst);
     while (slot.readers.load(std::memory_order_seq_cst) != 0) std::this_thread::yield();
     std::shared_ptr<const ChunkForm> gone;
@@ -210,7 +235,7 @@ CacheStats ChunkCache::stats() const {
     std::lock_guard<std::mutex> lock(mu_);
     CacheStats s = stats_;
     s.resident_bytes = bytes_;
-    s.resident_chunks = uint32_t(resident_.size());
+    s.resident_chunks = resident_;
     return s;
 }
 

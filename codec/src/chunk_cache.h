@@ -1,7 +1,8 @@
 // Lazily opened volumes (OpenOptions::lazy): only the header and tables are read at open;
 // a chunk is read, checked against its checksum and expanded into the random-access form
 // (read_chunks.h) when a read first touches one of its blocks, and kept in a cache of at
-// most `cache_bytes` of expanded chunks, the least recently used evicted.
+// most `cache_bytes` of expanded chunks, the least recently used evicted (a read's time is
+// the cache's clock, which ticks at each miss and each pin).
 //
 // Reads of resident chunks take no lock: a read counts itself in the chunk's slot, which
 // eviction waits out. A thread that reads one chunk again pins it (shared ownership): its
@@ -13,11 +14,14 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
+#include <queue>
 #include <utility>
 #include <vector>
 
+#include "expand_record.h"
 #include "read_tables.h"
 #include "volume_impl.h"
 
@@ -33,17 +37,26 @@ public:
 std::unique_ptr<ByteSource> file_source(int fd);
 std::unique_ptr<ByteSource> memory_source(std::vector<uint8_t> bytes);
 
-// One chunk's blocks in the random-access form (volume_impl.h), entries indexed from the
-// chunk's first block.
+// One chunk's blocks in the random-access form (volume_impl.h), in one buffer, so that a
+// read goes from the cache's slot to the entries it wants without another pointer:
+//   +0             FormBlock[bpc]       (16 bytes a block: its payload and block_code)
+//   +cells_at      CellEntry[64 bpc]    (8 bytes a cell)
+//   +arena_at      the payloads, 8-byte words, kArenaPadWords of zeros after them
+// bpc places every chunk's parts alike; the last chunk leaves its unused blocks' parts unset.
+struct FormBlock {
+    const uint8_t* payload;  // into the arena
+    uint64_t code;           // block_code, in one cache line with the payload pointer
+};
+struct FormLayout {
+    uint64_t cells_at = 0, arena_at = 0;
+    explicit FormLayout(uint64_t bpc = 0)
+        : cells_at(bpc * sizeof(FormBlock)), arena_at(cells_at + bpc * kCellsPerBlock * sizeof(CellEntry)) {}
+};
 struct ChunkForm {
-    std::vector<CellEntry> cells;  // 64 a block
-    std::vector<BlockRef> refs;
-    std::vector<uint8_t> code;
-    std::vector<uint64_t> arena;   // the payloads refs point into
-    uint64_t bytes() const {
-        return cells.size() * sizeof(CellEntry) + refs.size() * sizeof(BlockRef) + code.size() +
-               arena.size() * 8 + sizeof(ChunkForm);
-    }
+    std::unique_ptr<uint64_t[]> words;
+    uint64_t byte_size = 0;
+    const uint8_t* base() const { return reinterpret_cast<const uint8_t*>(words.get()); }
+    uint64_t bytes() const { return byte_size + sizeof(ChunkForm); }
 };
 
 class ChunkCache {
@@ -59,14 +72,14 @@ public:
         for (const Pin& p : tp.pin)
             if (p.owner == id_ && p.ci == ci) {
                 touch(ci);
-                return fn(entries(*p.form, i));
+                return fn(entries(p.form->base(), i));
             }
         // Resident: read under the slot's reader count, which eviction waits out (a read
         // that sees the form counted before eviction took it, so eviction sees the count).
         Slot& slot = slots_[ci];
         if (!(tp.free_owner == id_ && tp.free_ci == ci)) {
             slot.readers.fetch_add(1, std::memory_order_seq_cst);
-            if (const ChunkForm* f = slot.form.load(std::memory_order_seq_cst)) {
+            if (const uint8_t* base = slot.form.load(std::memory_order_seq_cst)) {
                 struct Leave {
                     std::atomic<uint32_t>& readers;
                     ~Leave() { readers.fetch_sub(1, std::memory_order_release); }
@@ -74,17 +87,18 @@ public:
                 tp.free_owner = id_;
                 tp.free_ci = ci;
                 touch(ci);
-                return fn(entries(*f, i));
+                return fn(entries(base, i));
             }
             slot.readers.fetch_sub(1, std::memory_order_release);
         }
         // A miss, or the second read of a chunk in a row: pinned for this thread's next reads.
-        return fn(entries(pin_slow(ci), i));
+        return fn(entries(pin_slow(ci).base(), i));
     }
     // The first chunk that could not be read or expanded (its blocks then read as zero
     // coefficients); Ok while there is none.
     Status first_error() const;
     CacheStats stats() const;
+    uint64_t blocks_per_chunk() const { return bpc_; }
 
     static constexpr int kThreadPins = 4;
 
@@ -105,13 +119,16 @@ private:
     struct alignas(64) Slot {
         std::shared_ptr<const ChunkForm> owner;  // under shard(ci), as is loading
         bool loading = false;  // a thread is expanding it: the others wait for its form
-        std::atomic<const ChunkForm*> form{nullptr};  // owner's, while resident
+        std::atomic<const uint8_t*> form{nullptr};  // owner's base(), while resident
         std::atomic<uint32_t> readers{0};
         std::atomic<uint64_t> stamp{0};  // clock_ at the last read
+        bool resident = false;           // under mu_
     };
     static ThreadPins& thread_pins();
-    static BlockData entries(const ChunkForm& f, uint64_t i) {
-        return {f.cells.data() + i * kCellsPerBlock, f.refs[i].payload, f.code[i]};
+    BlockData entries(const uint8_t* base, uint64_t i) const {
+        const FormBlock& block = reinterpret_cast<const FormBlock*>(base)[i];
+        const auto* cells = reinterpret_cast<const CellEntry*>(base + layout_.cells_at);
+        return {cells + i * kCellsPerBlock, block.payload, uint8_t(block.code)};
     }
     void touch(uint32_t ci) const {
         const uint64_t now = clock_.load(std::memory_order_relaxed);
@@ -122,7 +139,7 @@ private:
     std::shared_ptr<const ChunkForm> expand(uint32_t ci) const;
     Status read_and_expand(uint32_t ci, ChunkForm& form) const;
     std::shared_ptr<const ChunkForm> insert(uint32_t ci, std::shared_ptr<const ChunkForm> form) const;
-    void evict(size_t resident_index) const;
+    void evict_oldest(uint32_t keep) const;
     struct Shard {
         std::mutex mu;
         std::condition_variable loaded;
@@ -135,13 +152,22 @@ private:
     const FileTables t_;
     const uint64_t capacity_;
     const uint64_t bpc_;
+    const FormLayout layout_;
     const uint64_t id_;
-    // resident_, bytes_, stats_ and first_error_ under mu_, taken before a shard.
+    // A chunk's stamp when pushed, oldest first.
+    struct Age {
+        uint64_t stamp;
+        uint32_t ci;
+        bool operator>(const Age& o) const { return stamp > o.stamp; }
+    };
+    // by_age_, resident_, bytes_, stats_, first_error_ and Slot::resident under mu_, taken
+    // before a shard.
     mutable std::unique_ptr<Shard[]> shards_;
     mutable std::unique_ptr<Slot[]> slots_;
     mutable std::atomic<uint64_t> clock_{1};
     mutable std::mutex mu_;
-    mutable std::vector<uint32_t> resident_;
+    mutable std::priority_queue<Age, std::vector<Age>, std::greater<Age>> by_age_;
+    mutable uint32_t resident_ = 0;
     mutable uint64_t bytes_ = 0;
     mutable CacheStats stats_;
     mutable Status first_error_;
