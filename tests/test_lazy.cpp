@@ -119,7 +119,7 @@ std::vector<Case> cases() {
 
 }  // namespace
 
-TEST_CASE("lazily opened gives every voxel, cell, block, region and level of eager under 8 threads") {
+TEST_CASE("lazily opened gives every voxel, cell, block, region and level of eager under eight threads") {
     for (const Case& c : cases()) {
         CAPTURE(c.name);
         const Encoded e = wvol::test::must_encode(c.volume.view(), c.options);

@@ -138,8 +138,8 @@ Status ChunkCache::read_and_expand(uint32_t ci, ChunkForm& f) const {
     WVOL_RETURN_IF_ERROR(s);
     // Into the form's one buffer (FormLayout), the payload pointers into its arena.
     f.byte_size = layout_.arena_at + ex.arena.size() * 8;
-    f.words.reset(new uint64_t[(f.byte_size + 7) / 8]());
-    uint8_t* base = reinterpret_cast<uint8_t*>(f.words.get());
+    f.storage.reset(new std::byte[f.byte_size]());
+    uint8_t* base = reinterpret_cast<uint8_t*>(f.storage.get());
     const uint8_t* arena = base + layout_.arena_at;
     auto* blocks = reinterpret_cast<FormBlock*>(base);
     for (size_t i = 0; i < nb; ++i) blocks[i] = {arena + ex.offsets[i] * 8, sc.code[i]};
@@ -159,8 +159,8 @@ std::shared_ptr<const ChunkForm> ChunkCache::expand(uint32_t ci) const {
     if (!s.ok()) {
         // Its blocks read as zero coefficients, so that no read can fault; first_error says why.
         f->byte_size = layout_.arena_at + kArenaPadWords * 8;
-        f->words.reset(new uint64_t[(f->byte_size + 7) / 8]());
-        auto* cells = reinterpret_cast<CellEntry*>(f->words.get() + layout_.cells_at / 8);
+        f->storage.reset(new std::byte[f->byte_size]());
+        auto* cells = reinterpret_cast<CellEntry*>(f->storage.get() + layout_.cells_at);
         for (uint64_t c = 0; c < bpc_ * kCellsPerBlock; ++c) cells[c].offset = kNoDetails;
         std::lock_guard<std::mutex> lock(mu_);
         if (first_error_.ok()) first_error_ = s;

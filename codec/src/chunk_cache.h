@@ -13,6 +13,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -53,9 +54,10 @@ struct FormLayout {
         : cells_at(bpc * sizeof(FormBlock)), arena_at(cells_at + bpc * kCellsPerBlock * sizeof(CellEntry)) {}
 };
 struct ChunkForm {
-    std::unique_ptr<uint64_t[]> words;
+    // Bytes (new'd as such, so that the FormBlock and CellEntry objects live in them).
+    std::unique_ptr<std::byte[]> storage;
     uint64_t byte_size = 0;
-    const uint8_t* base() const { return reinterpret_cast<const uint8_t*>(words.get()); }
+    const uint8_t* base() const { return reinterpret_cast<const uint8_t*>(storage.get()); }
     uint64_t bytes() const { return byte_size + sizeof(ChunkForm); }
 };
 
