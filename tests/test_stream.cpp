@@ -5,6 +5,7 @@
 #include <barrier>
 #include <cstring>
 #include <mutex>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -31,7 +32,7 @@ public:
     Status read(uint32_t z0, uint32_t nz, void* out) override {
         REQUIRE(z0 + nz <= v_.dims.z);
         if (z0 == 0) ++passes;
-        CHECK(z0 == next_z_ % v_.dims.z);  // in order, from 0, every pass
+        CHECK((z0 == 0 || z0 == next_z_));  // in order, from 0, every pass (pass 2 may stop early)
         next_z_ = z0 + nz;
         if (fail_at >= z0 && fail_at < z0 + nz) return Status(ErrorCode::kTruncated, "slab unreadable");
         const size_t slice = size_t(v_.dims.x) * v_.dims.y * voxel_size(v_.type);
@@ -305,6 +306,16 @@ TEST_SUITE("stream") {
                 check_modes(t.view());
             }
         }
+    }
+
+    TEST_CASE("streaming reads the input twice where the threshold's digit shows in the first layers") {
+        // Noise, alike in every layer: pass 1 tracks the threshold's first digit from the
+        // first layer on, so pass 2 has nothing to read. The bytes are encode()'s all the same.
+        test::TestVolume t = test::blank(VoxelType::kI16, {48, 40, 70});
+        std::mt19937 rng(5);
+        for (uint64_t i = 0; i < t.dims.count(); ++i) t.set<int16_t>(i, int16_t(int(rng() % 2001) - 1000));
+        check_same(t.view(), test::lossy(7), 2);
+        check_same(t.view(), test::lossy(3), 2);
     }
 
     TEST_CASE("streaming: chunks across layers, the zstd stage, a bound, a step ratio") {

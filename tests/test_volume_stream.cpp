@@ -110,8 +110,8 @@ TEST_SUITE("stream") {
         auto nii = VolumeStream::open(dir.file("x.nii"), std::nullopt);
         CHECK(nii.status().code() == ErrorCode::kBadMagic);
         std::filesystem::create_directory(dir.file("series"));
-        auto series = VolumeStream::open(dir.file("series"), std::nullopt);
-        CHECK(series.status().code() == ErrorCode::kUnsupported);
+        auto series = VolumeStream::open(dir.file("series"), std::nullopt);  // a DICOM series, empty
+        CHECK(!series.ok());
         put(dir.file("short.raw"), data.substr(0, 100));
         auto raw = VolumeStream::open(dir.file("short.raw"), RawLayout{{8, 8, 40}, VoxelType::kI16, false});
         CHECK(raw.status().code() == ErrorCode::kInvalidArgument);

@@ -2,20 +2,25 @@
 // layer of blocks at a time. A 16-slice slab is a volume of its own whose blocks are one
 // layer of the file's, each coded from its own voxels alone, so that the records are the
 // same; what spans layers is gathered between passes: the input's statistics and the
-// threshold (pass 1: its first digit; pass 2: its other 20 bits), and the ties at the
-// threshold, handed out in block order as the layers arrive (pass 3, which codes them).
+// threshold (pass 1: its first digit, and the other 20 bits of the digits it is likely to
+// have, digit_tracker.h; pass 2, over the layers before the digit was tracked, mostly
+// none: the rest), and the ties at the threshold, handed out in block order as the layers
+// arrive (pass 3, which codes them).
 // With a scene, a block's neighbours in the layers above and below decide whether it is
 // hidden: the blocks' ranges are gathered in pass 1 (or, with spend_on_visible, whose
 // thresholds need them, in a pass 0 that only reads).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <future>
+#include <system_error>
 #include <cmath>
 #include <memory>
 #include <new>
 #include <numeric>
 
 #include "check.h"
+#include "digit_tracker.h"
 #include "dispatch.h"
 #include "encoder.h"
 #include "error_stats.h"
@@ -87,16 +92,44 @@ public:
     }
 
 private:
-    // Layer l's slab into buf_, and its grid (a volume of dims.x x dims.y x its slices).
-    Status read_layer(uint32_t l, BlockGrid& lg) {
+    // Layer l's slab into `out`, and its grid (a volume of dims.x x dims.y x its slices).
+    Status read_slab(uint32_t l, std::vector<T>& out) {
         const uint32_t z0 = l * kBlockEdge, nz = std::min(kBlockEdge, shape_.dims.z - z0);
-        lg = BlockGrid(Dims{shape_.dims.x, shape_.dims.y, nz});
         try {
-            buf_.resize(lg.dims.count());
+            out.resize(uint64_t(shape_.dims.x) * shape_.dims.y * nz);
         } catch (const std::bad_alloc&) {
-            return Status(ErrorCode::kOutOfMemory, message("cannot allocate a slab of ", lg.dims.count(), " voxels"));
+            return Status(ErrorCode::kOutOfMemory, message("cannot allocate a slab of ", out.size(), " voxels"));
         }
-        return reader_.read(z0, nz, buf_.data());
+        return reader_.read(z0, nz, out.data());
+    }
+
+    // Layer l's slab into buf_ and its grid; the next layer's is read meanwhile, on another
+    // thread, while this one is transformed (the reader is used by one thread at a time: a
+    // read is waited for before the next starts). A volume larger than the page cache is
+    // read from disk at every pass, and the reads would otherwise leave the cores idle.
+    Status read_layer(uint32_t l, BlockGrid& lg) {
+        const uint32_t z0 = l * kBlockEdge;
+        lg = BlockGrid(Dims{shape_.dims.x, shape_.dims.y, std::min(kBlockEdge, shape_.dims.z - z0)});
+        Status got;
+        if (ahead_.valid()) {
+            got = ahead_.get();
+            if (ahead_layer_ == l) {
+                buf_.swap(ahead_buf_);
+            } else {
+                got = read_slab(l, buf_);  // a pass that ended early: the read ahead is dropped
+            }
+        } else {
+            got = read_slab(l, buf_);
+        }
+        if (got.ok() && l + 1 < l1_) {
+            try {
+                ahead_ = std::async(std::launch::async, [this, l] { return read_slab(l + 1, ahead_buf_); });
+                ahead_layer_ = l + 1;
+            } catch (const std::system_error&) {
+                // No thread (an address-space limit): the next layer is read when asked for.
+            }
+        }
+        return got;
     }
 
     // read_layer, then its blocks transformed into t_ (with spend, the visible blocks'
@@ -263,6 +296,8 @@ private:
             if (scene() && !spend()) add_ranges(l, lg);
             for (size_t i = 0; i < kBuckets; ++i) first_digit[i] += t_.hist[i];
             for (size_t i = 0; i < visible_digit.size(); ++i) visible_digit[i] += t_.hist_visible[i];
+            const double share = double((l + 1 - l0_) * layer_blocks()) / double(plan_.grid.count());
+            tracker_.add_layer(l, t_.coefs.data(), lg.count(), first_digit, share, n_keep(), opt_.threads);
             steps.add(t_, lg.count());
             progress(0, 3, l);
         }
@@ -274,23 +309,41 @@ private:
         return merge_input();
     }
 
-    // One threshold's search: where pass 1 left it, and the low bits pass 2 gathers.
+    uint64_t n_keep() const {
+        const double want = std::clamp(opt_.keep_percent, 0.0, 100.0) / 100.0 * double(stats_.detail_slots);
+        return uint64_t(std::llround(want));
+    }
+
+    // One threshold's search: where pass 1 left it, and the low bits of this member's
+    // magnitudes at its first digit, which pass 1 gathered from layer `until` on (the
+    // tracker's) and pass 2 gathers from the layers before.
     struct Search {
         ThresholdStart start;
         bool visible_only = false;  // spend's: the hidden blocks' details left out
         std::vector<uint64_t> low;
+        uint32_t until = 0;
     };
 
-    // Pass 2: the other 20 bits of this member's magnitudes whose first digit is each
-    // unfinished search's.
+    // Pass 1's tracked low bits for the search's first digit, if any; else all from pass 2.
+    void take_tracked(Search& s) {
+        s.until = l1_;
+        uint32_t from = l1_;
+        if (!s.visible_only && tracker_.take(s.start.first, s.low, from)) s.until = from;
+        if (s.low.empty()) s.low.assign(kLowBuckets, 0);
+    }
+
+    // Pass 2: the other 20 bits of the magnitudes whose first digit is each unfinished
+    // search's, in the layers pass 1 did not gather them from (none, mostly).
     Status second_pass(std::vector<Search*> searches) {
-        for (Search* s : searches) s->low.assign(kLowBuckets, 0);
+        uint32_t end = l0_;
+        for (Search* s : searches) take_tracked(*s), end = std::max(end, s->until);
         const int workers = resolve_threads(opt_.threads);
-        for (uint32_t l = l0_; l < l1_; ++l) {
+        for (uint32_t l = l0_; l < end; ++l) {
             BlockGrid lg;
             WVOL_RETURN_IF_ERROR(transform_layer(l, lg));
             const uint64_t first = l * layer_blocks();
             for (Search* s : searches) {
+                if (l >= s->until) continue;
                 std::vector<std::vector<uint32_t>> found(static_cast<size_t>(workers));
                 parallel_for(lg.count(), workers, 16, [&](uint64_t b, int w) {
                     if (s->visible_only && hidden_[first + b]) return;
@@ -356,8 +409,7 @@ private:
         StepInputs steps;
         if (spend()) WVOL_RETURN_IF_ERROR(range_pass());
         WVOL_RETURN_IF_ERROR(first_pass(first_digit, visible_digit, steps));
-        const double want = std::clamp(opt_.keep_percent, 0.0, 100.0) / 100.0 * double(stats_.detail_slots);
-        const uint64_t n_keep = uint64_t(std::llround(want));
+        const uint64_t n_keep = this->n_keep();
         Search normal;
         normal.start = threshold_from_first_digit(first_digit.data(), n_keep);
         Search visible;  // spend's
@@ -411,7 +463,11 @@ private:
     MemorySink part_;           // a member's chunks, until their place in the file is known
     std::unique_ptr<FileWriter> writer_;
     std::vector<T> buf_;
+    std::vector<T> ahead_buf_;  // the next layer's slab, being read
+    std::future<Status> ahead_;
+    uint32_t ahead_layer_ = 0;
     Transformed t_;  // one layer's, reused by every layer and pass
+    DigitTracker tracker_;
     std::vector<float> lo_, hi_;   // per block, the input's ranges, until hidden_ is known
     std::vector<uint8_t> hidden_;  // per block, with a scene: hidden from it
     RunningStats input_;
@@ -445,10 +501,12 @@ uint64_t encode_streaming_memory_bound(const VolumeView& shape, const EncodeOpti
     const BlockGrid grid(shape.dims);
     const uint64_t layer_blocks = uint64_t(grid.nx) * grid.ny;
     const uint64_t w = voxel_size(shape.type);
-    const uint64_t slab = uint64_t(shape.dims.x) * shape.dims.y * kBlockEdge * w;
+    // Two slabs: the one being coded and the next, being read.
+    const uint64_t slab = 2 * uint64_t(shape.dims.x) * shape.dims.y * kBlockEdge * w;
     // The layer's coefficients, and the second pass's candidates (at most one a detail);
     // its records (at most stored blocks) and bookkeeping; the low-bits histogram.
-    const uint64_t coefs = opt.lossless ? 0 : layer_blocks * kBlockVoxels * 4 * 2 + (kLowBuckets * 8);
+    const uint64_t coefs =
+        opt.lossless ? 0 : layer_blocks * kBlockVoxels * 4 * 2 + (kLowBuckets * 8) + DigitTracker::kBytes;
     const uint64_t records = layer_blocks * (1 + kBlockVoxels * w + 256);
     // With a scene, each block's range and whether it is hidden (over ranks, the ranges
     // joined: 8 bytes more).

@@ -153,12 +153,15 @@ Result<Encoded> encode(const VolumeView& volume, const EncodeOptions& options);
 
 // Streaming encode, for volumes larger than memory. The volume is read in z order, a slab
 // of whole xy slices at a time, and the file written chunk by chunk: memory holds one
-// 16-slice slab, its coefficients and records, and 16 bytes a block (33 with a scene).
+// 16-slice slab, its coefficients and records, 16 bytes a block (33 with a scene), and up
+// to 80 MB of the threshold's low bits.
 //
-// A volume's voxels, slab by slab. A lossless encode reads it once; a lossy one three
-// times (the input's range and the threshold's first digit; the threshold's last bits;
-// the records), four with a scene and spend_on_visible (the blocks' ranges first), each
-// pass from z = 0 upward in slabs of 16 slices (fewer at the end).
+// A volume's voxels, slab by slab. A lossless encode reads it once; a lossy one twice (the
+// input's range, the threshold's first digit and, for the digits it is likely to have,
+// its last bits; then the records), with a pass between them over the first layers when
+// the likely digits moved there (and over all for spend_on_visible's threshold, after a
+// first pass over the blocks' ranges), each pass from z = 0 upward in slabs of 16 slices
+// (fewer at the end); the pass between may stop before the end.
 class SlabReader {
 public:
     virtual ~SlabReader() = default;
