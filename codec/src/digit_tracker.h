@@ -26,8 +26,14 @@ public:
     static constexpr int kReach = 3;           // digits tracked on either side of the estimate
     static constexpr size_t kMaxTracked = 10;
     // Each digit's low bits are kept as a list until it holds 2^19 of them (2 MB), then
-    // counted in their histogram (2^20 counts, 8 MB): a small volume's tracking stays small.
-    static constexpr uint64_t kBytes = kMaxTracked * kLowBuckets * sizeof(uint64_t);
+    // counted in their histogram (2^20 counts, 8 MB). What the lists and histograms may
+    // take in all is `budget` bytes: when a digit would outgrow it, the digits farthest from
+    // the estimate are dropped (left to pass 2) to make room. budget_for() gives 2 slabs'
+    // bytes, 32 to 80 MB.
+    static uint64_t budget_for(uint64_t slab_bytes) {
+        return std::clamp<uint64_t>(2 * slab_bytes, uint64_t(32) << 20, uint64_t(80) << 20);
+    }
+    explicit DigitTracker(uint64_t budget = 0) : budget_(budget) {}
 
     // After layer `layer` (its coefficients in `coefs`, `nblocks` blocks): `first_digit` the
     // histogram of the layers so far, which hold `share` of the volume's details, of which
@@ -37,7 +43,7 @@ public:
         const uint64_t n_here = uint64_t(std::llround(double(n_keep) * share));
         if (n_here > 0) {
             const ThresholdStart est = threshold_from_first_digit(first_digit.data(), n_here);
-            if (!est.final) start_near(est.first, layer);
+            if (!est.final) estimate_ = est.first, start_near(est.first, layer);
         }
         if (tracked_.empty()) return;
         std::vector<int8_t> slot_of(kBuckets, -1);
@@ -51,15 +57,18 @@ public:
             });
         });
         for (const auto& f : found)
-            for (const uint32_t v : f) tracked_[v >> kDigits[0].shift].add(v & (kLowBuckets - 1));
+            for (const uint32_t v : f) add(tracked_[v >> kDigits[0].shift], v & (kLowBuckets - 1));
     }
 
     // The low bits gathered for first digit `first`, and the first layer they cover; false
     // when it was not tracked.
     bool take(uint32_t first, std::vector<uint64_t>& low, uint32_t& from_layer) {
         for (Tracked& t : tracked_)
-            if (t.first == first) {
-                t.count();
+            if (t.first == first && !t.dropped) {
+                if (t.counts.empty()) {  // counted now, for pass 2's histogram (held by the caller)
+                    t.counts.assign(kLowBuckets, 0);
+                    for (const uint32_t v : t.values) ++t.counts[v];
+                }
                 low = std::move(t.counts);
                 from_layer = t.from_layer;
                 return true;
@@ -70,33 +79,74 @@ public:
 private:
     struct Tracked {
         uint32_t first = 0, from_layer = 0;
+        bool dropped = false;
         std::vector<uint32_t> values;  // until counted
         std::vector<uint64_t> counts;  // kLowBuckets, once counted
-        void add(uint32_t low) {
-            if (!counts.empty()) {
-                ++counts[low];
+    };
+    static constexpr uint64_t kCountsBytes = kLowBuckets * sizeof(uint64_t);
+
+    void add(Tracked& t, uint32_t low) {
+        if (t.dropped) return;
+        if (!t.counts.empty()) {
+            ++t.counts[low];
+            return;
+        }
+        if (t.values.size() == t.values.capacity()) {  // the list grows, or is counted
+            const uint64_t grown = std::max<uint64_t>(64, 2 * t.values.capacity()) * sizeof(uint32_t);
+            const bool to_counts = t.values.size() >= kLowBuckets / 2;
+            const uint64_t need = to_counts ? kCountsBytes : grown;
+            if (!make_room(need, t)) return;
+            used_ += need;
+            if (to_counts) {
+                t.counts.assign(kLowBuckets, 0);
+                for (const uint32_t v : t.values) ++t.counts[v];
+                used_ -= t.values.capacity() * sizeof(uint32_t);
+                std::vector<uint32_t>().swap(t.values);
+                ++t.counts[low];
                 return;
             }
-            values.push_back(low);
-            if (values.size() >= kLowBuckets / 2) count();
+            used_ -= t.values.capacity() * sizeof(uint32_t);
+            t.values.reserve(grown / sizeof(uint32_t));
         }
-        void count() {
-            if (!counts.empty()) return;
-            counts.assign(kLowBuckets, 0);
-            for (const uint32_t v : values) ++counts[v];
-            std::vector<uint32_t>().swap(values);
-        }
-    };
+        t.values.push_back(low);
+    }
 
     void start_near(uint32_t estimate, uint32_t layer) {
         const int lo = std::max(0, int(estimate) - kReach), hi = std::min(int(kBuckets) - 1, int(estimate) + kReach);
         for (int d = lo; d <= hi && tracked_.size() < kMaxTracked; ++d) {
             const bool known = std::any_of(tracked_.begin(), tracked_.end(),
                                            [&](const Tracked& t) { return t.first == uint32_t(d); });
-            if (!known) tracked_.push_back({uint32_t(d), layer, {}, {}});
+            if (!known) tracked_.push_back({uint32_t(d), layer, false, {}, {}});
         }
     }
 
+    uint64_t held(const Tracked& t) const {
+        return t.counts.empty() ? t.values.capacity() * sizeof(uint32_t) : kCountsBytes;
+    }
+    uint32_t distance(const Tracked& t) const {
+        return t.first > estimate_ ? t.first - estimate_ : estimate_ - t.first;
+    }
+    void drop(Tracked& t) {
+        used_ -= held(t);
+        t.dropped = true;
+        std::vector<uint32_t>().swap(t.values);
+        std::vector<uint64_t>().swap(t.counts);
+    }
+    // Drops the digits at least as far from the estimate as `wanting`, farthest first,
+    // until `need` more bytes fit; false when `wanting` itself was dropped.
+    bool make_room(uint64_t need, Tracked& wanting) {
+        while (used_ + need > budget_) {
+            Tracked* far = &wanting;
+            for (Tracked& t : tracked_)
+                if (!t.dropped && &t != &wanting && held(t) > 0 && distance(t) > distance(*far)) far = &t;
+            drop(*far);
+            if (far == &wanting) return false;
+        }
+        return true;
+    }
+
+    uint64_t budget_ = 0, used_ = 0;
+    uint32_t estimate_ = 0;
     std::vector<Tracked> tracked_;
 };
 

@@ -36,6 +36,11 @@ namespace {
 
 using namespace detail;
 
+// One slab's bytes: 16 whole slices.
+uint64_t slab_bytes(const VolumeView& shape) {
+    return uint64_t(shape.dims.x) * shape.dims.y * kBlockEdge * voxel_size(shape.type);
+}
+
 // A group of one: every collective is the identity.
 class Solo final : public EncodeGroup {
 public:
@@ -63,7 +68,13 @@ class Streamer {
 public:
     Streamer(const VolumeView& shape, SlabReader& reader, FileSink& sink, const EncodeOptions& opt,
              EncodeGroup& group)
-        : shape_(shape), reader_(reader), sink_(sink), opt_(opt), group_(group), plan_(plan_file(shape, opt)) {
+        : shape_(shape),
+          reader_(reader),
+          sink_(sink),
+          opt_(opt),
+          group_(group),
+          plan_(plan_file(shape, opt)),
+          tracker_(DigitTracker::budget_for(slab_bytes(shape))) {
         // Members take whole units of layers that start on a chunk's first block.
         const uint64_t layer_blocks = uint64_t(plan_.grid.nx) * plan_.grid.ny, bpc = opt.blocks_per_chunk;
         const uint64_t unit = bpc / std::gcd(layer_blocks, bpc), layers = plan_.grid.nz;
@@ -502,11 +513,12 @@ uint64_t encode_streaming_memory_bound(const VolumeView& shape, const EncodeOpti
     const uint64_t layer_blocks = uint64_t(grid.nx) * grid.ny;
     const uint64_t w = voxel_size(shape.type);
     // Two slabs: the one being coded and the next, being read.
-    const uint64_t slab = 2 * uint64_t(shape.dims.x) * shape.dims.y * kBlockEdge * w;
+    const uint64_t slab = 2 * slab_bytes(shape);
     // The layer's coefficients, and the second pass's candidates (at most one a detail);
     // its records (at most stored blocks) and bookkeeping; the low-bits histogram.
     const uint64_t coefs =
-        opt.lossless ? 0 : layer_blocks * kBlockVoxels * 4 * 2 + (kLowBuckets * 8) + DigitTracker::kBytes;
+        opt.lossless ? 0
+                     : layer_blocks * kBlockVoxels * 4 * 2 + (kLowBuckets * 8) + DigitTracker::budget_for(slab_bytes(shape));
     const uint64_t records = layer_blocks * (1 + kBlockVoxels * w + 256);
     // With a scene, each block's range and whether it is hidden (over ranks, the ranges
     // joined: 8 bytes more).

@@ -153,8 +153,8 @@ Result<Encoded> encode(const VolumeView& volume, const EncodeOptions& options);
 
 // Streaming encode, for volumes larger than memory. The volume is read in z order, a slab
 // of whole xy slices at a time, and the file written chunk by chunk: memory holds one
-// 16-slice slab, its coefficients and records, 16 bytes a block (33 with a scene), and up
-// to 80 MB of the threshold's low bits.
+// 16-slice slab (two: the next is read meanwhile), its coefficients and records, 16 bytes
+// a block (33 with a scene), and 32 to 80 MB of the threshold's low bits.
 //
 // A volume's voxels, slab by slab. A lossless encode reads it once; a lossy one twice (the
 // input's range, the threshold's first digit and, for the digits it is likely to have,
