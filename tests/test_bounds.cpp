@@ -135,7 +135,7 @@ TEST_SUITE("bounds") {
     TEST_CASE("every voxel type: the bound holds and tighter bounds cost more") {
         for (VoxelType type : {VoxelType::kU8, VoxelType::kI16, VoxelType::kU16, VoxelType::kF32}) {
             CAPTURE(int(type));
-            const test::TestVolume v = test::make_volume(type, {64, 64, 48}, 9);
+            const test::TestVolume v = test::make_volume(type, {48, 40, 37}, 9);
             uint64_t last = 0;
             for (double f : {0.1, 0.01, 0.001}) {
                 const double b = bound_for(v.view(), f);

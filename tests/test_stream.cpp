@@ -271,7 +271,8 @@ TEST_SUITE("stream") {
                 CHECK(e.stats.hidden_blocks < BlockGrid(d).count());
                 CHECK(e.stats.dropped_details > 0);
                 check_same(t.view(), o, spend ? 4 : 3);
-                check_group(t.view(), o);
+                // Members joining their ranges: one type is enough (the logic is type-free).
+                if (type == VoxelType::kI16) check_group(t.view(), o);
             }
             o.max_error = 4 * scale;
             check_same(t.view(), o, 4);

@@ -94,10 +94,20 @@ const ChunkForm& ChunkCache::pin_slow(uint32_t ci) const {
         f = slot.owner;
         if (!f) slot.loading = true;
     }
-    if (f)
+    if (f) {
         slot.stamp.store(clock_.fetch_add(1, std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-    else
-        f = insert(ci, expand(ci));
+    } else {
+        try {
+            f = insert(ci, expand(ci));
+        } catch (...) {  // out of memory even for a zero form: the waiters must not hang
+            {
+                std::lock_guard<std::mutex> lock(shard(ci));
+                slot.loading = false;
+            }
+            shards_[ci % kShards].loaded.notify_all();
+            throw;
+        }
+    }
     ThreadPins& tp = thread_pins();
     Pin& p = tp.pin[tp.next];
     tp.next = (tp.next + 1) % kThreadPins;
