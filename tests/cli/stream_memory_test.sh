@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A volume larger than the memory it may use: a generated 2 GiB head (1024^3 int16, written
 # slab by slab by wvol phantom) encoded with --stream under a 512 MiB address-space limit
-# (ulimit -v), lossy (three passes: the lossless encode's one pass holds less), the file
+# (ulimit -v), lossy (two or three passes, holding more than the lossless encode's one), the file
 # then validated whole, and a raw file cut in the middle refused with one line and no
 # output. Skipped (exit 77) where
 # the tools cannot start under such a limit (sanitizer builds) or the disk lacks 5 GiB.
