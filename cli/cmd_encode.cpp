@@ -1,7 +1,6 @@
 // `wvol encode IN -o OUT.wvol` (also `wvol-encode`): any volume file, a DICOM series or raw
 // voxels into a .wvol, lossy or lossless, optionally for a scene.
 #include <fcntl.h>
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cctype>
@@ -223,8 +222,7 @@ nlohmann::json encode_json(const EncodeArgs& a, const io::Volume& vol, const io:
     j["encode_seconds"] = st.seconds;
     j["read_seconds"] = read_seconds;
     if (a.memory > 0) j["memory_limit"] = a.memory;
-    struct rusage ru {};
-    if (getrusage(RUSAGE_SELF, &ru) == 0) j["peak_rss_bytes"] = uint64_t(ru.ru_maxrss) * 1024;
+    if (const uint64_t rss = peak_rss_bytes()) j["peak_rss_bytes"] = rss;
     j["threads"] = a.threads;
     j["psnr_db"] = json_number(st.error.psnr_db);
     j["snr_db"] = json_number(st.error.snr_db);

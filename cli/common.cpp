@@ -1,5 +1,6 @@
 #include "common.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -23,6 +24,11 @@ int report_error(const std::string& tool, const std::string& file, const Status&
 
 bool stderr_is_tty() {
     return isatty(STDERR_FILENO) == 1;
+}
+
+uint64_t peak_rss_bytes() {
+    struct rusage ru {};
+    return getrusage(RUSAGE_SELF, &ru) == 0 ? uint64_t(ru.ru_maxrss) * 1024 : 0;
 }
 
 }  // namespace wvol::cli

@@ -3,6 +3,7 @@
 // for the commands.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "wvol/eval/files.h"
@@ -30,5 +31,8 @@ using io::register_temp_file;
 
 // Whether stderr is a terminal (for progress bars).
 bool stderr_is_tty();
+
+// The process's peak resident size so far, in bytes (the JSON's peak_rss_bytes); 0 if unknown.
+uint64_t peak_rss_bytes();
 
 }  // namespace wvol::cli

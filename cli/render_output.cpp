@@ -1,10 +1,10 @@
 #include "render_output.h"
 
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+
+#include "common.h"
 
 namespace wvol::cli {
 namespace {
@@ -78,8 +78,7 @@ void print_render_json(const RenderReport& r) {
     if (r.lazy)
         j["cache"] = {{"capacity_bytes", r.cache.capacity}, {"expansions", r.cache.expansions},
                       {"evictions", r.cache.evictions}, {"peak_bytes", r.cache.peak_bytes}};
-    struct rusage ru;
-    if (getrusage(RUSAGE_SELF, &ru) == 0) j["peak_rss_bytes"] = uint64_t(ru.ru_maxrss) * 1024;
+    if (const uint64_t rss = peak_rss_bytes()) j["peak_rss_bytes"] = rss;
     std::printf("%s\n", j.dump(1).c_str());
 }
 

@@ -11,6 +11,7 @@
 
 #include "dicom_util.h"
 #include "temp_dir.h"
+#include "volume_io_util.h"
 #include "wvol/volume_io.h"
 #include "wvol/wvol.h"
 
@@ -18,19 +19,9 @@ using namespace wvol;
 using namespace wvol::io;
 using namespace wvol::test::dicom;
 using wvol::test::TempDir;
+using wvol::test::io_util::read_slabs;
 
 namespace {
-
-std::vector<uint8_t> read_slabs(VolumeStream& s, const std::vector<uint32_t>& order, uint32_t slab) {
-    const Volume& v = s.shape();
-    const size_t slice = size_t(v.dims.x) * v.dims.y * voxel_size(v.type);
-    std::vector<uint8_t> out(slice * v.dims.z);
-    for (uint32_t z : order) {
-        const Status st = s.read(z, std::min(slab, v.dims.z - z), out.data() + z * slice);
-        REQUIRE_MESSAGE(st.ok(), st.message());
-    }
-    return out;
-}
 
 class StreamReader final : public SlabReader {
 public:

@@ -17,6 +17,7 @@ using namespace wvol;
 using namespace wvol::io;
 using namespace wvol::test::nifti;
 using wvol::test::TempDir;
+using wvol::test::io_util::read_slabs;
 
 namespace {
 
@@ -56,18 +57,6 @@ std::vector<Case> cases(const Dims& d) {
     add("i8 scaled to i16", 256, bytes_of(values<int8_t>(n, -100, 2)), 2, -3);
     add("i16 scaled to f32", 4, bytes_of(values<int16_t>(n, 0, 3)), 0.25, 0);
     add("f64", 64, bytes_of(values<double>(n, 0.1, 1.5)));
-    return out;
-}
-
-std::vector<uint8_t> read_slabs(VolumeStream& s, const std::vector<uint32_t>& order, uint32_t slab) {
-    const Volume& v = s.shape();
-    const size_t slice = size_t(v.dims.x) * v.dims.y * voxel_size(v.type);
-    std::vector<uint8_t> out(slice * v.dims.z);
-    for (uint32_t z : order) {
-        const uint32_t nz = std::min(slab, v.dims.z - z);
-        const Status st = s.read(z, nz, out.data() + z * slice);
-        REQUIRE_MESSAGE(st.ok(), st.message());
-    }
     return out;
 }
 

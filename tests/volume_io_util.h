@@ -1,5 +1,6 @@
-// Helpers of the formats/io tests (test_volume_io.cpp, test_volume_stream.cpp): files
-// written and read whole, deterministic volumes of every type, gzip and NRRD headers.
+// Helpers of the formats/io tests (test_volume_io.cpp, test_volume_stream.cpp and the
+// format streams' tests): files written and read whole, deterministic volumes of every type,
+// gzip and NRRD headers, a stream's slabs read in a given order.
 #pragma once
 
 #include <doctest/doctest.h>
@@ -18,6 +19,20 @@ namespace wvol::test::io_util {
 using wvol::Dims;
 using wvol::VoxelType;
 using wvol::io::Volume;
+
+// The stream's voxels, the slabs of `slab` slices starting at each z of `order` read in
+// that order (they must cover the volume).
+inline std::vector<uint8_t> read_slabs(wvol::io::VolumeStream& s, const std::vector<uint32_t>& order,
+                                       uint32_t slab) {
+    const Volume& v = s.shape();
+    const size_t slice = size_t(v.dims.x) * v.dims.y * voxel_size(v.type);
+    std::vector<uint8_t> out(slice * v.dims.z);
+    for (uint32_t z : order) {
+        const Status st = s.read(z, std::min(slab, v.dims.z - z), out.data() + z * slice);
+        REQUIRE_MESSAGE(st.ok(), st.message());
+    }
+    return out;
+}
 
 inline void put(const std::string& path, const std::string& bytes) {
     std::ofstream f(path, std::ios::binary | std::ios::trunc);

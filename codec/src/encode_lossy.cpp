@@ -119,10 +119,7 @@ Threshold choose_threshold(Transformed& t, uint64_t nblocks, std::vector<uint8_t
     for (uint64_t b = 0; b < nblocks; ++b)
         if (hidden[b]) stats.dropped_details += kept[b];
     parallel_for(nblocks, opt.threads, 16, [&](uint64_t b, int) {
-        if (!hidden[b]) return;
-        float* blk = t.coefs.data() + b * kBlockVoxels;
-        for (uint32_t c = 0; c < kCellsPerBlock; ++c)
-            std::fill(blk + c * kCoefsPerCell + 1, blk + (c + 1) * kCoefsPerCell, 0.0f);
+        if (hidden[b]) clear_details(t.coefs.data() + b * kBlockVoxels);
     });
     return select_threshold(t.coefs, nblocks, n_keep, t.hist_visible, opt.threads);
 }

@@ -386,31 +386,16 @@ private:
     }
 
     // With spend: the details the normal threshold `th` would keep in the layer's hidden
-    // blocks (kept_per_block's count, ties in block order after `ties_before` others),
-    // which the visible blocks are given instead. Then those details are cleared.
+    // blocks (ties in block order after `ties_before` others), which the visible blocks are
+    // given instead. Then those details are cleared.
     uint64_t drop_hidden(const BlockGrid& lg, const std::vector<uint8_t>& hidden, const Threshold& th,
                          uint64_t& ties_before) {
-        const uint64_t n = lg.count();
-        std::vector<uint64_t> above(n), ties(n);
-        parallel_for(n, opt_.threads, 16, [&](uint64_t b, int) {
-            uint64_t a = 0, t = 0;
-            for_each_weighted_bits(t_.coefs.data() + b * kBlockVoxels, [&](uint32_t bits) {
-                a += bits > th.bits && bits != 0;
-                t += bits == th.bits;
-            });
-            above[b] = a;
-            ties[b] = th.ties_needed ? t : 0;
-        });
+        const std::vector<uint64_t> kept = kept_per_block(t_.coefs, lg.count(), th, opt_.threads, &ties_before);
         uint64_t dropped = 0;
-        for (uint64_t b = 0; b < n; ++b) {
-            const uint64_t left = th.ties_needed > ties_before ? th.ties_needed - ties_before : 0;
-            const uint64_t t = std::min(left, ties[b]);
-            ties_before += ties[b];
+        for (uint64_t b = 0; b < lg.count(); ++b) {
             if (!hidden[b] || t_.exact[b]) continue;  // an exact block stays exact: not hidden
-            dropped += above[b] + t;
-            float* blk = t_.coefs.data() + b * kBlockVoxels;
-            for (uint32_t c = 0; c < kCellsPerBlock; ++c)
-                std::fill(blk + c * kCoefsPerCell + 1, blk + (c + 1) * kCoefsPerCell, 0.0f);
+            dropped += kept[b];
+            clear_details(t_.coefs.data() + b * kBlockVoxels);
         }
         return dropped;
     }

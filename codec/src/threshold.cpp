@@ -127,7 +127,7 @@ Threshold threshold_from_low_bits(const ThresholdStart& start, const uint64_t* l
 }
 
 std::vector<uint64_t> kept_per_block(const HugeBuffer<float>& coefs, uint64_t nblocks, const Threshold& th,
-                                     int threads) {
+                                     int threads, uint64_t* ties_before) {
     std::vector<uint64_t> above(nblocks), ties(nblocks);
     parallel_for(nblocks, threads, 16, [&](uint64_t b, int) {
         uint64_t a = 0, t = 0;
@@ -138,12 +138,15 @@ std::vector<uint64_t> kept_per_block(const HugeBuffer<float>& coefs, uint64_t nb
         above[b] = a;
         ties[b] = th.ties_needed ? t : 0;
     });
-    uint64_t ties_left = th.ties_needed;
+    const uint64_t before = ties_before ? *ties_before : 0;
+    uint64_t ties_left = th.ties_needed > before ? th.ties_needed - before : 0, seen = 0;
     for (uint64_t b = 0; b < nblocks; ++b) {
         const uint64_t t = std::min(ties_left, ties[b]);
         ties_left -= t;
         above[b] += t;
+        seen += ties[b];
     }
+    if (ties_before) *ties_before += seen;
     return above;
 }
 

@@ -78,9 +78,16 @@ ThresholdStart threshold_from_first_digit(const uint64_t* first_digit, uint64_t 
 Threshold threshold_from_low_bits(const ThresholdStart& start, const uint64_t* low, uint64_t n_keep);
 
 // Details the threshold keeps in each block, ties handed out in block order as the
-// quantizer hands them out.
+// quantizer hands them out; with `ties_before`, after that many ties of blocks before these
+// (a streaming encode's earlier layers), and advanced by these blocks' ties.
 std::vector<uint64_t> kept_per_block(const HugeBuffer<float>& coefs, uint64_t nblocks, const Threshold& th,
-                                     int threads);
+                                     int threads, uint64_t* ties_before = nullptr);
+
+// Zeroes the details of a block's coefficients (64 cells of 64), keeping the averages.
+inline void clear_details(float* block) {
+    for (uint32_t c = 0; c < kCellsPerBlock; ++c)
+        std::fill(block + c * kCoefsPerCell + 1, block + (c + 1) * kCoefsPerCell, 0.0f);
+}
 
 // Per block, the ties at the threshold in the blocks before it (nblocks + 1 entries; all 0
 // when no tie is needed): the quantizer keeps a tie while its running index is below

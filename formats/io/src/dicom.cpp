@@ -195,15 +195,14 @@ Status slice_buffer(const Slice& first, std::vector<char>& buffer) {
     return Status::Ok();
 }
 
-// Decodes every slice's stored values into `stage`; returns whether the rescaled values
-// all fit i16.
-Result<bool> decode_slices(const std::vector<Slice>& slices, uint16_t* stage) {
-    const size_t pixels = size_t(slices.front().columns) * slices.front().rows;
+// Decodes every slice's stored values into `stage`, slice k at k * stride words (stride 0:
+// each over the last, to look at them only); returns whether the rescaled values all fit i16.
+Result<bool> decode_slices(const std::vector<Slice>& slices, uint16_t* stage, size_t stride) {
     std::vector<char> buffer;
     WVOL_RETURN_IF_ERROR(slice_buffer(slices.front(), buffer));
     bool fits_i16 = true;
     for (size_t k = 0; k < slices.size(); ++k) {
-        auto fits = decode_one(slices[k], buffer, stage + k * pixels);
+        auto fits = decode_one(slices[k], buffer, stage + k * stride);
         if (!fits.ok()) return fits.status();
         fits_i16 = fits_i16 && *fits;
     }
@@ -302,7 +301,8 @@ Result<Volume> read_series(const std::string& path, const DicomOptions& options,
     if (!series.ok()) return series.status();
     Volume v = std::move(series->shape);
     WVOL_RETURN_IF_ERROR(detail::allocate(v.data, size_t(v.dims.count()) * 2));
-    auto fits_i16 = decode_slices(series->slices, reinterpret_cast<uint16_t*>(v.data.data()));
+    auto fits_i16 = decode_slices(series->slices, reinterpret_cast<uint16_t*>(v.data.data()),
+                                  size_t(series->sizes[0]) * series->sizes[1]);
     if (!fits_i16.ok()) return fits_i16.status();
     WVOL_RETURN_IF_ERROR(rescale(series->slices, series->sizes, *fits_i16, limits, v));
     return v;
@@ -317,14 +317,10 @@ public:
     Status choose_type(const ReadLimits& limits) {
         WVOL_RETURN_IF_ERROR(slice_buffer(s_.slices.front(), buffer_));
         WVOL_RETURN_IF_ERROR(detail::allocate(stage_, size_t(pixels()) * 2));
-        bool fits_i16 = true;
-        for (const Slice& slice : s_.slices) {
-            auto fits = decode_one(slice, buffer_, reinterpret_cast<uint16_t*>(stage_.data()));
-            if (!fits.ok()) return fits.status();
-            fits_i16 = fits_i16 && *fits;
-        }
-        s_.shape.type = fits_i16 ? VoxelType::kI16 : VoxelType::kF32;
-        if (!fits_i16) {
+        auto fits_i16 = decode_slices(s_.slices, reinterpret_cast<uint16_t*>(stage_.data()), 0);
+        if (!fits_i16.ok()) return fits_i16.status();
+        s_.shape.type = *fits_i16 ? VoxelType::kI16 : VoxelType::kF32;
+        if (!*fits_i16) {
             auto float_bytes = detail::checked_volume_bytes(s_.sizes, VoxelType::kF32, limits);
             if (!float_bytes.ok()) return float_bytes.status();
         }

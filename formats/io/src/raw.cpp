@@ -14,28 +14,6 @@
 namespace wvol::io {
 namespace {
 
-// Lower-case extension with its dot ("" if none), from the last path component only.
-// ".nii.gz" counts as one extension.
-std::string extension(const std::string& path) {
-    const size_t slash = path.rfind('/');
-    const size_t base = slash == std::string::npos ? 0 : slash + 1;
-    const size_t dot = path.rfind('.');
-    if (dot == std::string::npos || dot < base || dot == base) return "";
-    std::string ext = path.substr(dot);
-    for (char& c : ext) c = (c >= 'A' && c <= 'Z') ? char(c - 'A' + 'a') : c;
-    if (ext == ".gz" && dot >= base + 5) {
-        std::string inner = path.substr(dot - 4, 4);
-        for (char& c : inner) c = (c >= 'A' && c <= 'Z') ? char(c - 'A' + 'a') : c;
-        if (inner == ".nii") return ".nii.gz";
-    }
-    return ext;
-}
-
-bool is_directory(const std::string& path) {
-    struct stat st;
-    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
-}
-
 std::string dims_text(const Dims& d) {
     return std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
 }
@@ -63,6 +41,28 @@ Result<size_t> checked_view_bytes(const VolumeView& v) {
 }  // namespace
 
 namespace detail {
+
+// Lower-case extension with its dot ("" if none), from the last path component only.
+// ".nii.gz" counts as one extension.
+std::string extension(const std::string& path) {
+    const size_t slash = path.rfind('/');
+    const size_t base = slash == std::string::npos ? 0 : slash + 1;
+    const size_t dot = path.rfind('.');
+    if (dot == std::string::npos || dot < base || dot == base) return "";
+    std::string ext = path.substr(dot);
+    for (char& c : ext) c = (c >= 'A' && c <= 'Z') ? char(c - 'A' + 'a') : c;
+    if (ext == ".gz" && dot >= base + 5) {
+        std::string inner = path.substr(dot - 4, 4);
+        for (char& c : inner) c = (c >= 'A' && c <= 'Z') ? char(c - 'A' + 'a') : c;
+        if (inner == ".nii") return ".nii.gz";
+    }
+    return ext;
+}
+
+bool is_directory(const std::string& path) {
+    struct stat st;
+    return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
 Status check_geometry(const VolumeView& v) {
     for (double s : v.spacing)
         if (!std::isfinite(s) || s <= 0)
@@ -118,11 +118,11 @@ Result<Volume> read_raw(const std::string& path, const RawLayout& layout,
 
 Result<Volume> read_volume(const std::string& path, const std::optional<RawLayout>& raw,
                            const ReadLimits& limits) {
-    const std::string ext = extension(path);
+    const std::string ext = detail::extension(path);
     if (ext == ".nrrd" || ext == ".nhdr") return read_nrrd(path, limits);
     if (ext == ".mha" || ext == ".mhd") return read_metaimage(path, limits);
     if (ext == ".nii" || ext == ".nii.gz") return read_nifti(path, limits);
-    if (is_directory(path) || (!raw && is_dicom_file(path))) return read_dicom_series(path, {}, limits);
+    if (detail::is_directory(path) || (!raw && is_dicom_file(path))) return read_dicom_series(path, {}, limits);
     if (!raw) return Status(ErrorCode::kInvalidArgument, "raw input needs --dims and --type");
     return read_raw(path, *raw, limits);
 }
@@ -152,7 +152,7 @@ Status write_slices(AtomicFile& file, const VolumeView& shape, const SliceFill& 
 
 Status write_volume_slices(const std::string& path, const VolumeView& shape, const SliceFill& fill,
                            const WriteOptions& options) {
-    const std::string ext = extension(path);
+    const std::string ext = detail::extension(path);
     if (ext == ".nii" || ext == ".nii.gz")
         return Status(ErrorCode::kUnsupported, "NIfTI output is written whole, not slab by slab");
     if (ext != ".raw" && ext != ".nrrd" && ext != ".nhdr" && ext != ".mha" && ext != ".mhd") {
@@ -185,7 +185,7 @@ Status write_volume_slices(const std::string& path, const VolumeView& shape, con
 
 Status write_volume(const std::string& path, const VolumeView& volume,
                     const WriteOptions& options) {
-    const std::string ext = extension(path);
+    const std::string ext = detail::extension(path);
     auto bytes = checked_view_bytes(volume);
     if (!bytes.ok()) return bytes.status();
     if (ext == ".nii" || ext == ".nii.gz") {

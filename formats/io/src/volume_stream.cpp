@@ -1,8 +1,6 @@
 // VolumeStream (volume_io.h): raw, NRRD, MetaImage, NIfTI and DICOM voxels read a slab of
 // slices at a time.
 #include <algorithm>
-#include <cctype>
-#include <filesystem>
 #include <memory>
 #include <optional>
 
@@ -61,27 +59,20 @@ const DicomReport* VolumeStream::dicom_report() const { return impl_->dicom ? &*
 
 Result<std::unique_ptr<VolumeStream>> VolumeStream::open(const std::string& path,
                                                          const std::optional<RawLayout>& raw,
-                                                         const ReadLimits& limits, const DicomOptions& dicom) {
+                                                         const ReadLimits& limits, const DicomOptions& dicom_options) {
     auto impl = std::make_unique<Impl>();
-    std::error_code ec;
-    if (!raw && (std::filesystem::is_directory(path, ec) || is_dicom_file(path))) {
+    // read_volume's choice of format: by extension, else a directory or a DICOM file.
+    const std::string ext = detail::extension(path);
+    auto from_slabs = [&](Result<std::unique_ptr<detail::SlabSource>> slabs) -> Result<std::unique_ptr<VolumeStream>> {
+        if (!slabs.ok()) return slabs.status();
+        impl->slabs = std::move(slabs).value();
+        return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));
+    };
+    const bool named = ext == ".nrrd" || ext == ".nhdr" || ext == ".mha" || ext == ".mhd";
+    if (!raw && (ext == ".nii" || ext == ".nii.gz")) return from_slabs(detail::open_nifti_stream(path, limits, impl->shape));
+    if (!raw && !named && (detail::is_directory(path) || is_dicom_file(path))) {
         impl->dicom.emplace();
-        auto slabs = detail::open_dicom_stream(path, dicom, limits, impl->shape, *impl->dicom);
-        if (!slabs.ok()) return slabs.status();
-        impl->slabs = std::move(slabs).value();
-        return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));
-    }
-    const size_t slash = path.rfind('/'), dot = path.rfind('.');
-    std::string ext = dot != std::string::npos && (slash == std::string::npos || dot > slash) ? path.substr(dot) : "";
-    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-    std::string lower = path;
-    for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
-    const bool nifti = ext == ".nii" || (lower.size() >= 7 && lower.compare(lower.size() - 7, 7, ".nii.gz") == 0);
-    if (!raw && nifti) {
-        auto slabs = detail::open_nifti_stream(path, limits, impl->shape);
-        if (!slabs.ok()) return slabs.status();
-        impl->slabs = std::move(slabs).value();
-        return std::unique_ptr<VolumeStream>(new VolumeStream(std::move(impl)));
+        return from_slabs(detail::open_dicom_stream(path, dicom_options, limits, impl->shape, *impl->dicom));
     }
     if (!raw && (ext == ".nrrd" || ext == ".nhdr")) {
         WVOL_RETURN_IF_ERROR(detail::open_nrrd_stream(path, limits, impl->layout, impl->src));

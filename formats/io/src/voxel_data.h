@@ -144,6 +144,11 @@ Result<Header> open_header_stream(const std::string& path, const ReadLimits& lim
     return header;
 }
 
+// Lower-case extension with its dot ("" if none), from the last path component only;
+// ".nii.gz" counts as one extension (raw.cpp; read_volume and VolumeStream choose by it).
+std::string extension(const std::string& path);
+bool is_directory(const std::string& path);
+
 // A format whose slabs take more than offsets into its data (NIfTI's conversion): read
 // as VolumeStream::read reads, in host order.
 class SlabSource {
