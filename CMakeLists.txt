@@ -15,6 +15,7 @@ option(WVOL_BUILD_FORMATS "Volume-file readers and writers (wvol::formats)" ON)
 option(WVOL_BUILD_RENDER "The ray caster (wvol::render)" ON)
 option(WVOL_BUILD_TOOLS "The evaluation library and the wvol tools" ON)
 option(WVOL_BUILD_TESTS "Build the doctest suite" ON)
+option(WVOL_SIMD "The renderer's AVX2 sampling kernel on x86-64, chosen at run time (OFF: scalar only)" ON)
 option(WVOL_SANITIZE "Build with ASan+UBSan" OFF)
 option(WVOL_TSAN "Build with ThreadSanitizer" OFF)
 

@@ -66,6 +66,10 @@ void add_render_flags(CLI::App& app, RenderArgs& a) {
     app.add_option("-T,--threads", a.threads, "render threads, 0 = all cores")->check(CLI::Range(0, 1024));
     app.add_option("--method", a.method, "object (the paper's) or ray (the reference)")
         ->check(CLI::IsMember({"object", "ray"}));
+    app.add_option("--kernel", a.kernel,
+                   "object order's sampling loop: avx2 (eight rays at a time), scalar, or auto: avx2 where\n"
+                   "the CPU has it (the same image to the bit either way; default auto)")
+        ->check(CLI::IsMember({"auto", "scalar", "avx2"}));
     app.add_option(
            "--lod", a.lod,
            "level of detail: 0 (voxels), 1 (2^3 averages), 2 (4^3 cell averages), or auto: per block the\n"
@@ -103,6 +107,11 @@ int render_options(const RenderArgs& a, render::RenderOptions& ro) {
     ro.step = a.step;
     ro.ert_threshold = a.ert;
     ro.method = a.method == "ray" ? render::Method::kRayOrder : render::Method::kObjectOrder;
+    ro.kernel = a.kernel == "avx2"     ? render::Kernel::kAvx2
+                : a.kernel == "scalar" ? render::Kernel::kScalar
+                                       : render::Kernel::kAuto;
+    if (!render::kernel_available(ro.kernel))
+        return report_error(a.tool, "", "--kernel avx2: this CPU or build has no AVX2 kernel"), kExitUsage;
     ro.lod = a.lod == "auto" ? render::kLodAuto : std::stoi(a.lod);
     ro.lod_error = a.lod_error;
     ro.budget_ms = a.budget_ms;

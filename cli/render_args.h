@@ -11,7 +11,7 @@ namespace wvol::cli {
 struct RenderArgs {
     std::string tool, input, output, tf_arg = "skin", tf_name, size = "512x1024", view = "front", eye_s, at_s,
                                      up_s, shading = "on", method = "object", replicate = "broadcast",
-                                     lod = "0";
+                                     lod = "0", kernel = "auto";
     double azimuth = 0, elevation = 0, fov = 30, step = 1, ert = 0.99, lod_error = 1, budget_ms = 0;
     double ortho_scale = 0;  // --ortho-scale; 0: the named views' half height
     bool ortho = false, stats = false, json = false, verbose = false, force = false, exr_float = false;

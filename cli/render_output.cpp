@@ -70,6 +70,8 @@ void print_render_json(const RenderReport& r) {
     j["lod_footprint_px"] = st.lod_footprint_px;
     j["coefficients_decoded"] = st.coefficients_decoded;
     j["samples"] = st.samples;
+    j["samples_shaded"] = st.samples_shaded;
+    j["kernel"] = st.simd ? "avx2" : "scalar";
     j["samples_at_level"] = {st.samples_at_level[0], st.samples_at_level[1], st.samples_at_level[2]};
     j["rays_terminated"] = st.rays_terminated;
     j["tiles_stopped_opaque"] = st.tiles_stopped_opaque;

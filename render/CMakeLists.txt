@@ -27,6 +27,7 @@ add_library(wvol_render
   src/brick.cpp
   src/block_list.cpp
   src/object_order.cpp
+  src/march_avx2.cpp
   src/ray_order.cpp
   src/tile_pool.cpp
   src/renderer.cpp
@@ -42,7 +43,12 @@ target_include_directories(wvol_render PUBLIC
 target_link_libraries(wvol_render
   PUBLIC wvol_codec
   PRIVATE PkgConfig::TINYXML2 nlohmann_json::nlohmann_json)
-target_compile_options(wvol_render PRIVATE ${WVOL_WARNINGS})
+# No contraction into fused multiply-adds: the scalar and AVX2 kernels, and the x86-64-v3
+# and baseline clones of the tile loops, then round every operation alike.
+target_compile_options(wvol_render PRIVATE ${WVOL_WARNINGS} -ffp-contract=off)
+if(WVOL_SIMD AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  target_compile_definitions(wvol_render PRIVATE WVOL_SIMD_AVX2=1)
+endif()
 
 # The MPI tile pool (wvol/distributed.h), for the tools: apart, so that wvol_render needs
 # no MPI; without WVOL_WITH_MPI it is the one-rank stand-in.
@@ -61,3 +67,6 @@ set_target_properties(wvol_render PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SI
 # Its Impl holds types of its anonymous namespace, which GCC warns of once it is included
 # into a unity file (-Wsubobject-linkage).
 set_source_files_properties(src/renderer.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# Its functions are built for AVX2 by attribute: apart, so that nothing of its unity
+# neighbours' inline code is.
+set_source_files_properties(src/march_avx2.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

@@ -20,23 +20,9 @@ namespace wvol::render::detail {
 uint32_t make_brick(const Frame& f, const LodPlan& lod, Worker& w, uint64_t b, uint64_t visible);
 
 // Central differences at the 5^3 corners the samples of cell c use (block voxels
-// 4c .. 4c + 4), the same differences gradient_c() takes.
-WVOL_LOOP_STEP void fill_cell_corners(const float* brick, float* corners, int c) {
-    const GridCoord q = cell_in_block(uint32_t(c));
-    const int cx = 4 * int(q.x), cy = 4 * int(q.y), cz = 4 * int(q.z);
-    constexpr ptrdiff_t sy = kBrick, sz = ptrdiff_t(kBrick) * kBrick;
-    for (int z = cz; z <= cz + 4; ++z)
-        for (int y = cy; y <= cy + 4; ++y) {
-            const float* v = brick + ((z + kApronLo) * sz + (y + kApronLo) * sy + kApronLo);
-            float* g = corners + (size_t(z) * kCornerSide + y) * kCornerSide * 4;
-            for (int x = cx; x <= cx + 4; ++x) {
-                g[4 * x + 0] = v[x + 1] - v[x - 1];
-                g[4 * x + 1] = v[x + sy] - v[x - sy];
-                g[4 * x + 2] = v[x + sz] - v[x - sz];
-                g[4 * x + 3] = v[x];
-            }
-        }
-}
+// 4c .. 4c + 4), the same differences gradient_c() takes. Out of line: inlined into the
+// sample loops it costs them registers, and it runs once per cell, not per sample.
+void fill_cell_corners(const float* brick, float* corners, int c);
 
 // Where block b (at level 0) is near coarser blocks: the corners of every cell in `shows`
 // filled, their gradients pulled towards the coarser levels' gradient fields by W_m as

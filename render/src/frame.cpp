@@ -28,6 +28,7 @@ Frame::Frame(const Source& source, const Camera& cam, const TransferFunction& tf
     x_axis = place.dual(right_p);
     y_axis = place.dual(up_p);
     ortho = cam.orthographic;
+    simd = opt.method == Method::kObjectOrder && opt.kernel != Kernel::kScalar && avx2_kernel_runs();
     half_h =
         ortho ? float(cam.ortho_half_height) : float(std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180));
     aspect = float(opt.width) / float(opt.height);
@@ -48,6 +49,8 @@ Status check_frame(const RenderOptions& o, const Camera& c, const TransferFuncti
     if (!(dot(f, f) > 0)) return invalid("camera eye and target coincide");
     const V3 side = cross(f, to_v3(c.up));
     if (!(dot(side, side) > 0)) return invalid("camera up is parallel to the view direction");
+    if (!kernel_available(o.kernel))
+        return Status(ErrorCode::kUnsupported, "the AVX2 kernel needs a CPU with AVX2 and a build with WVOL_SIMD");
     if (o.lod != kLodAuto && (o.lod < 0 || o.lod > 2))
         return invalid("level of detail must be 0, 1, 2 or auto");
     if (!o.lod_blocks.empty()) {

@@ -133,8 +133,13 @@ struct Frame {
     V3 depth_axis, x_axis, y_axis;
     V3 lim;                  // dims - 1: the sampled domain's far corner
     bool ortho;
+    bool simd;               // level-0 blocks march through march_avx2()
     float half_h, aspect;    // half the view's height (at unit depth), width / height
 };
+
+// Whether the AVX2 kernel is built in (CMake WVOL_SIMD on x86-64) and the CPU runs it
+// (march_avx2.cpp).
+bool avx2_kernel_runs();
 
 // Why `o`, `c`, `tf` and the volume `s` cannot make a frame (kInvalidArgument), or Ok.
 Status check_frame(const RenderOptions& o, const Camera& c, const TransferFunction& tf, const Source& s);

@@ -10,6 +10,7 @@
 #include "block_list.h"
 #include "brick.h"
 #include "clones.h"
+#include "march.h"
 #include "sampling.h"
 
 namespace wvol::render::detail {
@@ -89,21 +90,6 @@ WVOL_LOOP_STEP uint64_t visible_cells(const Frame& f, const LodPlan& lod, Worker
     return visible;
 }
 
-// trilinear_c() and gradient_c() from the cached corners: the same blend, four lanes at once.
-WVOL_LOOP_STEP F4 blend_corners(const float* corners, int lx, int ly, int lz, float a, float b, float c) {
-    constexpr size_t sy = size_t(kCornerSide) * 4, sz = size_t(kCornerSide) * kCornerSide * 4;
-    const float* g = corners + size_t(lz) * sz + size_t(ly) * sy + size_t(lx) * 4;
-    auto ld = [](const float* q) {
-        F4 v;
-        std::memcpy(&v, q, sizeof v);
-        return v;
-    };
-    const F4 x00 = lerp4(ld(g), ld(g + 4), a), x10 = lerp4(ld(g + sy), ld(g + sy + 4), a);
-    const F4 x01 = lerp4(ld(g + sz), ld(g + sz + 4), a), x11 = lerp4(ld(g + sz + sy), ld(g + sz + sy + 4), a);
-    const F4 y0 = lerp4(x00, x10, b), y1 = lerp4(x01, x11, b);
-    return lerp4(y0, y1, c);
-}
-
 // The live rays through block b's brick, each in registers while it crosses the
 // block; samples in cells whose voxels (and +1 neighbours) the TF hides are not taken.
 WVOL_LOOP_STEP void march(const Frame& f, Worker& w, uint64_t b, uint32_t line) {
@@ -115,7 +101,7 @@ WVOL_LOOP_STEP void march(const Frame& f, Worker& w, uint64_t b, uint32_t line) 
     uint64_t& ready = tag.corners_ready;
     const GridCoord o = f.src.grid.origin(b);
     const int x0 = int(o.x), y0 = int(o.y), z0 = int(o.z);
-    uint64_t samples = 0;
+    uint64_t samples = 0, shaded = 0;
     for (const Worker::LiveRay& lr : w.live) {
         const Ray& ray = w.rays[lr.pixel];
         Pixel px = w.pixels[lr.pixel];
@@ -124,7 +110,7 @@ WVOL_LOOP_STEP void march(const Frame& f, Worker& w, uint64_t b, uint32_t line) 
             // Positions are >= 0, so truncation is floor.
             const int ix = int(s.x), iy = int(s.y), iz = int(s.z);
             const int lx = ix - x0, ly = iy - y0, lz = iz - z0;
-            const int c = (lx >> 2) | (ly >> 2) << 2 | (lz >> 2) << 4;  // cell_index, in range here
+            const int c = cell_of_voxel(lx, ly, lz);  // cell_index, in range here
             if (!(shows >> c & 1)) continue;
             ++samples;
             if (!(ready >> c & 1)) {
@@ -135,7 +121,10 @@ WVOL_LOOP_STEP void march(const Frame& f, Worker& w, uint64_t b, uint32_t line) 
             const F4 vg =
                 blend_corners(brick.corners, lx, ly, lz, s.x - float(ix), s.y - float(iy), s.z - float(iz));
             const F4 e = f.lut.at_linear4(vg[3]);
-            if (e[3] > 0) shade_composite(e, f.shading, {vg[0], vg[1], vg[2]}, f.inv_sp, ray.view, px);
+            if (e[3] > 0) {
+                shade_composite(e, f.shading, {vg[0], vg[1], vg[2]}, f.inv_sp, ray.view, px);
+                ++shaded;
+            }
             if (px[3] >= ert) {
                 w.done[lr.pixel] = 1;
                 w.quad.set(lr.pixel % T, lr.pixel / T);
@@ -147,6 +136,7 @@ WVOL_LOOP_STEP void march(const Frame& f, Worker& w, uint64_t b, uint32_t line) 
     }
     w.stats.samples += samples;
     w.stats.samples_at_level[0] += samples;
+    w.stats.samples_shaded += shaded;
 }
 
 // A coarse sample at (u, v, t) (entry coordinates, >= 1): the trilinear value of the
@@ -299,8 +289,10 @@ WVOL_LOOP_STEP void render_block(const Frame& f, const LodPlan& lod, Worker& w, 
     const int level = lod.level ? lod.level[b] : 0;
     if (level > 0)
         march_coarse(f, w, b, make_coarse_brick(f, lod, w, b, cells), level);
+    else if (const uint32_t line = make_brick(f, lod, w, b, cells); f.simd && march_fits(w))
+        march_avx2(f, w, b, line);
     else
-        march(f, w, b, make_brick(f, lod, w, b, cells));
+        march(f, w, b, line);
 }
 
 // The tile's composited pixels into the image.

@@ -208,6 +208,7 @@ void add_stats(const RenderStats& s, RenderStats& total) {
     total.lod_footprint_px = std::max(total.lod_footprint_px, s.lod_footprint_px);
     total.coefficients_decoded += s.coefficients_decoded;
     total.samples += s.samples;
+    total.samples_shaded += s.samples_shaded;
     total.rays_terminated += s.rays_terminated;
     total.tiles_stopped_opaque += s.tiles_stopped_opaque;
     total.tile_times.insert(total.tile_times.end(), s.tile_times.begin(), s.tile_times.end());
@@ -259,6 +260,7 @@ Result<Image> run(State& state, const Camera& cam, const TransferFunction& tf, c
     state.lod.frame_took(opt, since(t0));
     for (const RenderStats& s : per) add_stats(s, stats);
     if (opt.lod == kLodAuto) stats.lod_error_px = frame_error_px;
+    stats.simd = frame.simd;
     if (stats_out) *stats_out = std::move(stats);
     return img;
 }

@@ -87,6 +87,12 @@ public:
         std::memcpy(&e1, &entries_[i + 1], sizeof e1);  // entries_ holds a copy of the last entry at n
         return e0 + f * (e1 - e0);
     }
+    // What at_linear4() reads, for kernels that take several values at once.
+    struct Linear {
+        const Entry* entries;
+        float lo, scale, last;
+    };
+    Linear linear() const { return {entries_.data(), lo_, scale_, last_}; }
     Entry at_linear(float v) const {
         const F4 e = at_linear4(v);
         return {e[0], e[1], e[2], e[3]};

@@ -133,6 +133,14 @@ enum class Method : uint8_t {
     kRayOrder,     // the reference: every ray on its own through the volume's voxel access
 };
 
+// How the object-order renderer takes a block's samples at level 0. kAvx2 marches 8 rays
+// at once (AVX2, dispatched at run time, with the same roundings as the scalar loop: on
+// one machine both give the same image to the bit); kAuto takes it where the CPU has
+// AVX2 and the build has it (CMake WVOL_SIMD), else kScalar.
+enum class Kernel : uint8_t { kAuto, kScalar, kAvx2 };
+// Whether `kernel` can run here (kAuto and kScalar always can).
+bool kernel_available(Kernel kernel);
+
 // Level of detail per unit block: 0 renders the voxels, 1 the 8^3 level-1 averages, 2 the
 // 4^3 cell averages (CompressedVolume's levels), each decoding only its level's
 // coefficients. A coarse block is sampled from its own grid of averages, at 2^level times
@@ -152,6 +160,7 @@ struct RenderOptions {
     double step = 1;                      // sample distance along a ray, in voxels (min spacing)
     double ert_threshold = 0.99;          // early ray termination opacity; >= 1 disables it
     Method method = Method::kObjectOrder;
+    Kernel kernel = Kernel::kAuto;        // object order, level 0; kAvx2 where unavailable is an error
     int lod = 0;                          // 0, 1, 2 or kLodAuto (object order only)
     double lod_error = 1;                 // kLodAuto: pixel budget of an averaged voxel's footprint
     // Per block (BlockGrid id order), the level each block renders at, overriding `lod`:
@@ -191,6 +200,8 @@ struct RenderStats {
     // The pixel budget kLodAuto used this frame: lod_error, or more under budget_ms.
     double lod_error_px = 0;
     uint64_t samples = 0;                // trilinear samples taken
+    uint64_t samples_shaded = 0;         // of those, with opacity > 0: shaded and composited
+    bool simd = false;                   // the AVX2 kernel took the level-0 samples
     uint64_t samples_at_level[3] = {0, 0, 0};  // samples by the level of the block they lie in
     uint64_t rays_terminated = 0;        // rays stopped by early ray termination
     uint64_t tiles_stopped_opaque = 0;   // tiles whose block list stopped at an opaque root
