@@ -71,6 +71,28 @@ WVOL_AVX2 inline Positions positions(const Lanes& L, __m256i k, float dt, const 
     return p;
 }
 
+// The corner quads at q in the planes z and z + 1.
+WVOL_AVX2 inline __m256 planes(const float* q) {
+    return _mm256_loadu2_m128(q + size_t(kCornerSide) * kCornerSide * 4, q);
+}
+
+// blend_corners() of one lane with its two z planes side by side: the x lerps of both
+// planes at once, then the y lerp, then z in four lanes; each lerp the scalar one.
+WVOL_AVX2 inline F4 blend_lane(const float* corners, int lx, int ly, int lz, float a, float b, float c) {
+    constexpr size_t sy = size_t(kCornerSide) * 4, sz = size_t(kCornerSide) * kCornerSide * 4;
+    const float* g = corners + size_t(lz) * sz + size_t(ly) * sy + size_t(lx) * 4;
+    const __m256 wa = _mm256_set1_ps(a), wb = _mm256_set1_ps(b);
+    const __m256 c00 = planes(g), c10 = planes(g + 4), c01 = planes(g + sy), c11 = planes(g + sy + 4);
+    const __m256 x0 = _mm256_add_ps(c00, _mm256_mul_ps(wa, _mm256_sub_ps(c10, c00)));
+    const __m256 x1 = _mm256_add_ps(c01, _mm256_mul_ps(wa, _mm256_sub_ps(c11, c01)));
+    const __m256 y = _mm256_add_ps(x0, _mm256_mul_ps(wb, _mm256_sub_ps(x1, x0)));
+    const __m128 y0 = _mm256_castps256_ps128(y), y1 = _mm256_extractf128_ps(y, 1);
+    const __m128 r = _mm_add_ps(y0, _mm_mul_ps(_mm_set1_ps(c), _mm_sub_ps(y1, y0)));
+    F4 out;
+    std::memcpy(&out, &r, sizeof out);
+    return out;
+}
+
 // Lanes i and i + 4's quads, side by side. (Lambdas do not take a function's target.)
 WVOL_AVX2 inline __m256 pair(const F4 q[8], int i) {
     __m128 lo, hi;
@@ -146,7 +168,12 @@ WVOL_AVX2 inline void shade(const Shading& sh, const float inv_sp[3], const Lane
     const __m256 lit_nl = _mm256_add_ps(_mm256_set1_ps(sh.ambient), _mm256_mul_ps(_mm256_set1_ps(sh.diffuse), nl));
     const __m256i at = _mm256_cvttps_epi32(_mm256_add_ps(
         _mm256_mul_ps(nl, _mm256_set1_ps(float(Shading::kSpecularSteps))), half));
-    const __m256 spec_nl = _mm256_i32gather_ps(sh.specular_table.data(), at, 4);
+    // Eight loads: a gather is slower on some CPUs (AMD Zen) than what it saves.
+    alignas(32) int32_t idx[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(idx), at);
+    const float* table = sh.specular_table.data();
+    const __m256 spec_nl = _mm256_setr_ps(table[idx[0]], table[idx[1]], table[idx[2]], table[idx[3]], table[idx[4]],
+                                          table[idx[5]], table[idx[6]], table[idx[7]]);
     const __m256 lit_flat = _mm256_set1_ps(sh.ambient + sh.diffuse);
     const __m256 tilted = _mm256_cmp_ps(gg, _mm256_set1_ps(1e-12f), _CMP_GT_OQ);
     const __m256 lit = _mm256_blendv_ps(lit_flat, lit_nl, tilted);
@@ -176,7 +203,8 @@ WVOL_AVX2 int sample_round(const Frame& f, Lanes& L, const Positions& p, __m256i
     _mm256_store_ps(fb, _mm256_and_ps(_mm256_sub_ps(p.y, _mm256_cvtepi32_ps(_mm256_cvttps_epi32(p.y))), takef));
     _mm256_store_ps(fc, _mm256_and_ps(_mm256_sub_ps(p.z, _mm256_cvtepi32_ps(_mm256_cvttps_epi32(p.z))), takef));
     F4 vg[8];
-    for (int i = 0; i < 8; ++i) vg[i] = blend_corners(corners, lx[i], ly[i], lz[i], fa[i], fb[i], fc[i]);
+#pragma GCC unroll 8
+    for (int i = 0; i < 8; ++i) vg[i] = blend_lane(corners, lx[i], ly[i], lz[i], fa[i], fb[i], fc[i]);
     __m256 gx, gy, gz, val, e[4];
     transpose(vg, gx, gy, gz, val);
     classify(f.lut.linear(), val, e);

@@ -51,7 +51,7 @@ struct BrickTag {
 // hold, so within a tile every cell is decoded at most once.
 inline constexpr uint32_t kCacheBlocks = 1024;  // 16 MiB of voxels per thread
 // Assembled bricks are kept too: most blocks are listed by several tiles.
-inline constexpr uint32_t kCacheBricks = 512;   // 54 MB of bricks and their corners per thread
+inline constexpr uint32_t kCacheBricks = 512;  // 54 MB of bricks and their corners per thread
 
 struct Worker {
     Worker(uint64_t blocks, uint32_t tile);
