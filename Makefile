@@ -77,6 +77,7 @@ testvectors: build
 # Peer comparisons need zstd, zfp and gnuplot: install them, then reconfigure so zfp is found.
 bench: build
 	@scripts/install-deps.sh bench
+	@scripts/install-vtk91.sh
 	@cmake -S . -B $(BUILD) > /dev/null && cmake --build $(BUILD) -j$(JOBS) -- --no-print-directory
 	@bench/codec.sh $(BUILD)
 	@bench/access.sh $(BUILD)
@@ -101,6 +102,7 @@ REPEAT ?= 3
 CHART_DATA = ../shared/data/vhm_head.nhdr ../shared/data/cthead.nhdr
 charts: build
 	@scripts/install-deps.sh bench
+	@scripts/install-vtk91.sh
 	@cmake -S . -B $(BUILD) > /dev/null && cmake --build $(BUILD) -j$(JOBS) -- --no-print-directory
 	@$(BUILD)/cli/wvol report --stability --out bench/results -f > /dev/null
 	@for f in $(CHART_DATA); do \

@@ -29,7 +29,10 @@ std::string vec(const render::Vec3& v) {
     return strf("%.6g,%.6g,%.6g", v.x, v.y, v.z);
 }
 
-// One benchmark run: the scratch .wvol files and what every transfer function adds.
+// The suffix of a configuration's images and CSV dataset: "-front-512x1024".
+std::string config_tag(const Entry& e) { return "-" + e.view + "-" + e.size; }
+
+// One benchmark run: the scratch .wvol files and what every configuration adds.
 class Bench {
 public:
     Bench(const io::Volume& v, const RenderBenchOptions& o) : vol_(v), o_(o) {}
@@ -37,6 +40,10 @@ public:
     Status run(std::vector<Entry>& entries);
 
 private:
+    // The contenders of one size, view and preset.
+    Status run_config(const std::string& tfn, const render::TransferFunction& tf, bool brute,
+                      std::vector<Entry>& entries);
+    Entry entry(std::string name, const std::string& tfn, double keep = 0, uint64_t bytes = 0) const;
     void log(const std::string& line) const {
         if (o_.log) o_.log(line);
     }
@@ -50,6 +57,8 @@ private:
 
     const io::Volume& vol_;
     const RenderBenchOptions& o_;
+    render::RenderOptions ro_;  // this configuration's: o_.render at its size
+    std::string view_, size_;
     render::Camera cam_;
     std::optional<render::Image> ref_;  // this transfer function's reference image
     std::vector<std::string> files_;
@@ -81,26 +90,28 @@ Status Bench::write_files() {
 
 // The reference (every ray on its own through the raw voxels), then a brute-force ray
 // caster: no early termination, no skipping.
+Entry Bench::entry(std::string name, const std::string& tfn, double keep, uint64_t bytes) const {
+    Entry e{std::move(name), tfn, keep, bytes};
+    e.view = view_;
+    e.size = size_;
+    e.threads = ro_.threads;
+    return e;
+}
+
 Status Bench::reference(const std::string& tfn, const render::TransferFunction& tf, std::vector<Entry>& out) {
-    log(tfn + ": reference (ray order, raw)");
-    render::RenderOptions rr = o_.render;
+    log(tfn + config_tag(entry("", tfn)) + ": reference (ray order, raw)");
+    render::RenderOptions rr = ro_;
     rr.method = render::Method::kRayOrder;
-    Entry ref{"reference (ray order, raw)", tfn};
+    Entry ref = entry("reference (ray order, raw)", tfn);
     auto t0 = now();
     auto refimg = render::render(vol_.view(), cam_, tf, rr, &ref.stats);
     if (!refimg.ok()) return with_subject(o_.input, refimg.status());
     ref.frames.push_back(seconds_since(t0));
     ref.first_s = ref.frames[0];
     ref.psnr = INFINITY;
-    ref.image = save(*refimg, "reference-" + tfn);
+    ref.image = save(*refimg, "reference-" + tfn + config_tag(ref));
     ref_ = std::move(refimg).value();
-    render::RenderOptions bf = rr;
-    bf.ert_threshold = 2;
-    Entry brute{"brute force (no ERT, no skipping)", tfn};
-    auto bimg = render::render(vol_.view(), cam_, tf, bf, &brute.stats);
-    if (!bimg.ok()) return with_subject(o_.input, bimg.status());
     out.push_back(std::move(ref));
-    out.push_back(std::move(brute));
     return Status::Ok();
 }
 
@@ -109,18 +120,18 @@ Status Bench::reference(const std::string& tfn, const render::TransferFunction& 
 // source's min-max scan (what a .wvol file carries in its headers) and the octree are
 // built once, in the first image, as VTK's set-up is.
 Status Bench::raw(const std::string& tfn, const render::TransferFunction& tf, Entry& e) const {
-    log(tfn + ": wvol object order on raw");
+    log(tfn + config_tag(e) + ": wvol object order on raw");
     e.bytes = vol_.data.size();
     auto t_raw = now();
     render::VolumeRenderer renderer(vol_.view());
     for (int f = 0; f <= o_.frames; ++f) {
-        auto im = renderer.render(cam_, tf, o_.render, &e.stats);
+        auto im = renderer.render(cam_, tf, ro_, &e.stats);
         if (!im.ok()) return with_subject(o_.input, im.status());
         const double s = e.stats.seconds_octree + e.stats.seconds_render;
         if (f == 0) {
             e.first_s = seconds_since(t_raw);
             e.psnr = render::image_psnr(*ref_, *im);
-            e.image = save(*im, "raw-" + tfn);
+            e.image = save(*im, "raw-" + tfn + config_tag(e));
         } else {
             e.frames.push_back(s);
         }
@@ -132,7 +143,7 @@ Status Bench::raw(const std::string& tfn, const render::TransferFunction& tf, En
 // show; the pass counts in the first image.
 Status Bench::from_file(size_t i, const std::string& tfn, const render::TransferFunction& tf,
                         Entry& e) const {
-    log(tfn + ": wvol keep " + format_number(o_.keeps[i]));
+    log(tfn + config_tag(e) + ": wvol keep " + format_number(o_.keeps[i]));
     auto t = now();
     OpenOptions oo;
     oo.threads = o_.render.threads;
@@ -140,13 +151,13 @@ Status Bench::from_file(size_t i, const std::string& tfn, const render::Transfer
     if (!cv.ok()) return with_subject(files_[i], cv.status());
     render::VolumeRenderer renderer(*cv);
     for (int f = 0; f <= o_.frames; ++f) {
-        auto im = renderer.render(cam_, tf, o_.render, &e.stats);
+        auto im = renderer.render(cam_, tf, ro_, &e.stats);
         if (!im.ok()) return with_subject(files_[i], im.status());
         const double s = e.stats.seconds_octree + e.stats.seconds_render;
         if (f == 0) {
             e.first_s = seconds_since(t);
             e.psnr = render::image_psnr(*ref_, *im);
-            e.image = save(*im, "keep" + format_number(o_.keeps[i]) + "-" + tfn);
+            e.image = save(*im, "keep" + format_number(o_.keeps[i]) + "-" + tfn + config_tag(e));
         } else {
             e.frames.push_back(s);
         }
@@ -157,15 +168,21 @@ Status Bench::from_file(size_t i, const std::string& tfn, const render::Transfer
 // bench/vtk_render.py with the same camera and settings; its times, or no frames when it
 // could not run.
 Entry Bench::vtk(const std::string& tfn) const {
-    Entry e{"VTK vtkFixedPointVolumeRayCastMapper", tfn};
+    Entry e = entry("VTK vtkFixedPointVolumeRayCastMapper", tfn);
     if (o_.vtk_script.empty()) return e;
-    const std::string png = o_.out_dir + "/vtk-" + tfn + ".png", js = o_.out_dir + "/vtk-" + tfn + ".json";
-    const render::RenderOptions& ro = o_.render;
-    const std::string cmd = "/usr/bin/python3 " + shell_quote(o_.vtk_script) + " " + shell_quote(o_.input) +
+    const std::string stem = o_.out_dir + "/vtk-" + tfn + config_tag(e);
+    const std::string png = stem + ".png", js = stem + ".json";
+    const render::RenderOptions& ro = ro_;
+    std::string env;
+    std::error_code ec;
+    if (!o_.vtk_prefix.empty() && std::filesystem::is_directory(o_.vtk_prefix, ec))
+        env = "env PYTHONPATH=" + shell_quote(o_.vtk_prefix + "/usr/lib/python3/dist-packages") +
+              " LD_LIBRARY_PATH=" + shell_quote(o_.vtk_prefix + "/usr/lib/x86_64-linux-gnu") + " ";
+    const std::string cmd = env + "/usr/bin/python3 " + shell_quote(o_.vtk_script) + " " + shell_quote(o_.input) +
                             " --preset " + tfn + " --width " + std::to_string(ro.width) + " --height " +
                             std::to_string(ro.height) + " -f --threads " + std::to_string(ro.threads) +
-                            " --frames " + std::to_string(o_.frames) + " --eye " + vec(cam_.eye) + " --at " +
-                            vec(cam_.at) + " --up " + vec(cam_.up) + " --fov " + fmt(cam_.fov_deg, "%g") +
+                            " --frames " + std::to_string(std::max(o_.frames, 5)) + " --eye=" + vec(cam_.eye) +
+                            " --at=" + vec(cam_.at) + " --up=" + vec(cam_.up) + " --fov " + fmt(cam_.fov_deg, "%g") +
                             " --out " + shell_quote(png) + " > " + shell_quote(js);
     log(tfn + ": " + cmd);
     if (std::system(cmd.c_str()) != 0) {
@@ -178,6 +195,7 @@ Entry Bench::vtk(const std::string& tfn) const {
         auto j = nlohmann::json::parse(text->begin(), text->end());
         e.first_s = j.at("first_frame_s").get<double>();
         e.frames = j.at("frame_s").get<std::vector<double>>();
+        e.name = "VTK " + j.value("vtk_version", std::string("?")) + " vtkFixedPointVolumeRayCastMapper";
         e.image = png;
     } catch (const std::exception& ex) {
         log(js + ": unreadable VTK result: " + ex.what());
@@ -192,39 +210,71 @@ Status Bench::write_csv(const std::vector<Entry>& entries) const {
         "encode_mbps_1t,encode_mbps_all,decode_mbps_1t,decode_mbps_all\n";
     for (const Entry& e : entries) {
         if (e.keep == 0 || e.frames.empty()) continue;
-        csv += name + "-" + e.tf + ",render,keep=" + format_number(e.keep) + ",," + std::to_string(e.bytes) +
+        csv += name + "-" + e.tf + config_tag(e) + ",render,keep=" + format_number(e.keep) + ",," +
+               std::to_string(e.bytes) +
                ",,,," + fmt(e.psnr, "%.4f") + ",,,,," + fmt(1000 * median(e.frames), "%.2f") + ",\n";
     }
     const std::string path = o_.out_dir + "/render-" + name + ".csv";
     return with_subject(path, io::write_file_atomic(path, csv.data(), csv.size(), io::WriteOptions{true}));
 }
 
-Status Bench::run(std::vector<Entry>& entries) {
-    auto cam = render::camera_view(vol_.view(), "front");
-    if (!cam.ok()) return with_subject(o_.input, cam.status());
-    cam_ = *cam;
-    WVOL_RETURN_IF_ERROR(write_files());
-    for (const std::string& tfn : o_.tfs) {
-        auto tf = render::transfer_function_preset(tfn);
-        if (!tf.ok()) return with_subject(tfn, tf.status());
-        WVOL_RETURN_IF_ERROR(reference(tfn, *tf, entries));
-        Entry raw_entry{"wvol object order, raw", tfn};
-        WVOL_RETURN_IF_ERROR(raw(tfn, *tf, raw_entry));
-        entries.push_back(std::move(raw_entry));
-        for (size_t i = 0; i < files_.size(); ++i) {
-            Entry e{"wvol keep " + format_number(o_.keeps[i]), tfn, o_.keeps[i], sizes_[i]};
-            WVOL_RETURN_IF_ERROR(from_file(i, tfn, *tf, e));
-            entries.push_back(std::move(e));
-        }
-        Entry v = vtk(tfn);
-        if (!v.frames.empty()) entries.push_back(std::move(v));
+Status Bench::run_config(const std::string& tfn, const render::TransferFunction& tf, bool brute,
+                         std::vector<Entry>& entries) {
+    WVOL_RETURN_IF_ERROR(reference(tfn, tf, entries));
+    if (brute) {  // its samples only: the count does not depend on the renderer's speed
+        render::RenderOptions bf = ro_;
+        bf.method = render::Method::kRayOrder;
+        bf.ert_threshold = 2;
+        Entry e = entry("brute force (no ERT, no skipping)", tfn);
+        auto img = render::render(vol_.view(), cam_, tf, bf, &e.stats);
+        if (!img.ok()) return with_subject(o_.input, img.status());
+        entries.push_back(std::move(e));
     }
+    Entry raw_entry = entry("wvol object order, raw", tfn);
+    WVOL_RETURN_IF_ERROR(raw(tfn, tf, raw_entry));
+    entries.push_back(std::move(raw_entry));
+    for (size_t i = 0; i < files_.size(); ++i) {
+        Entry e = entry("wvol keep " + format_number(o_.keeps[i]), tfn, o_.keeps[i], sizes_[i]);
+        WVOL_RETURN_IF_ERROR(from_file(i, tfn, tf, e));
+        entries.push_back(std::move(e));
+    }
+    Entry v = vtk(tfn);
+    if (!v.frames.empty()) entries.push_back(std::move(v));
+    return Status::Ok();
+}
+
+Status Bench::run(std::vector<Entry>& entries) {
+    WVOL_RETURN_IF_ERROR(write_files());
+    bool first = true;
+    for (const RenderBenchSize& sz : o_.sizes)
+        for (const std::string& view : o_.views) {
+            auto cam = bench_camera(vol_.view(), view);
+            if (!cam.ok()) return with_subject(view, cam.status());
+            cam_ = *cam;
+            view_ = view;
+            size_ = std::to_string(sz.width) + "x" + std::to_string(sz.height);
+            ro_ = o_.render;
+            ro_.width = sz.width;
+            ro_.height = sz.height;
+            for (const std::string& tfn : o_.tfs) {
+                auto tf = render::transfer_function_preset(tfn);
+                if (!tf.ok()) return with_subject(tfn, tf.status());
+                WVOL_RETURN_IF_ERROR(run_config(tfn, *tf, first, entries));
+            }
+            first = false;
+        }
     std::error_code ec;
     for (const std::string& f : files_) std::filesystem::remove(f, ec);  // scratch, not results
     return write_csv(entries);
 }
 
 }  // namespace
+
+Result<render::Camera> bench_camera(const render::VolumeGeometry& geometry, const std::string& view) {
+    if (view == "oblique") return render::camera_orbit(geometry, 35, 25);
+    if (view == "front") return render::camera_view(geometry, "front");
+    return Status(ErrorCode::kInvalidArgument, "unknown view (front or oblique)");
+}
 
 Result<std::vector<RenderBenchEntry>> run_render_bench(const io::Volume& volume,
                                                        const RenderBenchOptions& options) {
@@ -234,20 +284,49 @@ Result<std::vector<RenderBenchEntry>> run_render_bench(const io::Volume& volume,
     return entries;
 }
 
+namespace {
+
+double median_or_nan(const Entry& e) { return e.frames.empty() ? NAN : median(e.frames); }
+
+// The median frame of the entry named `prefix...` in e's size, view and preset; NaN if none.
+double peer_median(const std::vector<Entry>& all, const Entry& e, const std::string& prefix) {
+    for (const Entry& o : all)
+        if (o.tf == e.tf && o.view == e.view && o.size == e.size && o.name.rfind(prefix, 0) == 0)
+            return median_or_nan(o);
+    return NAN;
+}
+
+// Samples per second per render thread, millions; NaN where the contender has no samples.
+double msamples_per_core(const Entry& e) {
+    const double t = median_or_nan(e);
+    return e.stats.samples && t > 0 ? double(e.stats.samples) / (t * e.threads) / 1e6 : NAN;
+}
+
+}  // namespace
+
 nlohmann::json render_bench_json(const std::vector<RenderBenchEntry>& entries) {
     nlohmann::json j = nlohmann::json::array();
     for (const Entry& e : entries) {
         nlohmann::json o;
         o["name"] = e.name;
         o["tf"] = e.tf;
+        o["view"] = e.view;
+        o["size"] = e.size;
+        o["threads"] = e.threads;
         if (e.keep != 0) o["keep"] = e.keep;
         if (e.bytes) o["bytes"] = e.bytes;
         o["frames_s"] = e.frames;
-        o["median_frame_s"] = json_number(e.frames.empty() ? NAN : median(e.frames));
+        o["median_frame_s"] = json_number(median_or_nan(e));
+        o["vs_vtk"] = json_number(median_or_nan(e) / peer_median(entries, e, "VTK"));
+        o["vs_raw"] = json_number(median_or_nan(e) / peer_median(entries, e, "wvol object order, raw"));
         o["first_image_s"] = json_number(e.first_s);
         o["image_psnr_db"] = json_number(e.psnr);
         o["samples"] = e.stats.samples;
+        o["samples_shaded"] = e.stats.samples_shaded;
+        o["msamples_per_s_per_core"] = json_number(msamples_per_core(e));
+        o["kernel"] = e.stats.simd ? "avx2" : "scalar";
         o["blocks_decoded"] = e.stats.blocks_decoded;
+        o["cells_decoded"] = e.stats.cells_decoded;
         o["rays_terminated"] = e.stats.rays_terminated;
         o["image"] = e.image;
         j.push_back(o);
@@ -257,15 +336,20 @@ nlohmann::json render_bench_json(const std::vector<RenderBenchEntry>& entries) {
 
 std::string render_bench_table(const std::vector<RenderBenchEntry>& entries) {
     std::string o =
-        "| tf | renderer | bytes | median frame s | first image s | image PSNR dB | samples | blocks decoded "
-        "|\n"
-        "|---|---|---:|---:|---:|---:|---:|---:|\n";
-    for (const Entry& e : entries)
-        o += strf("| %s | %s | %s | %s | %s | %s | %llu | %llu |\n", e.tf.c_str(), e.name.c_str(),
-                  e.bytes ? std::to_string(e.bytes).c_str() : "",
-                  e.frames.empty() ? "-" : fmt(median(e.frames)).c_str(), fmt(e.first_s).c_str(),
-                  fmt(e.psnr, "%.2f").c_str(), (unsigned long long)e.stats.samples,
-                  (unsigned long long)e.stats.blocks_decoded);
+        "| size | view | tf | renderer | bytes | median frame s | × VTK | × raw | first image s | image PSNR dB "
+        "| samples | shaded | M samples/s/core | cells decoded |\n"
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    for (const Entry& e : entries) {
+        const double t = median_or_nan(e);
+        o += strf("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %llu | %llu | %s | %llu |\n", e.size.c_str(),
+                  e.view.c_str(), e.tf.c_str(), e.name.c_str(), e.bytes ? std::to_string(e.bytes).c_str() : "",
+                  e.frames.empty() ? "-" : fmt(t).c_str(),
+                  fmt(t / peer_median(entries, e, "VTK"), "%.2f").c_str(),
+                  fmt(t / peer_median(entries, e, "wvol object order, raw"), "%.2f").c_str(),
+                  fmt(e.first_s).c_str(), fmt(e.psnr, "%.2f").c_str(), (unsigned long long)e.stats.samples,
+                  (unsigned long long)e.stats.samples_shaded, fmt(msamples_per_core(e), "%.1f").c_str(),
+                  (unsigned long long)e.stats.cells_decoded);
+    }
     return o;
 }
 

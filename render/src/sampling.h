@@ -115,16 +115,17 @@ inline void shade_composite(F4 e, const Shading& sh, V3 dg, const float inv_sp[3
 }
 
 // One sample of the reference: trilinear value, TF lookup, and the gradient only when
-// the sample shows.
+// the sample shows. Whether it did (opacity > 0).
 template <class Fetch>
-void composite(const TfTable& lut, const Shading& sh, const Fetch& fetch, float u, float v, float w,
+bool composite(const TfTable& lut, const Shading& sh, const Fetch& fetch, float u, float v, float w,
                const float inv_sp[3], V3 view, Pixel& px) {
     const float fu = std::floor(u), fv = std::floor(v), fw = std::floor(w);
     const float wa = u - fu, wb = v - fv, wc = w - fw;
     const Corners<Fetch> corner{fetch, int(fu), int(fv), int(fw)};
     const F4 e = lut.at_linear4(trilinear_c(corner, wa, wb, wc));
-    if (e[3] <= 0) return;
+    if (e[3] <= 0) return false;
     shade_composite(e, sh, sh.on ? gradient_c(corner, wa, wb, wc) : V3{0, 0, 0}, inv_sp, view, px);
+    return true;
 }
 
 }  // namespace wvol::render::detail

@@ -2,7 +2,8 @@
 // from .wvol at several keeps, wvol's object-order renderer on the raw volume, the
 // ray-order reference on the raw volume, a brute-force ray caster, and VTK's
 // vtkFixedPointVolumeRayCastMapper (bench/vtk_render.py) with the same camera, transfer
-// function preset, image size, sample distance and shading.
+// function preset, image size, sample distance and shading; for every image size, view
+// and preset asked for.
 #pragma once
 
 #include <cmath>
@@ -16,14 +17,27 @@
 
 namespace wvol::eval {
 
+// A view of the benchmark: "front", or "oblique" (the front view orbited 35 degrees about
+// +z and raised 25 degrees).
+Result<render::Camera> bench_camera(const render::VolumeGeometry& geometry, const std::string& view);
+
+struct RenderBenchSize {
+    uint32_t width, height;
+};
+
 struct RenderBenchOptions {
     std::string input;             // the volume's path (VTK reads it; names the CSV)
     std::vector<double> keeps;     // .wvol files rendered, one per keep
     std::vector<std::string> tfs;  // transfer function presets
-    render::RenderOptions render;  // image size, tile and threads of every contender
+    std::vector<std::string> views = {"front"};        // bench_camera() names
+    std::vector<RenderBenchSize> sizes = {{512, 1024}};  // image sizes
+    render::RenderOptions render;  // tile and threads of every contender (the size is sizes')
     int frames = 5;                // frames per contender after the first; medians
     std::string out_dir;           // images, scratch .wvol files and render-NAME.csv (exists)
     std::string vtk_script;        // bench/vtk_render.py; empty: leave VTK out
+    // A VTK unpacked beside the system's (scripts/install-vtk91.sh: VTK 9.1, which
+    // python3-paraview's 9.2 conflicts with as a package); empty or absent: the system's.
+    std::string vtk_prefix;
     Log log;                       // progress and non-fatal problems
 };
 
@@ -32,6 +46,8 @@ struct RenderBenchEntry {
         : name(std::move(n)), tf(std::move(t)), keep(k), bytes(b) {}
     std::string name;  // "wvol keep 7", "wvol object order, raw", "reference (ray order, raw)", ...
     std::string tf;
+    std::string view, size;  // "front", "512x1024"
+    int threads = 1;
     double keep = 0;
     uint64_t bytes = 0;
     std::vector<double> frames;  // render seconds
@@ -43,7 +59,7 @@ struct RenderBenchEntry {
 
 // Also writes OUT_DIR/render-NAME.csv: render time against image PSNR per keep, as
 // `render` rows of the sweep's CSV schema for bench/charts.gp (decode_mbps_1t carries the
-// median frame time in ms there).
+// median frame time in ms there), one dataset NAME-TF-VIEW-SIZE per preset, view and size.
 Result<std::vector<RenderBenchEntry>> run_render_bench(const io::Volume& volume,
                                                        const RenderBenchOptions& options);
 
