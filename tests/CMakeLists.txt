@@ -24,6 +24,7 @@ add_executable(wvol_tests
   test_peers.cpp
   test_transfer_function.cpp
   test_render.cpp
+  test_render_kernels.cpp
   test_geometry.cpp
   test_lod.cpp
   test_scene.cpp
@@ -59,7 +60,10 @@ endif()
 # its own, which skips with a message (exit 77: ctest "skipped", never "passed"): "data"
 # reads ../shared/data, "peers" needs zfp, "dicom" GDCM, "memory-limits" a build without
 # sanitizers. A filter that matches no test case fails (tests/test_main.cpp).
-add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data,corruption,peers,dicom,memory-limits)
+add_test(NAME unit COMMAND wvol_tests --test-suite-exclude=data,corruption,peers,dicom,memory-limits,render-simd)
+# The AVX2 sampling kernel against the scalar one: skipped where it cannot run (a CPU
+# without AVX2, a build with WVOL_SIMD off).
+add_test(NAME render_simd COMMAND wvol_tests --test-suite=render-simd)
 # Single-byte damage and truncation of a reference .wvol (tests/test_corruption.cpp).
 add_test(NAME corruption COMMAND wvol_tests --test-suite=corruption)
 add_test(NAME data COMMAND wvol_tests --test-suite=data --test-case-exclude=*vhm_head*)
@@ -67,7 +71,7 @@ add_test(NAME data_vhm_head COMMAND wvol_tests --test-suite=data --test-case=*vh
 add_test(NAME peers COMMAND wvol_tests --test-suite=peers)
 add_test(NAME dicom COMMAND wvol_tests --test-suite=dicom)
 add_test(NAME memory_limits COMMAND wvol_tests --test-suite=memory-limits)
-set_tests_properties(data data_vhm_head peers dicom memory_limits PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(data data_vhm_head peers dicom memory_limits render_simd PROPERTIES SKIP_RETURN_CODE 77)
 # The DICOM tests feed GDCM damaged streams, on which its codecs leak (fuzz/lsan-gdcm.supp).
 set_tests_properties(unit dicom PROPERTIES
   ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/fuzz/lsan-gdcm.supp")

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "test_util.h"
+#include "wvol/block_grid.h"
 #include "wvol/wvol.h"
 
 using namespace wvol;
@@ -152,6 +153,48 @@ TEST_CASE("voxel, cell, block and region agree with the full decode at every lev
             TestVolume v = wvol::test::make_volume(t, d, d.x + d.y, t != VoxelType::kF32);
             check_all_paths(encode_open(v, false, 7));
             check_all_paths(encode_open(v, true, 0));
+        }
+}
+
+TEST_CASE("cells_as_float writes exactly the asked cells, each cell() as float") {
+    const Dims d{37, 20, 33};
+    for (VoxelType t : {VoxelType::kU8, VoxelType::kI16, VoxelType::kU16, VoxelType::kF32})
+        for (bool lossless : {false, true}) {
+            CAPTURE(std::string(voxel_type_name(t)));
+            CAPTURE(lossless);
+            TestVolume v = wvol::test::make_volume(t, d, 11, t != VoxelType::kF32);
+            const CompressedVolume cv = encode_open(v, lossless, 7);
+            const BlockGrid g(d);
+            uint64_t mask = 0x9E3779B97F4A7C15ull, compared = 0;
+            for (uint32_t bz = 0; bz < g.nz; ++bz)
+                for (uint32_t by = 0; by < g.ny; ++by)
+                    for (uint32_t bx = 0; bx < g.nx; ++bx) {
+                        mask = mask * 6364136223846793005ull + 1442695040888963407ull;
+                        const uint64_t cells = mask ^ (mask >> 29);
+                        std::vector<float> out(kBlockVoxels, -12345.0f);
+                        cv.cells_as_float(bx, by, bz, cells, out.data());
+                        for (uint32_t c = 0; c < kCellsPerBlock; ++c) {
+                            const GridCoord q = cell_in_block(c);
+                            std::vector<uint8_t> raw(64 * voxel_size(t));
+                            cv.cell(4 * bx + q.x, 4 * by + q.y, 4 * bz + q.z, raw.data());
+                            for (uint32_t i = 0; i < 64; ++i) {
+                                const uint32_t x = 4 * q.x + i % 4, y = 4 * q.y + i / 4 % 4, z = 4 * q.z + i / 16;
+                                const float got = out[(size_t(z) * kBlockEdge + y) * kBlockEdge + x];
+                                float want = -12345.0f;
+                                if (cells >> c & 1) {
+                                    switch (t) {
+                                        case VoxelType::kU8: want = float(raw[i]); break;
+                                        case VoxelType::kI16: want = float(reinterpret_cast<int16_t*>(raw.data())[i]); break;
+                                        case VoxelType::kU16: want = float(reinterpret_cast<uint16_t*>(raw.data())[i]); break;
+                                        default: std::memcpy(&want, raw.data() + 4 * i, 4);
+                                    }
+                                }
+                                REQUIRE(std::memcmp(&got, &want, 4) == 0);
+                                ++compared;
+                            }
+                        }
+                    }
+            CHECK(compared == g.count() * kBlockVoxels);
         }
 }
 

@@ -2,6 +2,7 @@
 // and the header check that the validator adds to opening (wvol.h, "Reading").
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -156,6 +157,37 @@ Status CompressedVolume::region(const Box& box, void* out, size_t out_bytes, int
 void CompressedVolume::cell(uint32_t cx, uint32_t cy, uint32_t cz, void* out, int level) const {
     by_type(impl_->info.type,
             [&](auto tag) { decode_cell_at(*impl_, cx, cy, cz, level, static_cast<decltype(tag)*>(out)); });
+}
+
+namespace {
+
+template <class T>
+void cells_float(const VolumeImpl& vol, uint32_t bx, uint32_t by, uint32_t bz, uint64_t cells, float* out) {
+    with_block(vol, vol.grid.id(bx, by, bz), [&](const BlockData& bd) {
+        // Each cell's decode starts with a load of its record's mask: asked for together,
+        // those misses overlap.
+        for (uint64_t m = cells; m; m &= m - 1) {
+            const GridCoord q = cell_in_block(uint32_t(std::countr_zero(m)));
+            const CellEntry& e = bd.cells[cell_index(q.x, q.y, q.z)];
+            if (e.offset != kNoDetails) __builtin_prefetch(bd.payload + e.offset);
+        }
+        constexpr size_t edge = kBlockEdge;
+        // Straight into the block's floats: no cell buffer in T between.
+        with_arith(vol, bd.code, [&](const auto& ar, auto vtag) {
+            for (uint64_t m = cells; m; m &= m - 1) {
+                const GridCoord q = cell_in_block(uint32_t(std::countr_zero(m)));
+                float* o = out + (4 * q.z * edge + 4 * q.y) * edge + 4 * q.x;
+                decode_cell<0, T, decltype(vtag)>(ar, bd.cells[cell_index(q.x, q.y, q.z)], bd.payload, o, edge,
+                                                  edge * edge);
+            }
+        });
+    });
+}
+
+}  // namespace
+
+void CompressedVolume::cells_as_float(uint32_t bx, uint32_t by, uint32_t bz, uint64_t cells, float* out) const {
+    by_type(impl_->info.type, [&](auto tag) { cells_float<decltype(tag)>(*impl_, bx, by, bz, cells, out); });
 }
 
 void CompressedVolume::block(uint32_t bx, uint32_t by, uint32_t bz, void* out, int level) const {

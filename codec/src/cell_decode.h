@@ -53,28 +53,137 @@ struct LosslessArith {
     }
 };
 
+// wht8 of eight floats held as (lo, hi) = (v[0..3], v[4..7]), four lanes at once: the same
+// butterflies in the same order, each with wht8's operands in wht8's order, so the same
+// floats to the bit. (GCC's own vectorizing of wht8 over an array stalls on the stores.)
+using F4x = float __attribute__((vector_size(16)));
+inline void wht8_lanes(F4x& lo, F4x& hi) {
+    auto pairs = [](F4x x, auto swap, auto pick) {
+        const F4x y = swap(x), sum = x + y, diff = y - x;  // at each pair's first lane a + b, second a - b
+        return pick(sum, diff);
+    };
+    auto swap1 = [](F4x x) { return __builtin_shufflevector(x, x, 1, 0, 3, 2); };
+    auto pick1 = [](F4x s, F4x d) { return __builtin_shufflevector(s, d, 0, 5, 2, 7); };
+    auto swap2 = [](F4x x) { return __builtin_shufflevector(x, x, 2, 3, 0, 1); };
+    auto pick2 = [](F4x s, F4x d) { return __builtin_shufflevector(s, d, 0, 1, 6, 7); };
+    lo = pairs(lo, swap1, pick1);
+    hi = pairs(hi, swap1, pick1);
+    lo = pairs(lo, swap2, pick2);
+    hi = pairs(hi, swap2, pick2);
+    const F4x a = lo, b = hi;
+    lo = a + b;
+    hi = a - b;
+}
+
+// LossyArith::out<T>() of four values, as float: to_voxel_in_range's comparisons lane by
+// lane, and for integer types its rounding (the value lies within T's range, so the
+// integer converts to float exactly as T's value would).
+template <class T>
+inline F4x out_lanes(const LossyArith& ar, F4x v) {
+    const F4x lo = {ar.lo, ar.lo, ar.lo, ar.lo}, hi = {ar.hi, ar.hi, ar.hi, ar.hi};
+    if constexpr (std::is_same_v<T, float>) {
+        constexpr float kMax = std::numeric_limits<float>::max();
+        const F4x mx = {kMax, kMax, kMax, kMax};
+        v = v < lo ? lo : v;
+        v = v > hi ? hi : v;
+        return v > mx ? mx : (v < -mx ? -mx : v);
+    } else {
+        using I4 = int32_t __attribute__((vector_size(16)));
+        v = v > lo ? v : lo;  // NaN becomes lo
+        v = v < hi ? v : hi;
+        const F4x half = {0.5f, 0.5f, 0.5f, 0.5f};
+        const F4x r = v + (v >= F4x{} ? half : -half);
+        return __builtin_convertvector(__builtin_convertvector(r, I4), F4x);
+    }
+}
+
+// Lanes (0, 1) of v at p[0], p[1] and lanes (2, 3) at p[s], p[s + 1].
+inline void store_pairs(float* p, size_t s, F4x v) {
+    std::memcpy(p, &v, 8);
+    const F4x h = __builtin_shufflevector(v, v, 2, 3, 2, 3);
+    std::memcpy(p + s, &h, 8);
+}
+
+// decode_cell() of a lossy cell that has details: the level-2 and level-1 inverses by
+// wht8_lanes, with the coefficients gathered into registers.
+template <int level, class T, class V, class O>
+inline void decode_lossy_details(const LossyArith& ar, float avg, const uint8_t* p, O* out, size_t sy, size_t sz) {
+    const uint64_t m = load_mask(p);
+    const uint8_t* vals = p + 8;
+    uint32_t vi = 0;
+    // Branch-free gathers (the arena's padding makes the speculative load safe).
+    auto next = [&](uint32_t bit, float step) {
+        const float v = dequantize(load_value<V>(vals, vi), step);
+        vi += bit;
+        return bit ? v : 0.0f;
+    };
+    float d2[8];
+    d2[0] = avg;
+    for (int k = 1; k < 8; ++k) d2[k] = next(uint32_t(m >> k) & 1, ar.s2);
+    F4x alo = {d2[0], d2[1], d2[2], d2[3]}, ahi = {d2[4], d2[5], d2[6], d2[7]};
+    wht8_lanes(alo, ahi);  // the level-1 averages
+    const float a[8] = {alo[0], alo[1], alo[2], alo[3], ahi[0], ahi[1], ahi[2], ahi[3]};
+    if constexpr (level == 1) {
+        for (int g = 0; g < 8; ++g)
+            out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = O(ar.template out<T>(a[g]));
+        return;
+    }
+    for (int g = 0; g < 8; ++g) {
+        O* o = out + 2 * (g & 1) + 2 * sy * ((g >> 1) & 1) + 2 * sz * (g >> 2);
+        const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
+        if (!gm) {
+            const O v = O(ar.template out<T>(a[g]));
+            o[0] = o[1] = o[sy] = o[sy + 1] = o[sz] = o[sz + 1] = o[sz + sy] = o[sz + sy + 1] = v;
+            continue;
+        }
+        float t[8];
+        t[0] = a[g];
+        for (int k = 1; k < 8; ++k) t[k] = next((gm >> (k - 1)) & 1, ar.s1);
+        F4x lo = {t[0], t[1], t[2], t[3]}, hi = {t[4], t[5], t[6], t[7]};
+        wht8_lanes(lo, hi);
+        if constexpr (std::is_same_v<O, float>) {
+            store_pairs(o, sy, out_lanes<T>(ar, lo));
+            store_pairs(o + sz, sy, out_lanes<T>(ar, hi));
+            continue;
+        }
+        o[0] = O(ar.template out<T>(lo[0]));
+        o[1] = O(ar.template out<T>(lo[1]));
+        o[sy] = O(ar.template out<T>(lo[2]));
+        o[sy + 1] = O(ar.template out<T>(lo[3]));
+        o[sz] = O(ar.template out<T>(hi[0]));
+        o[sz + 1] = O(ar.template out<T>(hi[1]));
+        o[sz + sy] = O(ar.template out<T>(hi[2]));
+        o[sz + sy + 1] = O(ar.template out<T>(hi[3]));
+    }
+}
+
 // Writes cell `e` at `level` into out with strides (1, sy, sz): 4^3 values at level 0,
-// 2^3 (group averages) at level 1, 1 (the cell average) at level 2.
+// 2^3 (group averages) at level 1, 1 (the cell average) at level 2. Values are T's; `O`
+// is what is stored (T, or float for a renderer's samples: T's value converted).
 // The level is a template parameter so that loop bounds are constants the compiler can
 // unroll and vectorize.
-template <int level, class T, class V, class Ar>
-inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, T* out, size_t sy,
+template <int level, class T, class V, class Ar, class O = T>
+inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload, O* out, size_t sy,
                         size_t sz) {
     using A = typename Ar::A;
     const A avg = ar.average(e);
     if constexpr (level == 2) {
-        out[0] = ar.template out<T>(avg);
+        out[0] = O(ar.template out<T>(avg));
         return;
     }
     constexpr int n = level == 0 ? 4 : 2;
     if (e.offset == kNoDetails) {
-        const T v = ar.template out<T>(avg);
+        const O v = O(ar.template out<T>(avg));
         for (int z = 0; z < n; ++z)
             for (int y = 0; y < n; ++y)
                 for (int x = 0; x < n; ++x) out[x + sy * y + sz * z] = v;
         return;
     }
     const uint8_t* p = payload + e.offset;
+    if constexpr (std::is_same_v<Ar, LossyArith>) {
+        decode_lossy_details<level, T, V>(ar, avg, p, out, sy, sz);
+        return;
+    }
     const uint64_t m = load_mask(p);
     const uint8_t* vals = p + 8;
     uint32_t vi = 0;
@@ -90,14 +199,14 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
     Ar::inverse(a);  // a[g]: the level-1 averages
     if constexpr (level == 1) {
         for (int g = 0; g < 8; ++g)
-            out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = ar.template out<T>(a[g]);
+            out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = O(ar.template out<T>(a[g]));
         return;
     }
     for (int g = 0; g < 8; ++g) {
-        T* o = out + 2 * (g & 1) + 2 * sy * ((g >> 1) & 1) + 2 * sz * (g >> 2);
+        O* o = out + 2 * (g & 1) + 2 * sy * ((g >> 1) & 1) + 2 * sz * (g >> 2);
         const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
         if (!gm) {
-            const T v = ar.template out<T>(a[g]);
+            const O v = O(ar.template out<T>(a[g]));
             o[0] = o[1] = o[sy] = o[sy + 1] = o[sz] = o[sz + 1] = o[sz + sy] = o[sz + sy + 1] = v;
             continue;
         }
@@ -110,14 +219,14 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
             vi += bit;
         }
         Ar::inverse(t);
-        o[0] = ar.template out<T>(t[0]);
-        o[1] = ar.template out<T>(t[1]);
-        o[sy] = ar.template out<T>(t[2]);
-        o[sy + 1] = ar.template out<T>(t[3]);
-        o[sz] = ar.template out<T>(t[4]);
-        o[sz + 1] = ar.template out<T>(t[5]);
-        o[sz + sy] = ar.template out<T>(t[6]);
-        o[sz + sy + 1] = ar.template out<T>(t[7]);
+        o[0] = O(ar.template out<T>(t[0]));
+        o[1] = O(ar.template out<T>(t[1]));
+        o[sy] = O(ar.template out<T>(t[2]));
+        o[sy + 1] = O(ar.template out<T>(t[3]));
+        o[sz] = O(ar.template out<T>(t[4]));
+        o[sz + 1] = O(ar.template out<T>(t[5]));
+        o[sz + sy] = O(ar.template out<T>(t[6]));
+        o[sz + sy + 1] = O(ar.template out<T>(t[7]));
     }
 }
 

@@ -66,7 +66,7 @@ const float* block_voxels(const Frame& f, const LodPlan& lod, Worker& w, uint64_
     } else {
         if (have == 0) count_block(w);
         count_decoded_cells(w.stats, 0, uint64_t(std::popcount(missing)));
-        for (uint64_t m = missing; m; m &= m - 1) s.cell(b, std::countr_zero(m), dst);
+        s.cells(b, missing, dst);
     }
     have |= missing;
     if (around.coarsest > 0) join_coarser(s, w, b, around, missing, dst);

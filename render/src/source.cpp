@@ -71,6 +71,10 @@ public:
     void cell(uint64_t b, int c, float* block_out) const override {
         with_voxel_type(cv_.info().type, [&](auto t) { convert_cell<decltype(t)>(b, c, block_out); });
     }
+    void cells(uint64_t b, uint64_t cells, float* block_out) const override {
+        const GridCoord o = grid.coords(b);
+        cv_.cells_as_float(o.x, o.y, o.z, cells, block_out);
+    }
     void coarse_block(uint64_t b, int level, float* coarse_out) const override {
         with_voxel_type(cv_.info().type, [&](auto t) { convert_coarse<decltype(t)>(b, level, coarse_out); });
     }

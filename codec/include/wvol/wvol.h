@@ -352,6 +352,13 @@ public:
     // (a cell wholly in an edge block's padding is outside it); no checks on this hot path.
     void cell(uint32_t cx, uint32_t cy, uint32_t cz, void* out, int level = 0) const;
 
+    // The cells of unit block (bx, by, bz) in `cells` (bit c: the cell at cell_in_block(c),
+    // block_grid.h) at level 0, as float, into `out`: the block's 16^3 values, x fastest;
+    // the other cells' values are left as they were. Each value is cell()'s, converted to
+    // float. For a renderer's bricks: the block is found once, and the cells' records are
+    // fetched together instead of one dependent miss after another.
+    void cells_as_float(uint32_t bx, uint32_t by, uint32_t bz, uint64_t cells, float* out) const;
+
     // Unit block (bx, by, bz): 16^3, 8^3 or 4^3 values, x fastest, padding included.
     void block(uint32_t bx, uint32_t by, uint32_t bz, void* out, int level = 0) const;
 
