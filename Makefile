@@ -4,7 +4,7 @@ BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 DATA ?=
 
-.PHONY: all deps build build-sanitize test test-sanitize test-tsan fuzz demo install testvectors bench bench-python charts clean
+.PHONY: all deps build build-sanitize test test-sanitize test-tsan test-scalar fuzz demo install testvectors bench bench-python charts clean
 
 all: build
 
@@ -53,6 +53,13 @@ test-tsan: deps
 	  > build-tsan.configure.log 2>&1 || { cat build-tsan.configure.log; exit 1; }
 	@cmake --build build-tsan -j$(JOBS) --target wvol_tsan_tests -- --no-print-directory
 	@TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/wvol_tsan_tests --test-case='$(TSAN_TESTS)'
+
+# The whole suite on a build without the renderer's AVX2 kernel (CMake WVOL_SIMD=OFF): what
+# a CPU without AVX2 runs. ctest render_simd then reports a skip.
+test-scalar: deps
+	@cmake -S . -B build-scalar -DCMAKE_BUILD_TYPE=Release -DWVOL_SIMD=OFF > build-scalar.configure.log 2>&1 || { cat build-scalar.configure.log; exit 1; }
+	@cmake --build build-scalar -j$(JOBS) -- --no-print-directory
+	@cd build-scalar && ctest --output-on-failure -j$(JOBS)
 
 # Every libFuzzer target for SECONDS each (as many at once as there are cores), from its
 # corpus, its crashes and its seeds; a finding fails the run.

@@ -57,7 +57,7 @@ struct LosslessArith {
 // butterflies in the same order, each with wht8's operands in wht8's order, so the same
 // floats to the bit. (GCC's own vectorizing of wht8 over an array stalls on the stores.)
 using F4x = float __attribute__((vector_size(16)));
-inline void wht8_lanes(F4x& lo, F4x& hi) {
+[[gnu::always_inline]] inline void wht8_lanes(F4x& lo, F4x& hi) {
     auto pairs = [](F4x x, auto swap, auto pick) {
         const F4x y = swap(x), sum = x + y, diff = y - x;  // at each pair's first lane a + b, second a - b
         return pick(sum, diff);

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <optional>
 
 #include "wvol/eval/format.h"
@@ -50,8 +51,15 @@ private:
     std::string save(const render::Image& im, const std::string& name) const;
     Status write_files();
     Status reference(const std::string& tfn, const render::TransferFunction& tf, std::vector<Entry>& out);
-    Status raw(const std::string& tfn, const render::TransferFunction& tf, Entry& e) const;
-    Status from_file(size_t i, const std::string& tfn, const render::TransferFunction& tf, Entry& e) const;
+    // wvol on the raw volume (no file) or on a .wvol file, its renderer kept for its frames.
+    struct Contender {
+        Entry e;
+        std::string file, image;  // image: the images' name stem ("raw", "keep7")
+        std::unique_ptr<CompressedVolume> volume;
+        std::unique_ptr<render::VolumeRenderer> renderer;
+    };
+    Status first_image(Contender& c, const render::TransferFunction& tf) const;
+    Status next_frame(Contender& c, const render::TransferFunction& tf) const;
     Entry vtk(const std::string& tfn) const;
     Status write_csv(const std::vector<Entry>& entries) const;
 
@@ -116,52 +124,34 @@ Status Bench::reference(const std::string& tfn, const render::TransferFunction& 
 }
 
 // One renderer per contender for all its frames, as a viewer keeps one (VTK's mapper
-// keeps its state between frames too). Per frame: the TF table and the tiles. The raw
-// source's min-max scan (what a .wvol file carries in its headers) and the octree are
-// built once, in the first image, as VTK's set-up is.
-Status Bench::raw(const std::string& tfn, const render::TransferFunction& tf, Entry& e) const {
-    log(tfn + config_tag(e) + ": wvol object order on raw");
-    e.bytes = vol_.data.size();
-    auto t_raw = now();
-    render::VolumeRenderer renderer(vol_.view());
-    for (int f = 0; f <= o_.frames; ++f) {
-        auto im = renderer.render(cam_, tf, ro_, &e.stats);
-        if (!im.ok()) return with_subject(o_.input, im.status());
-        const double s = e.stats.seconds_octree + e.stats.seconds_render;
-        if (f == 0) {
-            e.first_s = seconds_since(t_raw);
-            e.psnr = render::image_psnr(*ref_, *im);
-            e.image = save(*im, "raw-" + tfn + config_tag(e));
-        } else {
-            e.frames.push_back(s);
-        }
+// keeps its state between frames too). Per frame: the TF table and the tiles. The first
+// image counts from the open (the raw source's min-max scan, what a .wvol file carries in
+// its headers, and a .wvol file's cell ranges) and the octree, as VTK's set-up is.
+Status Bench::first_image(Contender& c, const render::TransferFunction& tf) const {
+    log(c.e.tf + config_tag(c.e) + ": " + c.e.name);
+    const auto t = now();
+    if (c.file.empty()) {
+        c.renderer = std::make_unique<render::VolumeRenderer>(vol_.view());
+    } else {
+        OpenOptions oo;
+        oo.threads = o_.render.threads;
+        auto cv = CompressedVolume::open(c.file, oo);
+        if (!cv.ok()) return with_subject(c.file, cv.status());
+        c.volume = std::make_unique<CompressedVolume>(std::move(cv).value());
+        c.renderer = std::make_unique<render::VolumeRenderer>(*c.volume);
     }
+    auto im = c.renderer->render(cam_, tf, ro_, &c.e.stats);
+    if (!im.ok()) return with_subject(c.file.empty() ? o_.input : c.file, im.status());
+    c.e.first_s = seconds_since(t);
+    c.e.psnr = render::image_psnr(*ref_, *im);
+    c.e.image = save(*im, c.image + "-" + c.e.tf + config_tag(c.e));
     return Status::Ok();
 }
 
-// Cell ranges (one decode pass at open) let the renderer decode only the cells that can
-// show; the pass counts in the first image.
-Status Bench::from_file(size_t i, const std::string& tfn, const render::TransferFunction& tf,
-                        Entry& e) const {
-    log(tfn + config_tag(e) + ": wvol keep " + format_number(o_.keeps[i]));
-    auto t = now();
-    OpenOptions oo;
-    oo.threads = o_.render.threads;
-    auto cv = CompressedVolume::open(files_[i], oo);
-    if (!cv.ok()) return with_subject(files_[i], cv.status());
-    render::VolumeRenderer renderer(*cv);
-    for (int f = 0; f <= o_.frames; ++f) {
-        auto im = renderer.render(cam_, tf, ro_, &e.stats);
-        if (!im.ok()) return with_subject(files_[i], im.status());
-        const double s = e.stats.seconds_octree + e.stats.seconds_render;
-        if (f == 0) {
-            e.first_s = seconds_since(t);
-            e.psnr = render::image_psnr(*ref_, *im);
-            e.image = save(*im, "keep" + format_number(o_.keeps[i]) + "-" + tfn + config_tag(e));
-        } else {
-            e.frames.push_back(s);
-        }
-    }
+Status Bench::next_frame(Contender& c, const render::TransferFunction& tf) const {
+    auto im = c.renderer->render(cam_, tf, ro_, &c.e.stats);
+    if (!im.ok()) return with_subject(c.file.empty() ? o_.input : c.file, im.status());
+    c.e.frames.push_back(c.e.stats.seconds_octree + c.e.stats.seconds_render);
     return Status::Ok();
 }
 
@@ -230,14 +220,17 @@ Status Bench::run_config(const std::string& tfn, const render::TransferFunction&
         if (!img.ok()) return with_subject(o_.input, img.status());
         entries.push_back(std::move(e));
     }
-    Entry raw_entry = entry("wvol object order, raw", tfn);
-    WVOL_RETURN_IF_ERROR(raw(tfn, tf, raw_entry));
-    entries.push_back(std::move(raw_entry));
-    for (size_t i = 0; i < files_.size(); ++i) {
-        Entry e = entry("wvol keep " + format_number(o_.keeps[i]), tfn, o_.keeps[i], sizes_[i]);
-        WVOL_RETURN_IF_ERROR(from_file(i, tfn, tf, e));
-        entries.push_back(std::move(e));
-    }
+    // The frames in turns, raw and every keep one after another, so that the machine's
+    // changing load falls on all of them alike and their ratios hold.
+    std::vector<Contender> cs;
+    cs.push_back({entry("wvol object order, raw", tfn, 0, vol_.data.size()), "", "raw", nullptr, nullptr});
+    for (size_t i = 0; i < files_.size(); ++i)
+        cs.push_back({entry("wvol keep " + format_number(o_.keeps[i]), tfn, o_.keeps[i], sizes_[i]), files_[i],
+                      "keep" + format_number(o_.keeps[i]), nullptr, nullptr});
+    for (Contender& c : cs) WVOL_RETURN_IF_ERROR(first_image(c, tf));
+    for (int f = 0; f < o_.frames; ++f)
+        for (Contender& c : cs) WVOL_RETURN_IF_ERROR(next_frame(c, tf));
+    for (Contender& c : cs) entries.push_back(std::move(c.e));
     Entry v = vtk(tfn);
     if (!v.frames.empty()) entries.push_back(std::move(v));
     return Status::Ok();
