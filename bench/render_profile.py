@@ -8,7 +8,8 @@ Usage:
   /usr/bin/python3 bench/render_profile.py WVOL_BINARY INPUT [--tf bone] [--view front|oblique]
       [--size 512x1024] [--frames 20] [-T 1] [--json]
 
-Phases: decode (the codec's cell decode, or a raw volume's cells read and converted),
+Phases, as shares of the frames' samples (the open's, before the first frame, are counted
+apart): decode (the codec's cell decode, or a raw volume's cells read and converted),
 bricks (assembling a block's brick from its neighbours' cells, and the per-cell corner
 quads of central differences), sampling (positions, the trilinear blend of value and
 gradient, the transfer-function lookup), shading, compositing, traversal (tiles, the
@@ -25,9 +26,16 @@ import subprocess
 import sys
 import tempfile
 
+# Work done once, before the frames (reading and expanding the file, the cell ranges, the
+# octree's ranges): a sample whose chain holds any of these is "open", whatever else.
+OPEN = ["model_decode_chunk", "code_uint", "expand_record", "compute_cell_ranges", "for_each_decoded_block",
+        "serialize_record", "predict_average", "join_ranges", "make_source", "read_volume", "CompressedVolume::open",
+        "MinMaxOctree::build", "InputFile", "inflate", "read_nrrd", "parallel_for", "block_range"]
+
 # Innermost first: the first function of a sample's inline chain that matches decides.
 PHASES = [
-    ("decode", ["decode_cell", "decode_block", "CompressedVolume::cell", "CompressedSource", "RawSource",
+    ("decode", ["decode_cell", "decode_lossy", "decode_block", "cells_float", "CompressedVolume::cell",
+                "CompressedSource", "RawSource",
                 "copy_cell", "convert_cell", "block_voxels", "with_block", "expand_chunk", "join_coarser"]),
     ("shading", ["shade", "inv_sqrt", "specular_at"]),
     ("compositing", ["composite(", "write_tile"]),
@@ -43,6 +51,8 @@ PHASES = [
 
 
 def phase_of(chain):
+    if any(k in fn for fn in chain for k in OPEN):
+        return "open"
     for fn in chain:
         for name, keys in PHASES:
             if any(k in fn for k in keys):
@@ -60,6 +70,8 @@ def main():
     p.add_argument("--frames", type=int, default=20)
     p.add_argument("-T", "--threads", type=int, default=1)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--unclassified", type=int, default=0, metavar="N",
+                   help="also list the N functions whose samples fell to 'other'")
     a = p.parse_args()
     view = ["--view", "front"] if a.view == "front" else ["--azimuth", "35", "--elevation", "25"]
     with tempfile.TemporaryDirectory() as tmp:
@@ -73,7 +85,7 @@ def main():
         script = subprocess.run(["perf", "script", "-i", data, "-F", "ip,dso", "--show-mmap-events"],
                                 capture_output=True, text=True, check=True).stdout
     binary = os.path.realpath(a.wvol)
-    counts, elsewhere = collections.Counter(), 0
+    counts, elsewhere, opened = collections.Counter(), 0, 0
     start = pgoff = None
     for line in script.splitlines():
         if "PERF_RECORD_MMAP" in line:
@@ -88,7 +100,10 @@ def main():
         if len(parts) < 2 or not parts[0].strip():
             continue
         if binary not in line or start is None:
-            elsewhere += 1
+            if "libz.so" in line:  # inflating a .gz raw volume: the open
+                opened += 1
+            else:
+                elsewhere += 1
             continue
         counts[int(parts[0], 16) - start + pgoff] += 1
     ips = sorted(counts)
@@ -104,18 +119,30 @@ def main():
             continue
         chains[cur].append(out[i])
         i += 2  # function, then file:line
-    shares = collections.Counter()
+    shares, unclassified = collections.Counter(), collections.Counter()
     for ip, n in counts.items():
-        shares[phase_of(chains.get(ip, []))] += n
+        chain = chains.get(ip, [])
+        ph = phase_of(chain)
+        shares[ph] += n
+        if ph == "other":
+            unclassified[" < ".join(chain[:3]) if chain else "?"] += n
     shares["other"] += elsewhere
+    shares["open"] += opened
+    # Shares of the frames' time: the open's samples are left out (reported on their own).
     total = sum(shares.values())
+    frames = total - shares["open"]
     order = ["decode", "bricks", "sampling", "shading", "compositing", "traversal", "other"]
-    result = {k: round(100.0 * shares[k] / total, 1) for k in order}
+    result = {k: round(100.0 * shares[k] / frames, 1) for k in order}
     if a.json:
-        print(json.dumps({"input": a.input, "tf": a.tf, "view": a.view, "size": a.size, "samples": total,
-                          "shares_percent": result}))
+        print(json.dumps({"input": a.input, "tf": a.tf, "view": a.view, "size": a.size, "samples": frames,
+                          "open_samples": shares["open"], "shares_percent": result}))
     else:
-        print(" | ".join(f"{k} {v}%" for k, v in result.items()))
+        print(" | ".join(f"{k} {v}%" for k, v in result.items()) +
+              f" (of {frames} samples; the open: {shares['open']} more)")
+    for fn, n in unclassified.most_common(a.unclassified):
+        print(f"  other: {100.0 * n / total:.1f}% {fn[:120]}", file=sys.stderr)
+    if a.unclassified:
+        print(f"  other: {100.0 * elsewhere / total:.1f}% outside the binary (kernel, libc, libz)", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -113,6 +113,50 @@ TEST_SUITE("render-simd") {
     }
 }
 
+TEST_SUITE("render-simd") {
+    // Gradients whose squares are subnormal (shaded flat by both kernels): the AVX2 kernel
+    // computes every lane's lighting before it blends the flat ones in, and a subnormal
+    // square once sent a lane's table index to INT_MIN.
+    TEST_CASE("render kernels: subnormal and huge gradients shade alike in both kernels") {
+        if (!render::kernel_available(Kernel::kAvx2)) {
+            skip("the AVX2 kernel: this CPU has no AVX2 or the build has WVOL_SIMD off");
+            return;
+        }
+        const Dims d{40, 36, 34};
+        std::vector<float> data(d.count());
+        for (uint32_t z = 0; z < d.z; ++z)
+            for (uint32_t y = 0; y < d.y; ++y)
+                for (uint32_t x = 0; x < d.x; ++x) {
+                    const double r = std::hypot(x - 20.0, y - 18.0, z - 17.0);
+                    // A ball of 1e-19 in a shell of steps of 1e-21, and one of 3e38 beside it.
+                    float v = r < 12 ? 1e-19f * float(1 + (x + y + z) % 3) : 1e-21f * float((x * 7 + y) % 5);
+                    if (x > 32 && y > 28) v = 3e38f;
+                    data[(size_t(z) * d.y + y) * d.x + x] = v;
+                }
+        VolumeView view;
+        view.type = VoxelType::kF32;
+        view.dims = d;
+        view.data = data.data();
+        render::TransferFunction tf;
+        tf.name = "tiny";
+        tf.color = {{0, 1, 0.8, 0.6}};
+        tf.opacity = {{0, 0}, {1e-19, 0.5}, {1e38, 0.7}};
+        tf.opacity_unit_distance = 1;
+        tf.shade = true;
+        for (const Camera& cam : cameras(view)) {
+            RenderOptions o;
+            o.width = 48;
+            o.height = 40;
+            o.threads = 2;
+            RenderStats st;
+            const Image a = render_with(view, cam, tf, o, Kernel::kScalar);
+            const Image b = render_with(view, cam, tf, o, Kernel::kAvx2, &st);
+            CHECK(st.samples_shaded > 0);
+            CHECK(same_bits(a, b));
+        }
+    }
+}
+
 TEST_CASE("render kernels: auto takes AVX2 where it runs; scalar is always there") {
     CHECK(render::kernel_available(Kernel::kScalar));
     CHECK(render::kernel_available(Kernel::kAuto));

@@ -164,7 +164,11 @@ WVOL_AVX2 inline void shade(const Shading& sh, const float inv_sp[3], const Lane
     const __m256 inv = _mm256_mul_ps(
         y, _mm256_sub_ps(_mm256_set1_ps(1.5f),
                          _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(half, gg), y), y)));
-    const __m256 nl = _mm256_min_ps(_mm256_mul_ps(adv, inv), _mm256_set1_ps(1.0f));
+    // Lanes with gg <= 1e-12 are blended away below, but their index must stay in the
+    // table: a subnormal gg gives inv = -inf, NaN gives NaN. The lower clamp leaves the other
+    // lanes as they are (their nl is >= 0), and min() maps NaN to 1.
+    const __m256 nl =
+        _mm256_max_ps(_mm256_min_ps(_mm256_mul_ps(adv, inv), _mm256_set1_ps(1.0f)), _mm256_setzero_ps());
     const __m256 lit_nl = _mm256_add_ps(_mm256_set1_ps(sh.ambient), _mm256_mul_ps(_mm256_set1_ps(sh.diffuse), nl));
     const __m256i at = _mm256_cvttps_epi32(_mm256_add_ps(
         _mm256_mul_ps(nl, _mm256_set1_ps(float(Shading::kSpecularSteps))), half));

@@ -35,7 +35,15 @@ expect_ok "bench render (with VTK)" "$bin/wvol" bench render head.nrrd --keep 7 
   --out images --vtk-script "$src/bench/vtk_render.py" --json
 json_ok out.txt && [[ $(grep -c '"name"' out.txt) -eq 5 ]] && grep -q '"VTK' out.txt &&
   ok "bench render: five contenders, VTK among them" || bad "bench render JSON" "$(grep '"name"' out.txt)"
-all_files "bench render images" images/reference-skin.png images/raw-skin.png images/keep7-skin.png images/vtk-skin.png
+all_files "bench render images" images/reference-skin-front-32x48.png images/raw-skin-front-32x48.png \
+  images/keep7-skin-front-32x48.png images/vtk-skin-front-32x48.png
+expect_ok "bench render: two views and sizes" "$bin/wvol" bench render head.nrrd --keep 7 --tf bone --size 32x48,40x40 \
+  --view front,oblique --frames 2 -T 1 --out images --no-vtk -f --json
+json_ok out.txt && [[ $(grep -c '"name"' out.txt) -eq 13 ]] && grep -q '"oblique"' out.txt && grep -q '"40x40"' out.txt &&
+  grep -q '"vs_raw"' out.txt && ok "bench render: 4 configurations, the first with brute force" ||
+  bad "bench render views and sizes" "$(grep '"name"\|"view"\|"size"' out.txt | head -20)"
+expect_fail "bench render --view takes front and oblique" 2 "front and oblique" "$bin/wvol" bench render head.nrrd \
+  --view side
 expect_fail "bench render --size takes WIDTHxHEIGHT" 2 "WIDTHxHEIGHT" "$bin/wvol" bench render head.nrrd --size 32,48
 
 expect_ok "bench lod" "$bin/wvol" bench lod head.nrrd --sizes 32x32,48x48 --frames 1 -T 1 --csv lod.csv --charts charts \
