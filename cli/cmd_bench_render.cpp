@@ -9,6 +9,7 @@
 namespace wvol::cli {
 
 int cmd_bench_render(int argc, char** argv) {
+    reuse_freed_frames();
     const std::string tool = argv[0];
     CLI::App app{
         "Render benchmark: wvol from .wvol at each keep, from raw, the ray-order reference, and VTK.", tool};

@@ -191,6 +191,7 @@ Result<render::Image> render_all(int more, Frames& frames, RenderReport& r) {
 }  // namespace
 
 int cmd_render(int argc, char** argv) {
+    reuse_freed_frames();
     render::Distributed dist;  // MPI when started by mpirun/mpiexec; else one rank
     QuietStderr quiet(dist.active() && dist.rank() != 0);
     RenderArgs a;

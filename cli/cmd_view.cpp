@@ -28,6 +28,7 @@ void open_browser(const std::string& url) {
 }  // namespace
 
 int cmd_view(int argc, char** argv) {
+    reuse_freed_frames();
     CLI::App app{"Explore .wvol files in a browser: a local server renders frames from the compressed "
                  "data as you drag (3D view, transfer functions, axial/coronal/sagittal slices)."};
     viewer::ViewerOptions o;

@@ -35,4 +35,10 @@ bool stderr_is_tty();
 // The process's peak resident size so far, in bytes (the JSON's peak_rss_bytes); 0 if unknown.
 uint64_t peak_rss_bytes();
 
+// For commands that render frame after frame: glibc serves and returns blocks above its
+// mmap threshold (at most 32 MiB by default) from fresh pages, so every frame's image
+// (8 MiB at 512x1024, 64 MiB at 2048^2) was faulted in and zeroed by the kernel again: a
+// few percent of a frame. Up to 256 MiB, freed memory is kept for the next frame instead.
+void reuse_freed_frames();
+
 }  // namespace wvol::cli
