@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "data_files.h"
+#include "test_util.h"
 #include "wvol/eval/phantom.h"
 #include "wvol/render.h"
 #include "wvol/volume_io.h"
@@ -66,12 +67,7 @@ TEST_SUITE("render-simd") {
             return;
         }
         const io::Volume v = head(72);
-        EncodeOptions eo;
-        eo.keep_percent = 7;
-        auto enc = encode(v.view(), eo);
-        REQUIRE(enc.ok());
-        auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
-        REQUIRE(cv.ok());
+        const CompressedVolume cv = encode_keep(v.view(), 7);
         int compared = 0;
         for (const std::string& name : render::transfer_function_preset_names()) {
             auto tf = render::transfer_function_preset(name);
@@ -101,8 +97,8 @@ TEST_SUITE("render-simd") {
                     r.method = render::Method::kRayOrder;
                     return r;
                 }(), Kernel::kScalar);
-                const Image cs = render_with(*cv, cam, t, o, Kernel::kScalar);
-                const Image ca = render_with(*cv, cam, t, o, Kernel::kAvx2);
+                const Image cs = render_with(cv, cam, t, o, Kernel::kScalar);
+                const Image ca = render_with(cv, cam, t, o, Kernel::kAvx2);
                 CHECK(same_bits(cs, ca));
                 const double ps = render::image_psnr(ref, cs), pa = render::image_psnr(ref, ca);
                 CHECK((ps == pa || std::fabs(ps - pa) <= 0.05));
@@ -183,12 +179,7 @@ TEST_CASE("render kernels: auto takes AVX2 where it runs; scalar is always there
 // phantom's detail is dense: keep 7 gives 28-35 dB here, 41-60 dB on vhm_head, below).
 TEST_CASE("render quality: every preset, raw and keep 20, against the ray-order reference") {
     const io::Volume v = head(64);
-    EncodeOptions eo;
-    eo.keep_percent = 20;
-    auto enc = encode(v.view(), eo);
-    REQUIRE(enc.ok());
-    auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
-    REQUIRE(cv.ok());
+    const CompressedVolume cv = encode_keep(v.view(), 20);
     for (const std::string& name : render::transfer_function_preset_names()) {
         auto tf = render::transfer_function_preset(name);
         REQUIRE(tf.ok());
@@ -202,7 +193,7 @@ TEST_CASE("render quality: every preset, raw and keep 20, against the ray-order 
             r.method = render::Method::kRayOrder;
             const Image ref = render_with(v.view(), cam, *tf, r, Kernel::kAuto);
             const Image raw = render_with(v.view(), cam, *tf, o, Kernel::kAuto);
-            const Image k20 = render_with(*cv, cam, *tf, o, Kernel::kAuto);
+            const Image k20 = render_with(cv, cam, *tf, o, Kernel::kAuto);
             const double p_raw = render::image_psnr(ref, raw), p_k20 = render::image_psnr(ref, k20);
             MESSAGE(name << ": raw " << p_raw << " dB, keep 20 " << p_k20 << " dB");
             CHECK(p_raw >= 120);
@@ -220,12 +211,7 @@ TEST_SUITE("data") {
         if (!path) return;
         auto v = io::read_volume(*path, std::nullopt);
         REQUIRE(v.ok());
-        EncodeOptions eo;
-        eo.keep_percent = 7;
-        auto enc = encode(v->view(), eo);
-        REQUIRE(enc.ok());
-        auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
-        REQUIRE(cv.ok());
+        const CompressedVolume cv = encode_keep(v->view(), 7);
         auto cam = render::camera_view(v->view(), "front");
         REQUIRE(cam.ok());
         const struct {
@@ -240,7 +226,7 @@ TEST_SUITE("data") {
             RenderOptions r = o;
             r.method = render::Method::kRayOrder;
             const Image ref = render_with(v->view(), *cam, *tf, r, Kernel::kAuto);
-            const Image k7 = render_with(*cv, *cam, *tf, o, Kernel::kAuto);
+            const Image k7 = render_with(cv, *cam, *tf, o, Kernel::kAuto);
             const double p = render::image_psnr(ref, k7);
             MESSAGE(rec.tf << ": keep 7 " << p << " dB (recorded " << rec.psnr_db << ")");
             CHECK(p >= rec.psnr_db - 0.1);

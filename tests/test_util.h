@@ -116,6 +116,17 @@ inline Encoded must_encode(const VolumeView& v, const EncodeOptions& o) {
 
 // The whole volume at level 0; a failed decode fails the test (two failed decodes must
 // never compare equal as two buffers of zeros).
+// `v` encoded at `keep` percent and opened from the bytes.
+inline CompressedVolume encode_keep(const VolumeView& v, double keep) {
+    EncodeOptions eo;
+    eo.keep_percent = keep;
+    auto enc = encode(v, eo);
+    REQUIRE_MESSAGE(enc.ok(), enc.status().message());
+    auto cv = CompressedVolume::from_bytes(enc->bytes.data(), enc->bytes.size());
+    REQUIRE_MESSAGE(cv.ok(), cv.status().message());
+    return std::move(cv).value();
+}
+
 inline TestVolume decode_all(const CompressedVolume& cv, int threads = 0) {
     const VolumeInfo& info = cv.info();
     TestVolume t{info.type, info.dims, std::vector<uint8_t>(info.original_bytes)};

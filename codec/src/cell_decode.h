@@ -104,6 +104,28 @@ inline void store_pairs(float* p, size_t s, F4x v) {
     std::memcpy(p + s, &h, 8);
 }
 
+// A cell's outputs, shared by both arithmetics: level 1's eight group averages, one group's
+// eight voxels (p x fastest, at o's 2^3 with strides 1, sy, sz), or one value for all eight.
+template <class T, class O, class Ar, class A>
+inline void write_level1(const Ar& ar, O* out, size_t sy, size_t sz, const A a[8]) {
+    for (int g = 0; g < 8; ++g) out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = O(ar.template out<T>(a[g]));
+}
+template <class T, class O, class Ar, class A>
+inline void write_group(const Ar& ar, O* o, size_t sy, size_t sz, const A t[8]) {
+    o[0] = O(ar.template out<T>(t[0]));
+    o[1] = O(ar.template out<T>(t[1]));
+    o[sy] = O(ar.template out<T>(t[2]));
+    o[sy + 1] = O(ar.template out<T>(t[3]));
+    o[sz] = O(ar.template out<T>(t[4]));
+    o[sz + 1] = O(ar.template out<T>(t[5]));
+    o[sz + sy] = O(ar.template out<T>(t[6]));
+    o[sz + sy + 1] = O(ar.template out<T>(t[7]));
+}
+template <class O>
+inline void fill_group(O* o, size_t sy, size_t sz, O v) {
+    o[0] = o[1] = o[sy] = o[sy + 1] = o[sz] = o[sz + 1] = o[sz + sy] = o[sz + sy + 1] = v;
+}
+
 // decode_cell() of a lossy cell that has details: the level-2 and level-1 inverses by
 // wht8_lanes, with the coefficients gathered into registers.
 template <int level, class T, class V, class O>
@@ -124,16 +146,14 @@ inline void decode_lossy_details(const LossyArith& ar, float avg, const uint8_t*
     wht8_lanes(alo, ahi);  // the level-1 averages
     const float a[8] = {alo[0], alo[1], alo[2], alo[3], ahi[0], ahi[1], ahi[2], ahi[3]};
     if constexpr (level == 1) {
-        for (int g = 0; g < 8; ++g)
-            out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = O(ar.template out<T>(a[g]));
+        write_level1<T>(ar, out, sy, sz, a);
         return;
     }
     for (int g = 0; g < 8; ++g) {
         O* o = out + 2 * (g & 1) + 2 * sy * ((g >> 1) & 1) + 2 * sz * (g >> 2);
         const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
         if (!gm) {
-            const O v = O(ar.template out<T>(a[g]));
-            o[0] = o[1] = o[sy] = o[sy + 1] = o[sz] = o[sz + 1] = o[sz + sy] = o[sz + sy + 1] = v;
+            fill_group(o, sy, sz, O(ar.template out<T>(a[g])));
             continue;
         }
         float t[8];
@@ -144,16 +164,10 @@ inline void decode_lossy_details(const LossyArith& ar, float avg, const uint8_t*
         if constexpr (std::is_same_v<O, float>) {
             store_pairs(o, sy, out_lanes<T>(ar, lo));
             store_pairs(o + sz, sy, out_lanes<T>(ar, hi));
-            continue;
+        } else {
+            const float r[8] = {lo[0], lo[1], lo[2], lo[3], hi[0], hi[1], hi[2], hi[3]};
+            write_group<T>(ar, o, sy, sz, r);
         }
-        o[0] = O(ar.template out<T>(lo[0]));
-        o[1] = O(ar.template out<T>(lo[1]));
-        o[sy] = O(ar.template out<T>(lo[2]));
-        o[sy + 1] = O(ar.template out<T>(lo[3]));
-        o[sz] = O(ar.template out<T>(hi[0]));
-        o[sz + 1] = O(ar.template out<T>(hi[1]));
-        o[sz + sy] = O(ar.template out<T>(hi[2]));
-        o[sz + sy + 1] = O(ar.template out<T>(hi[3]));
     }
 }
 
@@ -198,16 +212,14 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
     }
     Ar::inverse(a);  // a[g]: the level-1 averages
     if constexpr (level == 1) {
-        for (int g = 0; g < 8; ++g)
-            out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = O(ar.template out<T>(a[g]));
+        write_level1<T>(ar, out, sy, sz, a);
         return;
     }
     for (int g = 0; g < 8; ++g) {
         O* o = out + 2 * (g & 1) + 2 * sy * ((g >> 1) & 1) + 2 * sz * (g >> 2);
         const unsigned gm = unsigned(m >> (8 + 7 * g)) & 0x7F;
         if (!gm) {
-            const O v = O(ar.template out<T>(a[g]));
-            o[0] = o[1] = o[sy] = o[sy + 1] = o[sz] = o[sz + 1] = o[sz + sy] = o[sz + sy + 1] = v;
+            fill_group(o, sy, sz, O(ar.template out<T>(a[g])));
             continue;
         }
         A t[8];
@@ -219,14 +231,7 @@ inline void decode_cell(const Ar& ar, const CellEntry& e, const uint8_t* payload
             vi += bit;
         }
         Ar::inverse(t);
-        o[0] = O(ar.template out<T>(t[0]));
-        o[1] = O(ar.template out<T>(t[1]));
-        o[sy] = O(ar.template out<T>(t[2]));
-        o[sy + 1] = O(ar.template out<T>(t[3]));
-        o[sz] = O(ar.template out<T>(t[4]));
-        o[sz + 1] = O(ar.template out<T>(t[5]));
-        o[sz + sy] = O(ar.template out<T>(t[6]));
-        o[sz + sy + 1] = O(ar.template out<T>(t[7]));
+        write_group<T>(ar, o, sy, sz, t);
     }
 }
 
