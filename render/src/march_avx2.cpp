@@ -2,10 +2,10 @@
 // whose ray leaves the block or turns opaque takes the footprint's next one, so lanes stay
 // busy however the rays' spans differ. Each round first moves every lane past samples in
 // cells the transfer function hides (a few integer instructions for eight lanes), then
-// takes one sample in every lane: the corner blend and the table lookup per lane in four
-// lanes (the scalar kernel's own code), shading, compositing and termination across the
-// eight. No fused multiply-add: every operation rounds as the scalar kernel's does (the
-// renderer is built with -ffp-contract=off), so the two give the same image to the bit.
+// takes one sample in every lane: the corner blend per lane (both z planes in one register),
+// the table lookup, shading, compositing and termination across the eight. Every operation
+// is the scalar kernel's, in its order, with no fused multiply-add (the renderer is built
+// with -ffp-contract=off), so the two give the same image to the bit.
 #include "march.h"
 
 #include <bit>
