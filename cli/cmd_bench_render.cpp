@@ -23,16 +23,18 @@ int cmd_bench_render(int argc, char** argv) {
     app.add_option("--keep", keeps, "keeps to render from (default 3,7,10)");
     app.add_option("--tf", tfs, "presets, comma-separated (default skin,bone)");
     app.add_option("--size", sizes, "image sizes WIDTHxHEIGHT, comma-separated (default 512x1024)");
-    app.add_option("--view", views, "views, comma-separated: front, oblique (35 degrees round, 25 up; default front)");
+    app.add_option("--view", views,
+                   "views, comma-separated: front, oblique (35 degrees round, 25 up; default front)");
     app.add_option("--frames", o.frames, "frames per contender after the first; medians (default 5)")
         ->check(CLI::Range(1, 100));
     app.add_option("-T,--threads", threads, "render threads (default 2)")->check(CLI::Range(1, 1024));
     app.add_option("--tile", tile, "tile size (default 32)")->check(CLI::IsMember({16u, 32u}));
     app.add_option("--out", o.out_dir, "folder for the images (default bench/images)");
     app.add_option("--vtk-script", vtk_script, "path of vtk_render.py (default: bench/vtk_render.py)");
-    app.add_option("--vtk-prefix", o.vtk_prefix,
-                   "a VTK unpacked beside the system's (default /opt/wvol-vtk9.1, from scripts/install-vtk91.sh,\n"
-                   "where it exists; else the system's VTK)");
+    app.add_option(
+        "--vtk-prefix", o.vtk_prefix,
+        "a VTK unpacked beside the system's (default /opt/wvol-vtk9.1, from scripts/install-vtk91.sh,\n"
+        "where it exists; else the system's VTK)");
     app.add_flag("--no-vtk", no_vtk, "leave VTK out");
     app.add_flag("--json", json, "print JSON instead of a Markdown table");
     app.add_flag("-f,--force", force, "overwrite images");

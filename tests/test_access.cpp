@@ -178,15 +178,23 @@ TEST_CASE("cells_as_float writes exactly the asked cells, each cell() as float")
                             std::vector<uint8_t> raw(64 * voxel_size(t));
                             cv.cell(4 * bx + q.x, 4 * by + q.y, 4 * bz + q.z, raw.data());
                             for (uint32_t i = 0; i < 64; ++i) {
-                                const uint32_t x = 4 * q.x + i % 4, y = 4 * q.y + i / 4 % 4, z = 4 * q.z + i / 16;
+                                const uint32_t x = 4 * q.x + i % 4, y = 4 * q.y + i / 4 % 4,
+                                               z = 4 * q.z + i / 16;
                                 const float got = out[(size_t(z) * kBlockEdge + y) * kBlockEdge + x];
                                 float want = -12345.0f;
                                 if (cells >> c & 1) {
                                     switch (t) {
-                                        case VoxelType::kU8: want = float(raw[i]); break;
-                                        case VoxelType::kI16: want = float(reinterpret_cast<int16_t*>(raw.data())[i]); break;
-                                        case VoxelType::kU16: want = float(reinterpret_cast<uint16_t*>(raw.data())[i]); break;
-                                        default: std::memcpy(&want, raw.data() + 4 * i, 4);
+                                        case VoxelType::kU8:
+                                            want = float(raw[i]);
+                                            break;
+                                        case VoxelType::kI16:
+                                            want = float(reinterpret_cast<int16_t*>(raw.data())[i]);
+                                            break;
+                                        case VoxelType::kU16:
+                                            want = float(reinterpret_cast<uint16_t*>(raw.data())[i]);
+                                            break;
+                                        default:
+                                            std::memcpy(&want, raw.data() + 4 * i, 4);
                                     }
                                 }
                                 REQUIRE(std::memcmp(&got, &want, 4) == 0);

@@ -24,8 +24,8 @@ using render::RenderOptions;
 using render::RenderStats;
 
 template <class Vol>
-Image render_with(const Vol& v, const Camera& cam, const render::TransferFunction& tf, RenderOptions o, Kernel k,
-                  RenderStats* st = nullptr) {
+Image render_with(const Vol& v, const Camera& cam, const render::TransferFunction& tf, RenderOptions o,
+                  Kernel k, RenderStats* st = nullptr) {
     o.kernel = k;
     auto im = render::render(v, cam, tf, o, st);
     REQUIRE_MESSAGE(im.ok(), im.status().message());
@@ -92,11 +92,14 @@ TEST_SUITE("render-simd") {
                 CHECK(ss.rays_terminated == sv.rays_terminated);
                 // From the compressed file: the same arithmetic, so the same bits too (the
                 // aim allows 0.05 dB against the reference).
-                const Image ref = render_with(v.view(), cam, t, [&] {
-                    RenderOptions r = o;
-                    r.method = render::Method::kRayOrder;
-                    return r;
-                }(), Kernel::kScalar);
+                const Image ref = render_with(
+                    v.view(), cam, t,
+                    [&] {
+                        RenderOptions r = o;
+                        r.method = render::Method::kRayOrder;
+                        return r;
+                    }(),
+                    Kernel::kScalar);
                 const Image cs = render_with(cv, cam, t, o, Kernel::kScalar);
                 const Image ca = render_with(cv, cam, t, o, Kernel::kAvx2);
                 CHECK(same_bits(cs, ca));

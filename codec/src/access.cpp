@@ -7,8 +7,8 @@
 #include <cstring>
 
 #include "block_decode.h"
-#include "chunk_cache.h"
 #include "check.h"
+#include "chunk_cache.h"
 #include "dispatch.h"
 #include "parallel.h"
 #include "volume_impl.h"
@@ -177,8 +177,8 @@ void cells_float(const VolumeImpl& vol, uint32_t bx, uint32_t by, uint32_t bz, u
             for (uint64_t m = cells; m; m &= m - 1) {
                 const GridCoord q = cell_in_block(uint32_t(std::countr_zero(m)));
                 float* o = out + (4 * q.z * edge + 4 * q.y) * edge + 4 * q.x;
-                decode_cell<0, T, decltype(vtag)>(ar, bd.cells[cell_index(q.x, q.y, q.z)], bd.payload, o, edge,
-                                                  edge * edge);
+                decode_cell<0, T, decltype(vtag)>(ar, bd.cells[cell_index(q.x, q.y, q.z)], bd.payload, o,
+                                                  edge, edge * edge);
             }
         });
     });
@@ -186,7 +186,8 @@ void cells_float(const VolumeImpl& vol, uint32_t bx, uint32_t by, uint32_t bz, u
 
 }  // namespace
 
-void CompressedVolume::cells_as_float(uint32_t bx, uint32_t by, uint32_t bz, uint64_t cells, float* out) const {
+void CompressedVolume::cells_as_float(uint32_t bx, uint32_t by, uint32_t bz, uint64_t cells,
+                                      float* out) const {
     by_type(impl_->info.type, [&](auto tag) { cells_float<decltype(tag)>(*impl_, bx, by, bz, cells, out); });
 }
 

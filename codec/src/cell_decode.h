@@ -108,7 +108,8 @@ inline void store_pairs(float* p, size_t s, F4x v) {
 // eight voxels (p x fastest, at o's 2^3 with strides 1, sy, sz), or one value for all eight.
 template <class T, class O, class Ar, class A>
 inline void write_level1(const Ar& ar, O* out, size_t sy, size_t sz, const A a[8]) {
-    for (int g = 0; g < 8; ++g) out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = O(ar.template out<T>(a[g]));
+    for (int g = 0; g < 8; ++g)
+        out[(g & 1) + sy * ((g >> 1) & 1) + sz * (g >> 2)] = O(ar.template out<T>(a[g]));
 }
 template <class T, class O, class Ar, class A>
 inline void write_group(const Ar& ar, O* o, size_t sy, size_t sz, const A t[8]) {
@@ -129,7 +130,8 @@ inline void fill_group(O* o, size_t sy, size_t sz, O v) {
 // decode_cell() of a lossy cell that has details: the level-2 and level-1 inverses by
 // wht8_lanes, with the coefficients gathered into registers.
 template <int level, class T, class V, class O>
-inline void decode_lossy_details(const LossyArith& ar, float avg, const uint8_t* p, O* out, size_t sy, size_t sz) {
+inline void decode_lossy_details(const LossyArith& ar, float avg, const uint8_t* p, O* out, size_t sy,
+                                 size_t sz) {
     const uint64_t m = load_mask(p);
     const uint8_t* vals = p + 8;
     uint32_t vi = 0;

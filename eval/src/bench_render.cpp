@@ -31,7 +31,9 @@ std::string vec(const render::Vec3& v) {
 }
 
 // The suffix of a configuration's images and CSV dataset: "-front-512x1024".
-std::string config_tag(const Entry& e) { return "-" + e.view + "-" + e.size; }
+std::string config_tag(const Entry& e) {
+    return "-" + e.view + "-" + e.size;
+}
 
 // One benchmark run: the scratch .wvol files and what every configuration adds.
 class Bench {
@@ -168,12 +170,13 @@ Entry Bench::vtk(const std::string& tfn) const {
     if (!o_.vtk_prefix.empty() && std::filesystem::is_directory(o_.vtk_prefix, ec))
         env = "env PYTHONPATH=" + shell_quote(o_.vtk_prefix + "/usr/lib/python3/dist-packages") +
               " LD_LIBRARY_PATH=" + shell_quote(o_.vtk_prefix + "/usr/lib/x86_64-linux-gnu") + " ";
-    const std::string cmd = env + "/usr/bin/python3 " + shell_quote(o_.vtk_script) + " " + shell_quote(o_.input) +
-                            " --preset " + tfn + " --width " + std::to_string(ro.width) + " --height " +
-                            std::to_string(ro.height) + " -f --threads " + std::to_string(ro.threads) +
-                            " --frames " + std::to_string(std::max(o_.frames, 5)) + " --eye=" + vec(cam_.eye) +
-                            " --at=" + vec(cam_.at) + " --up=" + vec(cam_.up) + " --fov " + fmt(cam_.fov_deg, "%g") +
-                            " --out " + shell_quote(png) + " > " + shell_quote(js);
+    const std::string cmd = env + "/usr/bin/python3 " + shell_quote(o_.vtk_script) + " " +
+                            shell_quote(o_.input) + " --preset " + tfn + " --width " +
+                            std::to_string(ro.width) + " --height " + std::to_string(ro.height) +
+                            " -f --threads " + std::to_string(ro.threads) + " --frames " +
+                            std::to_string(std::max(o_.frames, 5)) + " --eye=" + vec(cam_.eye) +
+                            " --at=" + vec(cam_.at) + " --up=" + vec(cam_.up) + " --fov " +
+                            fmt(cam_.fov_deg, "%g") + " --out " + shell_quote(png) + " > " + shell_quote(js);
     log(tfn + ": " + cmd);
     if (std::system(cmd.c_str()) != 0) {
         log("VTK run failed (install with scripts/install-deps.sh vtk); column left empty");
@@ -201,8 +204,8 @@ Status Bench::write_csv(const std::vector<Entry>& entries) const {
     for (const Entry& e : entries) {
         if (e.keep == 0 || e.frames.empty()) continue;
         csv += name + "-" + e.tf + config_tag(e) + ",render,keep=" + format_number(e.keep) + ",," +
-               std::to_string(e.bytes) +
-               ",,,," + fmt(e.psnr, "%.4f") + ",,,,," + fmt(1000 * median(e.frames), "%.2f") + ",\n";
+               std::to_string(e.bytes) + ",,,," + fmt(e.psnr, "%.4f") + ",,,,," +
+               fmt(1000 * median(e.frames), "%.2f") + ",\n";
     }
     const std::string path = o_.out_dir + "/render-" + name + ".csv";
     return with_subject(path, io::write_file_atomic(path, csv.data(), csv.size(), io::WriteOptions{true}));
@@ -225,8 +228,8 @@ Status Bench::run_config(const std::string& tfn, const render::TransferFunction&
     std::vector<Contender> cs;
     cs.push_back({entry("wvol object order, raw", tfn, 0, vol_.data.size()), "", "raw", nullptr, nullptr});
     for (size_t i = 0; i < files_.size(); ++i)
-        cs.push_back({entry("wvol keep " + format_number(o_.keeps[i]), tfn, o_.keeps[i], sizes_[i]), files_[i],
-                      "keep" + format_number(o_.keeps[i]), nullptr, nullptr});
+        cs.push_back({entry("wvol keep " + format_number(o_.keeps[i]), tfn, o_.keeps[i], sizes_[i]),
+                      files_[i], "keep" + format_number(o_.keeps[i]), nullptr, nullptr});
     for (Contender& c : cs) WVOL_RETURN_IF_ERROR(first_image(c, tf));
     for (int f = 0; f < o_.frames; ++f)
         for (Contender& c : cs) WVOL_RETURN_IF_ERROR(next_frame(c, tf));
@@ -279,7 +282,9 @@ Result<std::vector<RenderBenchEntry>> run_render_bench(const io::Volume& volume,
 
 namespace {
 
-double median_or_nan(const Entry& e) { return e.frames.empty() ? NAN : median(e.frames); }
+double median_or_nan(const Entry& e) {
+    return e.frames.empty() ? NAN : median(e.frames);
+}
 
 // The median frame of the entry named `prefix...` in e's size, view and preset; NaN if none.
 double peer_median(const std::vector<Entry>& all, const Entry& e, const std::string& prefix) {
@@ -329,14 +334,15 @@ nlohmann::json render_bench_json(const std::vector<RenderBenchEntry>& entries) {
 
 std::string render_bench_table(const std::vector<RenderBenchEntry>& entries) {
     std::string o =
-        "| size | view | tf | renderer | bytes | median frame s | × VTK | × raw | first image s | image PSNR dB "
+        "| size | view | tf | renderer | bytes | median frame s | × VTK | × raw | first image s | image PSNR "
+        "dB "
         "| samples | shaded | M samples/s/core | cells decoded |\n"
         "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     for (const Entry& e : entries) {
         const double t = median_or_nan(e);
-        o += strf("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %llu | %llu | %s | %llu |\n", e.size.c_str(),
-                  e.view.c_str(), e.tf.c_str(), e.name.c_str(), e.bytes ? std::to_string(e.bytes).c_str() : "",
-                  e.frames.empty() ? "-" : fmt(t).c_str(),
+        o += strf("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %llu | %llu | %s | %llu |\n",
+                  e.size.c_str(), e.view.c_str(), e.tf.c_str(), e.name.c_str(),
+                  e.bytes ? std::to_string(e.bytes).c_str() : "", e.frames.empty() ? "-" : fmt(t).c_str(),
                   fmt(t / peer_median(entries, e, "VTK"), "%.2f").c_str(),
                   fmt(t / peer_median(entries, e, "wvol object order, raw"), "%.2f").c_str(),
                   fmt(e.first_s).c_str(), fmt(e.psnr, "%.2f").c_str(), (unsigned long long)e.stats.samples,

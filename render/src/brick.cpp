@@ -146,10 +146,13 @@ void fill_cell_corners(const float* brick, float* corners, int c) {
             float* g = corners + ((size_t(z) * kCornerSide + y) * kCornerSide + cx) * 4;
             const F4 dx = load4(v + 1) - load4(v - 1), dy = load4(v + sy) - load4(v - sy);
             const F4 dz = load4(v + sz) - load4(v - sz), val = load4(v);
-            const F4 t0 = __builtin_shufflevector(dx, dy, 0, 4, 1, 5), t1 = __builtin_shufflevector(dx, dy, 2, 6, 3, 7);
-            const F4 t2 = __builtin_shufflevector(dz, val, 0, 4, 1, 5), t3 = __builtin_shufflevector(dz, val, 2, 6, 3, 7);
-            const F4 out[4] = {__builtin_shufflevector(t0, t2, 0, 1, 4, 5), __builtin_shufflevector(t0, t2, 2, 3, 6, 7),
-                               __builtin_shufflevector(t1, t3, 0, 1, 4, 5), __builtin_shufflevector(t1, t3, 2, 3, 6, 7)};
+            const F4 t0 = __builtin_shufflevector(dx, dy, 0, 4, 1, 5),
+                     t1 = __builtin_shufflevector(dx, dy, 2, 6, 3, 7);
+            const F4 t2 = __builtin_shufflevector(dz, val, 0, 4, 1, 5),
+                     t3 = __builtin_shufflevector(dz, val, 2, 6, 3, 7);
+            const F4 out[4] = {
+                __builtin_shufflevector(t0, t2, 0, 1, 4, 5), __builtin_shufflevector(t0, t2, 2, 3, 6, 7),
+                __builtin_shufflevector(t1, t3, 0, 1, 4, 5), __builtin_shufflevector(t1, t3, 2, 3, 6, 7)};
             std::memcpy(g, out, sizeof out);
             const F4 last = {v[5] - v[3], v[4 + sy] - v[4 - sy], v[4 + sz] - v[4 - sz], v[4]};
             std::memcpy(g + 16, &last, sizeof last);

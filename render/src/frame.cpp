@@ -50,7 +50,8 @@ Status check_frame(const RenderOptions& o, const Camera& c, const TransferFuncti
     const V3 side = cross(f, to_v3(c.up));
     if (!(dot(side, side) > 0)) return invalid("camera up is parallel to the view direction");
     if (!kernel_available(o.kernel))
-        return Status(ErrorCode::kUnsupported, "the AVX2 kernel needs a CPU with AVX2 and a build with WVOL_SIMD");
+        return Status(ErrorCode::kUnsupported,
+                      "the AVX2 kernel needs a CPU with AVX2 and a build with WVOL_SIMD");
     if (o.lod != kLodAuto && (o.lod < 0 || o.lod > 2))
         return invalid("level of detail must be 0, 1, 2 or auto");
     if (!o.lod_blocks.empty()) {

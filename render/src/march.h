@@ -36,6 +36,8 @@ WVOL_LOOP_STEP F4 blend_corners(const float* corners, int lx, int ly, int lz, fl
 
 // Bit c of a block's 64-bit cell mask, for the cell (lx >> 2, ly >> 2, lz >> 2) of local
 // voxel (lx, ly, lz).
-WVOL_LOOP_STEP int cell_of_voxel(int lx, int ly, int lz) { return (lx >> 2) | (ly >> 2) << 2 | (lz >> 2) << 4; }
+WVOL_LOOP_STEP int cell_of_voxel(int lx, int ly, int lz) {
+    return (lx >> 2) | (ly >> 2) << 2 | (lz >> 2) << 4;
+}
 
 }  // namespace wvol::render::detail

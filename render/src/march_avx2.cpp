@@ -6,9 +6,9 @@
 // the table lookup, shading, compositing and termination across the eight. Every operation
 // is the scalar kernel's, in its order, with no fused multiply-add (the renderer is built
 // with -ffp-contract=off), so the two give the same image to the bit.
-#include "march.h"
-
 #include <bit>
+
+#include "march.h"
 
 #if defined(WVOL_SIMD_AVX2)
 #include <immintrin.h>
@@ -43,7 +43,8 @@ struct alignas(32) Lanes {
 
 // Bit `c` (0..63, per lane) of `mask`.
 WVOL_AVX2 inline __m256i mask_bit(uint64_t mask, __m256i c) {
-    const __m256i lo = _mm256_set1_epi32(int(uint32_t(mask))), hi = _mm256_set1_epi32(int(uint32_t(mask >> 32)));
+    const __m256i lo = _mm256_set1_epi32(int(uint32_t(mask))),
+                  hi = _mm256_set1_epi32(int(uint32_t(mask >> 32)));
     const __m256i bits = _mm256_or_si256(_mm256_srlv_epi32(lo, c),
                                          _mm256_srlv_epi32(hi, _mm256_sub_epi32(c, _mm256_set1_epi32(32))));
     return _mm256_cmpeq_epi32(_mm256_and_si256(bits, _mm256_set1_epi32(1)), _mm256_set1_epi32(1));
@@ -64,10 +65,9 @@ WVOL_AVX2 inline Positions positions(const Lanes& L, __m256i k, float dt, const 
     p.lx = _mm256_sub_epi32(_mm256_cvttps_epi32(p.x), _mm256_set1_epi32(origin[0]));
     p.ly = _mm256_sub_epi32(_mm256_cvttps_epi32(p.y), _mm256_set1_epi32(origin[1]));
     p.lz = _mm256_sub_epi32(_mm256_cvttps_epi32(p.z), _mm256_set1_epi32(origin[2]));
-    p.cell = _mm256_or_si256(
-        _mm256_srli_epi32(p.lx, 2),
-        _mm256_or_si256(_mm256_slli_epi32(_mm256_srli_epi32(p.ly, 2), 2),
-                        _mm256_slli_epi32(_mm256_srli_epi32(p.lz, 2), 4)));
+    p.cell = _mm256_or_si256(_mm256_srli_epi32(p.lx, 2),
+                             _mm256_or_si256(_mm256_slli_epi32(_mm256_srli_epi32(p.ly, 2), 2),
+                                             _mm256_slli_epi32(_mm256_srli_epi32(p.lz, 2), 4)));
     return p;
 }
 
@@ -143,7 +143,8 @@ WVOL_AVX2 inline void classify(const TfTable::Linear& lut, __m256 v, __m256 e[4]
     __m256 rows[8];  // entries i and i + 1 of each lane
     for (int l = 0; l < 8; ++l) rows[l] = _mm256_loadu_ps(&lut.entries[at[l]].r);
     transpose8(rows);
-    for (int c = 0; c < 4; ++c) e[c] = _mm256_add_ps(rows[c], _mm256_mul_ps(frac, _mm256_sub_ps(rows[c + 4], rows[c])));
+    for (int c = 0; c < 4; ++c)
+        e[c] = _mm256_add_ps(rows[c], _mm256_mul_ps(frac, _mm256_sub_ps(rows[c + 4], rows[c])));
 }
 
 // The lit colour of the lanes' TF entries (r, g, b), shade_composite()'s shading.
@@ -162,22 +163,22 @@ WVOL_AVX2 inline void shade(const Shading& sh, const float inv_sp[3], const Lane
     // inv_sqrt(): the estimate and one Newton step, as the scalar kernel rounds it.
     const __m256 y = _mm256_rsqrt_ps(gg);
     const __m256 inv = _mm256_mul_ps(
-        y, _mm256_sub_ps(_mm256_set1_ps(1.5f),
-                         _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(half, gg), y), y)));
+        y, _mm256_sub_ps(_mm256_set1_ps(1.5f), _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(half, gg), y), y)));
     // Lanes with gg <= 1e-12 are blended away below, but their index must stay in the
     // table: a subnormal gg gives inv = -inf, NaN gives NaN. The lower clamp leaves the other
     // lanes as they are (their nl is >= 0), and min() maps NaN to 1.
     const __m256 nl =
         _mm256_max_ps(_mm256_min_ps(_mm256_mul_ps(adv, inv), _mm256_set1_ps(1.0f)), _mm256_setzero_ps());
-    const __m256 lit_nl = _mm256_add_ps(_mm256_set1_ps(sh.ambient), _mm256_mul_ps(_mm256_set1_ps(sh.diffuse), nl));
-    const __m256i at = _mm256_cvttps_epi32(_mm256_add_ps(
-        _mm256_mul_ps(nl, _mm256_set1_ps(float(Shading::kSpecularSteps))), half));
+    const __m256 lit_nl =
+        _mm256_add_ps(_mm256_set1_ps(sh.ambient), _mm256_mul_ps(_mm256_set1_ps(sh.diffuse), nl));
+    const __m256i at = _mm256_cvttps_epi32(
+        _mm256_add_ps(_mm256_mul_ps(nl, _mm256_set1_ps(float(Shading::kSpecularSteps))), half));
     // Eight loads: a gather is slower on some CPUs (AMD Zen) than what it saves.
     alignas(32) int32_t idx[8];
     _mm256_store_si256(reinterpret_cast<__m256i*>(idx), at);
     const float* table = sh.specular_table.data();
-    const __m256 spec_nl = _mm256_setr_ps(table[idx[0]], table[idx[1]], table[idx[2]], table[idx[3]], table[idx[4]],
-                                          table[idx[5]], table[idx[6]], table[idx[7]]);
+    const __m256 spec_nl = _mm256_setr_ps(table[idx[0]], table[idx[1]], table[idx[2]], table[idx[3]],
+                                          table[idx[4]], table[idx[5]], table[idx[6]], table[idx[7]]);
     const __m256 lit_flat = _mm256_set1_ps(sh.ambient + sh.diffuse);
     const __m256 tilted = _mm256_cmp_ps(gg, _mm256_set1_ps(1e-12f), _CMP_GT_OQ);
     const __m256 lit = _mm256_blendv_ps(lit_flat, lit_nl, tilted);
@@ -203,9 +204,12 @@ WVOL_AVX2 int sample_round(const Frame& f, Lanes& L, const Positions& p, __m256i
     _mm256_store_si256(reinterpret_cast<__m256i*>(ly), _mm256_and_si256(p.ly, take));
     _mm256_store_si256(reinterpret_cast<__m256i*>(lz), _mm256_and_si256(p.lz, take));
     const __m256 takef = _mm256_castsi256_ps(take);
-    _mm256_store_ps(fa, _mm256_and_ps(_mm256_sub_ps(p.x, _mm256_cvtepi32_ps(_mm256_cvttps_epi32(p.x))), takef));
-    _mm256_store_ps(fb, _mm256_and_ps(_mm256_sub_ps(p.y, _mm256_cvtepi32_ps(_mm256_cvttps_epi32(p.y))), takef));
-    _mm256_store_ps(fc, _mm256_and_ps(_mm256_sub_ps(p.z, _mm256_cvtepi32_ps(_mm256_cvttps_epi32(p.z))), takef));
+    _mm256_store_ps(fa,
+                    _mm256_and_ps(_mm256_sub_ps(p.x, _mm256_cvtepi32_ps(_mm256_cvttps_epi32(p.x))), takef));
+    _mm256_store_ps(fb,
+                    _mm256_and_ps(_mm256_sub_ps(p.y, _mm256_cvtepi32_ps(_mm256_cvttps_epi32(p.y))), takef));
+    _mm256_store_ps(fc,
+                    _mm256_and_ps(_mm256_sub_ps(p.z, _mm256_cvtepi32_ps(_mm256_cvttps_epi32(p.z))), takef));
     F4 vg[8];
 #pragma GCC unroll 8
     for (int i = 0; i < 8; ++i) vg[i] = blend_lane(corners, lx[i], ly[i], lz[i], fa[i], fb[i], fc[i]);
@@ -224,7 +228,8 @@ WVOL_AVX2 int sample_round(const Frame& f, Lanes& L, const Positions& p, __m256i
         composite(L.b, wgt, eb, shown);
         _mm256_store_ps(L.a, _mm256_blendv_ps(pa, _mm256_add_ps(pa, wgt), shown));
     }
-    const __m256 opaque = _mm256_cmp_ps(_mm256_load_ps(L.a), _mm256_set1_ps(float(f.opt.ert_threshold)), _CMP_GE_OQ);
+    const __m256 opaque =
+        _mm256_cmp_ps(_mm256_load_ps(L.a), _mm256_set1_ps(float(f.opt.ert_threshold)), _CMP_GE_OQ);
     return _mm256_movemask_ps(_mm256_and_ps(opaque, takef)) | shaded << 8;
 }
 
@@ -322,8 +327,12 @@ WVOL_AVX2 void march_avx2(const Frame& f, Worker& w, uint64_t b, uint32_t line) 
 
 #else
 
-bool avx2_kernel_runs() { return false; }
-bool march_fits(const Worker&) { return false; }
+bool avx2_kernel_runs() {
+    return false;
+}
+bool march_fits(const Worker&) {
+    return false;
+}
 void march_avx2(const Frame&, Worker&, uint64_t, uint32_t) {}
 
 #endif
@@ -332,6 +341,8 @@ void march_avx2(const Frame&, Worker&, uint64_t, uint32_t) {}
 
 namespace wvol::render {
 
-bool kernel_available(Kernel kernel) { return kernel != Kernel::kAvx2 || detail::avx2_kernel_runs(); }
+bool kernel_available(Kernel kernel) {
+    return kernel != Kernel::kAvx2 || detail::avx2_kernel_runs();
+}
 
 }  // namespace wvol::render

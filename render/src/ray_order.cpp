@@ -32,7 +32,8 @@ WVOL_HOT_CLONES void render_ray_order(const Frame& f, uint32_t tx0, uint32_t ty0
                     const V3 p = f.at(ray, k);
                     if (!Frame::inside(p, vlo, f.lim)) continue;
                     ++st.samples;
-                    st.samples_shaded += composite(f.lut, f.shading, fetch, p.x, p.y, p.z, f.inv_sp, ray.view, px);
+                    st.samples_shaded +=
+                        composite(f.lut, f.shading, fetch, p.x, p.y, p.z, f.inv_sp, ray.view, px);
                     if (px[3] >= ert) {
                         ++st.rays_terminated;
                         stop = true;

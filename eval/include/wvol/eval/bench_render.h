@@ -29,7 +29,7 @@ struct RenderBenchOptions {
     std::string input;             // the volume's path (VTK reads it; names the CSV)
     std::vector<double> keeps;     // .wvol files rendered, one per keep
     std::vector<std::string> tfs;  // transfer function presets
-    std::vector<std::string> views = {"front"};        // bench_camera() names
+    std::vector<std::string> views = {"front"};          // bench_camera() names
     std::vector<RenderBenchSize> sizes = {{512, 1024}};  // image sizes
     render::RenderOptions render;  // tile and threads of every contender (the size is sizes')
     int frames = 5;                // frames per contender after the first; medians
