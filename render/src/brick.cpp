@@ -126,14 +126,6 @@ uint64_t cells_that_show(const TfTable& lut, const float* brick, uint64_t visibl
 
 }  // namespace
 
-namespace {
-F4 load4(const float* p) {
-    F4 v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
-}
-}  // namespace
-
 // Four corners at a time: their four differences as vectors along x, transposed into
 // (dx, dy, dz, value) quads.
 void fill_cell_corners(const float* brick, float* corners, int c) {

@@ -1,6 +1,7 @@
 #include "frame.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numbers>
 
 #include "placement.h"
@@ -28,11 +29,28 @@ Frame::Frame(const Source& source, const Camera& cam, const TransferFunction& tf
     x_axis = place.dual(right_p);
     y_axis = place.dual(up_p);
     ortho = cam.orthographic;
-    simd = opt.method == Method::kObjectOrder && opt.kernel != Kernel::kScalar && avx2_kernel_runs();
     half_h =
         ortho ? float(cam.ortho_half_height) : float(std::tan(0.5 * cam.fov_deg * std::numbers::pi / 180));
     aspect = float(opt.width) / float(opt.height);
     lim = {float(src.grid.dims.x) - 1, float(src.grid.dims.y) - 1, float(src.grid.dims.z) - 1};
+    simd = opt.method == Method::kObjectOrder && opt.kernel != Kernel::kScalar && avx2_kernel_runs() &&
+           max_sample_index() < double(int64_t(1) << 30);
+}
+
+// A sample's index k is t / dt_mm, t its distance in mm from its ray's origin; a ray's
+// samples in the domain lie no farther than the domain's farthest corner from the eye, and
+// an orthographic ray starts at most half the view's width and height from it.
+double Frame::max_sample_index() const {
+    double far = 0;
+    for (int c = 0; c < 8; ++c) {
+        const double p[3] = {(c & 1 ? lim.x : 0) * src.spacing[0], (c & 2 ? lim.y : 0) * src.spacing[1],
+                             (c & 4 ? lim.z : 0) * src.spacing[2]};
+        const double d[3] = {p[0] - eye.x, p[1] - eye.y, p[2] - eye.z};
+        far = std::max(far, std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+    }
+    if (ortho)
+        far += half_h * (aspect * std::sqrt(double(dot(right, right))) + std::sqrt(double(dot(up, up))));
+    return far / dt_mm + 2;  // span()'s slack: one sample each way
 }
 
 Status check_frame(const RenderOptions& o, const Camera& c, const TransferFunction& tf, const Source& s) {

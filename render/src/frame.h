@@ -74,6 +74,9 @@ struct Frame {
         return k0 < k1;
     }
 
+    // An upper bound on any ray's sample index inside the domain (lim, eye and the view set).
+    double max_sample_index() const;
+
     // Position of sample k (voxel units).
     V3 at(const Ray& r, int64_t k) const {
         const float t = float(k) * float(dt_mm);
@@ -133,7 +136,7 @@ struct Frame {
     V3 depth_axis, x_axis, y_axis;
     V3 lim;                  // dims - 1: the sampled domain's far corner
     bool ortho;
-    bool simd;               // level-0 blocks march through march_avx2()
+    bool simd;               // level-0 blocks march through march_avx2() (its 32-bit sample indices suffice)
     float half_h, aspect;    // half the view's height (at unit depth), width / height
 };
 

@@ -23,12 +23,6 @@ bool avx2_kernel_runs() {
     return runs;
 }
 
-bool march_fits(const Worker& w) {
-    for (const Worker::LiveRay& lr : w.live)
-        if (lr.k1 >= (int64_t(1) << 30)) return false;
-    return true;
-}
-
 namespace {
 
 #define WVOL_AVX2 __attribute__((target("avx2")))
@@ -328,9 +322,6 @@ WVOL_AVX2 void march_avx2(const Frame& f, Worker& w, uint64_t b, uint32_t line) 
 #else
 
 bool avx2_kernel_runs() {
-    return false;
-}
-bool march_fits(const Worker&) {
     return false;
 }
 void march_avx2(const Frame&, Worker&, uint64_t, uint32_t) {}

@@ -289,7 +289,7 @@ WVOL_LOOP_STEP void render_block(const Frame& f, const LodPlan& lod, Worker& w, 
     const int level = lod.level ? lod.level[b] : 0;
     if (level > 0)
         march_coarse(f, w, b, make_coarse_brick(f, lod, w, b, cells), level);
-    else if (const uint32_t line = make_brick(f, lod, w, b, cells); f.simd && march_fits(w))
+    else if (const uint32_t line = make_brick(f, lod, w, b, cells); f.simd)
         march_avx2(f, w, b, line);
     else
         march(f, w, b, line);

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #if defined(__SSE__)
@@ -59,6 +60,11 @@ inline float lerp3(float c000, float c100, float c010, float c110, float c001, f
 }
 
 inline F4 lerp4(F4 x, F4 y, float t) { return x + t * (y - x); }
+inline F4 load4(const float* p) {
+    F4 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
 
 template <class C>
 inline float trilinear_c(const C& v, float a, float b, float c) {

@@ -3,6 +3,7 @@
 #include "source.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 
 namespace wvol::render::detail {
@@ -68,9 +69,6 @@ public:
     }
     float voxel(uint32_t x, uint32_t y, uint32_t z) const override { return float(cv_.voxel(x, y, z)); }
     Status read_error() const override { return cv_.read_error(); }
-    void cell(uint64_t b, int c, float* block_out) const override {
-        with_voxel_type(cv_.info().type, [&](auto t) { convert_cell<decltype(t)>(b, c, block_out); });
-    }
     void cells(uint64_t b, uint64_t cells, float* block_out) const override {
         const GridCoord o = grid.coords(b);
         cv_.cells_as_float(o.x, o.y, o.z, cells, block_out);
@@ -98,19 +96,6 @@ private:
         const int n = int(kBlockEdge >> level);
         for (int i = 0; i < n * n * n; ++i) coarse_out[i] = float(buf[i]);
     }
-    template <class T>
-    void convert_cell(uint64_t b, int c, float* block_out) const {
-        const GridCoord q = cell_coords(grid, b, c), l = cell_in_block(uint32_t(c));
-        T buf[64];
-        cv_.cell(q.x, q.y, q.z, buf);
-        for (uint32_t z = 0; z < 4; ++z)
-            for (uint32_t y = 0; y < 4; ++y) {
-                float* o = block_out + (size_t(4 * l.z + z) * kBlockEdge + size_t(4 * l.y + y)) * kBlockEdge +
-                           4 * l.x;
-                const T* in = buf + (z * 4 + y) * 4;
-                for (int x = 0; x < 4; ++x) o[x] = float(in[x]);
-            }
-    }
     const CompressedVolume& cv_;
 };
 
@@ -127,8 +112,10 @@ public:
         cmax.assign(blocks() * kCellsPerBlock, -INFINITY);
         with_voxel_type(v_.type, [&](auto t) { scan<decltype(t)>(); });
     }
-    void cell(uint64_t b, int c, float* block_out) const override {
-        with_voxel_type(v_.type, [&](auto t) { copy_cell<decltype(t)>(b, c, block_out); });
+    void cells(uint64_t b, uint64_t cells, float* block_out) const override {
+        with_voxel_type(v_.type, [&](auto t) {
+            for (uint64_t m = cells; m; m &= m - 1) copy_cell<decltype(t)>(b, std::countr_zero(m), block_out);
+        });
     }
     void level1_cell(uint64_t b, int c, float* coarse_out) const override {
         float all[512];
@@ -138,7 +125,7 @@ public:
     // The groups' means over the same edge-repeating voxels copy_cell gives.
     void coarse_block(uint64_t b, int level, float* coarse_out) const override {
         std::vector<float> v(kBlockVoxels);
-        for (int c = 0; c < int(kCellsPerBlock); ++c) cell(b, c, v.data());
+        cells(b, ~uint64_t(0), v.data());
         const int g = 1 << level, n = int(kBlockEdge >> level), e = int(kBlockEdge);
         for (int z = 0; z < n; ++z)
             for (int y = 0; y < n; ++y)

@@ -4,7 +4,6 @@
 // headers; a raw volume is scanned once for them.
 #pragma once
 
-#include <bit>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -32,12 +31,9 @@ public:
     int range_shift = 6;
 
     uint64_t blocks() const { return grid.count(); }
-    // Cell c of block b as floats, written into `block_out`, the block's 16^3 layout.
-    virtual void cell(uint64_t b, int c, float* block_out) const = 0;
-    // cell() of every cell in `cells` (bit c: cell c); a source may batch them.
-    virtual void cells(uint64_t b, uint64_t cells, float* block_out) const {
-        for (uint64_t m = cells; m; m &= m - 1) cell(b, std::countr_zero(m), block_out);
-    }
+    // The cells of block b in `cells` (bit c: cell c) as floats, written into `block_out`,
+    // the block's 16^3 layout; its other cells are left as they were.
+    virtual void cells(uint64_t b, uint64_t cells, float* block_out) const = 0;
     // Block b at level 1 (8^3 averages of 2^3 voxels) or 2 (4^3 cell averages), x fastest.
     virtual void coarse_block(uint64_t b, int level, float* coarse_out) const = 0;
     // Cell c's eight level-1 averages into their places in the block's 8^3 layout.
